@@ -1,0 +1,89 @@
+"""Benchmarks: our path against the obvious alternative on the same work, in one run.
+
+Each comparison returns a :class:`BenchRow` with the best-of-N wall time of both
+and their ratio.  ``gyrodesign bench`` prints them with a hardware line.  No test
+asserts a time; these numbers are for people.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .model import linearise, vehicle_model
+from .model.assembly import derive
+from .model.linearise import _lateral_function
+from .model.parameters import flatten
+from .vehicle import load_vehicle
+
+__all__ = ["BenchRow", "run_benchmarks", "hardware_line"]
+
+
+@dataclass(frozen=True)
+class BenchRow:
+    """One comparison: our time, the alternative's time, alternative / ours."""
+
+    task: str
+    ours: str
+    ours_s: float
+    alternative: str
+    alternative_s: float
+
+    @property
+    def ratio(self) -> float:
+        return self.alternative_s / self.ours_s
+
+
+def _best(fn, repeats: int) -> float:
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def hardware_line() -> str:
+    """Processor, core count, Python and CasADi versions."""
+    cpu = platform.processor() or platform.machine()
+    return (f"{cpu}, {os.cpu_count()} cores, Python {platform.python_version()}, "
+            f"CasADi {ca.__version__}, NumPy {np.__version__}")
+
+
+def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
+                   repeats: int = 5) -> list[BenchRow]:
+    """Model build and batched linearisation against their obvious alternatives."""
+    vehicle = load_vehicle(vehicle_name)
+    values = flatten(vehicle)
+    key = (vehicle.configuration, tuple(values))
+
+    def cold_build():
+        derivation = derive.__wrapped__(*key)
+        _lateral_function.__wrapped__(derivation)
+
+    build_s = _best(cold_build, max(1, repeats // 2))
+    model = vehicle_model(vehicle)
+    linearise(model, [1.0])  # warm the caches
+    cached_s = _best(lambda: vehicle_model(vehicle), repeats)
+
+    grid = np.linspace(0.5, 80.0, speeds)
+    linearise(model, grid)
+    batched_s = _best(lambda: linearise(model, grid), repeats)
+    single = _lateral_function(model.derivation)[0]
+
+    def loop():
+        for u in grid:
+            single(u, 0.0, model.p)
+
+    loop_s = _best(loop, max(1, repeats // 2))
+    return [
+        BenchRow(f"model for one configuration ({vehicle_name})", "cached lookup", cached_s,
+                 "derive symbolically + generate Functions", build_s),
+        BenchRow(f"E, A, B at {speeds} speeds", "one batched CasADi map call", batched_s,
+                 "Python loop of single-speed calls", loop_s),
+    ]

@@ -1,0 +1,107 @@
+"""The ``gyrodesign`` command line: parses, calls the library, prints with Rich.
+
+Exit codes: 0 success, 1 a failed check or an infeasible/unsolved problem,
+2 bad input (the message names the field, value, unit and allowed range).
+"""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from .errors import ParameterError
+
+app = typer.Typer(add_completion=False, no_args_is_help=True,
+                  help="Design gyroscopic stabilisers for motorcycles (Lot & Fleming).")
+vehicle_app = typer.Typer(no_args_is_help=True, help="Check, show and list vehicle parameter sets.")
+app.add_typer(vehicle_app, name="vehicle")
+
+console = Console()
+errors = Console(stderr=True)
+
+
+def _fail_input(exc: Exception) -> None:
+    errors.print(f"[bold red]error:[/] {exc}", highlight=False)
+    raise typer.Exit(2)
+
+
+@vehicle_app.command("check")
+def vehicle_check(
+    file: str = typer.Argument(..., help="A vehicle TOML file or a shipped set name."),
+) -> None:
+    """Validate a vehicle file and print its masses, centre of mass, trail and static loads.
+
+    Example: gyrodesign vehicle check my_bike.toml
+    """
+    from .vehicle import load_vehicle
+    from .vehicle.summary import summarise
+
+    try:
+        vehicle = load_vehicle(file)
+    except ParameterError as exc:
+        _fail_input(exc)
+    summary = summarise(vehicle)
+    table = Table(title=f"{vehicle.name}: {vehicle.description}", show_header=True)
+    table.add_column("quantity")
+    table.add_column("value", justify="right")
+    for name, value in summary.rows():
+        table.add_row(name, value)
+    console.print(table)
+    console.print(f"[green]valid[/]: {file}")
+
+
+@vehicle_app.command("show")
+def vehicle_show(
+    name: str = typer.Argument("reference", help="A shipped set name or a TOML file."),
+) -> None:
+    """Print a vehicle parameter set as TOML (validated, SI units; angles in degrees, spin in rpm).
+
+    Example: gyrodesign vehicle show reference > my_bike.toml
+    """
+    from .vehicle import dump_vehicle, load_vehicle
+
+    try:
+        vehicle = load_vehicle(name)
+    except ParameterError as exc:
+        _fail_input(exc)
+    sys.stdout.write(dump_vehicle(vehicle))
+
+
+@vehicle_app.command("list")
+def vehicle_list() -> None:
+    """List the shipped vehicle parameter sets.
+
+    Example: gyrodesign vehicle list
+    """
+    from .vehicle import load_vehicle, shipped_vehicles
+
+    for name in shipped_vehicles():
+        console.print(f"[bold]{name}[/]: {load_vehicle(name).description}", highlight=False)
+
+
+@app.command()
+def bench(
+    speeds: int = typer.Option(1000, min=1, max=100000, help="Number of speeds to linearise at."),
+    repeats: int = typer.Option(5, min=1, max=100, help="Best of this many runs."),
+) -> None:
+    """Time our paths against the obvious alternatives, side by side, with the ratio.
+
+    Example: gyrodesign bench --speeds 1000
+    """
+    from .bench import hardware_line, run_benchmarks
+
+    rows = run_benchmarks(speeds=speeds, repeats=repeats)
+    table = Table(title="gyrodesign bench", caption=hardware_line())
+    for col in ("task", "ours", "time", "alternative", "time", "alternative / ours"):
+        table.add_column(col, justify="right" if col in ("time", "alternative / ours") else "left")
+    for r in rows:
+        table.add_row(r.task, r.ours, f"{r.ours_s * 1e3:.2f} ms", r.alternative,
+                      f"{r.alternative_s * 1e3:.2f} ms", f"{r.ratio:.1f}x")
+    console.print(table)
+
+
+def main() -> None:  # pragma: no cover - console entry point
+    app()

@@ -1,0 +1,19 @@
+"""The shared vehicle model: symbolic derivation, numeric evaluation, exact linearisation."""
+
+from .assembly import INPUT_NAMES, Derivation, derive
+from .linearise import (LATERAL_INPUTS, LATERAL_STATES, LinearModel, linearise,
+                        straight_running_point)
+from .vehicle_model import VehicleModel, vehicle_model
+
+__all__ = [
+    "INPUT_NAMES",
+    "LATERAL_INPUTS",
+    "LATERAL_STATES",
+    "Derivation",
+    "LinearModel",
+    "VehicleModel",
+    "derive",
+    "linearise",
+    "straight_running_point",
+    "vehicle_model",
+]

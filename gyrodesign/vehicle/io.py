@@ -1,0 +1,274 @@
+"""Load, validate and save vehicle parameter files (TOML).
+
+Validation is driven by the field specifications in ``parameters.py``: every
+key must be known, every required key present, every number a number in its
+range.  A failure raises :class:`ParameterError` with one line such as
+``rear_tyre.relaxation_length = -0.2 m: must be > 0 m``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import types
+import typing
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tomli_w
+
+from ..errors import ParameterError
+from ..files import atomic_write_text
+from . import geometry
+from .parameters import Vehicle
+
+__all__ = [
+    "load_vehicle",
+    "parse_vehicle",
+    "dump_vehicle",
+    "save_vehicle",
+    "shipped_vehicles",
+    "vehicle_from_dict",
+    "vehicle_to_dict",
+]
+
+_TRAIL_TOLERANCE = 1e-3  # m: stated and derived trail must agree to a millimetre
+
+
+def shipped_vehicles() -> list[str]:
+    """Names of the parameter sets shipped with gyrodesign."""
+    folder = resources.files("gyrodesign.vehicle") / "vehicles"
+    return sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml"))
+
+
+def load_vehicle(name_or_path: str | Path) -> Vehicle:
+    """Load a shipped set by name (``"reference"``) or a TOML file by path."""
+    text_path = Path(name_or_path)
+    if str(name_or_path) in shipped_vehicles():
+        resource = resources.files("gyrodesign.vehicle") / "vehicles" / f"{name_or_path}.toml"
+        return parse_vehicle(resource.read_text(encoding="utf-8"), source=str(name_or_path))
+    if not text_path.is_file():
+        raise ParameterError(
+            f"vehicle '{name_or_path}': no such file and not a shipped set "
+            f"(shipped: {', '.join(shipped_vehicles())})")
+    return parse_vehicle(text_path.read_text(encoding="utf-8"), source=str(text_path))
+
+
+def parse_vehicle(text: str, source: str = "<string>") -> Vehicle:
+    """Parse and validate TOML text."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{source}: not valid TOML: {exc}") from None
+    return vehicle_from_dict(data)
+
+
+def vehicle_from_dict(data: dict[str, Any]) -> Vehicle:
+    """Build a validated :class:`Vehicle` from a dict in file units."""
+    vehicle = _load_section(Vehicle, data, "")
+    _check_vehicle(vehicle)
+    return vehicle
+
+
+def vehicle_to_dict(vehicle: Vehicle) -> dict[str, Any]:
+    """The file representation (file units, file keys) of a vehicle."""
+    return _dump_section(vehicle)
+
+
+def dump_vehicle(vehicle: Vehicle) -> str:
+    """TOML text of a vehicle; ``parse_vehicle(dump_vehicle(v)) == v`` up to round-off."""
+    return tomli_w.dumps(vehicle_to_dict(vehicle))
+
+
+def save_vehicle(vehicle: Vehicle, path: str | Path) -> Path:
+    """Write a vehicle to a TOML file atomically."""
+    return atomic_write_text(path, dump_vehicle(vehicle))
+
+
+# -- generic spec-driven conversion -------------------------------------------------------------
+
+def _file_unit(f: dataclasses.Field) -> str:
+    key = f.metadata.get("key") or f.name
+    if key.endswith("_deg"):
+        return "deg"
+    if key.endswith("_rpm"):
+        return "rpm"
+    return f.metadata.get("unit", "")
+
+
+def _strip_optional(tp):
+    if typing.get_origin(tp) in (typing.Union, types.UnionType):
+        return next(a for a in typing.get_args(tp) if a is not type(None))
+    return tp
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def _load_section(cls, data: Any, path: str):
+    if not isinstance(data, dict):
+        raise ParameterError(f"{path or 'file'}: must be a table, got {type(data).__name__}")
+    hints = typing.get_type_hints(cls)
+    by_key = {(f.metadata.get("key") or f.name): f for f in dataclasses.fields(cls)}
+    unknown = sorted(set(data) - set(by_key))
+    if unknown:
+        raise ParameterError(
+            f"{_join(path, unknown[0])}: unknown key (allowed: {', '.join(sorted(by_key))})")
+    values = {}
+    for key, f in by_key.items():
+        fpath = _join(path, key)
+        if key not in data:
+            if f.metadata.get("optional"):
+                values[f.name] = None
+                continue
+            what = f.metadata.get("doc", "")
+            unit = _file_unit(f)
+            raise ParameterError(f"{fpath}: missing (required: {what}{', ' + unit if unit else ''})")
+        values[f.name] = _convert(_strip_optional(hints[f.name]), f, data[key], fpath)
+    return cls(**values)
+
+
+def _convert(tp, f: dataclasses.Field, value: Any, path: str):
+    if dataclasses.is_dataclass(tp):
+        return _load_section(tp, value, path)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ParameterError(f"{path} = {value!r}: must be a string")
+        choices = f.metadata.get("choices")
+        if choices and value not in choices:
+            raise ParameterError(f"{path} = {value!r}: must be one of {', '.join(choices)}")
+        return value
+    if tp is float:
+        return _number(f, value, path)
+    if tp == tuple[float, float]:
+        return _position(f, value, path)
+    return _tensor(f, value, path)
+
+
+def _is_number(value: Any) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _number(f: dataclasses.Field, value: Any, path: str) -> float:
+    unit = _file_unit(f)
+    shown = f"{path} = {value!r}{' ' + unit if unit else ''}"
+    if not _is_number(value):
+        raise ParameterError(f"{shown}: must be a finite number")
+    scale = f.metadata.get("scale", 1.0)
+    si = float(value) * scale
+    m = f.metadata
+    for bound, ok, word in (("gt", lambda a, b: a > b, ">"), ("ge", lambda a, b: a >= b, ">="),
+                            ("lt", lambda a, b: a < b, "<"), ("le", lambda a, b: a <= b, "<=")):
+        limit = m.get(bound)
+        if limit is not None and not ok(si, limit):
+            raise ParameterError(f"{shown}: must be {word} {_fmt(limit / scale)}"
+                                 f"{' ' + unit if unit else ''}{_range_text(m, scale, unit)}")
+    return si
+
+
+def _range_text(meta: dict, scale: float, unit: str) -> str:
+    lo = meta["gt"] if meta.get("gt") is not None else meta.get("ge")
+    hi = meta["lt"] if meta.get("lt") is not None else meta.get("le")
+    if lo is None or hi is None:
+        return ""
+    return f" (allowed range {_fmt(lo / scale)} to {_fmt(hi / scale)}{' ' + unit if unit else ''})"
+
+
+def _fmt(x: float) -> str:
+    return f"{x:.6g}"
+
+
+def _position(f: dataclasses.Field, value: Any, path: str) -> tuple[float, float]:
+    if not (isinstance(value, list) and len(value) == 2 and all(_is_number(v) for v in value)):
+        raise ParameterError(f"{path} = {value!r} m: must be [b, h], two numbers in m")
+    return (float(value[0]), float(value[1]))
+
+
+def _tensor(f: dataclasses.Field, value: Any, path: str):
+    shown = f"{path} = {value!r} kg m^2"
+    if not (isinstance(value, list) and len(value) == 3
+            and all(isinstance(r, list) and len(r) == 3 and all(_is_number(x) for x in r)
+                    for r in value)):
+        raise ParameterError(f"{shown}: must be a 3x3 matrix of numbers")
+    inertia = np.array(value, dtype=float)
+    scale = max(np.abs(inertia).max(), 1e-300)
+    if np.abs(inertia - inertia.T).max() > 1e-9 * scale:
+        raise ParameterError(f"{shown}: must be symmetric")
+    moments = np.linalg.eigvalsh(inertia)
+    if moments[0] <= 0.0:
+        raise ParameterError(f"{path}: principal moments {_fmt_list(moments)} kg m^2: "
+                             "must all be > 0 (positive definite)")
+    if moments[2] > (moments[0] + moments[1]) * (1 + 1e-9):
+        raise ParameterError(f"{path}: principal moments {_fmt_list(moments)} kg m^2: "
+                             "the largest must be <= the sum of the other two (triangle inequality)")
+    return tuple(tuple(float(x) for x in row) for row in inertia)
+
+
+def _fmt_list(values) -> str:
+    return "[" + ", ".join(_fmt(v) for v in values) + "]"
+
+
+def _dump_section(obj) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if value is None:
+            continue
+        key = f.metadata.get("key") or f.name
+        if dataclasses.is_dataclass(value):
+            out[key] = _dump_section(value)
+        elif isinstance(value, float):
+            out[key] = value / f.metadata.get("scale", 1.0)
+        elif isinstance(value, tuple):
+            out[key] = [list(r) if isinstance(r, tuple) else r for r in value]
+        else:
+            out[key] = value
+    return out
+
+
+# -- cross-field checks ------------------------------------------------------------------------
+
+def _check_vehicle(v: Vehicle) -> None:
+    for name in ("rear", "front"):
+        wheel = getattr(v, f"{name}_wheel")
+        tyre = getattr(v, f"{name}_tyre")
+        path = f"{name}_wheel"
+        spin_only = wheel.mass == 0.0 and wheel.diametral_inertia == 0.0
+        if not spin_only and (wheel.mass == 0.0 or wheel.diametral_inertia == 0.0):
+            raise ParameterError(
+                f"{path}: mass = {_fmt(wheel.mass)} kg and diametral_inertia = "
+                f"{_fmt(wheel.diametral_inertia)} kg m^2: must be both 0 (spin-only wheel, "
+                "carried in the frame) or both > 0 (separate body)")
+        if not spin_only and wheel.spin_inertia > 2.0 * wheel.diametral_inertia * (1 + 1e-9):
+            raise ParameterError(
+                f"{path}.spin_inertia = {_fmt(wheel.spin_inertia)} kg m^2: must be <= "
+                f"2 x diametral_inertia = {_fmt(2 * wheel.diametral_inertia)} kg m^2 "
+                "(triangle inequality)")
+        if tyre.crown_radius >= wheel.radius:
+            raise ParameterError(
+                f"{name}_tyre.crown_radius = {_fmt(tyre.crown_radius)} m: must be < "
+                f"{path}.radius = {_fmt(wheel.radius)} m")
+    for path, body in (("rear_frame", v.rear_frame), ("front_frame", v.front_frame)):
+        if body.position[1] <= 0.0:
+            raise ParameterError(f"{path}.position = {list(body.position)} m: height h must be > 0 m")
+    s = v.steering
+    derived = geometry.normal_trail(v.front_wheel.radius, s.caster, s.fork_offset)
+    if s.normal_trail is not None and abs(derived - s.normal_trail) > _TRAIL_TOLERANCE:
+        raise ParameterError(
+            f"steering.normal_trail = {_fmt(s.normal_trail)} m: disagrees with the trail "
+            f"R_f sin(caster) - fork_offset = {_fmt(derived)} m derived from the geometry "
+            f"(allowed difference {_TRAIL_TOLERANCE} m)")
+    g = v.gyroscope
+    if g is not None and g.spin_inertia > 2.0 * g.diametral_inertia * (1 + 1e-9):
+        raise ParameterError(
+            f"gyroscope.spin_inertia = {_fmt(g.spin_inertia)} kg m^2: must be <= 2 x "
+            f"diametral_inertia = {_fmt(2 * g.diametral_inertia)} kg m^2 (triangle inequality)")
+    r = v.rider
+    if r is not None and r.pivot_distance >= r.position[1]:
+        raise ParameterError(
+            f"rider.pivot_distance = {_fmt(r.pivot_distance)} m: must be < the upper body's "
+            f"height h_s = {_fmt(r.position[1])} m (the pivot is above the ground)")

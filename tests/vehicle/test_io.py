@@ -1,0 +1,155 @@
+"""Vehicle files: shipped sets load, round-trip, and bad input fails with one clear line."""
+
+import math
+import re
+import subprocess
+import sys
+
+import pytest
+import tomli_w
+
+from gyrodesign.errors import ParameterError
+from gyrodesign.vehicle import dump_vehicle, load_vehicle, parse_vehicle, shipped_vehicles
+from gyrodesign.vehicle.io import vehicle_to_dict
+
+
+def test_shipped_sets():
+    assert {"reference", "benchmark_bicycle"} <= set(shipped_vehicles())
+
+
+def test_reference_is_table_1():
+    v = load_vehicle("reference")
+    assert v.steering.wheelbase == 1.413
+    assert v.steering.caster == pytest.approx(math.radians(21.2))
+    assert v.rear_frame.mass == 216.2 and v.front_frame.mass == 39.0
+    assert v.gyroscope.spin_speed == pytest.approx(30000 * 2 * math.pi / 60)
+    assert v.gyroscope.angular_momentum == pytest.approx(99.9, abs=0.05)  # "I_g Omega = 100 Nms"
+
+
+@pytest.mark.parametrize("name", ["reference", "benchmark_bicycle"])
+def test_round_trip(name):
+    v = load_vehicle(name)
+    again = parse_vehicle(dump_vehicle(v))
+    assert again == v or vehicle_to_dict(again) == pytest.approx(vehicle_to_dict(v))
+
+
+def reference_dict():
+    return vehicle_to_dict(load_vehicle("reference"))
+
+
+def fails_with(data, pattern):
+    with pytest.raises(ParameterError) as info:
+        parse_vehicle(tomli_w.dumps(data))
+    message = str(info.value)
+    assert "\n" not in message
+    assert re.search(pattern, message), message
+    return message
+
+
+def test_negative_mass():
+    d = reference_dict()
+    d["rear_frame"]["mass"] = -5.0
+    fails_with(d, r"^rear_frame\.mass = -5\.0 kg: must be > 0 kg$")
+
+
+def test_angle_range_is_in_file_units():
+    d = reference_dict()
+    d["steering"]["caster_deg"] = 75.0
+    fails_with(d, r"steering\.caster_deg = 75\.0 deg: must be < 60 deg \(allowed range 0 to 60 deg\)")
+
+
+def test_inertia_not_positive_definite():
+    d = reference_dict()
+    d["front_frame"]["inertia"] = [[1.0, 0, 0], [0, -1.0, 0], [0, 0, 1.0]]
+    fails_with(d, r"front_frame\.inertia: principal moments .* must all be > 0")
+
+
+def test_inertia_violates_triangle_inequality():
+    d = reference_dict()
+    d["rear_frame"]["inertia"] = [[1.0, 0, 0], [0, 5.0, 0], [0, 0, 1.0]]
+    fails_with(d, r"rear_frame\.inertia: principal moments \[1, 1, 5\] kg m\^2: the largest must "
+                  r"be <= the sum of the other two")
+
+
+def test_inertia_not_symmetric():
+    d = reference_dict()
+    d["rear_frame"]["inertia"] = [[12.4, 0, 1.0], [0, 32.1, 0], [0, 0, 27.2]]
+    fails_with(d, r"rear_frame\.inertia = .* must be symmetric")
+
+
+def test_unknown_key():
+    d = reference_dict()
+    d["rear_tyre"]["stifness"] = 3.0
+    fails_with(d, r"rear_tyre\.stifness: unknown key \(allowed: .*cornering_stiffness")
+
+
+def test_missing_field():
+    d = reference_dict()
+    del d["front_tyre"]["relaxation_length"]
+    fails_with(d, r"front_tyre\.relaxation_length: missing \(required: relaxation length sigma, m\)")
+
+
+def test_missing_section():
+    d = reference_dict()
+    del d["steering"]
+    fails_with(d, r"^steering: missing")
+
+
+def test_wrong_type():
+    d = reference_dict()
+    d["gyroscope"]["swing_stiffness"] = "soft"
+    fails_with(d, r"gyroscope\.swing_stiffness = 'soft' N m/rad: must be a finite number")
+    d = reference_dict()
+    d["rider"]["lean"] = "wobbly"
+    fails_with(d, r"rider\.lean = 'wobbly': must be one of free, locked")
+    d = reference_dict()
+    d["rear_frame"]["position"] = [0.5]
+    fails_with(d, r"rear_frame\.position = \[0\.5\] m: must be \[b, h\]")
+
+
+def test_stated_trail_must_match_geometry():
+    d = reference_dict()
+    d["steering"]["normal_trail"] = 0.09
+    fails_with(d, r"steering\.normal_trail = 0\.09 m: disagrees with the trail .* = 0\.112 m")
+
+
+def test_wheel_must_be_spin_only_or_a_body():
+    d = reference_dict()
+    d["rear_wheel"]["mass"] = 12.0
+    fails_with(d, r"rear_wheel: mass = 12 kg and diametral_inertia = 0 kg m\^2: must be both 0")
+
+
+def test_not_toml():
+    with pytest.raises(ParameterError, match="not valid TOML"):
+        parse_vehicle("mass = = 3")
+
+
+def test_unknown_vehicle_name():
+    with pytest.raises(ParameterError, match="no such file and not a shipped set"):
+        load_vehicle("no-such-bike")
+
+
+def run_cli(*args):
+    return subprocess.run([sys.executable, "-m", "gyrodesign", *args], capture_output=True,
+                          text=True, timeout=120)
+
+
+def test_cli_rejects_bad_file_with_one_line_and_exit_2(tmp_path):
+    d = reference_dict()
+    d["rear_frame"]["mass"] = -5.0
+    path = tmp_path / "bad.toml"
+    path.write_text(tomli_w.dumps(d))
+    result = run_cli("vehicle", "check", str(path))
+    assert result.returncode == 2
+    assert "Traceback" not in result.stderr
+    lines = [line for line in result.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and "rear_frame.mass = -5.0 kg: must be > 0 kg" in lines[0]
+
+
+def test_cli_check_and_show(tmp_path):
+    result = run_cli("vehicle", "check", "reference")
+    assert result.returncode == 0, result.stderr
+    assert "static normal load" in result.stdout and "valid" in result.stdout
+    shown = run_cli("vehicle", "show", "reference")
+    assert shown.returncode == 0
+    assert parse_vehicle(shown.stdout) == load_vehicle("reference")
