@@ -83,6 +83,62 @@ def vehicle_list() -> None:
 
 
 @app.command()
+def modes(
+    vehicle: str = typer.Option("reference", help="Shipped set name or vehicle TOML file."),
+    stabiliser: str = typer.Option("none", help="none | fixed | free | passive"),
+    speeds: str = typer.Option("0.5:80:200", help="START:STOP:N in m/s."),
+    accel: float = typer.Option(0.0, help="Longitudinal acceleration a_x in m/s^2 (braking < 0)."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    plot: str = typer.Option(None, help="Write a root locus and mode properties to this PNG."),
+) -> None:
+    """Eigenvalues over speed: tracked, labelled modes and their critical speeds.
+
+    Example: gyrodesign modes --stabiliser passive --speeds 0.5:80:200 --json
+    """
+    from .analysis import vehicle_modes
+    from .ranges import parse_range
+    from .stabilisers import with_stabiliser
+    from .vehicle import load_vehicle
+
+    try:
+        grid = parse_range(speeds)
+        if not -20.0 <= accel <= 20.0:
+            raise ParameterError(f"accel = {accel:g} m/s^2: must be between -20 and 20 m/s^2")
+        configured = with_stabiliser(load_vehicle(vehicle), stabiliser)
+    except ParameterError as exc:
+        _fail_input(exc)
+    sweep = vehicle_modes(configured, grid, accel)
+    if plot:
+        _plot_modes(sweep, plot, f"{configured.name}, stabiliser {stabiliser}, a_x = {accel:g} m/s^2")
+    if json_out:
+        sys.stdout.write(sweep.to_json() + "\n")
+        return
+    table = Table(title=f"modes of {configured.name} (stabiliser: {stabiliser}, a_x = {accel:g} m/s^2)")
+    for col in ("mode", "frequency range (Hz)", "max real part (1/s)", "critical speeds (m/s)"):
+        table.add_column(col)
+    for mode in sweep.modes:
+        hz = mode.frequency_hz
+        crit = ", ".join(f"{c:.4f}" for c in mode.critical_speeds) or "none"
+        table.add_row(mode.label, f"{hz.min():.2f} - {hz.max():.2f}",
+                      f"{mode.eigenvalues.real.max():+.3f}", crit)
+    console.print(table)
+    stable = sweep.is_stable()
+    console.print(f"stable at {stable.sum()} of {stable.size} speeds "
+                  f"({grid[0]:g} to {grid[-1]:g} m/s)")
+
+
+def _plot_modes(sweep, path: str, title: str) -> None:
+    from . import plots
+
+    fig, axes = plots.new_axes(2, 2, size=(6.4, 4.2))
+    plots.root_locus(sweep, ax=axes[0, 0])
+    axes[1, 1].axis("off")
+    plots.mode_properties(sweep, axes=[axes[0, 1], axes[1, 0], axes[1, 1]])
+    axes[1, 1].axis("on")
+    plots.save_figure(fig, path, title)
+
+
+@app.command()
 def bench(
     speeds: int = typer.Option(1000, min=1, max=100000, help="Number of speeds to linearise at."),
     repeats: int = typer.Option(5, min=1, max=100, help="Best of this many runs."),

@@ -1,0 +1,286 @@
+"""Eigenvalue sweeps over speed: tracked and labelled modes, critical speeds (paper sec. 4, Figs. 5-6).
+
+One batched linearisation and one batched ``numpy.linalg.eig`` give every
+eigenvalue on the speed grid; ``tracking.track_modes`` follows each mode by
+eigenvector similarity.  Modes are labelled by the physical rules of
+:func:`classify`, applied at every speed and decided by majority over the sweep:
+
+* modes are followed on coordinates, not raw states: lateral displacement
+  y = v / lambda (over the wheelbase), yaw psi = w_psi / lambda, roll, steer,
+  swing, lean, and tyre slips Y / (N C_lambda); the shares that name a mode use
+  the shape coordinates only (roll, steer, swing, lean, tyre slips), since a
+  slow mode's path coordinates grow without bound as lambda -> 0;
+* ``tyre``: the tyre slips carry most of the mode;
+* ``swing``: the gyroscope swing carries nearly all of it (> 95 %); the vehicle
+  modes below are named on the shares without the swing;
+* ``weave-lean``: rider lean carries much of it and it is slower than 4.5 Hz (the
+  rider-lean branch the weave splits into, paper sec. 4);
+* ``wobble``: oscillatory between 4.5 and 15 Hz, more steer than roll, and the
+  tyre slips carry at least 20 % (the front assembly oscillating against the
+  front tyre's lateral compliance: a vehicle on rigid tyres has no wobble);
+* ``weave``: any other oscillation up to 15 Hz (the track's majority decides
+  where it is real at walking pace);
+* ``capsize``: real, slow (|lambda| < 15 1/s) and dominated by roll;
+* anything else is ``other``.
+
+Critical speeds are where a tracked mode's real part changes sign between
+grid points, refined by Brent's method on the same mode (re-linearised,
+matched by eigenvector) to 1e-4 m/s.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from scipy.optimize import brentq
+
+from ..model.linearise import LinearModel
+from .tracking import modal_assurance, track_modes
+
+__all__ = ["Mode", "ModeSweep", "eigen_sweep", "classify", "mode_coordinates", "vehicle_modes"]
+
+WEAVE_WOBBLE_BOUNDARY_HZ = 4.5
+WOBBLE_MAX_HZ = 15.0
+CAPSIZE_MAX_RATE = 15.0   # 1/s
+WOBBLE_MIN_TYRE_SHARE = 0.2
+CRITICAL_SPEED_TOLERANCE = 1e-4  # m/s
+_REAL_TOLERANCE = 1e-9
+
+COORDINATES = ("lateral", "yaw", "roll", "steer", "swing", "lean", "rear_tyre", "front_tyre")
+# Path coordinates say where the vehicle goes, not what shape the mode has: they are used to
+# follow modes but left out of the shares that name them.
+_SHAPE = ("roll", "steer", "swing", "lean", "rear_tyre", "front_tyre")
+
+
+@dataclass(frozen=True)
+class Mode:
+    """One tracked mode: its eigenvalue at every sweep speed and its critical speeds."""
+
+    label: str
+    eigenvalues: np.ndarray
+    critical_speeds: tuple[float, ...]
+    participation: dict[str, float]
+
+    @property
+    def frequency_hz(self) -> np.ndarray:
+        return np.abs(self.eigenvalues.imag) / (2 * np.pi)
+
+    @property
+    def damping_ratio(self) -> np.ndarray:
+        return -self.eigenvalues.real / np.maximum(np.abs(self.eigenvalues), 1e-300)
+
+
+@dataclass(frozen=True)
+class ModeSweep:
+    """Tracked modes of a linear model over a speed grid."""
+
+    vehicle_name: str
+    speeds: np.ndarray
+    acceleration: float
+    modes: tuple[Mode, ...]
+    all_eigenvalues: np.ndarray = field(repr=False)
+
+    def __getitem__(self, label: str) -> Mode:
+        for m in self.modes:
+            if m.label == label:
+                return m
+        raise KeyError(f"no mode '{label}' (modes: {', '.join(m.label for m in self.modes)})")
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        return tuple(m.label for m in self.modes)
+
+    def is_stable(self) -> np.ndarray:
+        """Per speed: every eigenvalue has a negative real part (beyond round-off)."""
+        return self.all_eigenvalues.real.max(axis=1) < _REAL_TOLERANCE
+
+    def to_dict(self) -> dict:
+        """The ``gyrodesign modes --json`` contract, plus provenance."""
+        return {
+            "vehicle": self.vehicle_name,
+            "acceleration": self.acceleration,
+            "speeds": self.speeds.tolist(),
+            "modes": {m.label: {"real": m.eigenvalues.real.tolist(),
+                                "imag": m.eigenvalues.imag.tolist()} for m in self.modes},
+            "critical_speeds": {m.label: list(m.critical_speeds) for m in self.modes},
+            "method": "batched exact linearisation, numpy.linalg.eig, eigenvector-MAC "
+                      "assignment tracking, Brent refinement to 1e-4 m/s",
+        }
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict())
+
+    def to_csv(self) -> str:
+        """One row per speed: real, imaginary, frequency (Hz), damping ratio of every mode."""
+        cols = ["speed_m_per_s"]
+        data = [self.speeds]
+        for m in self.modes:
+            cols += [f"{m.label}_real", f"{m.label}_imag", f"{m.label}_hz", f"{m.label}_zeta"]
+            data += [m.eigenvalues.real, m.eigenvalues.imag, m.frequency_hz, m.damping_ratio]
+        table = np.column_stack(data)
+        lines = [",".join(cols)] + [",".join(f"{x:.10g}" for x in row) for row in table]
+        return "\n".join(lines) + "\n"
+
+
+def mode_coordinates(lin: LinearModel, index: int, eigenvalues: np.ndarray,
+                     eigenvectors: np.ndarray, wheelbase: float) -> np.ndarray:
+    """Eigenvectors (k, modes) expressed in the coordinates of ``COORDINATES``."""
+    names = {n: i for i, n in enumerate(lin.state_names)}
+    lam = eigenvalues[None, :]
+    safe = np.where(np.abs(lam) > 1e-9, lam, 1.0)
+
+    def integrated(name):
+        row = eigenvectors[names[name]]
+        return np.where(np.abs(lam[0]) > 1e-9, row / safe[0], 0.0)
+
+    def get(name):
+        return eigenvectors[names[name]] if name in names else np.zeros(eigenvectors.shape[1])
+
+    A = lin.A[index]
+    tyres = []
+    for force in ("rear_lateral_force", "front_lateral_force"):
+        stiffness = abs(A[names[force], names["lateral_velocity"]])  # a(5,1) = -N C_lambda
+        tyres.append(eigenvectors[names[force]] / max(stiffness, 1e-300))
+    return np.vstack([integrated("lateral_velocity") / wheelbase, integrated("yaw_rate"),
+                      get("roll"), get("steer"), get("swing"), get("lean"), *tyres])
+
+
+def classify(eigenvalue: complex, share: dict[str, float]) -> str:
+    """The physical rule that names a mode at one speed (see the module docstring)."""
+    hz = abs(eigenvalue.imag) / (2 * np.pi)
+    oscillatory = abs(eigenvalue.imag) > _REAL_TOLERANCE * max(1.0, abs(eigenvalue))
+    if share["tyres"] > 0.5:
+        return "tyre"
+    if share["swing"] > 0.95:
+        return "swing"
+    # A gyroscope swings through larger angles than the chassis rolls in every mode it
+    # joins, so the vehicle modes are named on the remaining coordinates.
+    rest = {k: v for k, v in share.items() if k != "swing"}
+    total = max(sum(rest.values()), 1e-300)
+    rest = {k: v / total for k, v in rest.items()}
+    if rest["lean"] > 0.4 and hz < WEAVE_WOBBLE_BOUNDARY_HZ:
+        return "weave-lean"
+    if (oscillatory and WEAVE_WOBBLE_BOUNDARY_HZ <= hz <= WOBBLE_MAX_HZ
+            and rest["steer"] >= rest["roll"] and rest["tyres"] >= WOBBLE_MIN_TYRE_SHARE):
+        return "wobble"
+    if oscillatory and hz <= WOBBLE_MAX_HZ:
+        return "weave"
+    if not oscillatory and abs(eigenvalue) < CAPSIZE_MAX_RATE and \
+            rest["roll"] == max(rest.values()):
+        return "capsize"
+    return "other"
+
+
+def _shares(coords: np.ndarray) -> list[dict[str, float]]:
+    """Share of each shape coordinate in each mode (tyre slips summed as ``tyres``)."""
+    energy = np.abs(coords[[COORDINATES.index(c) for c in _SHAPE]]) ** 2
+    total = np.maximum(energy.sum(axis=0), 1e-300)
+    out = []
+    for j in range(coords.shape[1]):
+        share = dict(zip(_SHAPE, energy[:, j] / total[j]))
+        share["tyres"] = share.pop("rear_tyre") + share.pop("front_tyre")
+        out.append(share)
+    return out
+
+
+def _eig(lin: LinearModel) -> tuple[np.ndarray, np.ndarray]:
+    a, _ = lin.standard_form()
+    return np.linalg.eig(a)
+
+
+def eigen_sweep(linear_at: Callable[[np.ndarray], LinearModel], speeds, wheelbase: float,
+                refine: bool = True) -> ModeSweep:
+    """Tracked, labelled modes of ``linear_at(speeds)`` with refined critical speeds.
+
+    ``linear_at`` maps an array of speeds to a :class:`LinearModel` (open or
+    closed loop); it is called once for the grid and a few times per critical
+    speed during refinement.
+    """
+    speeds = np.asarray(speeds, dtype=float)
+    if speeds.ndim != 1 or speeds.size < 2 or np.any(np.diff(speeds) <= 0):
+        raise ValueError("speeds must be an increasing sequence of at least two values (m/s)")
+    lin = linear_at(speeds)
+    vals, vecs = _eig(lin)
+    n, k = vals.shape
+    coords = np.stack([mode_coordinates(lin, i, vals[i], vecs[i], wheelbase) for i in range(n)])
+    vals, coords = track_modes(vals, coords)
+
+    conj_votes = np.zeros(k)
+    labels: list[Counter] = [Counter() for _ in range(k)]
+    shares_sum = [Counter() for _ in range(k)]
+    for i in range(n):
+        for j, share in enumerate(_shares(coords[i])):
+            labels[j][classify(vals[i, j], share)] += 1
+            shares_sum[j].update(share)
+            if abs(vals[i, j].imag) > _REAL_TOLERANCE * max(1.0, abs(vals[i, j])):
+                conj_votes[j] += np.sign(vals[i, j].imag)
+    keep = [j for j in range(k) if conj_votes[j] >= 0]  # drop the lower half of complex pairs
+    named = _unique_labels({j: labels[j] for j in keep})
+
+    modes = []
+    for j in keep:
+        label = named[j]
+        crit = _critical_speeds(linear_at, speeds, vals[:, j], coords[:, :, j], wheelbase,
+                                refine)
+        part = {c: shares_sum[j][c] / n for c in shares_sum[j]}
+        modes.append(Mode(label, vals[:, j].copy(), crit, part))
+    modes.sort(key=lambda m: _ORDER.get(m.label.split("-")[0], 9))
+    return ModeSweep(lin.vehicle_name, speeds, lin.acceleration, tuple(modes), vals)
+
+
+_ORDER = {"capsize": 0, "weave": 1, "wobble": 2, "swing": 3, "tyre": 5, "other": 6}
+
+
+def _unique_labels(votes: dict[int, Counter]) -> dict[int, str]:
+    """Majority label per track; repeated labels numbered by how clearly they hold."""
+    best = {j: c.most_common(1)[0] for j, c in votes.items()}
+    out: dict[int, str] = {}
+    for label in sorted({lab for lab, _ in best.values()}):
+        tracks = sorted((j for j in best if best[j][0] == label), key=lambda j: -best[j][1])
+        for rank, j in enumerate(tracks):
+            out[j] = label if rank == 0 else f"{label}-{rank + 1}"
+    return out
+
+
+def _critical_speeds(linear_at, speeds, track, coords, wheelbase, refine) -> tuple[float, ...]:
+    re = track.real
+    if np.all(np.abs(track) < 1e-9):
+        return ()
+    out = []
+    for i in np.nonzero((re[:-1] > _REAL_TOLERANCE) & (re[1:] < -_REAL_TOLERANCE)
+                        | (re[:-1] < -_REAL_TOLERANCE) & (re[1:] > _REAL_TOLERANCE))[0]:
+        a, b = speeds[i], speeds[i + 1]
+        if not refine:
+            out.append(float(a - re[i] * (b - a) / (re[i + 1] - re[i])))
+            continue
+
+        def real_part(u, i=i):
+            t = (u - a) / (b - a)
+            target = (1 - t) * track[i] + t * track[i + 1]
+            ref = coords[i] if t < 0.5 else coords[i + 1]
+            lin = linear_at(np.array([u]))
+            vals, vecs = _eig(lin)
+            c = mode_coordinates(lin, 0, vals[0], vecs[0], wheelbase)
+            mac = modal_assurance(ref[:, None], c)[0]
+            cost = (1 - mac) + 0.5 * np.abs(vals[0] - target) / (np.abs(target) + np.abs(vals[0]) + 1)
+            return vals[0][np.argmin(cost)].real
+
+        fa, fb = real_part(a), real_part(b)
+        if np.sign(fa) == np.sign(fb):  # the matched root disagrees with the grid: keep the grid's
+            out.append(float(a - re[i] * (b - a) / (re[i + 1] - re[i])))
+            continue
+        out.append(float(brentq(real_part, a, b, xtol=CRITICAL_SPEED_TOLERANCE / 10)))
+    return tuple(out)
+
+
+def vehicle_modes(vehicle, speeds, acceleration: float = 0.0, refine: bool = True) -> ModeSweep:
+    """Open-loop modes of a vehicle over ``speeds`` (m/s) at ``acceleration`` (m/s^2)."""
+    from ..model import linearise, vehicle_model
+
+    model = vehicle_model(vehicle)
+    return eigen_sweep(lambda s: linearise(model, s, acceleration), speeds,
+                       vehicle.steering.wheelbase, refine=refine)

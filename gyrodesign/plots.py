@@ -1,0 +1,104 @@
+"""Figures (matplotlib, Agg): one function per figure kind; each takes ``ax=`` and returns it.
+
+Styles follow the paper: root loci are imaginary against real part with a
+circle at the lowest speed (0.5 m/s) and a diamond at 20 m/s (Figs. 5, 6, 9, 10).
+"""
+
+from __future__ import annotations
+
+import io
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from .files import atomic_write_bytes  # noqa: E402
+
+__all__ = ["root_locus", "mode_properties", "bode_magnitude", "save_figure", "new_axes"]
+
+_HIDDEN = ("tyre",)  # fast tyre relaxation modes leave the paper's axes; drawn only on request
+
+
+def new_axes(nrows: int = 1, ncols: int = 1, size=(6.4, 4.8)):
+    fig, axes = plt.subplots(nrows, ncols, figsize=(size[0] * ncols, size[1] * nrows),
+                             squeeze=False)
+    return fig, axes
+
+
+def _visible(sweep, include_tyres: bool):
+    return [m for m in sweep.modes if include_tyres or not m.label.startswith(_HIDDEN)]
+
+
+def root_locus(sweep, ax=None, label: str | None = None, style: str = "-", colour=None,
+               include_tyres: bool = False, marker_speeds=(0.5, 20.0), annotate: bool = True):
+    """Imaginary (rad/s) against real part (1/s) of every tracked mode over the sweep."""
+    if ax is None:
+        _, axes = new_axes()
+        ax = axes[0, 0]
+    for k, mode in enumerate(_visible(sweep, include_tyres)):
+        ev = mode.eigenvalues
+        line, = ax.plot(ev.real, np.abs(ev.imag), style, color=colour, lw=1.3,
+                        label=label if (label and k == 0) else None)
+        c = line.get_color()
+        for speed, marker in zip(marker_speeds, ("o", "D")):
+            i = int(np.argmin(np.abs(sweep.speeds - speed)))
+            if abs(sweep.speeds[i] - speed) <= 0.5 * max(np.diff(sweep.speeds).max(), 1e-9):
+                ax.plot(ev.real[i], abs(ev.imag[i]), marker, color=c, ms=5, mfc="none")
+        if annotate:
+            j = int(np.argmax(np.abs(ev.imag))) if np.abs(ev.imag).max() > 0 else len(ev) - 1
+            ax.annotate(mode.label, (ev.real[j], abs(ev.imag[j])), fontsize=8, color=c,
+                        xytext=(3, 3), textcoords="offset points")
+    ax.axvline(0.0, color="0.4", lw=0.8)
+    ax.set_xlabel("real part (1/s)")
+    ax.set_ylabel("imaginary part (rad/s)")
+    ax.grid(True, alpha=0.3)
+    if label:
+        ax.legend(fontsize=8)
+    return ax
+
+
+def mode_properties(sweep, axes=None, include_tyres: bool = False):
+    """Real part, frequency (Hz) and damping ratio of each mode against speed (three axes)."""
+    if axes is None:
+        _, grid = new_axes(3, 1, size=(6.4, 2.8))
+        axes = grid[:, 0]
+    for mode in _visible(sweep, include_tyres):
+        axes[0].plot(sweep.speeds, mode.eigenvalues.real, label=mode.label)
+        axes[1].plot(sweep.speeds, mode.frequency_hz, label=mode.label)
+        axes[2].plot(sweep.speeds, mode.damping_ratio, label=mode.label)
+    for ax, ylabel in zip(axes, ("real part (1/s)", "frequency (Hz)", "damping ratio")):
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+    axes[0].axhline(0.0, color="0.4", lw=0.8)
+    axes[2].axhline(0.0, color="0.4", lw=0.8)
+    axes[-1].set_xlabel("speed (m/s)")
+    axes[0].legend(fontsize=7, ncol=3)
+    return axes
+
+
+def bode_magnitude(frequencies_hz, magnitude, ax=None, label=None, style="-"):
+    """|G| (dB) against frequency (Hz), log axis."""
+    if ax is None:
+        _, axes = new_axes()
+        ax = axes[0, 0]
+    ax.semilogx(frequencies_hz, 20 * np.log10(np.maximum(magnitude, 1e-300)), style, label=label)
+    ax.set_xlabel("frequency (Hz)")
+    ax.set_ylabel("magnitude (dB)")
+    ax.grid(True, which="both", alpha=0.3)
+    if label:
+        ax.legend(fontsize=8)
+    return ax
+
+
+def save_figure(fig, path, title: str | None = None) -> None:
+    """Write a figure as PNG (and SVG when the path says so) atomically, then close it."""
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    buf = io.BytesIO()
+    fmt = "svg" if str(path).endswith(".svg") else "png"
+    fig.savefig(buf, format=fmt, dpi=120)
+    plt.close(fig)
+    atomic_write_bytes(path, buf.getvalue())

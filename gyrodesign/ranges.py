@@ -1,0 +1,33 @@
+"""Parsing of ranges given on the command line and in study files (``START:STOP:N``)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .errors import ParameterError
+
+__all__ = ["parse_range", "MAX_POINTS"]
+
+MAX_POINTS = 100_000
+
+
+def parse_range(text: str, field: str = "speeds", unit: str = "m/s", minimum: float = 0.0,
+                maximum: float = 200.0) -> np.ndarray:
+    """``"0.5:80:200"`` -> 200 evenly spaced values from 0.5 to 80, validated."""
+    usage = f"must be START:STOP:N ({unit}, {unit}, count), e.g. 0.5:80:200"
+    parts = str(text).split(":")
+    if len(parts) != 3:
+        raise ParameterError(f"{field} = {text!r}: {usage}")
+    try:
+        start, stop = float(parts[0]), float(parts[1])
+        count = int(parts[2])
+    except ValueError:
+        raise ParameterError(f"{field} = {text!r}: {usage}") from None
+    if not (np.isfinite(start) and np.isfinite(stop)):
+        raise ParameterError(f"{field} = {text!r}: {usage}")
+    if not minimum <= start < stop <= maximum:
+        raise ParameterError(f"{field} = {text!r}: need {minimum:g} <= START < STOP <= "
+                             f"{maximum:g} {unit}")
+    if not 2 <= count <= MAX_POINTS:
+        raise ParameterError(f"{field} = {text!r}: N = {count} must be between 2 and {MAX_POINTS}")
+    return np.linspace(start, stop, count)

@@ -1,0 +1,49 @@
+"""Passive gyroscopic stabilisers: the configurations of the paper's section 4.
+
+``none`` (the original motorcycle, no gyroscope mass), ``fixed`` (rotor rigidly on
+the chassis, Fig. 5a), ``free`` (free precession about the swing axis, k_s = c_s = 0,
+Fig. 5b) and ``passive`` (swing spring and damper as the vehicle file gives them,
+Fig. 6; the non-linear spring through ``swing_spring_scale``).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from ..errors import ParameterError
+from ..vehicle.parameters import Vehicle
+
+__all__ = ["STABILISERS", "with_stabiliser", "critical_damping", "natural_frequency"]
+
+STABILISERS = ("none", "fixed", "free", "passive")
+
+
+def with_stabiliser(vehicle: Vehicle, stabiliser: str) -> Vehicle:
+    """``vehicle`` with its gyroscope configured as one of ``STABILISERS``."""
+    if stabiliser not in STABILISERS:
+        raise ParameterError(f"stabiliser = {stabiliser!r}: must be one of {', '.join(STABILISERS)}")
+    if stabiliser == "none":
+        return dataclasses.replace(vehicle, gyroscope=None)
+    gyro = vehicle.gyroscope
+    if gyro is None:
+        raise ParameterError(f"stabiliser = {stabiliser!r}: vehicle '{vehicle.name}' has no "
+                             "[gyroscope] table to configure")
+    if stabiliser == "fixed":
+        gyro = dataclasses.replace(gyro, mounting="fixed")
+    elif stabiliser == "free":
+        gyro = dataclasses.replace(gyro, mounting="swinging", swing_stiffness=0.0,
+                                   swing_damping=0.0, swing_spring_scale=None)
+    else:
+        gyro = dataclasses.replace(gyro, mounting="swinging")
+    return dataclasses.replace(vehicle, gyroscope=gyro)
+
+
+def critical_damping(swing_stiffness: float, diametral_inertia: float) -> float:
+    """c_s = 2 sqrt(k_s I_d), critical damping of the swing equation's left side (eq. 16)."""
+    return 2.0 * math.sqrt(swing_stiffness * diametral_inertia)
+
+
+def natural_frequency(swing_stiffness: float, diametral_inertia: float) -> float:
+    """sqrt(k_s / I_d) / 2 pi in Hz: the swing's own frequency on a fixed chassis."""
+    return math.sqrt(swing_stiffness / diametral_inertia) / (2.0 * math.pi)
