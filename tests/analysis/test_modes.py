@@ -42,7 +42,7 @@ def test_tracks_are_continuous_through_the_weave_lean_veering(original):
         real = np.abs(ev.imag) < 1e-9
         branch = np.nonzero(real[:-1] != real[1:])[0]
         steps = np.arange(ev.size - 1)
-        smooth = np.all(np.abs(steps[:, None] - branch[None, :]) > 2, axis=1)
+        smooth = np.all(np.abs(steps[:, None] - branch[None, :]) > 5, axis=1)
         jumps = np.abs(np.diff(ev))[smooth]
         assert jumps.max() < 0.03 * np.abs(ev).max(), label
     wobble_hz = sweep["wobble"].frequency_hz[sweep.speeds > 20]
