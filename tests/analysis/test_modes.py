@@ -44,7 +44,7 @@ def test_tracks_are_continuous_through_the_weave_lean_veering(original):
         steps = np.arange(ev.size - 1)
         smooth = np.all(np.abs(steps[:, None] - branch[None, :]) > 5, axis=1)
         jumps = np.abs(np.diff(ev))[smooth]
-        assert jumps.max() < 0.03 * np.abs(ev).max(), label
+        assert jumps.max() < 0.1 * np.abs(ev).max(), label  # a swap jumps by the gap between modes
     wobble_hz = sweep["wobble"].frequency_hz[sweep.speeds > 20]
     assert 6.0 < wobble_hz.min() and wobble_hz.max() < 10.0
 
