@@ -18,6 +18,8 @@ app = typer.Typer(add_completion=False, no_args_is_help=True,
                   help="Design gyroscopic stabilisers for motorcycles (Lot & Fleming).")
 vehicle_app = typer.Typer(no_args_is_help=True, help="Check, show and list vehicle parameter sets.")
 app.add_typer(vehicle_app, name="vehicle")
+study_app = typer.Typer(no_args_is_help=True, help="Run and list design studies (studies/*.toml).")
+app.add_typer(study_app, name="study")
 
 console = Console()
 errors = Console(stderr=True)
@@ -80,6 +82,91 @@ def vehicle_list() -> None:
 
     for name in shipped_vehicles():
         console.print(f"[bold]{name}[/]: {load_vehicle(name).description}", highlight=False)
+
+
+def _progress(total: int, quiet: bool, description: str):
+    """A Rich progress bar on a terminal; silent with --quiet or when not a TTY."""
+    from contextlib import nullcontext
+
+    from rich.progress import Progress
+
+    if quiet or not console.is_terminal:
+        return nullcontext(lambda name: None)
+
+    class _Bar:
+        def __enter__(self):
+            self.progress = Progress(console=console, transient=True)
+            self.progress.start()
+            self.task = self.progress.add_task(description, total=total)
+            return lambda name: self.progress.update(self.task, advance=1,
+                                                     description=f"{description}: {name}")
+
+        def __exit__(self, *exc):
+            self.progress.stop()
+
+    return _Bar()
+
+
+@study_app.command("run")
+def study_run(
+    file: str = typer.Argument(..., help="A study TOML file (see studies/)."),
+    out: str = typer.Option(None, help="Output folder (default results/<study name>)."),
+    quick: bool = typer.Option(False, help="Reduced resolution (for CI); same methods."),
+    quiet: bool = typer.Option(False, help="No progress bar."),
+) -> None:
+    """Run a study: data (CSV/JSON), figures (PNG) and summary.md with each claim met or not.
+
+    Exit code 1 when a claim is not met (the files are written all the same).
+
+    Example: gyrodesign study run studies/fig05a_fixed_gyroscope.toml --out results/fig5a
+    """
+    from pathlib import Path
+
+    from .studies import load_study, run_study
+
+    try:
+        spec = load_study(file)
+    except ParameterError as exc:
+        _fail_input(exc)
+    out_dir = Path(out) if out else Path("results") / spec.name
+    with _progress(len(spec.variants), quiet, spec.name) as tick:
+        result = run_study(spec, out_dir, quick=quick, progress=tick)
+    table = Table(title=spec.title)
+    for col in ("claim", "paper", "ours", "met"):
+        table.add_column(col)
+    for c in result.checks:
+        table.add_row(c.claim, c.paper, c.ours, "[green]met[/]" if c.met else "[red]not met[/]")
+    if not quiet:
+        console.print(table)
+    met = sum(c.met for c in result.checks)
+    console.print(f"{spec.name}: {met} of {len(result.checks)} claims met; "
+                  f"results in {out_dir}/ (summary.md)", highlight=False)
+    if not result.all_met:
+        raise typer.Exit(1)
+
+
+@study_app.command("list")
+def study_list(
+    folder: str = typer.Option(None, help="Folder of studies (default: ./studies)."),
+) -> None:
+    """List the studies with one line each.
+
+    Example: gyrodesign study list
+    """
+    from pathlib import Path
+
+    from .studies import load_study, shipped_studies_dir
+
+    base = Path(folder) if folder else shipped_studies_dir()
+    if not base.is_dir():
+        _fail_input(ParameterError(f"folder = '{base}': no such folder of studies (run from the "
+                                   "repository root, or give --folder)"))
+    for path in sorted(base.glob("*.toml")):
+        try:
+            spec = load_study(path)
+            console.print(f"[bold]{path.name}[/]: {spec.title}", highlight=False)
+        except ParameterError as exc:
+            console.print(f"[bold]{path.name}[/]: [red]invalid[/]: {exc}", highlight=False)
 
 
 @app.command()

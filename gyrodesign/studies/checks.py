@@ -1,0 +1,307 @@
+"""Checks: a study's claims, each evaluated on its results as met / not met with our number.
+
+A check is ``type`` plus parameters; every type is a function below whose
+keyword arguments are its parameters (validated against the signature before
+any computation).  Each returns a :class:`CheckResult` with the paper's value,
+ours, whether the claim holds, and a note saying how ours was measured.
+"""
+
+from __future__ import annotations
+
+import inspect
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from ..analysis import vehicle_modes
+from ..errors import ParameterError
+from ..stabilisers import critical_damping as _critical_damping
+from .spec import CheckSpec, apply_overrides
+
+__all__ = ["CheckResult", "CHECKS", "validate_check", "evaluate"]
+
+
+@dataclass(frozen=True)
+class CheckResult:
+    """One claim's verdict."""
+
+    claim: str
+    paper: str
+    ours: str
+    met: bool
+    note: str = ""
+
+
+class _Context:
+    """What a check may read: the study, its measurements per variant."""
+
+    def __init__(self, spec, measurements):
+        self.spec = spec
+        self.measurements = measurements
+
+    def sweep(self, variant: str):
+        return self.measurements[variant]
+
+    def mode(self, variant: str, label: str):
+        sweep = self.sweep(variant)
+        if label not in sweep.labels:
+            return None, f"no mode labelled '{label}' in '{variant}' (modes: {', '.join(sweep.labels)})"
+        return sweep[label], ""
+
+
+def _window(sweep, speeds):
+    lo, hi = (speeds if speeds is not None else (sweep.speeds[0], sweep.speeds[-1]))
+    return (sweep.speeds >= lo - 1e-9) & (sweep.speeds <= hi + 1e-9), lo, hi
+
+
+def _missing(claim, paper, note):
+    return CheckResult(claim, paper, "n/a", False, note)
+
+
+# -- check types: keyword arguments are the parameters a study gives ---------------------------
+
+def critical_speed(ctx, claim, *, variant: str, mode: str, paper: float, tolerance: float = 0.2,
+                   direction: str = "any"):
+    """Speed where ``mode``'s real part changes sign, within ``tolerance`` (relative) of ``paper``.
+
+    ``direction``: ``destabilising`` (becomes unstable as speed rises), ``stabilising``, ``any``.
+    """
+    m, why = ctx.mode(variant, mode)
+    paper_text = f"{paper:g} m/s"
+    if m is None:
+        return _missing(claim, paper_text, why)
+    sweep = ctx.sweep(variant)
+    candidates = []
+    for c in m.critical_speeds:
+        i = int(np.searchsorted(sweep.speeds, c)) - 1
+        rising = m.eigenvalues.real[max(i, 0)] < 0
+        kind = "destabilising" if rising else "stabilising"
+        if direction in ("any", kind):
+            candidates.append((c, kind))
+    if not candidates:
+        listed = ", ".join(f"{c:.2f}" for c in m.critical_speeds) or "none"
+        return CheckResult(claim, paper_text, "none", False,
+                           f"no {direction} critical speed of {mode} in '{variant}' "
+                           f"(all: {listed} m/s)")
+    c, kind = min(candidates, key=lambda ck: abs(ck[0] - paper))
+    err = (c - paper) / paper
+    return CheckResult(claim, paper_text, f"{c:.2f} m/s", abs(err) <= tolerance,
+                       f"{kind}; {err:+.1%} from the paper (allowed ±{tolerance:.0%})")
+
+
+def frequency_band(ctx, claim, *, variant: str, mode: str, low_hz: float, high_hz: float,
+                   speeds: list | None = None, tolerance: float = 0.0):
+    """``mode``'s frequency over ``speeds`` lies in [low_hz, high_hz] (widened by ``tolerance``)."""
+    m, why = ctx.mode(variant, mode)
+    paper_text = f"{low_hz:g}-{high_hz:g} Hz"
+    if m is None:
+        return _missing(claim, paper_text, why)
+    mask, lo, hi = _window(ctx.sweep(variant), speeds)
+    f = m.frequency_hz[mask]
+    f = f[f > 0]
+    if f.size == 0:
+        return CheckResult(claim, paper_text, "not oscillatory", False, f"{lo:g}-{hi:g} m/s")
+    ok = f.min() >= low_hz * (1 - tolerance) and f.max() <= high_hz * (1 + tolerance)
+    return CheckResult(claim, paper_text, f"{f.min():.2f}-{f.max():.2f} Hz", bool(ok),
+                       f"over {lo:g}-{hi:g} m/s" + (f", ±{tolerance:.0%}" if tolerance else ""))
+
+
+def stable(ctx, claim, *, variant: str, mode: str | None = None, speeds: list | None = None):
+    """``mode`` (or every mode) has negative real part over ``speeds``."""
+    sweep = ctx.sweep(variant)
+    mask, lo, hi = _window(sweep, speeds)
+    if mode is None:
+        worst = sweep.all_eigenvalues.real[mask].max()
+        what = "all modes"
+    else:
+        m, why = ctx.mode(variant, mode)
+        if m is None:
+            return _missing(claim, "stable", why)
+        worst = m.eigenvalues.real[mask].max()
+        what = mode
+    return CheckResult(claim, "stable", f"max real part {worst:+.3f} 1/s", bool(worst < 0),
+                       f"{what} of '{variant}' over {lo:g}-{hi:g} m/s")
+
+
+def unstable(ctx, claim, *, variant: str, mode: str | None = None, speeds: list | None = None):
+    """``mode`` (or some mode) has a positive real part somewhere in ``speeds``."""
+    res = stable(ctx, claim, variant=variant, mode=mode, speeds=speeds)
+    if res.ours == "n/a":
+        return CheckResult(claim, "unstable", res.ours, False, res.note)
+    return CheckResult(claim, "unstable", res.ours, not res.met, res.note)
+
+
+def frequency_at(ctx, claim, *, variant: str, mode: str, speed: float, paper_hz: float,
+                 tolerance: float = 0.2):
+    """``mode``'s frequency at ``speed`` within ``tolerance`` (relative) of ``paper_hz``."""
+    m, why = ctx.mode(variant, mode)
+    paper_text = f"{paper_hz:g} Hz ({2 * np.pi * paper_hz:.1f} rad/s)"
+    if m is None:
+        return _missing(claim, paper_text, why)
+    sweep = ctx.sweep(variant)
+    f = float(np.interp(speed, sweep.speeds, m.frequency_hz))
+    err = (f - paper_hz) / paper_hz
+    return CheckResult(claim, paper_text, f"{f:.2f} Hz ({2 * np.pi * f:.1f} rad/s)",
+                       abs(err) <= tolerance, f"at {speed:g} m/s; {err:+.1%} (allowed ±{tolerance:.0%})")
+
+
+def same_eigenvalues(ctx, claim, *, variant: str, other: str, tolerance: float = 0.01):
+    """Every eigenvalue of ``variant`` matches one of ``other`` at every speed (relative)."""
+    a, b = ctx.sweep(variant).all_eigenvalues, ctx.sweep(other).all_eigenvalues
+    worst = 0.0
+    for ea, eb in zip(a, b):
+        cost = np.abs(ea[:, None] - eb[None, :])
+        r, c = linear_sum_assignment(cost)
+        scale = np.maximum(np.abs(ea[r]), 1.0)
+        slow = np.abs(ea[r]) < 100  # the paper's axes; fast tyre modes are not in its figures
+        worst = max(worst, float((cost[r, c] / scale)[slow].max()))
+    return CheckResult(claim, "same", f"largest relative difference {worst:.2e}",
+                       worst <= tolerance, f"'{variant}' against '{other}', eigenvalues below "
+                       f"100 rad/s, allowed {tolerance:g}")
+
+
+def modes_present(ctx, claim, *, variant: str, modes: list):
+    """The sweep of ``variant`` has modes with each of these labels."""
+    labels = ctx.sweep(variant).labels
+    missing = [m for m in modes if m not in labels]
+    return CheckResult(claim, ", ".join(modes), ", ".join(labels), not missing,
+                       f"missing: {', '.join(missing)}" if missing else "")
+
+
+def critical_damping(ctx, claim, *, variant: str, paper: float, tolerance: float = 0.01):
+    """c_s = 2 sqrt(k_s I_d) of the variant's gyroscope against the paper's value."""
+    g = ctx.spec.variant(variant).vehicle.gyroscope
+    value = _critical_damping(g.swing_stiffness, g.diametral_inertia)
+    err = (value - paper) / paper
+    return CheckResult(claim, f"{paper:g} N m s/rad", f"{value:.3f} N m s/rad", abs(err) <= tolerance,
+                       f"2 sqrt(k_s I_d) with k_s = {g.swing_stiffness:g} N m/rad, "
+                       f"I_d = {g.diametral_inertia:g} kg m^2; the file's c_s = {g.swing_damping:g}")
+
+
+def damping_similar(ctx, claim, *, variant: str, other: str, mode: str, speed: float,
+                    tolerance: float = 0.25):
+    """``mode``'s damping ratio at ``speed`` in ``variant`` within ``tolerance`` of ``other``'s."""
+    ma, why_a = ctx.mode(variant, mode)
+    mb, why_b = ctx.mode(other, mode)
+    if ma is None or mb is None:
+        return _missing(claim, "similar", why_a or why_b)
+    za = float(np.interp(speed, ctx.sweep(variant).speeds, ma.damping_ratio))
+    zb = float(np.interp(speed, ctx.sweep(other).speeds, mb.damping_ratio))
+    rel = abs(za - zb) / max(abs(zb), 1e-9)
+    return CheckResult(claim, "similar", f"zeta {za:.3f} vs {zb:.3f}", rel <= tolerance,
+                       f"{mode} at {speed:g} m/s, '{variant}' vs '{other}', allowed ±{tolerance:.0%}")
+
+
+def less_damped(ctx, claim, *, variant: str, other: str, mode: str, speeds: list | None = None):
+    """``mode`` is less damped in ``variant`` than in ``other`` (least damping ratio over speeds)."""
+    ma, why_a = ctx.mode(variant, mode)
+    mb, why_b = ctx.mode(other, mode)
+    if ma is None or mb is None:
+        return _missing(claim, "less damped", why_a or why_b)
+    mask, lo, hi = _window(ctx.sweep(variant), speeds)
+    za, zb = ma.damping_ratio[mask].min(), mb.damping_ratio[mask].min()
+    return CheckResult(claim, "less damped", f"least zeta {za:.3f} vs {zb:.3f}", bool(za < zb),
+                       f"{mode} over {lo:g}-{hi:g} m/s, '{variant}' vs '{other}'")
+
+
+def parameter_threshold(ctx, claim, *, variant: str, field: str, low: float, high: float,
+                        speeds: list, paper: float, tolerance: float = 0.25,
+                        modes: list | None = None):
+    """The value of vehicle ``field`` in [low, high] where ``modes`` (or all) stop being stable.
+
+    Bisection on the field: at each trial value the variant is re-analysed on
+    ``speeds`` (a START, STOP pair, 40 points) and declared stable if every named
+    mode has a negative real part there.  Needs stable at ``low`` and unstable at
+    ``high`` (or the reverse).
+    """
+    base = ctx.spec.variant(variant).vehicle
+    grid = np.linspace(speeds[0], speeds[1], 40)
+
+    def is_stable(value):
+        sweep = vehicle_modes(apply_overrides(base, {field: float(value)}), grid, refine=False)
+        picked = [m for m in sweep.modes if modes is None or m.label in modes]
+        return max(m.eigenvalues.real.max() for m in picked) < 0
+
+    s_lo, s_hi = is_stable(low), is_stable(high)
+    paper_text = f"{paper:g}"
+    if s_lo == s_hi:
+        return CheckResult(claim, paper_text, "no threshold in range", False,
+                           f"{field}: {'stable' if s_lo else 'unstable'} at both {low:g} and {high:g}")
+    a, b = low, high
+    for _ in range(30):
+        mid = 0.5 * (a + b)
+        if is_stable(mid) == s_lo:
+            a = mid
+        else:
+            b = mid
+        if b - a < 1e-3 * max(abs(paper), 1.0):
+            break
+    value = 0.5 * (a + b)
+    err = (value - paper) / paper
+    return CheckResult(claim, paper_text, f"{value:.1f}", abs(err) <= tolerance,
+                       f"{field} where {', '.join(modes) if modes else 'all modes'} over "
+                       f"{speeds[0]:g}-{speeds[1]:g} m/s turn {'un' if s_lo else ''}stable; "
+                       f"{err:+.1%} (allowed ±{tolerance:.0%})")
+
+
+def impulse(ctx, claim, *, variant: str, tolerance: float = 1e-6):
+    """eq. (7): the roll impulse of a swing 0 -> pi/2 equals I_g Omega (from the torque curve)."""
+    c = ctx.measurements[variant]
+    gx = c["torque"][:, 0] / c["rate"]  # dt = dsigma / rate: impulse = int G_x dsigma / rate
+    value = float(np.trapezoid(gx, c["swing"]))
+    H = c["angular_momentum"]
+    err = (value - H) / H
+    return CheckResult(claim, f"{H:.2f} N m s (I_g Omega)", f"{value:.4f} N m s",
+                       abs(err) <= tolerance, f"trapezoidal integral of G_x over sigma, "
+                       f"{c['swing'].size} points; {err:+.1e}")
+
+
+def not_evaluated(ctx, claim, *, paper: str, reason: str):
+    """A claim this study cannot evaluate yet: always reported as not met, with the reason."""
+    return CheckResult(claim, paper, "not evaluated", False, reason)
+
+
+CHECKS = {f.__name__: f for f in (critical_speed, frequency_band, stable, unstable, frequency_at,
+                                   same_eigenvalues, modes_present, critical_damping,
+                                   damping_similar, less_damped, parameter_threshold, impulse,
+                                   not_evaluated)}
+_MODE_CHECKS = {"critical_speed", "frequency_band", "stable", "unstable", "frequency_at",
+                "same_eigenvalues", "modes_present", "damping_similar", "less_damped",
+                "parameter_threshold"}
+
+
+def validate_check(raw: Any, where: str, variants: list[str], kind: str) -> CheckSpec:
+    """A check entry of a study, validated against its type's signature."""
+    if not isinstance(raw, dict):
+        raise ParameterError(f"{where}: must be a table")
+    claim, ctype = raw.get("claim"), raw.get("type")
+    if not isinstance(claim, str):
+        raise ParameterError(f"{where}: claim: missing or not a string")
+    if ctype not in CHECKS:
+        raise ParameterError(f"{where}: type = {ctype!r}: unknown check (allowed: {', '.join(CHECKS)})")
+    if ctype in _MODE_CHECKS and kind != "modes":
+        raise ParameterError(f"{where}: type = {ctype!r} needs a study of kind 'modes', not '{kind}'")
+    params = {k: v for k, v in raw.items() if k not in ("claim", "type")}
+    sig = inspect.signature(CHECKS[ctype])
+    allowed = [p for p in sig.parameters if p not in ("ctx", "claim")]
+    unknown = sorted(set(params) - set(allowed))
+    if unknown:
+        raise ParameterError(f"{where}: {unknown[0]}: unknown parameter of check '{ctype}' "
+                             f"(allowed: {', '.join(allowed)})")
+    missing = [p for p in allowed if sig.parameters[p].default is inspect.Parameter.empty
+               and p not in params]
+    if missing:
+        raise ParameterError(f"{where}: {missing[0]}: missing parameter of check '{ctype}'")
+    for key in ("variant", "other"):
+        if key in params and params[key] not in variants:
+            raise ParameterError(f"{where}: {key} = {params[key]!r}: no such variant "
+                                 f"(variants: {', '.join(variants)})")
+    return CheckSpec(claim, ctype, params)
+
+
+def evaluate(spec, measurements) -> list[CheckResult]:
+    """Every check of ``spec`` on the study's measurements."""
+    ctx = _Context(spec, measurements)
+    return [CHECKS[c.type](ctx, c.claim, **c.params) for c in spec.checks]

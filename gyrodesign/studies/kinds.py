@@ -1,0 +1,252 @@
+"""The analyses a study can run, their settings, data files and figures.
+
+Each kind validates its ``[settings]`` (unknown keys and bad values fail before
+any computation) and runs on the study's variants, returning a
+:class:`KindResult`: the measurements that checks read, CSV/JSON data files and
+figures.  ``quick`` lowers the resolution (for CI), never the method.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Any, Callable
+
+import numpy as np
+
+from .. import plots
+from ..analysis import vehicle_modes
+from ..analysis.cornering import steer_torque_per_roll
+from ..analysis.frequency import frequency_response
+from ..errors import ParameterError
+from ..model import LATERAL_INPUTS, linearise, vehicle_model
+from ..ranges import parse_range
+
+__all__ = ["KINDS", "KindResult", "validate_settings", "run_kind"]
+
+QUICK_POINTS = 60
+
+
+@dataclass
+class KindResult:
+    """What a kind produced: measurements per variant, data files and figures."""
+
+    measurements: dict[str, Any]
+    data: dict[str, str] = field(default_factory=dict)
+    figures: dict[str, Any] = field(default_factory=dict)
+
+
+def _range(text, key, where, unit="m/s", minimum=0.0, maximum=200.0):
+    return parse_range(text, field=f"{where}: settings.{key}", unit=unit, minimum=minimum,
+                       maximum=maximum)
+
+
+def _number(value, key, where, lo, hi, unit):
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not lo <= value <= hi:
+        raise ParameterError(f"{where}: settings.{key} = {value!r} {unit}: must be a number from "
+                             f"{lo:g} to {hi:g} {unit}")
+    return float(value)
+
+
+def _choice(value, key, where, choices):
+    if value not in choices:
+        raise ParameterError(f"{where}: settings.{key} = {value!r}: must be one of {', '.join(choices)}")
+    return value
+
+
+def _speeds_list(value, key, where):
+    if not (isinstance(value, list) and value and all(isinstance(v, (int, float)) and 0 <= v <= 200
+                                                      for v in value)):
+        raise ParameterError(f"{where}: settings.{key} = {value!r}: must be a list of speeds "
+                             "from 0 to 200 m/s")
+    return [float(v) for v in value]
+
+
+# name -> (default, validator(value, key, where) -> value)
+_SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
+    "modes": {
+        "speeds": ("0.5:80:200", lambda v, k, w: (v, _range(v, k, w))),
+        "acceleration": (0.0, lambda v, k, w: _number(v, k, w, -20, 20, "m/s^2")),
+    },
+    "frequency_response": {
+        "input": ("steer_torque", lambda v, k, w: _choice(v, k, w, LATERAL_INPUTS)),
+        "output": ("roll", lambda v, k, w: _choice(v, k, w, ("roll", "steer", "yaw_rate",
+                                                             "roll_rate", "swing", "lean"))),
+        "speeds": ([15.0, 45.0], _speeds_list),
+        "frequencies_hz": ("0.01:20:300", lambda v, k, w: (v, _range(v, k, w, "Hz", 0.0, 1000.0))),
+        "acceleration": (0.0, lambda v, k, w: _number(v, k, w, -20, 20, "m/s^2")),
+    },
+    "cornering": {
+        "speeds": ("2:80:80", lambda v, k, w: (v, _range(v, k, w))),
+    },
+    "gyroscopic_torque": {
+        "swing_rate": (1.0, lambda v, k, w: _number(v, k, w, 1e-6, 1e3, "rad/s")),
+        "points": (91, lambda v, k, w: int(_number(v, k, w, 3, 10000, "points"))),
+    },
+}
+KINDS = tuple(_SCHEMAS)
+
+
+def validate_settings(kind: str, raw: Any, where: str) -> dict[str, Any]:
+    """Settings of ``kind`` with defaults filled in; one clear line on the first error."""
+    if not isinstance(raw, dict):
+        raise ParameterError(f"{where}: settings: must be a table")
+    schema = _SCHEMAS[kind]
+    unknown = sorted(set(raw) - set(schema))
+    if unknown:
+        raise ParameterError(f"{where}: settings.{unknown[0]}: unknown setting for kind "
+                             f"'{kind}' (allowed: {', '.join(schema)})")
+    out = {}
+    for key, (default, check) in schema.items():
+        out[key] = check(raw.get(key, default), key, where)
+    return out
+
+
+def _grid(setting, quick: bool) -> np.ndarray:
+    text, grid = setting
+    if quick and grid.size > QUICK_POINTS:
+        return np.linspace(grid[0], grid[-1], QUICK_POINTS)
+    return grid
+
+
+# -- modes ------------------------------------------------------------------------------------
+
+def _run_modes(spec, quick: bool, progress) -> KindResult:
+    speeds = _grid(spec.settings["speeds"], quick)
+    accel = spec.settings["acceleration"]
+    sweeps = {}
+    for variant in spec.variants:
+        sweeps[variant.name] = vehicle_modes(variant.vehicle, speeds, accel)
+        progress(variant.name)
+    result = KindResult(sweeps)
+    for name, sweep in sweeps.items():
+        result.data[f"modes_{_slug(name)}.csv"] = sweep.to_csv()
+    result.data["modes.json"] = json.dumps({n: s.to_dict() for n, s in sweeps.items()}, indent=1)
+    fig, axes = plots.new_axes(1, 1, size=(7.0, 5.0))
+    for k, (name, sweep) in enumerate(sweeps.items()):
+        plots.root_locus(sweep, ax=axes[0, 0], label=name, colour=f"C{k}",
+                         style=("-", "--", ":", "-.")[k % 4], annotate=k == 0)
+    axes[0, 0].set_ylim(bottom=0)
+    result.figures["root_locus.png"] = fig
+    fig, grid = plots.new_axes(3, 1, size=(7.0, 2.6))
+    for k, (name, sweep) in enumerate(sweeps.items()):
+        for mode in sweep.modes:
+            if mode.label.startswith("tyre"):
+                continue
+            style = ("-", "--", ":", "-.")[k % 4]
+            lab = f"{mode.label} ({name})"
+            grid[0, 0].plot(sweep.speeds, mode.eigenvalues.real, style, label=lab)
+            grid[1, 0].plot(sweep.speeds, mode.frequency_hz, style, label=lab)
+            grid[2, 0].plot(sweep.speeds, mode.damping_ratio, style, label=lab)
+    for ax, ylabel in zip(grid[:, 0], ("real part (1/s)", "frequency (Hz)", "damping ratio")):
+        ax.set_ylabel(ylabel)
+        ax.grid(True, alpha=0.3)
+        ax.axhline(0, color="0.4", lw=0.8)
+    grid[0, 0].legend(fontsize=6, ncol=3)
+    grid[2, 0].set_xlabel("speed (m/s)")
+    result.figures["mode_properties.png"] = fig
+    return result
+
+
+# -- frequency responses ----------------------------------------------------------------------
+
+def _run_frequency(spec, quick: bool, progress) -> KindResult:
+    s = spec.settings
+    text, freqs = s["frequencies_hz"]
+    lo = max(freqs[0], 1e-3)
+    count = min(freqs.size, QUICK_POINTS) if quick else freqs.size
+    freqs = np.logspace(np.log10(lo), np.log10(freqs[-1]), count)
+    responses = {}
+    for variant in spec.variants:
+        lin = linearise(vehicle_model(variant.vehicle), s["speeds"], s["acceleration"])
+        responses[variant.name] = frequency_response(lin, s["input"], s["output"], freqs)
+        progress(variant.name)
+    result = KindResult(responses)
+    for name, fr in responses.items():
+        result.data[f"frf_{_slug(name)}.csv"] = fr.to_csv()
+    n = len(s["speeds"])
+    fig, axes = plots.new_axes(1, n, size=(5.0, 4.0))
+    for i, speed in enumerate(s["speeds"]):
+        ax = axes[0, i]
+        for k, (name, fr) in enumerate(responses.items()):
+            plots.bode_magnitude(freqs, fr.magnitude[i], ax=ax, label=name,
+                                 style=("-", "--", ":", "-.")[k % 4])
+        ax.set_title(f"{s['input']} -> {s['output']}, {speed:g} m/s", fontsize=9)
+    result.figures["frequency_response.png"] = fig
+    return result
+
+
+# -- steady cornering -------------------------------------------------------------------------
+
+def _run_cornering(spec, quick: bool, progress) -> KindResult:
+    speeds = _grid(spec.settings["speeds"], quick)
+    ratios = {}
+    for variant in spec.variants:
+        ratios[variant.name] = steer_torque_per_roll(linearise(vehicle_model(variant.vehicle), speeds))
+        progress(variant.name)
+    result = KindResult(ratios)
+    for name, r in ratios.items():
+        result.data[f"cornering_{_slug(name)}.csv"] = r.to_csv()
+    fig, axes = plots.new_axes()
+    ax = axes[0, 0]
+    for k, (name, r) in enumerate(ratios.items()):
+        ax.plot(r.speeds, r.torque_per_roll * np.pi / 180, ("-", "--", ":", "-.")[k % 4], label=name)
+    ax.set_xlabel("speed (m/s)")
+    ax.set_ylabel("steer torque / roll angle (N m/deg)")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    result.figures["cornering.png"] = fig
+    return result
+
+
+# -- gyroscopic torque on a clamped chassis (Fig. 1b) ----------------------------------------
+
+def _run_gyroscopic_torque(spec, quick: bool, progress) -> KindResult:
+    rate = spec.settings["swing_rate"]
+    count = min(spec.settings["points"], QUICK_POINTS) if quick else spec.settings["points"]
+    swing = np.linspace(0.0, np.pi / 2, count)
+    curves = {}
+    for variant in spec.variants:
+        v = variant.vehicle
+        if v.gyroscope is None or v.gyroscope.mounting != "swinging":
+            raise ParameterError(f"variant '{variant.name}': gyroscopic_torque needs a swinging "
+                                 "gyroscope (stabiliser free or passive)")
+        model = vehicle_model(v)
+        torque = np.empty((count, 3))
+        for i, sg in enumerate(swing):
+            x = model.zero_state(0.0)
+            x[model.index("swing")] = sg
+            x[model.index("swing_rate")] = rate
+            torque[i] = model.outputs(x, np.zeros(4))["gyroscopic_torque"]
+        curves[variant.name] = dict(swing=swing, torque=torque, rate=rate,
+                                    angular_momentum=v.gyroscope.angular_momentum)
+        progress(variant.name)
+    result = KindResult(curves)
+    fig, axes = plots.new_axes()
+    ax = axes[0, 0]
+    for name, c in curves.items():
+        H = c["angular_momentum"] * c["rate"]
+        rows = ["swing_rad,G_x_N_m,G_y_N_m,G_z_N_m"] + [
+            f"{s:.10g},{t[0]:.10g},{t[1]:.10g},{t[2]:.10g}" for s, t in zip(c["swing"], c["torque"])]
+        result.data[f"gyroscopic_torque_{_slug(name)}.csv"] = "\n".join(rows) + "\n"
+        ax.plot(np.degrees(c["swing"]), c["torque"][:, 0] / H, label=f"G_x / (I_g Omega dsigma/dt), {name}")
+        ax.plot(np.degrees(c["swing"]), c["torque"][:, 1] / H, "--", label=f"G_y / (I_g Omega dsigma/dt), {name}")
+    ax.set_xlabel("swing angle sigma (deg)")
+    ax.set_ylabel("normalised gyroscopic torque")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    result.figures["gyroscopic_torque.png"] = fig
+    return result
+
+
+_RUNNERS = {"modes": _run_modes, "frequency_response": _run_frequency,
+            "cornering": _run_cornering, "gyroscopic_torque": _run_gyroscopic_torque}
+
+
+def run_kind(spec, quick: bool = False, progress=lambda name: None) -> KindResult:
+    """Run the study's analysis on every variant."""
+    return _RUNNERS[spec.kind](spec, quick, progress)
+
+
+def _slug(name: str) -> str:
+    return "".join(c if c.isalnum() else "_" for c in name).strip("_").lower()

@@ -1,0 +1,95 @@
+"""Run a study: analysis, checks, and the files it writes (data, figures, summary.md).
+
+Every file is written atomically; data files hold no time stamps, so running a
+study twice gives identical data.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+from .. import __version__
+from ..files import atomic_write_text
+from ..plots import save_figure
+from .checks import CheckResult, evaluate
+from .kinds import run_kind
+from .spec import StudySpec
+
+__all__ = ["StudyResult", "run_study", "shipped_studies_dir"]
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """A finished study: its spec, its claims' verdicts and the files written."""
+
+    spec: StudySpec
+    checks: tuple[CheckResult, ...]
+    files: tuple[str, ...]
+    measurements: dict
+
+    @property
+    def all_met(self) -> bool:
+        return all(c.met for c in self.checks)
+
+
+def shipped_studies_dir() -> Path:
+    """``./studies``: studies are project files (the repository's ``studies/``), not package data."""
+    return Path.cwd() / "studies"
+
+
+def run_study(spec: StudySpec, out_dir: str | Path, quick: bool = False,
+              progress=lambda name: None) -> StudyResult:
+    """Run ``spec``, write its files under ``out_dir`` and return the verdicts."""
+    out = Path(out_dir)
+    result = run_kind(spec, quick=quick, progress=progress)
+    checks = tuple(evaluate(spec, result.measurements))
+    written = []
+    for name, text in result.data.items():
+        atomic_write_text(out / name, text)
+        written.append(name)
+    for name, fig in result.figures.items():
+        save_figure(fig, out / name, spec.title)
+        written.append(name)
+    atomic_write_text(out / "checks.json", json.dumps(
+        [c.__dict__ for c in checks], indent=1) + "\n")
+    written.append("checks.json")
+    atomic_write_text(out / "summary.md", summary_markdown(spec, checks, written, quick))
+    written.append("summary.md")
+    return StudyResult(spec, checks, tuple(written), result.measurements)
+
+
+def summary_markdown(spec: StudySpec, checks, files, quick: bool) -> str:
+    """The human-readable account: what was run, how, and each claim with our number."""
+    met = sum(c.met for c in checks)
+    lines = [f"# {spec.title}", ""]
+    if spec.description:
+        lines += [spec.description.strip(), ""]
+    lines += [
+        f"- study: `{spec.name}`" + (f" (paper Figure {spec.figure})" if spec.figure else ""),
+        f"- analysis: `{spec.kind}`, settings: "
+        + ", ".join(f"{k} = {_setting(v)}" for k, v in spec.settings.items()),
+        f"- resolution: {'quick (reduced, for CI)' if quick else 'full'}",
+        f"- vehicle: `{spec.vehicle_source}`; gyrodesign {__version__}",
+        "",
+        "| variant | stabiliser | overrides |",
+        "|---|---|---|",
+    ]
+    for v in spec.variants:
+        ov = ", ".join(f"`{k} = {val}`" for k, val in v.overrides.items()) or "-"
+        lines.append(f"| {v.name} | {v.stabiliser} | {ov} |")
+    lines += ["", f"## Claims: {met} of {len(checks)} met", ""]
+    if checks:
+        lines += ["| claim | paper | ours | met | note |", "|---|---|---|---|---|"]
+        for c in checks:
+            lines.append(f"| {c.claim} | {c.paper} | {c.ours} | {'met' if c.met else '**not met**'} "
+                         f"| {c.note} |")
+    lines += ["", "## Files", ""] + [f"- `{f}`" for f in files] + [""]
+    return "\n".join(lines)
+
+
+def _setting(value) -> str:
+    if isinstance(value, tuple):  # (text, parsed grid)
+        return f"`{value[0]}`"
+    return f"`{value}`"

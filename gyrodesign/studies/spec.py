@@ -1,0 +1,182 @@
+"""Study files (``studies/*.toml``): a declarative description of one analysis and its claims.
+
+::
+
+    title = "Figure 5a: root loci of the original motorcycle and a fixed gyroscope"
+    figure = "5a"                   # the paper's figure, if any
+    description = "..."
+    kind = "modes"                  # modes | frequency_response | cornering |
+                                    # gyroscopic_torque | design_map
+    vehicle = "reference"           # shipped set or a path relative to the study file
+
+    [settings]                      # the kind's settings (see ``kinds.py``)
+    speeds = "0.5:80:200"
+
+    [[variants]]                    # each a configured vehicle
+    name = "original"
+    stabiliser = "none"             # none | fixed | free | passive
+    overrides = { "steering.damping" = 9.0 }   # dotted file keys of the vehicle
+
+    [[checks]]                      # claims, each met / not met with our number
+    claim = "wobble unstable above about 53 m/s"
+    type = "critical_speed"         # see ``checks.py``
+    variant = "original"
+    mode = "wobble"
+    paper = 53.0
+    tolerance = 0.2
+
+Everything is validated before any computation: unknown keys, kinds, check
+types, variant names or vehicle fields fail with one line naming them.
+"""
+
+from __future__ import annotations
+
+import copy
+import tomllib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from ..errors import ParameterError
+from ..stabilisers import STABILISERS, with_stabiliser
+from ..vehicle import load_vehicle
+from ..vehicle.io import vehicle_from_dict, vehicle_to_dict
+from ..vehicle.parameters import Vehicle
+
+__all__ = ["Variant", "CheckSpec", "StudySpec", "load_study", "parse_study", "apply_overrides"]
+
+_TOP_KEYS = {"title", "figure", "description", "kind", "vehicle", "settings", "variants", "checks"}
+_VARIANT_KEYS = {"name", "stabiliser", "overrides"}
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A named vehicle configuration of a study."""
+
+    name: str
+    stabiliser: str
+    overrides: dict[str, Any]
+    vehicle: Vehicle = field(repr=False)
+
+
+@dataclass(frozen=True)
+class CheckSpec:
+    """A claim to check: its text, its type and the type's parameters."""
+
+    claim: str
+    type: str
+    params: dict[str, Any]
+
+
+@dataclass(frozen=True)
+class StudySpec:
+    """A validated study."""
+
+    name: str
+    title: str
+    figure: str | None
+    description: str
+    kind: str
+    vehicle_source: str
+    settings: dict[str, Any]
+    variants: tuple[Variant, ...]
+    checks: tuple[CheckSpec, ...]
+    path: str | None = None
+
+    def variant(self, name: str) -> Variant:
+        for v in self.variants:
+            if v.name == name:
+                return v
+        raise KeyError(name)
+
+
+def load_study(path: str | Path) -> StudySpec:
+    """Read and validate a study file."""
+    path = Path(path)
+    if not path.is_file():
+        raise ParameterError(f"study '{path}': no such file")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
+    return parse_study(data, name=path.stem, base_dir=path.parent, path=str(path))
+
+
+def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
+                path: str | None = None) -> StudySpec:
+    """Validate a study given as a dict (as read from TOML)."""
+    from .checks import validate_check
+    from .kinds import KINDS, validate_settings
+
+    where = path or name
+    unknown = sorted(set(data) - _TOP_KEYS)
+    if unknown:
+        raise ParameterError(f"{where}: {unknown[0]}: unknown key (allowed: {', '.join(sorted(_TOP_KEYS))})")
+    for key in ("title", "kind", "vehicle"):
+        if not isinstance(data.get(key), str):
+            raise ParameterError(f"{where}: {key}: missing or not a string")
+    kind = data["kind"]
+    if kind not in KINDS:
+        raise ParameterError(f"{where}: kind = {kind!r}: unknown analysis (allowed: {', '.join(KINDS)})")
+    settings = validate_settings(kind, data.get("settings", {}), where)
+    base = _base_vehicle(data["vehicle"], base_dir, where)
+    raw_variants = data.get("variants") or [{"name": base.name, "stabiliser": "passive"
+                                             if base.gyroscope else "none"}]
+    variants = tuple(_variant(v, i, base, where) for i, v in enumerate(raw_variants))
+    names = [v.name for v in variants]
+    if len(set(names)) != len(names):
+        raise ParameterError(f"{where}: variants: names must be unique (got {', '.join(names)})")
+    checks = []
+    for i, c in enumerate(data.get("checks", [])):
+        checks.append(validate_check(c, f"{where}: checks[{i}]", names, kind))
+    return StudySpec(name, data["title"], data.get("figure"), data.get("description", ""), kind,
+                     data["vehicle"], settings, variants, tuple(checks), path)
+
+
+def _base_vehicle(source: str, base_dir: Path | None, where: str) -> Vehicle:
+    candidate = (base_dir / source) if base_dir is not None else Path(source)
+    try:
+        return load_vehicle(candidate if candidate.is_file() else source)
+    except ParameterError as exc:
+        raise ParameterError(f"{where}: vehicle: {exc}") from None
+
+
+def apply_overrides(vehicle: Vehicle, overrides: dict[str, Any]) -> Vehicle:
+    """``vehicle`` with dotted file keys replaced (``{"gyroscope.swing_axis_angle_deg": 30}``)."""
+    data = copy.deepcopy(vehicle_to_dict(vehicle))
+    for dotted, value in overrides.items():
+        keys = dotted.split(".")
+        node = data
+        for k in keys[:-1]:
+            if not isinstance(node.get(k), dict):
+                raise ParameterError(f"{dotted}: unknown vehicle field ('{k}' is not a table of "
+                                     f"vehicle '{vehicle.name}')")
+            node = node[k]
+        if keys[-1] not in node:
+            raise ParameterError(f"{dotted}: unknown vehicle field")
+        node[keys[-1]] = value
+    return vehicle_from_dict(data)
+
+
+def _variant(raw: Any, index: int, base: Vehicle, where: str) -> Variant:
+    label = f"{where}: variants[{index}]"
+    if not isinstance(raw, dict):
+        raise ParameterError(f"{label}: must be a table")
+    unknown = sorted(set(raw) - _VARIANT_KEYS)
+    if unknown:
+        raise ParameterError(f"{label}: {unknown[0]}: unknown key (allowed: {', '.join(sorted(_VARIANT_KEYS))})")
+    name = raw.get("name")
+    if not isinstance(name, str) or not name:
+        raise ParameterError(f"{label}: name: missing or not a string")
+    stabiliser = raw.get("stabiliser", "passive" if base.gyroscope else "none")
+    if stabiliser not in STABILISERS:
+        raise ParameterError(f"{label} '{name}': stabiliser = {stabiliser!r}: must be one of "
+                             f"{', '.join(STABILISERS)}")
+    overrides = raw.get("overrides", {})
+    if not isinstance(overrides, dict):
+        raise ParameterError(f"{label} '{name}': overrides: must be a table of dotted vehicle fields")
+    try:
+        vehicle = with_stabiliser(apply_overrides(base, overrides), stabiliser)
+    except ParameterError as exc:
+        raise ParameterError(f"{label} '{name}': overrides: {exc}") from None
+    return Variant(name, stabiliser, dict(overrides), vehicle)
