@@ -7,12 +7,13 @@ eigenvector similarity.  Modes are labelled by the physical rules of
 
 * modes are followed on coordinates, not raw states: lateral displacement
   y = v / lambda (over the wheelbase), yaw psi = w_psi / lambda, roll, steer,
-  swing, lean, and tyre slips Y / (N C_lambda); the shares that name a mode use
+  swing (weighted, below), lean, and tyre slips Y / (N C_lambda); the shares that name a mode use
   the shape coordinates only (roll, steer, swing, lean, tyre slips), since a
   slow mode's path coordinates grow without bound as lambda -> 0;
 * ``tyre``: the tyre slips carry most of the mode;
-* ``swing``: the gyroscope swing carries nearly all of it (> 95 %); the vehicle
-  modes below are named on the shares without the swing;
+* ``swing``: the gyroscope swing, weighted by sqrt(I_d / I_roll) so that it
+  counts by the kinetic energy it carries, has most of it; the vehicle modes
+  below are named on the shares without the swing;
 * ``weave-lean``: rider lean carries much of it and it is slower than 4.5 Hz (the
   rider-lean branch the weave splits into, paper sec. 4);
 * ``wobble``: oscillatory between 4.5 and 15 Hz, more steer than roll, and the
@@ -140,13 +141,19 @@ def mode_coordinates(lin: LinearModel, index: int, eigenvalues: np.ndarray,
     def get(name):
         return eigenvectors[names[name]] if name in names else np.zeros(eigenvectors.shape[1])
 
-    A = lin.A[index]
+    A, E = lin.A[index], lin.E[index]
+    # The swing is weighted by sqrt(I_d / I_roll): a gyroscope swings through far larger angles
+    # than the chassis rolls in every mode it joins, so a mode counts as a swing mode only when
+    # the gyroscope's motion, not the chassis', carries its kinetic energy.
+    swing_weight = (np.sqrt(E[names["swing_rate"], names["swing_rate"]]
+                            / E[names["roll_rate"], names["roll_rate"]])
+                    if "swing" in names else 0.0)
     tyres = []
     for force in ("rear_lateral_force", "front_lateral_force"):
         stiffness = abs(A[names[force], names["lateral_velocity"]])  # a(5,1) = -N C_lambda
         tyres.append(eigenvectors[names[force]] / max(stiffness, 1e-300))
     return np.vstack([integrated("lateral_velocity") / wheelbase, integrated("yaw_rate"),
-                      get("roll"), get("steer"), get("swing"), get("lean"), *tyres])
+                      get("roll"), get("steer"), swing_weight * get("swing"), get("lean"), *tyres])
 
 
 def classify(eigenvalue: complex, share: dict[str, float]) -> str:
@@ -155,10 +162,8 @@ def classify(eigenvalue: complex, share: dict[str, float]) -> str:
     oscillatory = abs(eigenvalue.imag) > _REAL_TOLERANCE * max(1.0, abs(eigenvalue))
     if share["tyres"] > 0.5:
         return "tyre"
-    if share["swing"] > 0.95:
+    if share["swing"] > 0.5:
         return "swing"
-    # A gyroscope swings through larger angles than the chassis rolls in every mode it
-    # joins, so the vehicle modes are named on the remaining coordinates.
     rest = {k: v for k, v in share.items() if k != "swing"}
     total = max(sum(rest.values()), 1e-300)
     rest = {k: v / total for k, v in rest.items()}

@@ -62,33 +62,36 @@ def _missing(claim, paper, note):
 
 # -- check types: keyword arguments are the parameters a study gives ---------------------------
 
-def critical_speed(ctx, claim, *, variant: str, mode: str, paper: float, tolerance: float = 0.2,
+def critical_speed(ctx, claim, *, variant: str, modes: list, paper: float, tolerance: float = 0.2,
                    direction: str = "any"):
-    """Speed where ``mode``'s real part changes sign, within ``tolerance`` (relative) of ``paper``.
+    """Speed where one of ``modes`` changes the sign of its real part, within ``tolerance``
+    (relative) of ``paper``; the closest such speed counts.
 
-    ``direction``: ``destabilising`` (becomes unstable as speed rises), ``stabilising``, ``any``.
+    ``modes`` may name both branches of a mode that splits (the weave and its rider-lean
+    branch exchange character as speed rises).  ``direction``: ``destabilising`` (becomes
+    unstable as speed rises), ``stabilising``, ``any``.
     """
-    m, why = ctx.mode(variant, mode)
     paper_text = f"{paper:g} m/s"
-    if m is None:
-        return _missing(claim, paper_text, why)
     sweep = ctx.sweep(variant)
-    candidates = []
-    for c in m.critical_speeds:
-        i = int(np.searchsorted(sweep.speeds, c)) - 1
-        rising = m.eigenvalues.real[max(i, 0)] < 0
-        kind = "destabilising" if rising else "stabilising"
-        if direction in ("any", kind):
-            candidates.append((c, kind))
+    candidates, listed = [], []
+    for label in modes:
+        m, why = ctx.mode(variant, label)
+        if m is None:
+            return _missing(claim, paper_text, why)
+        for c in m.critical_speeds:
+            i = int(np.searchsorted(sweep.speeds, c)) - 1
+            kind = "destabilising" if m.eigenvalues.real[max(i, 0)] < 0 else "stabilising"
+            listed.append(f"{label} {c:.2f} ({kind})")
+            if direction in ("any", kind):
+                candidates.append((c, kind, label))
     if not candidates:
-        listed = ", ".join(f"{c:.2f}" for c in m.critical_speeds) or "none"
         return CheckResult(claim, paper_text, "none", False,
-                           f"no {direction} critical speed of {mode} in '{variant}' "
-                           f"(all: {listed} m/s)")
-    c, kind = min(candidates, key=lambda ck: abs(ck[0] - paper))
+                           f"no {direction} critical speed of {', '.join(modes)} in '{variant}' "
+                           f"(all: {'; '.join(listed) or 'none'})")
+    c, kind, label = min(candidates, key=lambda ck: abs(ck[0] - paper))
     err = (c - paper) / paper
     return CheckResult(claim, paper_text, f"{c:.2f} m/s", abs(err) <= tolerance,
-                       f"{kind}; {err:+.1%} from the paper (allowed ±{tolerance:.0%})")
+                       f"{label}, {kind}; {err:+.1%} from the paper (allowed ±{tolerance:.0%})")
 
 
 def frequency_band(ctx, claim, *, variant: str, mode: str, low_hz: float, high_hz: float,
@@ -108,26 +111,32 @@ def frequency_band(ctx, claim, *, variant: str, mode: str, low_hz: float, high_h
                        f"over {lo:g}-{hi:g} m/s" + (f", ±{tolerance:.0%}" if tolerance else ""))
 
 
-def stable(ctx, claim, *, variant: str, mode: str | None = None, speeds: list | None = None):
-    """``mode`` (or every mode) has negative real part over ``speeds``."""
+def stable(ctx, claim, *, variant: str, modes: list | None = None, speeds: list | None = None):
+    """The named modes (default: every mode) have negative real parts over ``speeds``.
+
+    Structurally neutral eigenvalues (|lambda| < 1e-6, e.g. a free swing angle) are not counted.
+    """
     sweep = ctx.sweep(variant)
     mask, lo, hi = _window(sweep, speeds)
-    if mode is None:
-        worst = sweep.all_eigenvalues.real[mask].max()
+    if modes is None:
+        ev = sweep.all_eigenvalues[mask]
+        worst = ev.real[np.abs(ev) > 1e-6].max()
         what = "all modes"
     else:
-        m, why = ctx.mode(variant, mode)
-        if m is None:
-            return _missing(claim, "stable", why)
-        worst = m.eigenvalues.real[mask].max()
-        what = mode
+        worst = -np.inf
+        for label in modes:
+            m, why = ctx.mode(variant, label)
+            if m is None:
+                return _missing(claim, "stable", why)
+            worst = max(worst, m.eigenvalues.real[mask].max())
+        what = ", ".join(modes)
     return CheckResult(claim, "stable", f"max real part {worst:+.3f} 1/s", bool(worst < 0),
                        f"{what} of '{variant}' over {lo:g}-{hi:g} m/s")
 
 
-def unstable(ctx, claim, *, variant: str, mode: str | None = None, speeds: list | None = None):
-    """``mode`` (or some mode) has a positive real part somewhere in ``speeds``."""
-    res = stable(ctx, claim, variant=variant, mode=mode, speeds=speeds)
+def unstable(ctx, claim, *, variant: str, modes: list | None = None, speeds: list | None = None):
+    """Some named mode (default: any mode) has a positive real part somewhere in ``speeds``."""
+    res = stable(ctx, claim, variant=variant, modes=modes, speeds=speeds)
     if res.ours == "n/a":
         return CheckResult(claim, "unstable", res.ours, False, res.note)
     return CheckResult(claim, "unstable", res.ours, not res.met, res.note)
@@ -258,6 +267,46 @@ def impulse(ctx, claim, *, variant: str, tolerance: float = 1e-6):
                        f"{c['swing'].size} points; {err:+.1e}")
 
 
+def gain_ratio(ctx, claim, *, variant: str, other: str, speed: float, frequency_hz: float,
+               low: float, high: float, paper: str = ""):
+    """|G| of ``variant`` over |G| of ``other`` at ``speed`` and ``frequency_hz`` in [low, high]."""
+    fa, fb = ctx.measurements[variant], ctx.measurements[other]
+    i = int(np.argmin(np.abs(fa.speeds - speed)))
+    ratio = float(np.interp(np.log(frequency_hz), np.log(fa.frequencies_hz), fa.magnitude[i])
+                  / np.interp(np.log(frequency_hz), np.log(fb.frequencies_hz), fb.magnitude[i]))
+    return CheckResult(claim, paper or f"{low:g} to {high:g}", f"{ratio:.3f}",
+                       bool(low <= ratio <= high),
+                       f"|G| '{variant}' / '{other}' at {frequency_hz:g} Hz, {fa.speeds[i]:g} m/s; "
+                       f"allowed {low:g} to {high:g}")
+
+
+def cornering_ratio(ctx, claim, *, variant: str, other: str, speeds: list, low: float,
+                    high: float, paper: str = ""):
+    """Steady-cornering steer torque of ``variant`` over ``other``'s, within [low, high] on ``speeds``."""
+    a, b = ctx.measurements[variant], ctx.measurements[other]
+    mask = (a.speeds >= speeds[0]) & (a.speeds <= speeds[1])
+    ratio = a.torque_per_roll[mask] / b.torque_per_roll[mask]
+    ok = bool(np.all((ratio >= low) & (ratio <= high)))
+    return CheckResult(claim, paper or f"{low:g} to {high:g}",
+                       f"{np.nanmin(ratio):.3f} to {np.nanmax(ratio):.3f}", ok,
+                       f"'{variant}' / '{other}' over {speeds[0]:g}-{speeds[1]:g} m/s")
+
+
+def minimum_speed(ctx, claim, *, variant: str, low: float, high: float, paper: str = ""):
+    """The speed of least steady-cornering steer torque (where positive) lies in [low, high]."""
+    r = ctx.measurements[variant]
+    valid = r.torque_per_roll > 0
+    if not valid.any():
+        return CheckResult(claim, paper, "no positive ratio", False, "")
+    i = int(np.argmin(np.where(valid, r.torque_per_roll, np.inf)))
+    at = float(r.speeds[i])
+    return CheckResult(claim, paper or f"{low:g}-{high:g} m/s", f"{at:.1f} m/s "
+                       f"({r.torque_per_roll[i] * np.pi / 180:.2f} N m/deg)",
+                       bool(low <= at <= high), f"rising on both sides within "
+                       f"{r.speeds[0]:g}-{r.speeds[-1]:g} m/s" if 0 < i < r.speeds.size - 1
+                       else "minimum at the end of the range")
+
+
 def not_evaluated(ctx, claim, *, paper: str, reason: str):
     """A claim this study cannot evaluate yet: always reported as not met, with the reason."""
     return CheckResult(claim, paper, "not evaluated", False, reason)
@@ -266,10 +315,13 @@ def not_evaluated(ctx, claim, *, paper: str, reason: str):
 CHECKS = {f.__name__: f for f in (critical_speed, frequency_band, stable, unstable, frequency_at,
                                    same_eigenvalues, modes_present, critical_damping,
                                    damping_similar, less_damped, parameter_threshold, impulse,
-                                   not_evaluated)}
-_MODE_CHECKS = {"critical_speed", "frequency_band", "stable", "unstable", "frequency_at",
-                "same_eigenvalues", "modes_present", "damping_similar", "less_damped",
-                "parameter_threshold"}
+                                   gain_ratio, cornering_ratio, minimum_speed, not_evaluated)}
+# The kind of study whose measurements a check reads (None: any kind).
+_NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stable", "unstable",
+                                        "frequency_at", "same_eigenvalues", "modes_present",
+                                        "damping_similar", "less_damped", "parameter_threshold")},
+               "impulse": "gyroscopic_torque", "gain_ratio": "frequency_response",
+               "cornering_ratio": "cornering", "minimum_speed": "cornering"}
 
 
 def validate_check(raw: Any, where: str, variants: list[str], kind: str) -> CheckSpec:
@@ -281,8 +333,9 @@ def validate_check(raw: Any, where: str, variants: list[str], kind: str) -> Chec
         raise ParameterError(f"{where}: claim: missing or not a string")
     if ctype not in CHECKS:
         raise ParameterError(f"{where}: type = {ctype!r}: unknown check (allowed: {', '.join(CHECKS)})")
-    if ctype in _MODE_CHECKS and kind != "modes":
-        raise ParameterError(f"{where}: type = {ctype!r} needs a study of kind 'modes', not '{kind}'")
+    needs = _NEEDS_KIND.get(ctype)
+    if needs is not None and kind != needs:
+        raise ParameterError(f"{where}: type = {ctype!r} needs a study of kind '{needs}', not '{kind}'")
     params = {k: v for k, v in raw.items() if k not in ("claim", "type")}
     sig = inspect.signature(CHECKS[ctype])
     allowed = [p for p in sig.parameters if p not in ("ctx", "claim")]

@@ -85,6 +85,8 @@ def summary_markdown(spec: StudySpec, checks, files, quick: bool) -> str:
         for c in checks:
             lines.append(f"| {c.claim} | {c.paper} | {c.ours} | {'met' if c.met else '**not met**'} "
                          f"| {c.note} |")
+    if spec.discussion:
+        lines += ["", "## Discussion", "", spec.discussion.strip()]
     lines += ["", "## Files", ""] + [f"- `{f}`" for f in files] + [""]
     return "\n".join(lines)
 

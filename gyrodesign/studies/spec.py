@@ -5,6 +5,7 @@
     title = "Figure 5a: root loci of the original motorcycle and a fixed gyroscope"
     figure = "5a"                   # the paper's figure, if any
     description = "..."
+    discussion = "..."              # where and why our numbers differ from the paper's
     kind = "modes"                  # modes | frequency_response | cornering |
                                     # gyroscopic_torque | design_map
     vehicle = "reference"           # shipped set or a path relative to the study file
@@ -45,7 +46,8 @@ from ..vehicle.parameters import Vehicle
 
 __all__ = ["Variant", "CheckSpec", "StudySpec", "load_study", "parse_study", "apply_overrides"]
 
-_TOP_KEYS = {"title", "figure", "description", "kind", "vehicle", "settings", "variants", "checks"}
+_TOP_KEYS = {"title", "figure", "description", "discussion", "kind", "vehicle", "settings",
+             "variants", "checks"}
 _VARIANT_KEYS = {"name", "stabiliser", "overrides"}
 
 
@@ -82,6 +84,7 @@ class StudySpec:
     variants: tuple[Variant, ...]
     checks: tuple[CheckSpec, ...]
     path: str | None = None
+    discussion: str = ""
 
     def variant(self, name: str) -> Variant:
         for v in self.variants:
@@ -130,7 +133,8 @@ def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
     for i, c in enumerate(data.get("checks", [])):
         checks.append(validate_check(c, f"{where}: checks[{i}]", names, kind))
     return StudySpec(name, data["title"], data.get("figure"), data.get("description", ""), kind,
-                     data["vehicle"], settings, variants, tuple(checks), path)
+                     data["vehicle"], settings, variants, tuple(checks), path,
+                     data.get("discussion", ""))
 
 
 def _base_vehicle(source: str, base_dir: Path | None, where: str) -> Vehicle:
