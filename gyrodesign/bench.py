@@ -13,8 +13,11 @@ import time
 from dataclasses import dataclass
 
 import casadi as ca
+import control
 import numpy as np
 
+from .analysis import vehicle_modes
+from .analysis.eig import stacked_eigvals
 from .model import linearise, vehicle_model
 from .model.assembly import derive
 from .model.linearise import _lateral_function
@@ -81,9 +84,35 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
             single(u, 0.0, model.p)
 
     loop_s = _best(loop, max(1, repeats // 2))
+
+    # Eigen sweep: batched linearisation + E^-1 A + one stacked eig, against python-control
+    # (a StateSpace per speed and its poles) and against bare eig on the same stack (the floor).
+    def eigen_sweep():
+        a, _ = linearise(model, grid).standard_form()
+        return stacked_eigvals(a)
+
+    a_std, _ = linearise(model, grid).standard_form()
+
+    def python_control_loop():  # the obvious way: a StateSpace per speed, then its poles
+        for u in grid:
+            lin = linearise(model, [u])
+            a, b = lin.standard_form()
+            k = a.shape[1]
+            control.ss(a[0], b[0], np.eye(k), np.zeros((k, 3))).poles()
+
+    sweep_s = _best(eigen_sweep, repeats)
+    control_s = _best(python_control_loop, max(1, repeats // 2))
+    floor_s = _best(lambda: np.linalg.eigvals(a_std), repeats)
+    modes_s = _best(lambda: vehicle_modes(vehicle, grid), max(1, repeats // 2))
     return [
         BenchRow(f"model for one configuration ({vehicle_name})", "cached lookup", cached_s,
                  "derive symbolically + generate Functions", build_s),
         BenchRow(f"E, A, B at {speeds} speeds", "one batched CasADi map call", batched_s,
                  "Python loop of single-speed calls", loop_s),
+        BenchRow(f"eigenvalues at {speeds} speeds", "batched linearise + threaded eig", sweep_s,
+                 "per speed: linearise, python-control StateSpace, poles", control_s),
+        BenchRow(f"eigenvalues at {speeds} speeds", "batched linearise + threaded eig", sweep_s,
+                 "floor: numpy eig on the ready stack", floor_s),
+        BenchRow(f"mode analysis at {speeds} speeds", "tracked, labelled, critical speeds",
+                 modes_s, "eigenvalues only (batched linearise + eig)", sweep_s),
     ]

@@ -32,7 +32,6 @@ matched by eigenvector) to 1e-4 m/s.
 from __future__ import annotations
 
 import json
-from collections import Counter
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -40,9 +39,11 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..model.linearise import LinearModel
+from .eig import stacked_eig
 from .tracking import modal_assurance, track_modes
 
-__all__ = ["Mode", "ModeSweep", "eigen_sweep", "classify", "mode_coordinates", "vehicle_modes"]
+__all__ = ["Mode", "ModeSweep", "eigen_sweep", "classify", "mode_coordinates", "shares",
+           "vehicle_modes"]
 
 WEAVE_WOBBLE_BOUNDARY_HZ = 4.5
 WOBBLE_MAX_HZ = 15.0
@@ -127,74 +128,69 @@ class ModeSweep:
         return "\n".join(lines) + "\n"
 
 
-def mode_coordinates(lin: LinearModel, index: int, eigenvalues: np.ndarray,
-                     eigenvectors: np.ndarray, wheelbase: float) -> np.ndarray:
-    """Eigenvectors (k, modes) expressed in the coordinates of ``COORDINATES``."""
+def mode_coordinates(lin: LinearModel, eigenvalues: np.ndarray, eigenvectors: np.ndarray,
+                     wheelbase: float) -> np.ndarray:
+    """Eigenvectors (n, k, modes) in the coordinates of ``COORDINATES``: (n, 8, modes)."""
     names = {n: i for i, n in enumerate(lin.state_names)}
-    lam = eigenvalues[None, :]
-    safe = np.where(np.abs(lam) > 1e-9, lam, 1.0)
+    lam = eigenvalues
+    nonzero = np.abs(lam) > 1e-9
+    safe = np.where(nonzero, lam, 1.0)
 
     def integrated(name):
-        row = eigenvectors[names[name]]
-        return np.where(np.abs(lam[0]) > 1e-9, row / safe[0], 0.0)
+        return np.where(nonzero, eigenvectors[:, names[name]] / safe, 0.0)
 
     def get(name):
-        return eigenvectors[names[name]] if name in names else np.zeros(eigenvectors.shape[1])
+        return eigenvectors[:, names[name]] if name in names else np.zeros_like(lam)
 
-    A, E = lin.A[index], lin.E[index]
+    A, E = lin.A, lin.E
     # The swing is weighted by sqrt(I_d / I_roll): a gyroscope swings through far larger angles
     # than the chassis rolls in every mode it joins, so a mode counts as a swing mode only when
     # the gyroscope's motion, not the chassis', carries its kinetic energy.
-    swing_weight = (np.sqrt(E[names["swing_rate"], names["swing_rate"]]
-                            / E[names["roll_rate"], names["roll_rate"]])
-                    if "swing" in names else 0.0)
+    if "swing" in names:
+        s, r = names["swing_rate"], names["roll_rate"]
+        swing = np.sqrt(E[:, s, s] / E[:, r, r])[:, None] * get("swing")
+    else:
+        swing = np.zeros_like(lam)
     tyres = []
     for force in ("rear_lateral_force", "front_lateral_force"):
-        stiffness = abs(A[names[force], names["lateral_velocity"]])  # a(5,1) = -N C_lambda
-        tyres.append(eigenvectors[names[force]] / max(stiffness, 1e-300))
-    return np.vstack([integrated("lateral_velocity") / wheelbase, integrated("yaw_rate"),
-                      get("roll"), get("steer"), swing_weight * get("swing"), get("lean"), *tyres])
+        stiffness = np.abs(A[:, names[force], names["lateral_velocity"]])  # a(5,1) = -N C_lambda
+        tyres.append(eigenvectors[:, names[force]] / np.maximum(stiffness, 1e-300)[:, None])
+    return np.stack([integrated("lateral_velocity") / wheelbase, integrated("yaw_rate"),
+                     get("roll"), get("steer"), swing, get("lean"), *tyres], axis=1)
 
 
-def classify(eigenvalue: complex, share: dict[str, float]) -> str:
-    """The physical rule that names a mode at one speed (see the module docstring)."""
-    hz = abs(eigenvalue.imag) / (2 * np.pi)
-    oscillatory = abs(eigenvalue.imag) > _REAL_TOLERANCE * max(1.0, abs(eigenvalue))
-    if share["tyres"] > 0.5:
-        return "tyre"
-    if share["swing"] > 0.5:
-        return "swing"
-    rest = {k: v for k, v in share.items() if k != "swing"}
-    total = max(sum(rest.values()), 1e-300)
-    rest = {k: v / total for k, v in rest.items()}
-    if rest["lean"] > 0.4 and hz < WEAVE_WOBBLE_BOUNDARY_HZ:
-        return "weave-lean"
-    if (oscillatory and WEAVE_WOBBLE_BOUNDARY_HZ <= hz <= WOBBLE_MAX_HZ
-            and rest["steer"] >= rest["roll"] and rest["tyres"] >= WOBBLE_MIN_TYRE_SHARE):
-        return "wobble"
-    if oscillatory and hz <= WOBBLE_MAX_HZ:
-        return "weave"
-    if not oscillatory and abs(eigenvalue) < CAPSIZE_MAX_RATE and \
-            rest["roll"] == max(rest.values()):
-        return "capsize"
-    return "other"
-
-
-def _shares(coords: np.ndarray) -> list[dict[str, float]]:
+def shares(coords: np.ndarray) -> dict[str, np.ndarray]:
     """Share of each shape coordinate in each mode (tyre slips summed as ``tyres``)."""
-    energy = np.abs(coords[[COORDINATES.index(c) for c in _SHAPE]]) ** 2
-    total = np.maximum(energy.sum(axis=0), 1e-300)
-    out = []
-    for j in range(coords.shape[1]):
-        share = dict(zip(_SHAPE, energy[:, j] / total[j]))
-        share["tyres"] = share.pop("rear_tyre") + share.pop("front_tyre")
-        out.append(share)
+    energy = np.abs(coords[..., [COORDINATES.index(c) for c in _SHAPE], :]) ** 2
+    total = np.maximum(energy.sum(axis=-2), 1e-300)
+    out = {c: energy[..., i, :] / total for i, c in enumerate(_SHAPE)}
+    out["tyres"] = out.pop("rear_tyre") + out.pop("front_tyre")
     return out
+
+
+def classify(eigenvalues: np.ndarray, share: dict[str, np.ndarray]) -> np.ndarray:
+    """The physical rules that name a mode (module docstring), for arrays of eigenvalues."""
+    lam = np.asarray(eigenvalues)
+    hz = np.abs(lam.imag) / (2 * np.pi)
+    oscillatory = np.abs(lam.imag) > _REAL_TOLERANCE * np.maximum(1.0, np.abs(lam))
+    rest_total = np.maximum(1.0 - share["swing"], 1e-300)
+    rest = {k: v / rest_total for k, v in share.items() if k != "swing"}
+    largest = np.max(np.stack(list(rest.values())), axis=0)
+    rules = [
+        ("tyre", share["tyres"] > 0.5),
+        ("swing", share["swing"] > 0.5),
+        ("weave-lean", (rest["lean"] > 0.4) & (hz < WEAVE_WOBBLE_BOUNDARY_HZ)),
+        ("wobble", oscillatory & (hz >= WEAVE_WOBBLE_BOUNDARY_HZ) & (hz <= WOBBLE_MAX_HZ)
+         & (rest["steer"] >= rest["roll"]) & (rest["tyres"] >= WOBBLE_MIN_TYRE_SHARE)),
+        ("weave", oscillatory & (hz <= WOBBLE_MAX_HZ)),
+        ("capsize", ~oscillatory & (np.abs(lam) < CAPSIZE_MAX_RATE) & (rest["roll"] >= largest)),
+    ]
+    return np.select([cond for _, cond in rules], [name for name, _ in rules], "other")
 
 
 def _eig(lin: LinearModel) -> tuple[np.ndarray, np.ndarray]:
     a, _ = lin.standard_form()
-    return np.linalg.eig(a)
+    return stacked_eig(a)
 
 
 def eigen_sweep(linear_at: Callable[[np.ndarray], LinearModel], speeds, wheelbase: float,
@@ -210,29 +206,25 @@ def eigen_sweep(linear_at: Callable[[np.ndarray], LinearModel], speeds, wheelbas
         raise ValueError("speeds must be an increasing sequence of at least two values (m/s)")
     lin = linear_at(speeds)
     vals, vecs = _eig(lin)
-    n, k = vals.shape
-    coords = np.stack([mode_coordinates(lin, i, vals[i], vecs[i], wheelbase) for i in range(n)])
+    coords = mode_coordinates(lin, vals, vecs, wheelbase)
     vals, coords = track_modes(vals, coords)
+    share = shares(coords)
+    labels = classify(vals, share)  # (n, k)
 
-    conj_votes = np.zeros(k)
-    labels: list[Counter] = [Counter() for _ in range(k)]
-    shares_sum = [Counter() for _ in range(k)]
-    for i in range(n):
-        for j, share in enumerate(_shares(coords[i])):
-            labels[j][classify(vals[i, j], share)] += 1
-            shares_sum[j].update(share)
-            if abs(vals[i, j].imag) > _REAL_TOLERANCE * max(1.0, abs(vals[i, j])):
-                conj_votes[j] += np.sign(vals[i, j].imag)
-    keep = [j for j in range(k) if conj_votes[j] >= 0]  # drop the lower half of complex pairs
-    named = _unique_labels({j: labels[j] for j in keep})
+    oscillating = np.abs(vals.imag) > _REAL_TOLERANCE * np.maximum(1.0, np.abs(vals))
+    upper = np.sum(np.where(oscillating, np.sign(vals.imag), 0.0), axis=0) >= 0
+    keep = np.nonzero(upper)[0]  # drop the lower half of complex pairs
+    votes = {}
+    for j in keep:
+        names, counts = np.unique(labels[:, j], return_counts=True)
+        votes[j] = (str(names[np.argmax(counts)]), int(counts.max()))
+    named = _unique_labels(votes)
 
     modes = []
     for j in keep:
-        label = named[j]
-        crit = _critical_speeds(linear_at, speeds, vals[:, j], coords[:, :, j], wheelbase,
-                                refine)
-        part = {c: shares_sum[j][c] / n for c in shares_sum[j]}
-        modes.append(Mode(label, vals[:, j].copy(), crit, part))
+        crit = _critical_speeds(linear_at, speeds, vals[:, j], coords[:, :, j], wheelbase, refine)
+        part = {c: float(v[:, j].mean()) for c, v in share.items()}
+        modes.append(Mode(named[j], vals[:, j].copy(), crit, part))
     modes.sort(key=lambda m: _ORDER.get(m.label.split("-")[0], 9))
     return ModeSweep(lin.vehicle_name, speeds, lin.acceleration, tuple(modes), vals)
 
@@ -240,9 +232,8 @@ def eigen_sweep(linear_at: Callable[[np.ndarray], LinearModel], speeds, wheelbas
 _ORDER = {"capsize": 0, "weave": 1, "wobble": 2, "swing": 3, "tyre": 5, "other": 6}
 
 
-def _unique_labels(votes: dict[int, Counter]) -> dict[int, str]:
+def _unique_labels(best: dict[int, tuple[str, int]]) -> dict[int, str]:
     """Majority label per track; repeated labels numbered by how clearly they hold."""
-    best = {j: c.most_common(1)[0] for j, c in votes.items()}
     out: dict[int, str] = {}
     for label in sorted({lab for lab, _ in best.values()}):
         tracks = sorted((j for j in best if best[j][0] == label), key=lambda j: -best[j][1])
@@ -269,7 +260,7 @@ def _critical_speeds(linear_at, speeds, track, coords, wheelbase, refine) -> tup
             ref = coords[i] if t < 0.5 else coords[i + 1]
             lin = linear_at(np.array([u]))
             vals, vecs = _eig(lin)
-            c = mode_coordinates(lin, 0, vals[0], vecs[0], wheelbase)
+            c = mode_coordinates(lin, vals, vecs, wheelbase)[0]
             mac = modal_assurance(ref[:, None], c)[0]
             cost = (1 - mac) + 0.5 * np.abs(vals[0] - target) / (np.abs(target) + np.abs(vals[0]) + 1)
             return vals[0][np.argmin(cost)].real

@@ -13,8 +13,7 @@ the (weighted) eigenvectors.  The eigenvector term keeps the identity of modes
 whose eigenvalues cross; the small eigenvalue term separates a complex pair
 from its conjugate (whose eigenvectors are conjugate and may be alike) and
 decides where eigenvectors are nearly degenerate, as where two real
-eigenvalues meet and become a complex pair.  The previous step's eigenvalue is
-extrapolated linearly, which keeps fast-moving modes on course.
+eigenvalues meet and become a complex pair.
 """
 
 from __future__ import annotations
@@ -42,22 +41,32 @@ def track_modes(eigenvalues: np.ndarray, eigenvectors: np.ndarray,
     eigenvectors, or coordinates derived from them).  ``weights`` (m,) scale their
     components before comparison, so that quantities in different units count
     alike.  Returns the reordered arrays.
+
+    The cost between consecutive steps does not depend on the order of either, so
+    all cost matrices are built in one batched computation; each step's matching is
+    the row-wise minimum when that is already a permutation (then it is optimal:
+    it attains the lower bound, the sum of the row minima) and the Hungarian
+    algorithm otherwise.  The matchings are then chained.
     """
-    n = eigenvalues.shape[0]
+    n, k = eigenvalues.shape
     m = eigenvectors.shape[1]
     w = np.ones(m) if weights is None else np.asarray(weights, dtype=float)
-    vals = np.empty_like(eigenvalues)
-    vecs = np.empty_like(eigenvectors)
-    vals[0], vecs[0] = eigenvalues[0], eigenvectors[0]
+    vec = w[None, :, None] * eigenvectors
+    prev, curr = vec[:-1], vec[1:]
+    num = np.abs(np.einsum("nmk,nml->nkl", prev.conj(), curr)) ** 2
+    norms = np.sum(np.abs(vec) ** 2, axis=1)
+    mac = num / np.maximum(norms[:-1, :, None] * norms[1:, None, :], 1e-300)
+    lam_prev, lam_curr = eigenvalues[:-1, :, None], eigenvalues[1:, None, :]
+    cost = (1.0 - mac) + _BETA * np.abs(lam_prev - lam_curr) / (
+        np.abs(lam_prev) + np.abs(lam_curr) + 1.0)
+    greedy = np.argmin(cost, axis=2)
+    index = np.empty((n, k), dtype=int)
+    index[0] = np.arange(k)
     for i in range(1, n):
-        predicted = vals[i - 1] if i == 1 else 2 * vals[i - 1] - vals[i - 2]
-        mac = modal_assurance(w[:, None] * vecs[i - 1], w[:, None] * eigenvectors[i])
-        lam = eigenvalues[i]
-        dist = np.abs(predicted[:, None] - lam[None, :])
-        size = np.abs(predicted[:, None]) + np.abs(lam[None, :]) + 1.0
-        cost = (1.0 - mac) + _BETA * dist / size
-        rows, cols = linear_sum_assignment(cost)
-        order = cols[np.argsort(rows)]
-        vals[i] = lam[order]
-        vecs[i] = eigenvectors[i][:, order]
-    return vals, vecs
+        match = greedy[i - 1]
+        if np.unique(match).size != k:
+            rows, cols = linear_sum_assignment(cost[i - 1])
+            match = cols[np.argsort(rows)]
+        index[i] = match[index[i - 1]]
+    rows = np.arange(n)[:, None]
+    return eigenvalues[rows, index], np.take_along_axis(eigenvectors, index[:, None, :], axis=2)

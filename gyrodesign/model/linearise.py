@@ -73,7 +73,14 @@ class LinearModel:
     vehicle_name: str
 
     def standard_form(self) -> tuple[np.ndarray, np.ndarray]:
-        """(E^-1 A, E^-1 B) for every speed, one batched solve."""
+        """(E^-1 A, E^-1 B) for every speed.
+
+        E does not depend on speed (it is the mass matrix of the upright vehicle), so when
+        every E of the batch is the same it is factorised once; otherwise one batched solve.
+        """
+        if np.array_equal(self.E, np.broadcast_to(self.E[0], self.E.shape)):
+            inverse = np.linalg.inv(self.E[0])
+            return inverse @ self.A, inverse @ self.B
         return np.linalg.solve(self.E, self.A), np.linalg.solve(self.E, self.B)
 
     def without(self, states: tuple[str, ...]) -> "LinearModel":

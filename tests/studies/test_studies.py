@@ -1,0 +1,99 @@
+"""Study files: validation before computation, the checks' verdicts, and every shipped study runs."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from gyrodesign.errors import ParameterError
+from gyrodesign.studies import load_study, parse_study, run_study
+
+ROOT = Path(__file__).resolve().parents[2]
+SHIPPED = sorted((ROOT / "studies").glob("*.toml"))
+
+
+def minimal(**changes):
+    data = {"title": "t", "kind": "modes", "vehicle": "benchmark_bicycle",
+            "settings": {"speeds": "1:10:40"}}
+    data.update(changes)
+    return data
+
+
+@pytest.mark.parametrize("data, message", [
+    (minimal(kind="eigenstuff"), "kind = 'eigenstuff': unknown analysis"),
+    (minimal(settings={"speeds": "10:1:40"}), "settings.speeds = '10:1:40': need 0 <= START < STOP"),
+    (minimal(settings={"speeds": "1-10"}), "settings.speeds = '1-10': must be START:STOP:N"),
+    (minimal(settings={"sppeds": "1:10:40"}), "settings.sppeds: unknown setting for kind 'modes'"),
+    (minimal(variants=[{"name": "a", "overrides": {"rear_tyre.stifness": 1.0}}]),
+     "variants[0] 'a': overrides: rear_tyre.stifness: unknown vehicle field"),
+    (minimal(variants=[{"name": "a", "overrides": {"rear_frame.mass": -3.0}}]),
+     "variants[0] 'a': overrides: rear_frame.mass = -3.0 kg: must be > 0 kg"),
+    (minimal(variants=[{"name": "a", "stabiliser": "passive"}]),
+     "has no [gyroscope] table"),
+    (minimal(checks=[{"claim": "c", "type": "vibes"}]), "type = 'vibes': unknown check"),
+    (minimal(checks=[{"claim": "c", "type": "stable", "variant": "nope"}]),
+     "variant = 'nope': no such variant"),
+    (minimal(checks=[{"claim": "c", "type": "stable", "variant": "benchmark_bicycle", "mood": 1}]),
+     "mood: unknown parameter of check 'stable'"),
+    (minimal(checks=[{"claim": "c", "type": "impulse", "variant": "benchmark_bicycle"}]),
+     "needs a study of kind 'gyroscopic_torque'"),
+])
+def test_bad_study_fails_with_one_line(data, message):
+    with pytest.raises(ParameterError) as info:
+        parse_study(data, name="s")
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_checks_judge_against_the_published_benchmark(tmp_path):
+    """critical_speed is met within its tolerance and not met outside it (Meijaard 2007: 4.2924)."""
+    spec = parse_study(minimal(checks=[
+        {"claim": "weave speed", "type": "critical_speed", "variant": "benchmark_bicycle",
+         "modes": ["weave"], "paper": 4.2924, "tolerance": 0.001, "direction": "stabilising"},
+        {"claim": "wrong weave speed", "type": "critical_speed", "variant": "benchmark_bicycle",
+         "modes": ["weave"], "paper": 3.0, "tolerance": 0.05},
+        {"claim": "capsize destabilises", "type": "critical_speed", "variant": "benchmark_bicycle",
+         "modes": ["capsize"], "paper": 6.0243, "tolerance": 0.001, "direction": "destabilising"},
+        {"claim": "self-stable between", "type": "stable", "variant": "benchmark_bicycle",
+         "speeds": [4.5, 5.8]},
+        {"claim": "unstable at walking pace", "type": "unstable", "variant": "benchmark_bicycle",
+         "speeds": [1.0, 3.0]},
+    ]), name="bench")
+    result = run_study(spec, tmp_path)
+    assert [c.met for c in result.checks] == [True, False, True, True, True]
+    assert "4.29 m/s" in result.checks[0].ours
+    summary = (tmp_path / "summary.md").read_text()
+    assert "4 of 5 met" in summary and "wrong weave speed" in summary
+    assert json.loads((tmp_path / "checks.json").read_text())[1]["met"] is False
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
+def test_shipped_study_runs_quick(path, tmp_path):
+    spec = load_study(path)
+    result = run_study(spec, tmp_path, quick=True)
+    assert len(result.checks) == len(spec.checks) > 0
+    for name in result.files:
+        assert (tmp_path / name).stat().st_size > 0
+    assert any(name.endswith(".png") for name in result.files)
+    summary = (tmp_path / "summary.md").read_text()
+    for check in spec.checks:
+        assert check.claim in summary
+
+
+def test_study_cli_bad_input_exit_2(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('title = "t"\nkind = "eigenstuff"\nvehicle = "reference"\n')
+    result = subprocess.run([sys.executable, "-m", "gyrodesign", "study", "run", str(bad)],
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 2 and "unknown analysis" in result.stderr
+    assert "Traceback" not in result.stderr
+
+
+def test_study_list_names_every_shipped_study():
+    result = subprocess.run([sys.executable, "-m", "gyrodesign", "study", "list"], cwd=ROOT,
+                            capture_output=True, text=True, timeout=120)
+    assert result.returncode == 0
+    for path in SHIPPED:
+        assert path.name in result.stdout
