@@ -16,7 +16,8 @@ import numpy as np  # noqa: E402
 
 from .files import atomic_write_bytes  # noqa: E402
 
-__all__ = ["root_locus", "mode_properties", "bode_magnitude", "save_figure", "new_axes"]
+__all__ = ["root_locus", "mode_properties", "bode_magnitude", "label_axes", "save_figure",
+           "new_axes"]
 
 _HIDDEN = ("tyre",)  # fast tyre relaxation modes leave the paper's axes; drawn only on request
 
@@ -88,6 +89,16 @@ def bode_magnitude(frequencies_hz, magnitude, ax=None, label=None, style="-"):
     ax.set_ylabel("magnitude (dB)")
     ax.grid(True, which="both", alpha=0.3)
     if label:
+        ax.legend(fontsize=8)
+    return ax
+
+
+def label_axes(ax, xlabel: str, ylabel: str, legend: bool = True):
+    """Axis labels, a light grid and (optionally) a small legend."""
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.grid(True, alpha=0.3)
+    if legend:
         ax.legend(fontsize=8)
     return ax
 

@@ -191,10 +191,7 @@ def _run_cornering(spec, quick: bool, progress) -> KindResult:
     ax = axes[0, 0]
     for k, (name, r) in enumerate(ratios.items()):
         ax.plot(r.speeds, r.torque_per_roll * np.pi / 180, ("-", "--", ":", "-.")[k % 4], label=name)
-    ax.set_xlabel("speed (m/s)")
-    ax.set_ylabel("steer torque / roll angle (N m/deg)")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    plots.label_axes(ax, "speed (m/s)", "steer torque / roll angle (N m/deg)")
     result.figures["cornering.png"] = fig
     return result
 
@@ -231,10 +228,7 @@ def _run_gyroscopic_torque(spec, quick: bool, progress) -> KindResult:
         result.data[f"gyroscopic_torque_{_slug(name)}.csv"] = "\n".join(rows) + "\n"
         ax.plot(np.degrees(c["swing"]), c["torque"][:, 0] / H, label=f"G_x / (I_g Omega dsigma/dt), {name}")
         ax.plot(np.degrees(c["swing"]), c["torque"][:, 1] / H, "--", label=f"G_y / (I_g Omega dsigma/dt), {name}")
-    ax.set_xlabel("swing angle sigma (deg)")
-    ax.set_ylabel("normalised gyroscopic torque")
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    plots.label_axes(ax, "swing angle sigma (deg)", "normalised gyroscopic torque")
     result.figures["gyroscopic_torque.png"] = fig
     return result
 
