@@ -123,13 +123,14 @@ def study_run(
     from pathlib import Path
 
     from .studies import load_study, run_study
+    from .studies.kinds import progress_steps
 
     try:
         spec = load_study(file)
     except ParameterError as exc:
         _fail_input(exc)
     out_dir = Path(out) if out else Path("results") / spec.name
-    with _progress(len(spec.variants), quiet, spec.name) as tick:
+    with _progress(progress_steps(spec), quiet, spec.name) as tick:
         result = run_study(spec, out_dir, quick=quick, progress=tick)
     table = Table(title=spec.title)
     for col in ("claim", "paper", "ours", "met"):

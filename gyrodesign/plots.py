@@ -16,8 +16,8 @@ import numpy as np  # noqa: E402
 
 from .files import atomic_write_bytes  # noqa: E402
 
-__all__ = ["root_locus", "mode_properties", "bode_magnitude", "label_axes", "save_figure",
-           "new_axes"]
+__all__ = ["root_locus", "mode_properties", "bode_magnitude", "design_map", "label_axes",
+           "save_figure", "new_axes"]
 
 _HIDDEN = ("tyre",)  # fast tyre relaxation modes leave the paper's axes; drawn only on request
 
@@ -90,6 +90,26 @@ def bode_magnitude(frequencies_hz, magnitude, ax=None, label=None, style="-"):
     ax.grid(True, which="both", alpha=0.3)
     if label:
         ax.legend(fontsize=8)
+    return ax
+
+
+def design_map(result, ax=None):
+    """Least damping ratio over the speed range on the design grid; the stability boundary bold."""
+    if ax is None:
+        _, axes = new_axes()
+        ax = axes[0, 0]
+    from .vehicle.io import field_unit
+
+    zeta = np.clip(result.worst_damping, -0.15, 0.15)
+    mesh = ax.pcolormesh(result.x, result.y, zeta, cmap="RdYlGn", vmin=-0.15, vmax=0.15,
+                         shading="nearest")
+    ax.figure.colorbar(mesh, ax=ax, label="least damping ratio over the speed range")
+    if result.stable.any() and (~result.stable).any():
+        ax.contour(result.x, result.y, result.worst_real, levels=[0.0], colors="k", linewidths=2)
+    ax.set_xlabel(f"{result.x_field} ({field_unit(result.x_field)})")
+    ax.set_ylabel(f"{result.y_field} ({field_unit(result.y_field)})")
+    ax.set_title(f"{result.modes} modes, speeds {result.speeds[0]:g}-{result.speeds[-1]:g} m/s; "
+                 "black: stability boundary", fontsize=9)
     return ax
 
 

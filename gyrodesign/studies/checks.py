@@ -16,6 +16,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from ..analysis import vehicle_modes
+from ..analysis.design_map import worst_damping
 from ..errors import ParameterError
 from ..stabilisers import critical_damping as _critical_damping
 from .spec import CheckSpec, apply_overrides
@@ -307,6 +308,16 @@ def minimum_speed(ctx, claim, *, variant: str, low: float, high: float, paper: s
                        else "minimum at the end of the range")
 
 
+def map_point(ctx, claim, *, variant: str, x: float, y: float, paper: str = "stable"):
+    """At the design point (x, y) of a map every counted mode is damped (computed, not read off)."""
+    m = ctx.measurements[variant]
+    vehicle = apply_overrides(ctx.spec.variant(variant).vehicle, {m.x_field: x, m.y_field: y})
+    zeta, real = worst_damping(vehicle, m.speeds, m.modes == "oscillatory")
+    return CheckResult(claim, paper, f"least zeta {zeta:+.3f}, max real part {real:+.3f} 1/s",
+                       bool(real < 0), f"{m.x_field} = {x:g}, {m.y_field} = {y:g}, {m.modes} modes "
+                       f"over {m.speeds[0]:g}-{m.speeds[-1]:g} m/s")
+
+
 def not_evaluated(ctx, claim, *, paper: str, reason: str):
     """A claim this study cannot evaluate yet: always reported as not met, with the reason."""
     return CheckResult(claim, paper, "not evaluated", False, reason)
@@ -315,13 +326,15 @@ def not_evaluated(ctx, claim, *, paper: str, reason: str):
 CHECKS = {f.__name__: f for f in (critical_speed, frequency_band, stable, unstable, frequency_at,
                                    same_eigenvalues, modes_present, critical_damping,
                                    damping_similar, less_damped, parameter_threshold, impulse,
-                                   gain_ratio, cornering_ratio, minimum_speed, not_evaluated)}
+                                   gain_ratio, cornering_ratio, minimum_speed, map_point,
+                                   not_evaluated)}
 # The kind of study whose measurements a check reads (None: any kind).
 _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stable", "unstable",
                                         "frequency_at", "same_eigenvalues", "modes_present",
                                         "damping_similar", "less_damped", "parameter_threshold")},
                "impulse": "gyroscopic_torque", "gain_ratio": "frequency_response",
-               "cornering_ratio": "cornering", "minimum_speed": "cornering"}
+               "cornering_ratio": "cornering", "minimum_speed": "cornering",
+               "map_point": "design_map"}
 
 
 def validate_check(raw: Any, where: str, variants: list[str], kind: str) -> CheckSpec:

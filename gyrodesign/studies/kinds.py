@@ -17,12 +17,15 @@ import numpy as np
 from .. import plots
 from ..analysis import vehicle_modes
 from ..analysis.cornering import steer_torque_per_roll
+from ..analysis.design_map import design_map
 from ..analysis.frequency import frequency_response
 from ..errors import ParameterError
 from ..model import LATERAL_INPUTS, linearise, vehicle_model
 from ..ranges import parse_range
+from ..vehicle.io import vehicle_to_dict
+from .spec import DERIVED_FIELDS, apply_overrides
 
-__all__ = ["KINDS", "KindResult", "validate_settings", "run_kind"]
+__all__ = ["KINDS", "KindResult", "validate_settings", "run_kind", "progress_steps"]
 
 QUICK_POINTS = 60
 
@@ -62,6 +65,16 @@ def _speeds_list(value, key, where):
     return [float(v) for v in value]
 
 
+def _axis(value, key, where):
+    if not (isinstance(value, dict) and set(value) == {"field", "range"}
+            and isinstance(value["field"], str)):
+        raise ParameterError(f"{where}: settings.{key} = {value!r}: must be "
+                             "{ field = \"<dotted vehicle field>\", range = \"START:STOP:N\" }")
+    grid = parse_range(value["range"], field=f"{where}: settings.{key}.range", unit="",
+                       minimum=-1e9, maximum=1e9)
+    return value["field"], grid
+
+
 # name -> (default, validator(value, key, where) -> value)
 _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
     "modes": {
@@ -78,6 +91,12 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
     },
     "cornering": {
         "speeds": ("2:80:80", lambda v, k, w: (v, _range(v, k, w))),
+    },
+    "design_map": {
+        "speeds": ("10:80:36", lambda v, k, w: (v, _range(v, k, w))),
+        "x": ({"field": "gyroscope.angular_momentum", "range": "0:200:21"}, _axis),
+        "y": ({"field": "gyroscope.swing_stiffness", "range": "0:1000:21"}, _axis),
+        "modes": ("oscillatory", lambda v, k, w: _choice(v, k, w, ("oscillatory", "all"))),
     },
     "gyroscopic_torque": {
         "swing_rate": (1.0, lambda v, k, w: _number(v, k, w, 1e-6, 1e3, "rad/s")),
@@ -233,7 +252,52 @@ def _run_gyroscopic_torque(spec, quick: bool, progress) -> KindResult:
     return result
 
 
-_RUNNERS = {"modes": _run_modes, "frequency_response": _run_frequency,
+# -- design map (beyond the paper) ------------------------------------------------------------
+
+def _run_design_map(spec, quick: bool, progress) -> KindResult:
+    s = spec.settings
+    speeds = _grid(s["speeds"], quick)
+    (x_field, x), (y_field, y) = s["x"], s["y"]
+    if quick:
+        x, y = np.linspace(x[0], x[-1], min(x.size, 7)), np.linspace(y[0], y[-1], min(y.size, 7))
+    base = spec.variants[0].vehicle
+    _check_fields(base, (x_field, y_field), spec)
+    result_map = design_map(lambda xv, yv: apply_overrides(base, {x_field: xv, y_field: yv}),
+                            x_field, x, y_field, y, speeds,
+                            oscillatory_only=s["modes"] == "oscillatory", progress=lambda row: progress(f"row {row} of {y.size}"))
+    result = KindResult({spec.variants[0].name: result_map})
+    result.data["design_map.csv"] = result_map.to_csv()
+    fig, axes = plots.new_axes(1, 1, size=(7.0, 5.2))
+    plots.design_map(result_map, ax=axes[0, 0])
+    result.figures["design_map.png"] = fig
+    return result
+
+
+def _check_fields(vehicle, fields, spec) -> None:
+    for f in fields:
+        try:
+            apply_overrides(vehicle, {f: 0.0 if f in DERIVED_FIELDS else _current(vehicle, f)})
+        except ParameterError as exc:
+            raise ParameterError(f"{spec.path or spec.name}: settings: {exc}") from None
+
+
+def _current(vehicle, dotted):
+    node = vehicle_to_dict(vehicle)
+    for k in dotted.split("."):
+        if not isinstance(node, dict) or k not in node:
+            raise ParameterError(f"{dotted}: unknown vehicle field")
+        node = node[k]
+    return node
+
+
+def progress_steps(spec) -> int:
+    """How many times ``run_kind`` calls its progress callback."""
+    if spec.kind == "design_map":
+        return spec.settings["y"][1].size
+    return len(spec.variants)
+
+
+_RUNNERS = {"design_map": _run_design_map, "modes": _run_modes, "frequency_response": _run_frequency,
             "cornering": _run_cornering, "gyroscopic_torque": _run_gyroscopic_torque}
 
 

@@ -33,6 +33,7 @@ types, variant names or vehicle fields fail with one line naming them.
 from __future__ import annotations
 
 import copy
+import math
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -145,10 +146,30 @@ def _base_vehicle(source: str, base_dir: Path | None, where: str) -> Vehicle:
         raise ParameterError(f"{where}: vehicle: {exc}") from None
 
 
+def _set_angular_momentum(data: dict, value) -> None:
+    """I_g Omega (N m s) through the spin speed, keeping the rotor's inertias."""
+    gyro = data.get("gyroscope")
+    if gyro is None:
+        raise ParameterError("gyroscope.angular_momentum: the vehicle has no [gyroscope] table")
+    if not isinstance(value, (int, float)) or value < 0:
+        raise ParameterError(f"gyroscope.angular_momentum = {value!r} N m s: must be >= 0 N m s")
+    gyro["spin_speed_rpm"] = value / gyro["spin_inertia"] * 60.0 / (2.0 * math.pi)
+
+
+# Fields that are not in the file but follow from it: name -> setter on the file dict.
+DERIVED_FIELDS = {"gyroscope.angular_momentum": _set_angular_momentum}
+
+
 def apply_overrides(vehicle: Vehicle, overrides: dict[str, Any]) -> Vehicle:
-    """``vehicle`` with dotted file keys replaced (``{"gyroscope.swing_axis_angle_deg": 30}``)."""
+    """``vehicle`` with dotted file keys replaced (``{"gyroscope.swing_axis_angle_deg": 30}``).
+
+    Besides the file's own keys, ``gyroscope.angular_momentum`` (N m s) sets the spin speed.
+    """
     data = copy.deepcopy(vehicle_to_dict(vehicle))
     for dotted, value in overrides.items():
+        if dotted in DERIVED_FIELDS:
+            DERIVED_FIELDS[dotted](data, value)
+            continue
         keys = dotted.split(".")
         node = data
         for k in keys[:-1]:

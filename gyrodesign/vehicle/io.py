@@ -33,6 +33,7 @@ __all__ = [
     "shipped_vehicles",
     "vehicle_from_dict",
     "vehicle_to_dict",
+    "field_unit",
 ]
 
 _TRAIL_TOLERANCE = 1e-3  # m: stated and derived trail must agree to a millimetre
@@ -86,6 +87,23 @@ def dump_vehicle(vehicle: Vehicle) -> str:
 def save_vehicle(vehicle: Vehicle, path: str | Path) -> Path:
     """Write a vehicle to a TOML file atomically."""
     return atomic_write_text(path, dump_vehicle(vehicle))
+
+
+def field_unit(dotted: str) -> str:
+    """The file unit of a dotted vehicle field (``"gyroscope.swing_stiffness"`` -> ``"N m/rad"``)."""
+    if dotted == "gyroscope.angular_momentum":
+        return "N m s"
+    cls = Vehicle
+    *tables, key = dotted.split(".")
+    for t in tables:
+        hints = typing.get_type_hints(cls)
+        if t not in hints:
+            return ""
+        cls = _strip_optional(hints[t])
+    for f in dataclasses.fields(cls):
+        if (f.metadata.get("key") or f.name) == key:
+            return _file_unit(f)
+    return ""
 
 
 # -- generic spec-driven conversion -------------------------------------------------------------

@@ -191,7 +191,7 @@ class Gyroscope:
                                        key="swing_axis_angle_deg", scale=math.pi / 180.0)
     spin_inertia: float = quantity("kg m^2", "total axial inertia I_g", gt=0.0)
     diametral_inertia: float = quantity("kg m^2", "total diametral inertia I_d", gt=0.0)
-    spin_speed: float = quantity("rad/s", "rotor spin speed Omega", gt=0.0,
+    spin_speed: float = quantity("rad/s", "rotor spin speed Omega", ge=0.0,
                                  key="spin_speed_rpm", scale=2.0 * math.pi / 60.0)
     mass: float = quantity("kg", "unit mass m_g (rotors and gimbal)", ge=0.0)
     position: Position = quantity("m", "unit centre of mass [b_g, h_g]")
