@@ -220,9 +220,9 @@ def derive(configuration: tuple[str, ...], parameter_names: tuple[str, ...]) -> 
     centre_f = front_point(w_base, R_f_radius)
     tyre_out = {}
     relaxations, relaxation_lengths = [], []
-    for k, (name, centre, axle, N, X_long) in enumerate((
-            ("rear", centre_r, R_rear @ E_Y, N_r, X_r),
-            ("front", centre_f, R_front @ E_Y, N_f, X_f))):
+    for k, (name, centre, axle, N, X_long, omega_carrier) in enumerate((
+            ("rear", centre_r, R_rear @ E_Y, N_r, X_r, omega_rear),
+            ("front", centre_f, R_front @ E_Y, N_f, X_f, omega_front))):
         tp = f"{name}_tyre."
         radius = P[f"{name}_wheel.radius"]
         contact = tyres.contact_geometry(centre, axle, radius, P[tp + "crown_radius"])
@@ -233,13 +233,23 @@ def derive(configuration: tuple[str, ...], parameter_names: tuple[str, ...]) -> 
         C_l = P[tp + "cornering_stiffness"]
         Y_force = N * tyres.magic_formula(s[k], C_l, P[tp + "peak_factor"], P[tp + "shape_factor"],
                                           P[tp + "curvature_factor"])
-        force = X_long * contact.forward + Y_force * contact.lateral
+        lateral_and_normal = Y_force * contact.lateral
         if name == "front":
-            force = force - N * E_Z
-        system.add_force(force, contact.point)
+            lateral_and_normal = lateral_and_normal - N * E_Z
+        system.add_force(lateral_and_normal, contact.point)
+        # The longitudinal force acts on the tread (the wheel's material point at the contact)
+        # and the drive or brake torque -X R on the wheel is reacted by its carrier frame.  At
+        # the geometric point it would do spurious work as the contact point slides round the
+        # rim when a steered wheel rolls.
+        omega_wheel = wheel[f"{name}_wheel"].angular_velocity
+        tread_velocity = system.velocity(centre) + ca.cross(omega_wheel, contact.point - centre)
+        system.add_force(X_long * contact.forward, contact.point, velocity=tread_velocity)
+        axle_torque = -X_long * radius * axle
+        system.add_torque(axle_torque, omega_wheel)
+        system.add_torque(-axle_torque, omega_carrier)
         M_z = tyres.yaw_moment(Y_force, N, contact.camber, C_l, P[tp + "aligning_coefficient"],
                                P[tp + "twisting_coefficient"])
-        system.add_torque(M_z * E_Z, wheel[f"{name}_wheel"].angular_velocity)
+        system.add_torque(M_z * E_Z, omega_wheel)
         relaxations.append(tyres.relaxation(s[k], V_sy, V_x, contact.camber, C_l,
                                             P[tp + "camber_stiffness"]))
         relaxation_lengths.append(P[tp + "relaxation_length"])

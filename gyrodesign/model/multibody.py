@@ -77,9 +77,13 @@ class Multibody:
         self.bodies.append(body)
         return body
 
-    def add_force(self, force: ca.SX, position: ca.SX) -> None:
-        """A force (ground axes) applied at the point ``position(q)``."""
-        v = self.velocity(position)
+    def add_force(self, force: ca.SX, position: ca.SX, velocity: ca.SX | None = None) -> None:
+        """A force (ground axes) applied at the point ``position(q)``.
+
+        ``velocity`` is that of the material point the force acts on, where it differs from
+        the rate of change of ``position`` (a contact point moving over a rolling body).
+        """
+        v = self.velocity(position) if velocity is None else velocity
         self._generalised.append(ca.jacobian(v, self.nu).T @ force)
         self._power.append(ca.dot(force, v))
 
