@@ -173,7 +173,8 @@ def study_list(
 @app.command()
 def modes(
     vehicle: str = typer.Option("reference", help="Shipped set name or vehicle TOML file."),
-    stabiliser: str = typer.Option("none", help="none | fixed | free | passive"),
+    stabiliser: str = typer.Option("none", help="none | fixed | free | passive | active"),
+    schedule: str = typer.Option("table2", help="Active gains: table2 | dense | a JSON file."),
     speeds: str = typer.Option("0.5:80:200", help="START:STOP:N in m/s."),
     accel: float = typer.Option(0.0, help="Longitudinal acceleration a_x in m/s^2 (braking < 0)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
@@ -181,11 +182,16 @@ def modes(
 ) -> None:
     """Eigenvalues over speed: tracked, labelled modes and their critical speeds.
 
-    Example: gyrodesign modes --stabiliser passive --speeds 0.5:80:200 --json
+    With --stabiliser active the swing-torque loop is closed with a gain schedule.
+
+    Example: gyrodesign modes --stabiliser active --schedule dense --accel -4 --json
     """
+    from pathlib import Path
+
     from .analysis import vehicle_modes
     from .ranges import parse_range
     from .stabilisers import with_stabiliser
+    from .stabilisers.active import NAMED_SETPOINTS, load_schedule, named_schedule
     from .vehicle import load_vehicle
 
     try:
@@ -193,9 +199,13 @@ def modes(
         if not -20.0 <= accel <= 20.0:
             raise ParameterError(f"accel = {accel:g} m/s^2: must be between -20 and 20 m/s^2")
         configured = with_stabiliser(load_vehicle(vehicle), stabiliser)
+        gains = None
+        if stabiliser == "active":
+            gains = (named_schedule(configured, schedule) if schedule in NAMED_SETPOINTS
+                     else load_schedule(Path(schedule)))
     except ParameterError as exc:
         _fail_input(exc)
-    sweep = vehicle_modes(configured, grid, accel)
+    sweep = vehicle_modes(configured, grid, accel, schedule=gains)
     if plot:
         _plot_modes(sweep, plot, f"{configured.name}, stabiliser {stabiliser}, a_x = {accel:g} m/s^2")
     if json_out:

@@ -213,7 +213,15 @@ def eigen_sweep(linear_at: Callable[[np.ndarray], LinearModel], speeds, wheelbas
 
     oscillating = np.abs(vals.imag) > _REAL_TOLERANCE * np.maximum(1.0, np.abs(vals))
     upper = np.sum(np.where(oscillating, np.sign(vals.imag), 0.0), axis=0) >= 0
-    keep = np.nonzero(upper)[0]  # drop the lower half of complex pairs
+    keep = list(np.nonzero(upper)[0])
+    # Drop the lower half of a complex pair only where it is the mirror image of a kept track
+    # at every speed; a track that is a distinct real root somewhere stays (else an unstable
+    # real root could vanish from the named modes).
+    for j in np.nonzero(~upper)[0]:
+        mismatch = np.abs(vals[:, [j]] - np.conj(vals[:, keep])).max(axis=0)
+        if mismatch.min() > 1e-6 * (1.0 + np.abs(vals[:, j]).max()):
+            keep.append(j)
+    keep = np.array(sorted(keep))
     votes = {}
     for j in keep:
         names, counts = np.unique(labels[:, j], return_counts=True)
@@ -273,10 +281,22 @@ def _critical_speeds(linear_at, speeds, track, coords, wheelbase, refine) -> tup
     return tuple(out)
 
 
-def vehicle_modes(vehicle, speeds, acceleration: float = 0.0, refine: bool = True) -> ModeSweep:
-    """Open-loop modes of a vehicle over ``speeds`` (m/s) at ``acceleration`` (m/s^2)."""
+def vehicle_modes(vehicle, speeds, acceleration: float = 0.0, refine: bool = True,
+                  schedule=None) -> ModeSweep:
+    """Modes of a vehicle over ``speeds`` (m/s) at ``acceleration`` (m/s^2).
+
+    With a gain ``schedule`` (``stabilisers.active.GainSchedule``) the swing torque loop is
+    closed: T_sigma = -K(u) x.
+    """
     from ..model import linearise, vehicle_model
 
     model = vehicle_model(vehicle)
-    return eigen_sweep(lambda s: linearise(model, s, acceleration), speeds,
-                       vehicle.steering.wheelbase, refine=refine)
+    if schedule is None:
+        def linear_at(s):
+            return linearise(model, s, acceleration)
+    else:
+        from ..stabilisers.active import closed_loop
+
+        def linear_at(s):
+            return closed_loop(linearise(model, s, acceleration), schedule)
+    return eigen_sweep(linear_at, speeds, vehicle.steering.wheelbase, refine=refine)

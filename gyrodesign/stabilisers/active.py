@@ -30,11 +30,20 @@ from ..model import linearise, vehicle_model
 from ..model.linearise import LinearModel
 from ..vehicle.parameters import Vehicle
 
-__all__ = ["GainSchedule", "TABLE2", "design_schedule", "table2_schedule", "closed_loop",
-           "active_vehicle", "load_schedule"]
+__all__ = ["GainSchedule", "TABLE2", "DENSE", "NAMED_SETPOINTS", "design_schedule",
+           "table2_schedule", "named_schedule", "closed_loop", "active_vehicle", "load_schedule"]
 
 # Paper Table 2: set-point speed (m/s), swing-angle weight q, swing-torque weight r.
 TABLE2 = ((80.0, 1e6, 1.0), (16.0, 1e6, 1.0), (4.0, 1.0, 1e-3), (0.5, 1.0, 1e-3))
+
+# Ours (same cost structure, set-points chosen by us): Table 2's weights, with set-points every
+# 1-2 m/s at walking pace where the gains change fastest, a blend of q between 10 and 16 m/s, and
+# every 10 m/s above.  With Table 2's four set-points the interpolated gains leave the capsize
+# unstable between about 4.5 and 7.5 m/s on our model (and under braking up to 57 m/s).
+DENSE = (tuple((u, 1.0, 1e-3) for u in (0.5, 1, 2, 3, 4, 5, 6, 7, 8, 10))
+         + ((12.0, 1e3, 1.0), (14.0, 1e5, 1.0))
+         + tuple((u, 1e6, 1.0) for u in (16, 20, 30, 40, 50, 60, 70, 80)))
+NAMED_SETPOINTS = {"table2": TABLE2, "dense": DENSE}
 
 CONTROLLED_STATES = ("lateral_velocity", "yaw_rate", "roll_rate", "steer_rate",
                      "rear_lateral_force", "front_lateral_force", "roll", "steer",
@@ -150,6 +159,15 @@ def design_schedule(vehicle: Vehicle, setpoints, acceleration: float = 0.0,
 def table2_schedule(vehicle: Vehicle) -> GainSchedule:
     """The paper's Table 2 schedule designed for ``vehicle`` (constant speed set-points)."""
     return design_schedule(vehicle, TABLE2, source="paper Table 2")
+
+
+def named_schedule(vehicle: Vehicle, name: str) -> GainSchedule:
+    """``"table2"`` (the paper's set-points) or ``"dense"`` (ours), designed for ``vehicle``."""
+    if name not in NAMED_SETPOINTS:
+        raise ParameterError(f"schedule = {name!r}: must be one of {', '.join(NAMED_SETPOINTS)} "
+                             "or a JSON file")
+    source = "paper Table 2 set-points" if name == "table2" else "gyrodesign dense set-points"
+    return design_schedule(vehicle, NAMED_SETPOINTS[name], source=f"{source}, LQR on our model")
 
 
 def closed_loop(lin: LinearModel, schedule: GainSchedule) -> LinearModel:

@@ -3,7 +3,8 @@
 ``none`` (the original motorcycle, no gyroscope mass), ``fixed`` (rotor rigidly on
 the chassis, Fig. 5a), ``free`` (free precession about the swing axis, k_s = c_s = 0,
 Fig. 5b) and ``passive`` (swing spring and damper as the vehicle file gives them,
-Fig. 6; the non-linear spring through ``swing_spring_scale``).
+Fig. 6; the non-linear spring through ``swing_spring_scale``); ``active`` (an actuated gimbal
+without spring or damper, controlled by a gain schedule: ``active.py``).
 """
 
 from __future__ import annotations
@@ -16,7 +17,7 @@ from ..vehicle.parameters import Vehicle
 
 __all__ = ["STABILISERS", "with_stabiliser", "critical_damping", "natural_frequency"]
 
-STABILISERS = ("none", "fixed", "free", "passive")
+STABILISERS = ("none", "fixed", "free", "passive", "active")
 
 
 def with_stabiliser(vehicle: Vehicle, stabiliser: str) -> Vehicle:
@@ -25,6 +26,10 @@ def with_stabiliser(vehicle: Vehicle, stabiliser: str) -> Vehicle:
         raise ParameterError(f"stabiliser = {stabiliser!r}: must be one of {', '.join(STABILISERS)}")
     if stabiliser == "none":
         return dataclasses.replace(vehicle, gyroscope=None)
+    if stabiliser == "active":  # the gimbal driven by its actuator (stabilisers/active.py)
+        from .active import active_vehicle
+
+        return active_vehicle(vehicle)
     gyro = vehicle.gyroscope
     if gyro is None:
         raise ParameterError(f"stabiliser = {stabiliser!r}: vehicle '{vehicle.name}' has no "

@@ -112,32 +112,60 @@ def frequency_band(ctx, claim, *, variant: str, mode: str, low_hz: float, high_h
                        f"over {lo:g}-{hi:g} m/s" + (f", ±{tolerance:.0%}" if tolerance else ""))
 
 
-def stable(ctx, claim, *, variant: str, modes: list | None = None, speeds: list | None = None):
-    """The named modes (default: every mode) have negative real parts over ``speeds``.
+def stable(ctx, claim, *, variant: str, modes: list | None = None, speeds: list | None = None,
+           margin: float = 0.0):
+    """The named modes (default: every mode) have real parts below ``-margin`` over ``speeds``.
 
-    Structurally neutral eigenvalues (|lambda| < 1e-6, e.g. a free swing angle) are not counted.
+    Structurally neutral eigenvalues (|lambda| < 1e-6, e.g. a free swing angle) are not
+    counted.  The note names the speed intervals and modes where the claim fails.
     """
     sweep = ctx.sweep(variant)
     mask, lo, hi = _window(sweep, speeds)
-    if modes is None:
-        ev = sweep.all_eigenvalues[mask]
-        worst = ev.real[np.abs(ev) > 1e-6].max()
-        what = "all modes"
-    else:
-        worst = -np.inf
-        for label in modes:
-            m, why = ctx.mode(variant, label)
-            if m is None:
-                return _missing(claim, "stable", why)
-            worst = max(worst, m.eigenvalues.real[mask].max())
-        what = ", ".join(modes)
-    return CheckResult(claim, "stable", f"max real part {worst:+.3f} 1/s", bool(worst < 0),
-                       f"{what} of '{variant}' over {lo:g}-{hi:g} m/s")
+    picked = sweep.modes if modes is None else []
+    for label in modes or ():
+        m, why = ctx.mode(variant, label)
+        if m is None:
+            return _missing(claim, "stable", why)
+        picked.append(m)
+    def real_parts(eigenvalues):  # neutral eigenvalues do not count
+        return np.where(np.abs(eigenvalues) > 1e-6, eigenvalues.real, -np.inf)
+
+    real = np.array([real_parts(m.eigenvalues) for m in picked])[:, mask]
+    # Every eigenvalue for "all modes": tracks keep one of each complex pair, and a real root
+    # can sit on a track that is mostly the lower half of a pair.
+    everything = real_parts(sweep.all_eigenvalues[mask]).T if modes is None else real
+    worst = float(everything.max())
+    what = "all modes" if modes is None else ", ".join(modes)
+    note = f"{what} of '{variant}' over {lo:g}-{hi:g} m/s"
+    if margin:
+        note += f", required decay rate {margin:g} 1/s"
+    if worst >= -margin:
+        v = sweep.speeds[mask]
+        bad = everything.max(axis=0) >= -margin
+        culprits = sorted({picked[i].label
+                           for i in np.nonzero((real >= -margin).any(axis=1))[0]})
+        note += (f"; fails at {_intervals(v, bad)} m/s "
+                 f"({', '.join(culprits) or 'a root on an unnamed track'})")
+    return CheckResult(claim, "stable", f"max real part {worst:+.2g} 1/s", bool(worst < -margin),
+                       note)
+
+
+def _intervals(speeds: np.ndarray, flags: np.ndarray) -> str:
+    """'4.4-7.5, 60-62' for the runs of True in ``flags``."""
+    runs, start = [], None
+    for i, f in enumerate(flags):
+        if f and start is None:
+            start = i
+        if start is not None and (not f or i == flags.size - 1):
+            end = i if f else i - 1
+            runs.append(f"{speeds[start]:.3g}-{speeds[end]:.3g}")
+            start = None
+    return ", ".join(runs)
 
 
 def unstable(ctx, claim, *, variant: str, modes: list | None = None, speeds: list | None = None):
     """Some named mode (default: any mode) has a positive real part somewhere in ``speeds``."""
-    res = stable(ctx, claim, variant=variant, modes=modes, speeds=speeds)
+    res = stable(ctx, claim, variant=variant, modes=modes, speeds=speeds, margin=0.0)
     if res.ours == "n/a":
         return CheckResult(claim, "unstable", res.ours, False, res.note)
     return CheckResult(claim, "unstable", res.ours, not res.met, res.note)

@@ -22,6 +22,7 @@ from ..analysis.frequency import frequency_response
 from ..errors import ParameterError
 from ..model import LATERAL_INPUTS, linearise, vehicle_model
 from ..ranges import parse_range
+from ..stabilisers.active import closed_loop
 from ..vehicle.io import vehicle_to_dict
 from .spec import DERIVED_FIELDS, apply_overrides
 
@@ -128,6 +129,12 @@ def _grid(setting, quick: bool) -> np.ndarray:
     return grid
 
 
+def _linear(variant, speeds, acceleration):
+    """The variant's linear model: closed loop when it has an active stabiliser."""
+    lin = linearise(vehicle_model(variant.vehicle), speeds, acceleration)
+    return closed_loop(lin, variant.schedule) if variant.schedule is not None else lin
+
+
 # -- modes ------------------------------------------------------------------------------------
 
 def _run_modes(spec, quick: bool, progress) -> KindResult:
@@ -135,7 +142,8 @@ def _run_modes(spec, quick: bool, progress) -> KindResult:
     accel = spec.settings["acceleration"]
     sweeps = {}
     for variant in spec.variants:
-        sweeps[variant.name] = vehicle_modes(variant.vehicle, speeds, accel)
+        sweeps[variant.name] = vehicle_modes(variant.vehicle, speeds, accel,
+                                             schedule=variant.schedule)
         progress(variant.name)
     result = KindResult(sweeps)
     for name, sweep in sweeps.items():
@@ -177,7 +185,7 @@ def _run_frequency(spec, quick: bool, progress) -> KindResult:
     freqs = np.logspace(np.log10(lo), np.log10(freqs[-1]), count)
     responses = {}
     for variant in spec.variants:
-        lin = linearise(vehicle_model(variant.vehicle), s["speeds"], s["acceleration"])
+        lin = _linear(variant, s["speeds"], s["acceleration"])
         responses[variant.name] = frequency_response(lin, s["input"], s["output"], freqs)
         progress(variant.name)
     result = KindResult(responses)
@@ -201,7 +209,7 @@ def _run_cornering(spec, quick: bool, progress) -> KindResult:
     speeds = _grid(spec.settings["speeds"], quick)
     ratios = {}
     for variant in spec.variants:
-        ratios[variant.name] = steer_torque_per_roll(linearise(vehicle_model(variant.vehicle), speeds))
+        ratios[variant.name] = steer_torque_per_roll(_linear(variant, speeds, 0.0))
         progress(variant.name)
     result = KindResult(ratios)
     for name, r in ratios.items():

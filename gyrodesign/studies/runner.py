@@ -78,7 +78,8 @@ def summary_markdown(spec: StudySpec, checks, files, quick: bool) -> str:
     ]
     for v in spec.variants:
         ov = ", ".join(f"`{k} = {val}`" for k, val in v.overrides.items()) or "-"
-        lines.append(f"| {v.name} | {v.stabiliser} | {ov} |")
+        stab = v.stabiliser + (f" ({v.schedule_source})" if v.schedule_source else "")
+        lines.append(f"| {v.name} | {stab} | {ov} |")
     lines += ["", f"## Claims: {met} of {len(checks)} met", ""]
     if checks:
         lines += ["| claim | paper | ours | met | note |", "|---|---|---|---|---|"]

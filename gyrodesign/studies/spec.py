@@ -49,7 +49,7 @@ __all__ = ["Variant", "CheckSpec", "StudySpec", "load_study", "parse_study", "ap
 
 _TOP_KEYS = {"title", "figure", "description", "discussion", "kind", "vehicle", "settings",
              "variants", "checks"}
-_VARIANT_KEYS = {"name", "stabiliser", "overrides"}
+_VARIANT_KEYS = {"name", "stabiliser", "overrides", "schedule"}
 
 
 @dataclass(frozen=True)
@@ -60,6 +60,8 @@ class Variant:
     stabiliser: str
     overrides: dict[str, Any]
     vehicle: Vehicle = field(repr=False)
+    schedule: Any = field(default=None, repr=False)  # GainSchedule for an active stabiliser
+    schedule_source: str = ""
 
 
 @dataclass(frozen=True)
@@ -126,7 +128,7 @@ def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
     base = _base_vehicle(data["vehicle"], base_dir, where)
     raw_variants = data.get("variants") or [{"name": base.name, "stabiliser": "passive"
                                              if base.gyroscope else "none"}]
-    variants = tuple(_variant(v, i, base, where) for i, v in enumerate(raw_variants))
+    variants = tuple(_variant(v, i, base, where, base_dir) for i, v in enumerate(raw_variants))
     names = [v.name for v in variants]
     if len(set(names)) != len(names):
         raise ParameterError(f"{where}: variants: names must be unique (got {', '.join(names)})")
@@ -183,7 +185,7 @@ def apply_overrides(vehicle: Vehicle, overrides: dict[str, Any]) -> Vehicle:
     return vehicle_from_dict(data)
 
 
-def _variant(raw: Any, index: int, base: Vehicle, where: str) -> Variant:
+def _variant(raw: Any, index: int, base: Vehicle, where: str, base_dir: Path | None) -> Variant:
     label = f"{where}: variants[{index}]"
     if not isinstance(raw, dict):
         raise ParameterError(f"{label}: must be a table")
@@ -204,4 +206,41 @@ def _variant(raw: Any, index: int, base: Vehicle, where: str) -> Variant:
         vehicle = with_stabiliser(apply_overrides(base, overrides), stabiliser)
     except ParameterError as exc:
         raise ParameterError(f"{label} '{name}': overrides: {exc}") from None
-    return Variant(name, stabiliser, dict(overrides), vehicle)
+    if "schedule" in raw and stabiliser != "active":
+        raise ParameterError(f"{label} '{name}': schedule: only for stabiliser = 'active'")
+    schedule, source = None, ""
+    if stabiliser == "active":
+        try:
+            schedule, source = _schedule(raw.get("schedule", "table2"), vehicle, base_dir)
+        except ParameterError as exc:
+            raise ParameterError(f"{label} '{name}': schedule: {exc}") from None
+    return Variant(name, stabiliser, dict(overrides), vehicle, schedule, source)
+
+
+def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None):
+    """``"table2"``, ``"dense"``, a JSON file, or ``{ setpoints = [[u, q, r], ...] }``."""
+    from ..stabilisers.active import NAMED_SETPOINTS, design_schedule, load_schedule, named_schedule
+
+    if value in NAMED_SETPOINTS:
+        sched = named_schedule(vehicle, value)
+        return sched, sched.source
+    if isinstance(value, str):
+        path = (base_dir / value) if base_dir is not None else Path(value)
+        return load_schedule(path), f"file {value}"
+    if isinstance(value, dict):
+        unknown = sorted(set(value) - {"setpoints", "design_acceleration"})
+        if unknown:
+            raise ParameterError(f"{unknown[0]}: unknown key (allowed: setpoints, design_acceleration)")
+        points = value.get("setpoints")
+        if not (isinstance(points, list) and points and all(
+                isinstance(p, list) and len(p) == 3 and all(isinstance(x, (int, float)) for x in p)
+                for p in points)):
+            raise ParameterError("setpoints: must be a list of [speed m/s, q, r] triples")
+        speeds = [p[0] for p in points]
+        if len(set(speeds)) != len(speeds):
+            raise ParameterError(f"setpoints: duplicate speeds {sorted(speeds)}")
+        accel = value.get("design_acceleration", 0.0)
+        text = ", ".join(f"{u:g}" for u in sorted(speeds))
+        return (design_schedule(vehicle, points, acceleration=float(accel)),
+                f"LQR at set-points {text} m/s (design a_x = {accel:g} m/s^2)")
+    raise ParameterError(f"{value!r}: must be 'table2', 'dense', a JSON file, or a table of setpoints")
