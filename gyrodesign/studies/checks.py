@@ -309,6 +309,32 @@ def gain_ratio(ctx, claim, *, variant: str, other: str, speed: float, frequency_
                        f"allowed {low:g} to {high:g}")
 
 
+def gain_slope(ctx, claim, *, variant: str, speed: float, low_hz: float, high_hz: float,
+               low: float, high: float, paper: str = ""):
+    """Slope of |G| in dB per decade between two frequencies, within [low, high]."""
+    fr = ctx.measurements[variant]
+    i = int(np.argmin(np.abs(fr.speeds - speed)))
+    logf = np.log10(fr.frequencies_hz)
+    db = 20 * np.log10(fr.magnitude[i])
+    g1, g2 = np.interp(np.log10([low_hz, high_hz]), logf, db)
+    slope = float((g2 - g1) / (np.log10(high_hz) - np.log10(low_hz)))
+    return CheckResult(claim, paper or f"{low:g} to {high:g} dB/decade", f"{slope:.1f} dB/decade",
+                       bool(low <= slope <= high),
+                       f"'{variant}' at {fr.speeds[i]:g} m/s between {low_hz:g} and {high_hz:g} Hz")
+
+
+def speed_insensitive(ctx, claim, *, variant: str, frequency_hz: float, tolerance: float = 0.1,
+                      paper: str = "insensitive"):
+    """|G| at ``frequency_hz`` changes by at most ``tolerance`` (relative) across the speeds."""
+    fr = ctx.measurements[variant]
+    mags = np.array([np.interp(np.log(frequency_hz), np.log(fr.frequencies_hz), m)
+                     for m in fr.magnitude])
+    spread = float(mags.max() / mags.min() - 1.0)
+    return CheckResult(claim, paper, f"{spread:.1%} spread", spread <= tolerance,
+                       f"'{variant}' at {frequency_hz:g} Hz over "
+                       f"{', '.join(f'{u:g}' for u in fr.speeds)} m/s; allowed {tolerance:.0%}")
+
+
 def cornering_ratio(ctx, claim, *, variant: str, other: str, speeds: list, low: float,
                     high: float, paper: str = ""):
     """Steady-cornering steer torque of ``variant`` over ``other``'s, within [low, high] on ``speeds``."""
@@ -354,13 +380,15 @@ def not_evaluated(ctx, claim, *, paper: str, reason: str):
 CHECKS = {f.__name__: f for f in (critical_speed, frequency_band, stable, unstable, frequency_at,
                                    same_eigenvalues, modes_present, critical_damping,
                                    damping_similar, less_damped, parameter_threshold, impulse,
-                                   gain_ratio, cornering_ratio, minimum_speed, map_point,
+                                   gain_ratio, gain_slope, speed_insensitive, cornering_ratio,
+                                   minimum_speed, map_point,
                                    not_evaluated)}
 # The kind of study whose measurements a check reads (None: any kind).
 _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stable", "unstable",
                                         "frequency_at", "same_eigenvalues", "modes_present",
                                         "damping_similar", "less_damped", "parameter_threshold")},
                "impulse": "gyroscopic_torque", "gain_ratio": "frequency_response",
+               "gain_slope": "frequency_response", "speed_insensitive": "frequency_response",
                "cornering_ratio": "cornering", "minimum_speed": "cornering",
                "map_point": "design_map"}
 

@@ -1,0 +1,111 @@
+"""Gain-scheduled LQR: the gains solve the Riccati equation, interpolation, files, closed loop.
+
+References are first principles: scipy's independent Riccati solver (the LQR gain is
+K = R^-1 B^T P), LQR's guarantee of a stable closed loop at each set-point, and the
+definition T_sigma = -K x of the closed loop.
+"""
+
+import json
+
+import numpy as np
+import pytest
+import scipy.linalg
+
+from gyrodesign.errors import ParameterError
+from gyrodesign.model import linearise, vehicle_model
+from gyrodesign.stabilisers.active import (CONTROLLED_STATES, TABLE2, GainSchedule, active_vehicle,
+                                           closed_loop, design_schedule, load_schedule,
+                                           named_schedule, table2_schedule)
+
+
+@pytest.fixture(scope="module")
+def active(reference):
+    return active_vehicle(reference)
+
+
+@pytest.fixture(scope="module")
+def table2(active):
+    return table2_schedule(active)
+
+
+def test_gains_are_the_riccati_solution(active, table2):
+    lin = linearise(vehicle_model(active), list(table2.speeds)).reduced()
+    a, b = lin.standard_form()
+    for k, (u, q, r) in enumerate(sorted(TABLE2)):
+        Q = np.zeros((10, 10))
+        Q[CONTROLLED_STATES.index("roll"), CONTROLLED_STATES.index("roll")] = 1.0
+        Q[CONTROLLED_STATES.index("swing"), CONTROLLED_STATES.index("swing")] = q
+        bs = b[k][:, 1:2]
+        P = scipy.linalg.solve_continuous_are(a[k], bs, Q, np.array([[r]]))
+        expected = (bs.T @ P / r)[0]
+        np.testing.assert_allclose(table2.gains[k], expected, rtol=1e-6,
+                                   atol=1e-8 * np.abs(expected).max())
+        # LQR's guarantee at its own set-point, on its own (reduced) model.
+        closed = a[k] - bs @ table2.gains[k][None, :]
+        assert np.linalg.eigvals(closed).real.max() < 0
+
+
+def test_schedule_interpolates_linearly_and_clamps(table2):
+    s, K = np.array(table2.speeds), table2.gains
+    np.testing.assert_array_equal(table2.at(s[1]), K[1])
+    np.testing.assert_allclose(table2.at(0.5 * (s[1] + s[2])), 0.5 * (K[1] + K[2]), rtol=1e-12)
+    np.testing.assert_array_equal(table2.at(0.0), K[0])
+    np.testing.assert_array_equal(table2.at(200.0), K[-1])
+    assert table2.at(np.array([1.0, 2.0])).shape == (2, 10)
+
+
+def test_closed_loop_is_a_minus_b_k(active, table2):
+    lin = linearise(vehicle_model(active), [3.0, 25.0])
+    cl = closed_loop(lin, table2)
+    x = np.random.default_rng(0).normal(size=len(lin.state_names))
+    idx = [lin.state_names.index(s) for s in CONTROLLED_STATES]
+    for i, u in enumerate(lin.speeds):
+        torque = -table2.at(u) @ x[idx]
+        np.testing.assert_allclose(cl.A[i] @ x, lin.A[i] @ x + lin.B[i][:, 1] * torque,
+                                   rtol=1e-12, atol=1e-9)
+    assert cl.A[0][lin.state_names.index("lean_rate"), lin.state_names.index("lean")] == \
+        lin.A[0][lin.state_names.index("lean_rate"), lin.state_names.index("lean")]
+
+
+def test_save_and_load_round_trip(table2, tmp_path):
+    path = table2.save(tmp_path / "k.json")
+    again = load_schedule(path)
+    assert again.speeds == table2.speeds
+    np.testing.assert_array_equal(again.gains, table2.gains)
+
+
+@pytest.mark.parametrize("speeds, gains, message", [
+    ((4.0, 0.5), np.zeros((2, 10)), "must be strictly increasing"),
+    ((0.5, 0.5), np.zeros((2, 10)), "must be strictly increasing"),
+    ((0.5, 4.0), np.zeros((2, 9)), "shape (2, 9): must be (2, 10)"),
+])
+def test_bad_schedules_fail_with_one_line(speeds, gains, message):
+    with pytest.raises(ParameterError) as info:
+        GainSchedule(speeds, gains)
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_bad_schedule_file(tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps({"speeds": [1, 2], "gains": [[0] * 10, [0] * 10], "colour": 1}))
+    with pytest.raises(ParameterError, match="colour: unknown key"):
+        load_schedule(path)
+    with pytest.raises(ParameterError, match="no such file"):
+        load_schedule(tmp_path / "missing.json")
+
+
+def test_design_rejects_bad_weights(active):
+    with pytest.raises(ParameterError, match="r = 0 > 0"):
+        design_schedule(active, [(5.0, 1.0, 0.0)])
+    with pytest.raises(ParameterError, match="schedule = 'fancy'"):
+        named_schedule(active, "fancy")
+
+
+@pytest.mark.slow
+def test_table2_stabilises_above_walking_pace_on_a_dense_grid(active, table2):
+    """What the studies report, checked on a dense grid: every root of the full 12-state model
+    decays from 8 to 80 m/s at constant speed with Table 2 (the 4.5-7.5 m/s window is Fig. 9's
+    not-met claim)."""
+    speeds = np.linspace(8.0, 80.0, 2000)
+    a, _ = closed_loop(linearise(vehicle_model(active), speeds), table2).standard_form()
+    assert np.linalg.eigvals(a).real.max() < 0
