@@ -228,22 +228,25 @@ def derive(configuration: tuple[str, ...], parameter_names: tuple[str, ...]) -> 
         contact = tyres.contact_geometry(centre, axle, radius, P[tp + "crown_radius"])
         if name == "rear":
             contact.point = vec3(X, Y, 0)  # exact by construction; keeps the expression small
-        v_P = system.velocity(contact.point)
-        V_x, V_sy = ca.dot(contact.forward, v_P), ca.dot(contact.lateral, v_P)
+        # Slip is the tread's sliding velocity: the wheel's material point at the contact
+        # (moving with the rigid wheel, a toroidal tread point has no lateral velocity from
+        # roll about the crown); the relaxation runs at the wheel centre's forward speed.
+        omega_wheel = wheel[f"{name}_wheel"].angular_velocity
+        v_centre = system.velocity(centre)
+        tread_velocity = v_centre + ca.cross(omega_wheel, contact.point - centre)
+        V_x, V_sy = ca.dot(contact.forward, v_centre), ca.dot(contact.lateral, tread_velocity)
         C_l = P[tp + "cornering_stiffness"]
         Y_force = N * tyres.magic_formula(s[k], C_l, P[tp + "peak_factor"], P[tp + "shape_factor"],
                                           P[tp + "curvature_factor"])
-        lateral_and_normal = Y_force * contact.lateral
         if name == "front":
-            lateral_and_normal = lateral_and_normal - N * E_Z
-        system.add_force(lateral_and_normal, contact.point)
-        # The longitudinal force acts on the tread (the wheel's material point at the contact)
-        # and the drive or brake torque -X R on the wheel is reacted by its carrier frame.  At
-        # the geometric point it would do spurious work as the contact point slides round the
-        # rim when a steered wheel rolls.
-        omega_wheel = wheel[f"{name}_wheel"].angular_velocity
-        tread_velocity = system.velocity(centre) + ca.cross(omega_wheel, contact.point - centre)
-        system.add_force(X_long * contact.forward, contact.point, velocity=tread_velocity)
+            system.add_force(-N * E_Z, contact.point)
+        # Tangential tyre forces act on the tread too.  At the geometric contact point they
+        # would do spurious work as that point moves over the tyre: across the crown as the
+        # wheel cambers (losing the roll moment rho Y of a toroidal tyre) and round the rim as
+        # a steered wheel rolls.  The drive or brake torque -X R on the wheel is reacted by
+        # its carrier frame.
+        system.add_force(X_long * contact.forward + Y_force * contact.lateral, contact.point,
+                         velocity=tread_velocity)
         axle_torque = -X_long * radius * axle
         system.add_torque(axle_torque, omega_wheel)
         system.add_torque(-axle_torque, omega_carrier)

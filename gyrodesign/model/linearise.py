@@ -8,10 +8,15 @@ force is the one that produces a_x; frozen time, as in the paper):
 
 restricted to the lateral states, which decouple exactly from X, Y, yaw and u
 at that point.  There is no second, hand-written linear model, so the two
-cannot disagree.  The only change of variables is the tyre state: the
-non-linear model carries the transient slip s, the paper the lateral force
-Y = N C_lambda s (N at the operating point), so tyre columns are divided and
-tyre rows multiplied by N C_lambda, which makes E(5,5) = sigma_r as in eq. (20).
+cannot disagree.  Two exact changes of variables give the paper's coordinates:
+the non-linear model carries the tyres' transient slip s, the paper the lateral
+force Y = N C_lambda s (N at the operating point), so tyre columns are divided
+and tyre rows multiplied by N C_lambda, which makes E(5,5) = sigma_r as in eq.
+(20); and the non-linear model's v is the rear contact point's velocity, the
+paper's the velocity of the frame point on the ground under the rear axle,
+v_p = v - rho_r w_phi.  In these coordinates the derived matrices have the
+paper's zero pattern (no tyre force in the roll row, no roll rate in the tyre
+rows, E(1,3) = m h): ``tests/model/test_linearise.py`` checks it.
 
 State order (paper): (v, w_psi, w_phi, w_delta, Y_r, Y_f, phi, delta, w_sigma,
 sigma, w_theta, theta), states that the configuration lacks left out; inputs
@@ -163,6 +168,14 @@ def _lateral_function(derivation: Derivation) -> tuple[ca.Function, tuple[str, .
             scale[k] = N[0 if end == "rear" else 1] * c_l
     S, S_inv = ca.diag(scale), ca.diag(1 / scale)
     E, A, B = S @ E @ S_inv, S @ A @ S_inv, S @ B
+    # The paper's v: the lateral velocity of the rear frame's point on the ground under the
+    # rear axle, v_p = v - rho_r w_phi (the model's v is the contact point's, which moves
+    # across the crown as the vehicle rolls).  A congruence keeps E symmetric.
+    i_v, i_roll = present.index(("lateral_velocity", "lateral_velocity")), \
+        present.index(("roll_rate", "roll_rate"))
+    T_inv = ca.SX.eye(len(idx))
+    T_inv[i_v, i_roll] = p[pnames.index("rear_tyre.crown_radius")]
+    E, A, B = T_inv.T @ E @ T_inv, T_inv.T @ A @ T_inv, T_inv.T @ B
     fn = ca.Function("lateral", [speed, accel, p], [ca.densify(M) for M in (E, A, B)],
                      ["speed", "acceleration", "p"], ["E", "A", "B"], {"cse": True})
     return fn, tuple(paper for paper, _ in present)

@@ -68,17 +68,20 @@ def critical_speed(ctx, claim, *, variant: str, modes: list, paper: float, toler
     """Speed where one of ``modes`` changes the sign of its real part, within ``tolerance``
     (relative) of ``paper``; the closest such speed counts.
 
-    ``modes`` may name both branches of a mode that splits (the weave and its rider-lean
-    branch exchange character as speed rises).  ``direction``: ``destabilising`` (becomes
+    A name covers its numbered and rider-lean branches (``weave`` covers ``weave-lean``,
+    ``weave-2``...): the weave and its rider-lean branch exchange character as speed rises.  ``direction``: ``destabilising`` (becomes
     unstable as speed rises), ``stabilising``, ``any``.
     """
     paper_text = f"{paper:g} m/s"
     sweep = ctx.sweep(variant)
     candidates, listed = [], []
-    for label in modes:
-        m, why = ctx.mode(variant, label)
-        if m is None:
-            return _missing(claim, paper_text, why)
+    family = [m for m in sweep.modes
+              if any(m.label == name or m.label.startswith(name + "-") for name in modes)]
+    if not family:
+        return _missing(claim, paper_text, f"no mode labelled {', '.join(modes)} in '{variant}' "
+                                           f"(modes: {', '.join(sweep.labels)})")
+    for m in family:
+        label = m.label
         for c in m.critical_speeds:
             i = int(np.searchsorted(sweep.speeds, c)) - 1
             kind = "destabilising" if m.eigenvalues.real[max(i, 0)] < 0 else "stabilising"
@@ -113,15 +116,17 @@ def frequency_band(ctx, claim, *, variant: str, mode: str, low_hz: float, high_h
 
 
 def stable(ctx, claim, *, variant: str, modes: list | None = None, speeds: list | None = None,
-           margin: float = 0.0):
-    """The named modes (default: every mode) have real parts below ``-margin`` over ``speeds``.
+           margin: float = 0.0, exclude: list | None = None):
+    """The named modes (default: every mode but those in ``exclude``, e.g. the slow capsize)
+    have real parts below ``-margin`` over ``speeds``.
 
     Structurally neutral eigenvalues (|lambda| < 1e-6, e.g. a free swing angle) are not
     counted.  The note names the speed intervals and modes where the claim fails.
     """
     sweep = ctx.sweep(variant)
     mask, lo, hi = _window(sweep, speeds)
-    picked = sweep.modes if modes is None else []
+    excluded = tuple(exclude or ())
+    picked = [m for m in sweep.modes if not m.label.startswith(excluded)] if modes is None else []
     for label in modes or ():
         m, why = ctx.mode(variant, label)
         if m is None:
@@ -133,9 +138,11 @@ def stable(ctx, claim, *, variant: str, modes: list | None = None, speeds: list 
     real = np.array([real_parts(m.eigenvalues) for m in picked])[:, mask]
     # Every eigenvalue for "all modes": tracks keep one of each complex pair, and a real root
     # can sit on a track that is mostly the lower half of a pair.
-    everything = real_parts(sweep.all_eigenvalues[mask]).T if modes is None else real
+    everything = (real_parts(sweep.all_eigenvalues[mask]).T if modes is None and not excluded
+                  else real)
     worst = float(everything.max())
-    what = "all modes" if modes is None else ", ".join(modes)
+    what = ("all modes" + (f" but {', '.join(excluded)}" if excluded else "")
+            if modes is None else ", ".join(modes))
     note = f"{what} of '{variant}' over {lo:g}-{hi:g} m/s"
     if margin:
         note += f", required decay rate {margin:g} 1/s"
@@ -163,9 +170,11 @@ def _intervals(speeds: np.ndarray, flags: np.ndarray) -> str:
     return ", ".join(runs)
 
 
-def unstable(ctx, claim, *, variant: str, modes: list | None = None, speeds: list | None = None):
-    """Some named mode (default: any mode) has a positive real part somewhere in ``speeds``."""
-    res = stable(ctx, claim, variant=variant, modes=modes, speeds=speeds, margin=0.0)
+def unstable(ctx, claim, *, variant: str, modes: list | None = None, speeds: list | None = None,
+             exclude: list | None = None):
+    """Some named mode (default: any mode but ``exclude``) has a positive real part in ``speeds``."""
+    res = stable(ctx, claim, variant=variant, modes=modes, speeds=speeds, margin=0.0,
+                 exclude=exclude)
     if res.ours == "n/a":
         return CheckResult(claim, "unstable", res.ours, False, res.note)
     return CheckResult(claim, "unstable", res.ours, not res.met, res.note)

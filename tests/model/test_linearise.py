@@ -46,8 +46,13 @@ def paper_coordinates(model, jac, speed, acceleration):
             scale[k] = normal[0] * model.vehicle.rear_tyre.cornering_stiffness
         if paper == "front_lateral_force":
             scale[k] = normal[1] * model.vehicle.front_tyre.cornering_stiffness
-    block = jac[np.ix_(idx, idx)]
-    return scale[:, None] * block / scale[None, :]
+    block = scale[:, None] * jac[np.ix_(idx, idx)] / scale[None, :]
+    # v_p = v - rho_r w_phi (the paper's v): x_p = T x, so J_p = T J T^-1.
+    T = np.eye(len(idx))
+    names = [p for p, _ in names]
+    T[names.index("lateral_velocity"), names.index("roll_rate")] = \
+        -model.vehicle.rear_tyre.crown_radius
+    return T @ block @ np.linalg.inv(T)
 
 
 @pytest.mark.parametrize("speed", [0.5, 15.0, 60.0])
@@ -158,6 +163,33 @@ def test_nonlinear_spring_linearises_to_the_linear_one(reference):
     linear = linearise(vehicle_model(reference), [15.0])
     cubic = linearise(vehicle_model(with_gyroscope(reference, swing_spring_scale=0.02)), [15.0])
     np.testing.assert_allclose(cubic.A, linear.A, rtol=0, atol=1e-12)
+
+
+def test_paper_zero_pattern_in_paper_coordinates(reference_model):
+    """The derived model has the paper's structure (eq. 20 and the printed A): no tyre force in
+    the roll row (a(3,5) = a(3,6) = 0), no roll rate in the tyre rows (a(5,3) = a(6,3) = 0),
+    E(1,3) = m h with h the centre-of-mass height above the ground, and
+    a(3,7) = m g h - rho_f N_f - rho_r N_r (gravity and the crown-shifted normal loads)."""
+    model = reference_model
+    speed = 20.0
+    lin = linearise(model, [speed])
+    E, A = lin.E[0], lin.A[0]
+    i = {n: k for k, n in enumerate(lin.state_names)}
+    scale = np.abs(A).max()
+    for row, col in (("roll_rate", "rear_lateral_force"), ("roll_rate", "front_lateral_force"),
+                     ("rear_lateral_force", "roll_rate"), ("front_lateral_force", "roll_rate")):
+        assert abs(A[i[row], i[col]]) < 1e-12 * scale, (row, col)
+    v = model.vehicle
+    parts = [(v.rear_frame.mass, v.rear_frame.position[1]),
+             (v.front_frame.mass, v.front_frame.position[1]),
+             (v.rider.mass, v.rider.position[1]), (v.gyroscope.mass, v.gyroscope.position[1])]
+    m_h = sum(m * h for m, h in parts)
+    assert E[i["lateral_velocity"], i["roll_rate"]] == pytest.approx(m_h, rel=1e-12)
+    x0, _, w0 = operating_point(model, speed, 0.0)
+    N_r, N_f = model.outputs(x0, w0)["normal_load"]
+    expected = (m_h * v.gravity - v.front_tyre.crown_radius * N_f
+                - v.rear_tyre.crown_radius * N_r)
+    assert A[i["roll_rate"], i["roll"]] == pytest.approx(expected, rel=1e-9)
 
 
 def test_tyre_rows_have_the_relaxation_form(reference_model):

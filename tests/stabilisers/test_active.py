@@ -102,10 +102,14 @@ def test_design_rejects_bad_weights(active):
 
 
 @pytest.mark.slow
-def test_table2_stabilises_above_walking_pace_on_a_dense_grid(active, table2):
-    """What the studies report, checked on a dense grid: every root of the full 12-state model
-    decays from 8 to 80 m/s at constant speed with Table 2 (the 4.5-7.5 m/s window is Fig. 9's
-    not-met claim)."""
-    speeds = np.linspace(8.0, 80.0, 2000)
-    a, _ = closed_loop(linearise(vehicle_model(active), speeds), table2).standard_form()
-    assert np.linalg.eigvals(a).real.max() < 0
+def test_table2_closed_loop_on_a_dense_grid(active, table2):
+    """What Fig. 9's study reports, checked on a dense grid of the full 12-state model: Table 2
+    stabilises every root from walking pace to 4.3 m/s and from 7.7 to 34 m/s; between 4.5 and
+    7.5 m/s (interpolated gains) and between 35 and 74 m/s (the weave) it does not."""
+    def worst(lo, hi):
+        speeds = np.linspace(lo, hi, 800)
+        a, _ = closed_loop(linearise(vehicle_model(active), speeds), table2).standard_form()
+        return np.linalg.eigvals(a).real.max()
+
+    assert worst(0.5, 4.3) < 0 and worst(7.7, 34.0) < 0
+    assert worst(4.5, 7.5) > 0 and worst(35.0, 74.0) > 0

@@ -1,0 +1,57 @@
+"""Rider model: a proportional-derivative steer torque tracking a roll-angle target (paper sec. 4).
+
+    T_delta = k_p (phi_ref - phi) - k_d phi'
+
+The paper gives no gains.  ``tune_rider`` chooses them from the linear model at the
+manoeuvre's speed: over a grid of (k_p, k_d) it keeps the pair whose closed loop has
+the fastest slowest root (the largest decay rate of the least damped eigenvalue), so the
+choice is a stated rule, not a fit to the paper's curves.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import linearise, vehicle_model
+from ..model.linearise import LinearModel
+
+__all__ = ["RiderGains", "tune_rider", "close_rider_loop"]
+
+
+@dataclass(frozen=True)
+class RiderGains:
+    """Roll-tracking PD gains (N m/rad, N m s/rad) and the closed loop's slowest decay rate."""
+
+    proportional: float
+    derivative: float
+    decay_rate: float
+
+
+def close_rider_loop(lin: LinearModel, gains: RiderGains) -> LinearModel:
+    """The linear model with T_delta = -k_p phi - k_d phi' (target zero)."""
+    import dataclasses
+
+    i_roll, i_rate = lin.state_names.index("roll"), lin.state_names.index("roll_rate")
+    K = np.zeros(len(lin.state_names))
+    K[i_roll], K[i_rate] = gains.proportional, gains.derivative
+    A = lin.A - lin.B[:, :, 0:1] * K[None, None, :]
+    return dataclasses.replace(lin, A=A)
+
+
+def tune_rider(vehicle, speed: float, schedule=None) -> RiderGains:
+    """PD gains that make the linear closed loop at ``speed`` decay fastest (grid search)."""
+    from ..stabilisers.active import closed_loop
+
+    lin = linearise(vehicle_model(vehicle), [speed])
+    if schedule is not None:
+        lin = closed_loop(lin, schedule)
+    best = RiderGains(0.0, 0.0, -np.inf)
+    for kp in np.concatenate([-np.logspace(0, 3.5, 36), np.logspace(0, 3.5, 36)]):
+        for kd in np.concatenate([[0.0], np.logspace(-1, 2.5, 29)]) * np.sign(kp):
+            a, _ = close_rider_loop(lin, RiderGains(kp, kd, 0.0)).standard_form()
+            rate = -np.linalg.eigvals(a[0]).real.max()
+            if rate > best.decay_rate:
+                best = RiderGains(float(kp), float(kd), float(rate))
+    return best
