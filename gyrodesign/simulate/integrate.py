@@ -151,7 +151,10 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
     grid = np.linspace(0.0, manoeuvre.duration,
                        int(round(manoeuvre.duration * samples_per_second)) + 1)
     x0 = model.zero_state(manoeuvre.speed) if initial_state is None else np.asarray(initial_state)
-    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000}
+    # A bounded step: where the vehicle sits at rest CVODES would otherwise grow its step
+    # until it strides over the whole roll target and never sees it.
+    max_step = min(0.01, manoeuvre.ramp / 10.0)
+    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000, "max_step_size": max_step}
     integrator = ca.integrator("closed_loop", "cvodes", {"x": x, "t": t, "ode": xdot},
                                0.0, grid[1:], opts)
     try:

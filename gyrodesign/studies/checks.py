@@ -381,6 +381,24 @@ def map_point(ctx, claim, *, variant: str, x: float, y: float, paper: str = "sta
                        f"over {m.speeds[0]:g}-{m.speeds[-1]:g} m/s")
 
 
+def peak(ctx, claim, *, variant: str, quantity: str, paper: float, tolerance: float = 0.2,
+         degrees: bool = False, unit: str = ""):
+    """The peak |value| of a simulated state, input or output within ``tolerance`` of ``paper``."""
+    run = ctx.measurements[variant]
+    try:
+        value = run.peak(quantity)
+    except KeyError:
+        return _missing(claim, f"{paper:g} {unit}", f"'{variant}' has no '{quantity}'")
+    if degrees:
+        value = float(np.degrees(value))
+    err = (value - paper) / paper
+    return CheckResult(claim, f"{paper:g} {unit}".strip(), f"{value:.3g} {unit}".strip(),
+                       abs(err) <= tolerance, f"{err:+.0%} (allowed ±{tolerance:.0%}); run "
+                       f"{run.stopped_by} at {run.time[-1]:.2f} s; rider k_p = "
+                       f"{run.settings['rider'].proportional:.0f} N m/rad, k_d = "
+                       f"{run.settings['rider'].derivative:.0f} N m s/rad")
+
+
 def not_evaluated(ctx, claim, *, paper: str, reason: str):
     """A claim this study cannot evaluate yet: always reported as not met, with the reason."""
     return CheckResult(claim, paper, "not evaluated", False, reason)
@@ -390,7 +408,7 @@ CHECKS = {f.__name__: f for f in (critical_speed, frequency_band, stable, unstab
                                    same_eigenvalues, modes_present, critical_damping,
                                    damping_similar, less_damped, parameter_threshold, impulse,
                                    gain_ratio, gain_slope, speed_insensitive, cornering_ratio,
-                                   minimum_speed, map_point,
+                                   minimum_speed, map_point, peak,
                                    not_evaluated)}
 # The kind of study whose measurements a check reads (None: any kind).
 _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stable", "unstable",
@@ -399,7 +417,7 @@ _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stab
                "impulse": "gyroscopic_torque", "gain_ratio": "frequency_response",
                "gain_slope": "frequency_response", "speed_insensitive": "frequency_response",
                "cornering_ratio": "cornering", "minimum_speed": "cornering",
-               "map_point": "design_map"}
+               "map_point": "design_map", "peak": "manoeuvre"}
 
 
 def validate_check(raw: Any, where: str, variants: list[str], kind: str) -> CheckSpec:

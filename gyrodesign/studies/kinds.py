@@ -99,6 +99,12 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         "y": ({"field": "gyroscope.swing_stiffness", "range": "0:1000:21"}, _axis),
         "modes": ("oscillatory", lambda v, k, w: _choice(v, k, w, ("oscillatory", "all"))),
     },
+    "manoeuvre": {
+        "speed": (15.0, lambda v, k, w: _number(v, k, w, 0.5, 80, "m/s")),
+        "roll_deg": (40.0, lambda v, k, w: _number(v, k, w, -60, 60, "deg")),
+        "duration": (5.0, lambda v, k, w: _number(v, k, w, 0.5, 60, "s")),
+        "samples_per_second": (100, lambda v, k, w: int(_number(v, k, w, 10, 2000, "1/s"))),
+    },
     "gyroscopic_torque": {
         "swing_rate": (1.0, lambda v, k, w: _number(v, k, w, 1e-6, 1e3, "rad/s")),
         "points": (91, lambda v, k, w: int(_number(v, k, w, 3, 10000, "points"))),
@@ -305,7 +311,47 @@ def progress_steps(spec) -> int:
     return len(spec.variants)
 
 
-_RUNNERS = {"design_map": _run_design_map, "modes": _run_modes, "frequency_response": _run_frequency,
+# -- non-linear manoeuvre (Figs. 8, 13) ---------------------------------------------------------
+
+def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
+    from ..simulate import cornering, simulate, tune_rider
+
+    s = spec.settings
+    man = cornering(s["speed"], s["roll_deg"], s["duration"])
+    rate = min(s["samples_per_second"], 50) if quick else s["samples_per_second"]
+    runs = {}
+    for variant in spec.variants:
+        rider = tune_rider(variant.vehicle, man.speed, variant.schedule)
+        runs[variant.name] = simulate(variant.vehicle, man, rider, variant.schedule,
+                                      samples_per_second=rate)
+        progress(variant.name)
+    result = KindResult(runs)
+    for name, run in runs.items():
+        result.data[f"simulation_{_slug(name)}.csv"] = run.to_csv()
+    summary = {name: {"stopped_by": r.stopped_by, "rider_kp": r.settings["rider"].proportional,
+                      "rider_kd": r.settings["rider"].derivative,
+                      "peak_roll_deg": float(np.degrees(r.peak("roll"))),
+                      "peak_steer_torque_N_m": r.peak("steer_torque"),
+                      "peak_swing_deg": float(np.degrees(r.peak("swing"))) if "swing" in r.states
+                      else None, "peak_swing_torque_N_m": r.peak("swing_torque"),
+                      "peak_swing_power_W": r.peak("swing_power")} for name, r in runs.items()}
+    result.data["simulation.json"] = json.dumps(summary, indent=1)
+    fig, axes = plots.new_axes(2, 2, size=(6.0, 3.2))
+    for k, (name, r) in enumerate(runs.items()):
+        style = ("-", "--", ":", "-.")[k % 4]
+        axes[0, 0].plot(r.time, np.degrees(r.states["roll"]), style, label=name)
+        axes[0, 1].plot(r.time, r.inputs["steer_torque"], style, label=name)
+        axes[1, 0].plot(r.time, np.degrees(r.states["steer"]), style, label=name)
+        if "swing" in r.states:
+            axes[1, 1].plot(r.time, np.degrees(r.states["swing"]), style, label=name)
+    for ax, ylabel in zip(axes.ravel(), ("roll (deg)", "steer torque (N m)", "steer angle (deg)",
+                                         "swing angle (deg)")):
+        plots.label_axes(ax, "time (s)", ylabel)
+    result.figures["manoeuvre.png"] = fig
+    return result
+
+
+_RUNNERS = {"design_map": _run_design_map, "manoeuvre": _run_manoeuvre, "modes": _run_modes, "frequency_response": _run_frequency,
             "cornering": _run_cornering, "gyroscopic_torque": _run_gyroscopic_torque}
 
 

@@ -179,9 +179,7 @@ def apply_overrides(vehicle: Vehicle, overrides: dict[str, Any]) -> Vehicle:
                 raise ParameterError(f"{dotted}: unknown vehicle field ('{k}' is not a table of "
                                      f"vehicle '{vehicle.name}')")
             node = node[k]
-        if keys[-1] not in node:
-            raise ParameterError(f"{dotted}: unknown vehicle field")
-        node[keys[-1]] = value
+        node[keys[-1]] = value  # unknown keys are refused by the validation below
     return vehicle_from_dict(data)
 
 

@@ -27,7 +27,7 @@ def minimal(**changes):
     (minimal(settings={"speeds": "1-10"}), "settings.speeds = '1-10': must be START:STOP:N"),
     (minimal(settings={"sppeds": "1:10:40"}), "settings.sppeds: unknown setting for kind 'modes'"),
     (minimal(variants=[{"name": "a", "overrides": {"rear_tyre.stifness": 1.0}}]),
-     "variants[0] 'a': overrides: rear_tyre.stifness: unknown vehicle field"),
+     "variants[0] 'a': overrides: rear_tyre.stifness: unknown key"),
     (minimal(variants=[{"name": "a", "overrides": {"rear_frame.mass": -3.0}}]),
      "variants[0] 'a': overrides: rear_frame.mass = -3.0 kg: must be > 0 kg"),
     (minimal(variants=[{"name": "a", "stabiliser": "passive"}]),

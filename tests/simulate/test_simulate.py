@@ -1,0 +1,100 @@
+"""Non-linear simulation against the linear model, tolerance independence, power, bad input.
+
+References: the linear closed loop (the exact Jacobian of the same model) for small
+manoeuvres, where the non-linear response must approach it with an error that shrinks
+with the amplitude; the same run at two integrator tolerances; the power balance identity.
+"""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from gyrodesign.errors import ParameterError
+from gyrodesign.model import linearise, vehicle_model
+from gyrodesign.simulate import Manoeuvre, RiderGains, simulate
+from gyrodesign.simulate.rider import close_rider_loop
+from gyrodesign.stabilisers import with_stabiliser
+
+RIDER = RiderGains(-300.0, -60.0, 0.0)
+
+
+@pytest.fixture(scope="module")
+def passive(reference):
+    locked = dataclasses.replace(reference, rider=dataclasses.replace(reference.rider, lean="locked"))
+    return with_stabiliser(locked, "passive")
+
+
+def small_turn(roll_deg):
+    return Manoeuvre("small turn", 15.0, math.radians(roll_deg), 0.2, 0.6, 0.4, 2.0)
+
+
+def linear_roll(vehicle, man, times):
+    """Roll of the linear closed loop (rider PD on the target) from the same start."""
+    lin = close_rider_loop(linearise(vehicle_model(vehicle), [man.speed]), RIDER)
+    a, b = lin.standard_form()
+    a, b = a[0], b[0][:, 0]
+    i_roll = lin.state_names.index("roll")
+    h = 1e-6
+
+    def rhs(t, x):
+        ref = man.roll_target(t)
+        ref_rate = (man.roll_target(t + h) - man.roll_target(t - h)) / (2 * h)
+        torque = RIDER.proportional * ref + RIDER.derivative * ref_rate
+        return a @ x + b * torque
+
+    sol = solve_ivp(rhs, (0, man.duration), np.zeros(a.shape[0]), t_eval=times, rtol=1e-10,
+                    atol=1e-12, method="LSODA")
+    return sol.y[i_roll]
+
+
+def test_small_manoeuvres_follow_the_linear_model(passive):
+    errors = []
+    for roll_deg in (0.5, 2.0):
+        man = small_turn(roll_deg)
+        run = simulate(passive, man, RIDER, samples_per_second=100)
+        assert run.stopped_by == "completed"
+        lin = linear_roll(passive, man, run.time)
+        errors.append(np.abs(run.states["roll"] - lin).max() / np.abs(lin).max())
+    assert errors[0] < 2e-3                 # within 0.2 % of the linear response at 0.5 deg
+    assert errors[0] < 0.5 * errors[1]      # and the error shrinks with the amplitude
+
+
+def test_results_do_not_depend_on_the_integrator_tolerance(passive):
+    man = small_turn(20.0)
+    a = simulate(passive, man, RIDER, samples_per_second=50, rtol=1e-6, atol=1e-8)
+    b = simulate(passive, man, RIDER, samples_per_second=50, rtol=1e-10, atol=1e-12)
+    np.testing.assert_allclose(a.states["roll"], b.states["roll"], atol=1e-4)  # rad
+    np.testing.assert_allclose(a.states["swing"], b.states["swing"], atol=1e-4)
+
+
+def test_power_balance_holds_along_a_run(passive):
+    run = simulate(passive, small_turn(30.0), RIDER, samples_per_second=50)
+    rate, power = run.outputs["energy_rate"], run.outputs["total_power"]
+    np.testing.assert_allclose(rate, power, rtol=0, atol=1e-8 * np.abs(power).max())
+
+
+def test_events_stop_a_run_and_say_why(passive):
+    """Hands off at walking pace from a small lean: the motorcycle falls over."""
+    original = with_stabiliser(passive, "none")
+    model = vehicle_model(original)
+    x0 = model.zero_state(1.0)
+    x0[model.index("roll")] = 0.05
+    man = Manoeuvre("hands off", 1.0, 0.0, 0.0, 1.0, 0.0, 5.0)
+    run = simulate(original, man, RiderGains(0.0, 0.0, 0.0), initial_state=x0)
+    assert "fell" in run.stopped_by and run.time[-1] < 5.0
+    assert abs(run.states["roll"][-1]) > math.radians(70.0)
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("duration", 0.0, "manoeuvre.duration = 0.0 s: must be > 0 s"),
+    ("speed", -1.0, "manoeuvre.speed = -1.0 m/s: must be from 0 to 100 m/s"),
+])
+def test_bad_manoeuvre(field, value, message):
+    args = dict(name="m", speed=15.0, roll=0.1, start=0.0, ramp=1.0, hold=0.0, duration=2.0)
+    args[field] = value
+    with pytest.raises(ParameterError) as info:
+        Manoeuvre(**args)
+    assert str(info.value) == message
