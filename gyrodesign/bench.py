@@ -104,6 +104,7 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
     control_s = _best(python_control_loop, max(1, repeats // 2))
     floor_s = _best(lambda: np.linalg.eigvals(a_std), repeats)
     modes_s = _best(lambda: vehicle_modes(vehicle, grid), max(1, repeats // 2))
+    sim_ours, sim_scipy = _simulation_times(vehicle, max(1, repeats // 3))
     return [
         BenchRow(f"model for one configuration ({vehicle_name})", "cached lookup", cached_s,
                  "derive symbolically + generate Functions", build_s),
@@ -115,4 +116,33 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
                  "floor: numpy eig on the ready stack", floor_s),
         BenchRow(f"mode analysis at {speeds} speeds", "tracked, labelled, critical speeds",
                  modes_s, "eigenvalues only (batched linearise + eig)", sweep_s),
+        BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)", "CVODES in CasADi, one call",
+                 sim_ours, "scipy solve_ivp (BDF) on the same CasADi RHS", sim_scipy),
     ]
+
+
+def _simulation_times(vehicle, repeats: int) -> tuple[float, float]:
+    """Our simulate() against solve_ivp calling the same closed-loop RHS from Python."""
+    import dataclasses
+
+    from scipy.integrate import solve_ivp
+
+    from .simulate import RiderGains, cornering, simulate
+    from .simulate.integrate import closed_loop_expressions
+    from .stabilisers import with_stabiliser
+
+    locked = dataclasses.replace(vehicle, rider=dataclasses.replace(vehicle.rider, lean="locked"))
+    passive = with_stabiliser(locked, "passive")
+    man = cornering()
+    rider = RiderGains(-500.0, -75.0, 0.0)
+    ours = _best(lambda: simulate(passive, man, rider, samples_per_second=100), repeats)
+    x, t, _, xdot, _ = closed_loop_expressions(passive, man, rider)
+    f = ca.Function("f", [t, x], [xdot]).expand()  # the same SX graph simulate() integrates
+    x0 = vehicle_model(passive).zero_state(man.speed)
+    grid = np.linspace(0.0, man.duration, 501)
+
+    def scipy_run():
+        solve_ivp(lambda tt, xx: np.asarray(f(tt, xx)).ravel(), (0.0, man.duration), x0,
+                  method="BDF", t_eval=grid, rtol=1e-8, atol=1e-8, max_step=0.01)
+
+    return ours, _best(scipy_run, 1)

@@ -296,7 +296,7 @@ def derive(configuration: tuple[str, ...], parameter_names: tuple[str, ...]) -> 
     slip_rates = ca.vertcat(*relaxations) / ca.vertcat(*relaxation_lengths)
     kin_fn = ca.Function("kinematics", [x, w, p], [qdot, slip_rates])
     kin_mx, slip_mx = kin_fn(xm, wm, pm)
-    nudot_mx = ca.solve(mass_fn(xm, pm), forcing_fn(xm, wm, pm))
+    nudot_mx = ca.solve(mass_fn(xm, pm), forcing_fn(xm, wm, pm), "symbolicqr")
     xdot_mx = ca.vertcat(kin_mx, nudot_mx, slip_mx)
     state_derivative = ca.Function("state_derivative", [xm, wm, pm], [xdot_mx],
                                    ["x", "w", "p"], ["xdot"])

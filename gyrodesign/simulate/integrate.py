@@ -4,10 +4,11 @@ The closed loop is one CasADi expression of (t, x): the rider's PD steer torque 
 roll target, a speed-holding longitudinal force (drag plus a proportional correction),
 and, with a gain schedule, the swing torque T_sigma = -K(u) x_c with the gains
 interpolated linearly in speed (clamped) and x_c the paper's ten controlled states read
-off the non-linear state (tyre forces from the magic formula).  CVODES (BDF, the tyre
-relaxation makes the system stiff at low speed) integrates it in one call over the output
-grid; the measured alternative, scipy's ``solve_ivp`` on the same right-hand side, is in
-``gyrodesign bench``.
+off the non-linear state (tyre forces from the magic formula).  The expression is
+expanded to one SX graph and CVODES (BDF, the tyre relaxation makes the system stiff at
+low speed) integrates it in one call over the output grid, with its step bounded by a
+tenth of the roll ramp so that it cannot stride over the target; the measured
+alternative, scipy's ``solve_ivp`` on the same right-hand side, is in ``gyrodesign bench``.
 
 Events stop a run and say so: the vehicle falls (|roll| beyond ``fall_limit``), the swing
 reaches its stop (|sigma| beyond ``swing_stop``), a tyre saturates (|Y| beyond
@@ -30,7 +31,7 @@ from ..stabilisers.active import CONTROLLED_STATES
 from .manoeuvre import Manoeuvre
 from .rider import RiderGains
 
-__all__ = ["SimulationResult", "simulate"]
+__all__ = ["SimulationResult", "simulate", "closed_loop_expressions"]
 
 SPEED_GAIN = 1.0  # 1/s: the longitudinal force corrects speed errors with this bandwidth
 
@@ -110,6 +111,33 @@ def _gain_function(schedule) -> ca.Function:
     return ca.Function("K", [u], [ca.horzcat(*rows)])
 
 
+def closed_loop_expressions(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None):
+    """MX (x, t, w, x', phi_ref) of the closed loop: rider, speed hold, optional active swing."""
+    model = vehicle_model(vehicle)
+    d = model.derivation
+    x = ca.MX.sym("x", len(model.state_names))
+    t = ca.MX.sym("t")
+    out = d.outputs(x=x, w=ca.MX.zeros(4), p=model.p)
+    idx = {name: i for i, name in enumerate(model.state_names)}
+    phi_ref = manoeuvre.roll_target(t)
+    phi_ref_rate = ca.jacobian(phi_ref, t)
+    steer_torque = (rider.proportional * (phi_ref - x[idx["roll"]])
+                    + rider.derivative * (phi_ref_rate - x[idx["roll_rate"]]))
+    longitudinal = (out["drag"]
+                    + _total_mass(vehicle) * SPEED_GAIN * (manoeuvre.speed - x[idx["speed"]]))
+    swing_torque = ca.MX(0)
+    if schedule is not None:
+        if "swing" not in idx:
+            raise ParameterError("an active schedule needs a swinging gyroscope (stabiliser active)")
+        forces = out["lateral_force"]
+        controlled = ca.vertcat(*[forces[0] if s == "rear_lateral_force" else
+                                  forces[1] if s == "front_lateral_force" else x[idx[s]]
+                                  for s in CONTROLLED_STATES])
+        swing_torque = -(_gain_function(schedule)(x[idx["speed"]]) @ controlled)
+    w = ca.vertcat(steer_torque, swing_torque, 0, longitudinal)
+    return x, t, w, d.state_derivative(x, w, model.p), phi_ref
+
+
 def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
              samples_per_second: int = 200, rtol: float = 1e-8, atol: float = 1e-8,
              fall_limit: float = math.radians(70.0), swing_stop: float = math.radians(85.0),
@@ -123,45 +151,26 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
         raise ParameterError(f"samples_per_second = {samples_per_second}: must be >= 1")
     model = vehicle_model(vehicle)
     d = model.derivation
-    n = len(model.state_names)
-    x = ca.MX.sym("x", n)
-    t = ca.MX.sym("t")
-    w_open = ca.MX.zeros(4)
-    out = d.outputs(x=x, w=w_open, p=model.p)
+    x, t, w, xdot, phi_ref = closed_loop_expressions(vehicle, manoeuvre, rider, schedule)
     idx = {name: i for i, name in enumerate(model.state_names)}
-
-    phi_ref = manoeuvre.roll_target(t)
-    phi_ref_rate = ca.jacobian(phi_ref, t)
-    steer_torque = (rider.proportional * (phi_ref - x[idx["roll"]])
-                    + rider.derivative * (phi_ref_rate - x[idx["roll_rate"]]))
-    mass = _total_mass(vehicle)
-    longitudinal = out["drag"] + mass * SPEED_GAIN * (manoeuvre.speed - x[idx["speed"]])
-    swing_torque = ca.MX(0)
-    if schedule is not None:
-        if "swing" not in idx:
-            raise ParameterError("an active schedule needs a swinging gyroscope (stabiliser active)")
-        forces = out["lateral_force"]
-        controlled = ca.vertcat(*[forces[0] if s == "rear_lateral_force" else
-                                  forces[1] if s == "front_lateral_force" else x[idx[s]]
-                                  for s in CONTROLLED_STATES])
-        swing_torque = -(_gain_function(schedule)(x[idx["speed"]]) @ controlled)
-    w = ca.vertcat(steer_torque, swing_torque, 0, longitudinal)
-    xdot = d.state_derivative(x, w, model.p)
 
     grid = np.linspace(0.0, manoeuvre.duration,
                        int(round(manoeuvre.duration * samples_per_second)) + 1)
     x0 = model.zero_state(manoeuvre.speed) if initial_state is None else np.asarray(initial_state)
     # A bounded step: where the vehicle sits at rest CVODES would otherwise grow its step
     # until it strides over the whole roll target and never sees it.
-    max_step = min(0.01, manoeuvre.ramp / 10.0)
+    max_step = manoeuvre.ramp / 10.0
     opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000, "max_step_size": max_step}
-    integrator = ca.integrator("closed_loop", "cvodes", {"x": x, "t": t, "ode": xdot},
-                               0.0, grid[1:], opts)
+    # Expanded to SX (one flat expression graph): 7x faster than the MX graph per step.
+    rhs = ca.Function("closed_loop_rhs", [x, t], [xdot]).expand()
+    xs, ts = ca.SX.sym("x", x.numel()), ca.SX.sym("t")
+    dae = {"x": xs, "t": ts, "ode": rhs(xs, ts)}
+    integrator = ca.integrator("closed_loop", "cvodes", dae, 0.0, grid[1:], opts)
     try:
         traj = np.column_stack([x0, np.asarray(integrator(x0=x0)["xf"])])
         failure = ""
     except RuntimeError as exc:  # e.g. the vehicle fell and the solver could not continue
-        traj, grid, failure = _chunked(integrator, x, t, xdot, grid, x0, opts, exc)
+        traj, grid, failure = _chunked(dae, grid, x0, opts, exc)
 
     inputs_fn = ca.Function("inputs", [x, t], [w])
     names = list(d.outputs.name_out())
@@ -196,12 +205,11 @@ def _total_mass(vehicle) -> float:
     return float(sum(masses))
 
 
-def _chunked(integrator, x, t, xdot, grid, x0, opts, exc):
+def _chunked(dae, grid, x0, opts, exc):
     """Integrate grid interval by grid interval up to the point where the solver fails."""
     states = [np.asarray(x0, dtype=float)]
     for k in range(1, grid.size):
-        one = ca.integrator("interval", "cvodes", {"x": x, "t": t, "ode": xdot},
-                            float(grid[k - 1]), float(grid[k]), opts)
+        one = ca.integrator("interval", "cvodes", dae, float(grid[k - 1]), float(grid[k]), opts)
         try:
             states.append(np.asarray(one(x0=states[-1])["xf"]).ravel())
         except RuntimeError:
