@@ -130,8 +130,12 @@ def closed_loop_expressions(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, sc
         if "swing" not in idx:
             raise ParameterError("an active schedule needs a swinging gyroscope (stabiliser active)")
         forces = out["lateral_force"]
+        # The gains act on the linear model's states: the paper's v is that of the frame
+        # point under the rear axle, v - rho_r w_phi (model/linearise.py).
+        paper_v = x[idx["lateral_velocity"]] - vehicle.rear_tyre.crown_radius * x[idx["roll_rate"]]
         controlled = ca.vertcat(*[forces[0] if s == "rear_lateral_force" else
-                                  forces[1] if s == "front_lateral_force" else x[idx[s]]
+                                  forces[1] if s == "front_lateral_force" else
+                                  paper_v if s == "lateral_velocity" else x[idx[s]]
                                   for s in CONTROLLED_STATES])
         swing_torque = -(_gain_function(schedule)(x[idx["speed"]]) @ controlled)
     w = ca.vertcat(steer_torque, swing_torque, 0, longitudinal)
@@ -160,7 +164,7 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
     # A bounded step: where the vehicle sits at rest CVODES would otherwise grow its step
     # until it strides over the whole roll target and never sees it.
     max_step = manoeuvre.ramp / 10.0
-    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 200000, "max_step_size": max_step}
+    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 20000, "max_step_size": max_step}
     # Expanded to SX (one flat expression graph): 7x faster than the MX graph per step.
     rhs = ca.Function("closed_loop_rhs", [x, t], [xdot]).expand()
     xs, ts = ca.SX.sym("x", x.numel()), ca.SX.sym("t")
@@ -170,7 +174,7 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
         traj = np.column_stack([x0, np.asarray(integrator(x0=x0)["xf"])])
         failure = ""
     except RuntimeError as exc:  # e.g. the vehicle fell and the solver could not continue
-        traj, grid, failure = _chunked(dae, grid, x0, opts, exc)
+        traj, grid, failure = _chunked(rhs, grid, x0, opts, exc)
 
     inputs_fn = ca.Function("inputs", [x, t], [w])
     names = list(d.outputs.name_out())
@@ -205,13 +209,21 @@ def _total_mass(vehicle) -> float:
     return float(sum(masses))
 
 
-def _chunked(dae, grid, x0, opts, exc):
-    """Integrate grid interval by grid interval up to the point where the solver fails."""
+def _chunked(rhs, grid, x0, opts, exc):
+    """Integrate grid interval by grid interval up to the point where the solver fails.
+
+    One integrator over a single interval, in time shifted by a parameter, serves every
+    interval.
+    """
+    xs, ts, offset = ca.SX.sym("x", len(x0)), ca.SX.sym("t"), ca.SX.sym("offset")
+    step = float(grid[1] - grid[0])
+    one = ca.integrator("interval", "cvodes",
+                        {"x": xs, "p": offset, "t": ts, "ode": rhs(xs, ts + offset)},
+                        0.0, step, opts)
     states = [np.asarray(x0, dtype=float)]
     for k in range(1, grid.size):
-        one = ca.integrator("interval", "cvodes", dae, float(grid[k - 1]), float(grid[k]), opts)
         try:
-            states.append(np.asarray(one(x0=states[-1])["xf"]).ravel())
+            states.append(np.asarray(one(x0=states[-1], p=grid[k - 1])["xf"]).ravel())
         except RuntimeError:
             return (np.column_stack(states), grid[:k],
                     f"integrator failed at t = {grid[k - 1]:.3f} s ({str(exc).splitlines()[0]})")

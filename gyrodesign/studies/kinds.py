@@ -321,6 +321,8 @@ def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
     rate = min(s["samples_per_second"], 50) if quick else s["samples_per_second"]
     runs = {}
     for variant in spec.variants:
+        # The rider adapts to each vehicle: gains tuned on its own closed loop (a rider tuned
+        # for the original motorcycle makes the actively stabilised one unstable).
         rider = tune_rider(variant.vehicle, man.speed, variant.schedule)
         runs[variant.name] = simulate(variant.vehicle, man, rider, variant.schedule,
                                       samples_per_second=rate)
