@@ -237,6 +237,63 @@ def _plot_modes(sweep, path: str, title: str) -> None:
 
 
 @app.command()
+def simulate(
+    vehicle: str = typer.Option("reference", help="Shipped set name or vehicle TOML file."),
+    stabiliser: str = typer.Option("passive", help="none | fixed | free | passive | active"),
+    schedule: str = typer.Option("table2", help="Active gains: table2 | dense | a JSON file."),
+    speed: float = typer.Option(15.0, help="Speed held during the manoeuvre, m/s."),
+    roll: float = typer.Option(40.0, help="Roll-angle target of the turn, deg."),
+    duration: float = typer.Option(5.0, help="Simulated time, s."),
+    out: str = typer.Option("results/simulation", help="Output folder."),
+    quiet: bool = typer.Option(False, help="Print only the result line."),
+) -> None:
+    """Simulate the cornering manoeuvre on the non-linear model (rider PD on a roll target).
+
+    Writes simulation.csv (every state, input and output) and simulation.png.
+
+    Example: gyrodesign simulate --stabiliser passive --speed 15 --roll 40
+    """
+    import math
+    from pathlib import Path
+
+    from .simulate import cornering, simulate as run, tune_rider
+    from .stabilisers import with_stabiliser
+    from .stabilisers.active import NAMED_SETPOINTS, load_schedule, named_schedule
+    from .vehicle import load_vehicle
+
+    try:
+        if not 0.5 <= speed <= 80.0:
+            raise ParameterError(f"speed = {speed:g} m/s: must be from 0.5 to 80 m/s")
+        if not 0.0 < duration <= 600.0:
+            raise ParameterError(f"duration = {duration:g} s: must be > 0 and <= 600 s")
+        manoeuvre = cornering(speed, roll, duration)
+        configured = with_stabiliser(load_vehicle(vehicle), stabiliser)
+        gains = None
+        if stabiliser == "active":
+            gains = (named_schedule(configured, schedule) if schedule in NAMED_SETPOINTS
+                     else load_schedule(Path(schedule)))
+    except ParameterError as exc:
+        _fail_input(exc)
+    rider = tune_rider(configured, speed, gains)
+    result = run(configured, manoeuvre, rider, gains)
+    folder = Path(out)
+    result.save_csv(folder / "simulation.csv")
+    result.plot(folder / "simulation.png")
+    peaks = [f"peak roll {math.degrees(result.peak('roll')):.1f} deg",
+             f"peak steer torque {result.peak('steer_torque'):.1f} N m"]
+    if "swing" in result.states:
+        peaks += [f"peak swing {math.degrees(result.peak('swing')):.1f} deg",
+                  f"peak swing torque {result.peak('swing_torque'):.1f} N m"]
+    if not quiet:
+        console.print(f"rider: k_p = {rider.proportional:.0f} N m/rad, "
+                      f"k_d = {rider.derivative:.0f} N m s/rad (tuned on the linear model)")
+    console.print(f"{result.stopped_by} at {result.time[-1]:.2f} s; " + "; ".join(peaks)
+                  + f"; results in {folder}/", highlight=False)
+    if result.stopped_by != "completed":
+        raise typer.Exit(1)
+
+
+@app.command()
 def bench(
     speeds: int = typer.Option(1000, min=1, max=100000, help="Number of speeds to linearise at."),
     repeats: int = typer.Option(5, min=1, max=100, help="Best of this many runs."),

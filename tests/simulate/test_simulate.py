@@ -98,3 +98,19 @@ def test_bad_manoeuvre(field, value, message):
     with pytest.raises(ParameterError) as info:
         Manoeuvre(**args)
     assert str(info.value) == message
+
+
+def test_simulate_cli_writes_results_and_rejects_bad_input(tmp_path):
+    import subprocess
+    import sys
+
+    ok = subprocess.run([sys.executable, "-m", "gyrodesign", "simulate", "--roll", "5",
+                         "--duration", "1.5", "--out", str(tmp_path)],
+                        capture_output=True, text=True, timeout=300)
+    assert ok.returncode == 0, ok.stderr
+    assert "completed" in ok.stdout
+    assert (tmp_path / "simulation.csv").stat().st_size > 0
+    assert (tmp_path / "simulation.png").stat().st_size > 0
+    bad = subprocess.run([sys.executable, "-m", "gyrodesign", "simulate", "--duration", "0"],
+                         capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "duration = 0 s: must be > 0" in bad.stderr
