@@ -30,8 +30,8 @@ axis through a pivot rho_ur below its centre of mass.
 Inputs w = (T_delta, T_sigma, T_theta, F_x): steer torque, swing torque (on the
 swing coordinate, shared by a twin), rider lean torque, and the longitudinal
 force, driving on the rear wheel, or braking with ``braking.front_fraction`` on
-the front.  Longitudinal forces act at the contact points along the tyres'
-forward axes.
+the front.  Longitudinal forces act on the tread along the tyres' forward axes, with
+the drive or brake torque reacted by the wheel's carrier (``tyres.py``).
 """
 
 from __future__ import annotations

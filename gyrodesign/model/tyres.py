@@ -7,11 +7,13 @@ ground lies along d = unit(z - (z.n) n) from the wheel centre C, and the contact
 point is P = C + (R - rho) d + rho z: when the wheel cambers by gamma the
 contact point moves across the crown by rho sin(gamma).  rho = 0 is a knife edge.
 
-Forces act at the geometric contact point P, in the tyre axes t = unit(n x z)
-(forward along the ground) and l = z x t (lateral, in the ground plane); with
-P's velocity V_P the slip velocities are V_x = t.V_P and V_sy = l.V_P.  (This is
-the convention of the paper's linear model: the rear lateral force has no
-roll-rate slip term and no moment arm in the roll equation.)
+Tyre axes: t = unit(n x z) (forward along the ground) and l = z x t (lateral, in
+the ground plane).  The tangential forces act on the tread, the wheel's material
+point at P, and the lateral slip velocity V_sy = l.V_tread is that point's sliding
+velocity; the relaxation runs at the wheel centre's forward speed V_x.  The normal
+load acts at the geometric point P (for a normal force the two coincide).  With
+this choice the linear model has the paper's zero pattern in the paper's
+coordinates (``model/linearise.py``).
 
 Lateral force with relaxation, well defined at zero speed.  The state is a
 transient equivalent slip s (camber folded in through k = C_phi / C_lambda):
