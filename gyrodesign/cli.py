@@ -25,6 +25,17 @@ console = Console()
 errors = Console(stderr=True)
 
 
+def _configure(vehicle: str, stabiliser: str, schedule: str):
+    """The vehicle with its stabiliser, and the gain schedule when that is active."""
+    from .stabilisers import with_stabiliser
+    from .stabilisers.active import resolve_schedule
+    from .vehicle import load_vehicle
+
+    configured = with_stabiliser(load_vehicle(vehicle), stabiliser)
+    gains = resolve_schedule(configured, schedule) if stabiliser == "active" else None
+    return configured, gains
+
+
 def _fail_input(exc: Exception) -> None:
     errors.print(f"[bold red]error:[/] {exc}", highlight=False)
     raise typer.Exit(2)
@@ -186,23 +197,14 @@ def modes(
 
     Example: gyrodesign modes --stabiliser active --schedule dense --accel -4 --json
     """
-    from pathlib import Path
-
     from .analysis import vehicle_modes
     from .ranges import parse_range
-    from .stabilisers import with_stabiliser
-    from .stabilisers.active import NAMED_SETPOINTS, load_schedule, named_schedule
-    from .vehicle import load_vehicle
 
     try:
         grid = parse_range(speeds)
         if not -20.0 <= accel <= 20.0:
             raise ParameterError(f"accel = {accel:g} m/s^2: must be between -20 and 20 m/s^2")
-        configured = with_stabiliser(load_vehicle(vehicle), stabiliser)
-        gains = None
-        if stabiliser == "active":
-            gains = (named_schedule(configured, schedule) if schedule in NAMED_SETPOINTS
-                     else load_schedule(Path(schedule)))
+        configured, gains = _configure(vehicle, stabiliser, schedule)
     except ParameterError as exc:
         _fail_input(exc)
     sweep = vehicle_modes(configured, grid, accel, schedule=gains)
@@ -257,9 +259,6 @@ def simulate(
     from pathlib import Path
 
     from .simulate import cornering, simulate as run, tune_rider
-    from .stabilisers import with_stabiliser
-    from .stabilisers.active import NAMED_SETPOINTS, load_schedule, named_schedule
-    from .vehicle import load_vehicle
 
     try:
         if not 0.5 <= speed <= 80.0:
@@ -267,11 +266,7 @@ def simulate(
         if not 0.0 < duration <= 600.0:
             raise ParameterError(f"duration = {duration:g} s: must be > 0 and <= 600 s")
         manoeuvre = cornering(speed, roll, duration)
-        configured = with_stabiliser(load_vehicle(vehicle), stabiliser)
-        gains = None
-        if stabiliser == "active":
-            gains = (named_schedule(configured, schedule) if schedule in NAMED_SETPOINTS
-                     else load_schedule(Path(schedule)))
+        configured, gains = _configure(vehicle, stabiliser, schedule)
     except ParameterError as exc:
         _fail_input(exc)
     rider = tune_rider(configured, speed, gains)

@@ -9,7 +9,7 @@ import os
 import tempfile
 from pathlib import Path
 
-__all__ = ["atomic_write_text", "atomic_write_bytes"]
+__all__ = ["atomic_write_text", "atomic_write_bytes", "csv_text"]
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
@@ -32,3 +32,12 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
 def atomic_write_text(path: str | os.PathLike, text: str) -> Path:
     """Write ``text`` (UTF-8) to ``path`` atomically and return the path."""
     return atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def csv_text(columns: dict) -> str:
+    """CSV text of named, equally long numeric columns (10 significant digits)."""
+    import numpy as np
+
+    data = np.column_stack([np.asarray(v, dtype=float) for v in columns.values()])
+    lines = [",".join(columns)] + [",".join(f"{x:.10g}" for x in row) for row in data]
+    return "\n".join(lines) + "\n"

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..files import csv_text
 from ..model.linearise import LinearModel
 
 __all__ = ["CorneringRatio", "steer_torque_per_roll"]
@@ -28,9 +29,8 @@ class CorneringRatio:
     torque_per_roll: np.ndarray
 
     def to_csv(self) -> str:
-        rows = ["speed_m_per_s,steer_torque_per_roll_N_m_per_rad"]
-        rows += [f"{u:.10g},{r:.10g}" for u, r in zip(self.speeds, self.torque_per_roll)]
-        return "\n".join(rows) + "\n"
+        return csv_text({"speed_m_per_s": self.speeds,
+                         "steer_torque_per_roll_N_m_per_rad": self.torque_per_roll})
 
 
 def steer_torque_per_roll(lin: LinearModel) -> CorneringRatio:

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..files import csv_text
 from ..model import linearise, vehicle_model
 from ..vehicle.parameters import Vehicle
 from .eig import stacked_eigvals
@@ -43,12 +44,10 @@ class DesignMap:
         return self.worst_real < 0
 
     def to_csv(self) -> str:
-        rows = [f"{self.x_field},{self.y_field},worst_damping_ratio,worst_real_part_per_s"]
-        for j, yv in enumerate(self.y):
-            for i, xv in enumerate(self.x):
-                rows.append(f"{xv:.10g},{yv:.10g},{self.worst_damping[j, i]:.10g},"
-                            f"{self.worst_real[j, i]:.10g}")
-        return "\n".join(rows) + "\n"
+        xx, yy = np.meshgrid(self.x, self.y)  # row-major: y outer, x inner
+        return csv_text({self.x_field: xx.ravel(), self.y_field: yy.ravel(),
+                         "worst_damping_ratio": self.worst_damping.ravel(),
+                         "worst_real_part_per_s": self.worst_real.ravel()})
 
 
 def worst_damping(vehicle: Vehicle, speeds, oscillatory_only: bool = True) -> tuple[float, float]:

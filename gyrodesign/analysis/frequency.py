@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from ..files import csv_text
 from ..model.linearise import LinearModel
 
 __all__ = ["FrequencyResponse", "frequency_response"]
@@ -38,13 +39,11 @@ class FrequencyResponse:
 
     def to_csv(self) -> str:
         """Rows: frequency; columns: magnitude and phase at each speed."""
-        cols = ["frequency_hz"]
-        data = [self.frequencies_hz]
+        cols = {"frequency_hz": self.frequencies_hz}
         for i, u in enumerate(self.speeds):
-            cols += [f"magnitude_at_{u:g}_m_per_s", f"phase_deg_at_{u:g}_m_per_s"]
-            data += [self.magnitude[i], self.phase_deg[i]]
-        rows = np.column_stack(data)
-        return "\n".join([",".join(cols)] + [",".join(f"{x:.10g}" for x in r) for r in rows]) + "\n"
+            cols[f"magnitude_at_{u:g}_m_per_s"] = self.magnitude[i]
+            cols[f"phase_deg_at_{u:g}_m_per_s"] = self.phase_deg[i]
+        return csv_text(cols)
 
 
 def frequency_response(lin: LinearModel, input_name: str, output_name: str,

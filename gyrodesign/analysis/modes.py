@@ -38,6 +38,7 @@ from typing import Callable
 import numpy as np
 from scipy.optimize import brentq
 
+from ..files import csv_text
 from ..model.linearise import LinearModel
 from .eig import stacked_eig
 from .tracking import modal_assurance, track_modes
@@ -118,14 +119,11 @@ class ModeSweep:
 
     def to_csv(self) -> str:
         """One row per speed: real, imaginary, frequency (Hz), damping ratio of every mode."""
-        cols = ["speed_m_per_s"]
-        data = [self.speeds]
+        cols = {"speed_m_per_s": self.speeds}
         for m in self.modes:
-            cols += [f"{m.label}_real", f"{m.label}_imag", f"{m.label}_hz", f"{m.label}_zeta"]
-            data += [m.eigenvalues.real, m.eigenvalues.imag, m.frequency_hz, m.damping_ratio]
-        table = np.column_stack(data)
-        lines = [",".join(cols)] + [",".join(f"{x:.10g}" for x in row) for row in table]
-        return "\n".join(lines) + "\n"
+            cols.update({f"{m.label}_real": m.eigenvalues.real, f"{m.label}_imag": m.eigenvalues.imag,
+                         f"{m.label}_hz": m.frequency_hz, f"{m.label}_zeta": m.damping_ratio})
+        return csv_text(cols)
 
 
 def mode_coordinates(lin: LinearModel, eigenvalues: np.ndarray, eigenvectors: np.ndarray,

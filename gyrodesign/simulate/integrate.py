@@ -25,7 +25,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import ParameterError
-from ..files import atomic_write_text
+from ..files import atomic_write_text, csv_text
 from ..model import vehicle_model
 from ..stabilisers.active import CONTROLLED_STATES
 from .manoeuvre import Manoeuvre
@@ -67,9 +67,7 @@ class SimulationResult:
             else:
                 for i in range(v.shape[1]):
                     cols[f"{k}_{i}"] = v[:, i]
-        data = np.column_stack(list(cols.values()))
-        lines = [",".join(cols)] + [",".join(f"{x:.10g}" for x in row) for row in data]
-        return "\n".join(lines) + "\n"
+        return csv_text(cols)
 
     def save_csv(self, path) -> None:
         atomic_write_text(path, self.to_csv())

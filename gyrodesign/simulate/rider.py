@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..analysis.eig import stacked_eigvals
 from ..model import linearise, vehicle_model
 from ..model.linearise import LinearModel
 
@@ -47,11 +48,16 @@ def tune_rider(vehicle, speed: float, schedule=None) -> RiderGains:
     lin = linearise(vehicle_model(vehicle), [speed])
     if schedule is not None:
         lin = closed_loop(lin, schedule)
-    best = RiderGains(0.0, 0.0, -np.inf)
-    for kp in np.concatenate([-np.logspace(0, 3.5, 36), np.logspace(0, 3.5, 36)]):
-        for kd in np.concatenate([[0.0], np.logspace(-1, 2.5, 29)]) * np.sign(kp):
-            a, _ = close_rider_loop(lin, RiderGains(kp, kd, 0.0)).standard_form()
-            rate = -np.linalg.eigvals(a[0]).real.max()
-            if rate > best.decay_rate:
-                best = RiderGains(float(kp), float(kd), float(rate))
-    return best
+    a, b = lin.standard_form()
+    a, b_steer = a[0], b[0][:, 0]
+    i_roll, i_rate = lin.state_names.index("roll"), lin.state_names.index("roll_rate")
+    pairs = [(kp, kd) for kp in np.concatenate([-np.logspace(0, 3.5, 36), np.logspace(0, 3.5, 36)])
+             for kd in np.concatenate([[0.0], np.logspace(-1, 2.5, 29)]) * np.sign(kp)]
+    gains = np.zeros((len(pairs), a.shape[0]))
+    gains[:, i_roll] = [kp for kp, _ in pairs]
+    gains[:, i_rate] = [kd for _, kd in pairs]
+    # Every candidate closed loop a - b k^T in one stack, one threaded eigenvalue call.
+    stack = a[None] - b_steer[None, :, None] * gains[:, None, :]
+    rates = -stacked_eigvals(stack).real.max(axis=1)
+    best = int(np.argmax(rates))  # the first of equal rates, as a sequential search keeps
+    return RiderGains(float(pairs[best][0]), float(pairs[best][1]), float(rates[best]))

@@ -31,7 +31,7 @@ from ..model.linearise import LinearModel
 from ..vehicle.parameters import Vehicle
 
 __all__ = ["GainSchedule", "TABLE2", "DENSE", "NAMED_SETPOINTS", "design_schedule",
-           "table2_schedule", "named_schedule", "closed_loop", "active_vehicle", "load_schedule"]
+           "table2_schedule", "named_schedule", "resolve_schedule", "closed_loop", "active_vehicle", "load_schedule"]
 
 # Paper Table 2: set-point speed (m/s), swing-angle weight q, swing-torque weight r.
 TABLE2 = ((80.0, 1e6, 1.0), (16.0, 1e6, 1.0), (4.0, 1.0, 1e-3), (0.5, 1.0, 1e-3))
@@ -168,6 +168,16 @@ def named_schedule(vehicle: Vehicle, name: str) -> GainSchedule:
                              "or a JSON file")
     source = "paper Table 2 set-points" if name == "table2" else "gyrodesign dense set-points"
     return design_schedule(vehicle, NAMED_SETPOINTS[name], source=f"{source}, LQR on our model")
+
+
+def resolve_schedule(vehicle: Vehicle, name_or_path: str, base_dir: Path | None = None
+                     ) -> GainSchedule:
+    """A named schedule (``"table2"``, ``"dense"``) designed for ``vehicle``, or a JSON file
+    (relative to ``base_dir`` if given)."""
+    if name_or_path in NAMED_SETPOINTS:
+        return named_schedule(vehicle, name_or_path)
+    path = Path(name_or_path) if base_dir is None else Path(base_dir) / name_or_path
+    return load_schedule(path)
 
 
 def closed_loop(lin: LinearModel, schedule: GainSchedule) -> LinearModel:

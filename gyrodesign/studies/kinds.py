@@ -20,11 +20,11 @@ from ..analysis.cornering import steer_torque_per_roll
 from ..analysis.design_map import design_map
 from ..analysis.frequency import frequency_response
 from ..errors import ParameterError
+from ..files import csv_text
 from ..model import LATERAL_INPUTS, linearise, vehicle_model
 from ..ranges import parse_range
 from ..stabilisers.active import closed_loop
-from ..vehicle.io import vehicle_to_dict
-from .spec import DERIVED_FIELDS, apply_overrides
+from .spec import apply_overrides
 
 __all__ = ["KINDS", "KindResult", "validate_settings", "run_kind", "progress_steps"]
 
@@ -256,9 +256,9 @@ def _run_gyroscopic_torque(spec, quick: bool, progress) -> KindResult:
     ax = axes[0, 0]
     for name, c in curves.items():
         H = c["angular_momentum"] * c["rate"]
-        rows = ["swing_rad,G_x_N_m,G_y_N_m,G_z_N_m"] + [
-            f"{s:.10g},{t[0]:.10g},{t[1]:.10g},{t[2]:.10g}" for s, t in zip(c["swing"], c["torque"])]
-        result.data[f"gyroscopic_torque_{_slug(name)}.csv"] = "\n".join(rows) + "\n"
+        result.data[f"gyroscopic_torque_{_slug(name)}.csv"] = csv_text(
+            {"swing_rad": c["swing"], "G_x_N_m": c["torque"][:, 0], "G_y_N_m": c["torque"][:, 1],
+             "G_z_N_m": c["torque"][:, 2]})
         ax.plot(np.degrees(c["swing"]), c["torque"][:, 0] / H, label=f"G_x / (I_g Omega dsigma/dt), {name}")
         ax.plot(np.degrees(c["swing"]), c["torque"][:, 1] / H, "--", label=f"G_y / (I_g Omega dsigma/dt), {name}")
     plots.label_axes(ax, "swing angle sigma (deg)", "normalised gyroscopic torque")
@@ -275,7 +275,7 @@ def _run_design_map(spec, quick: bool, progress) -> KindResult:
     if quick:
         x, y = np.linspace(x[0], x[-1], min(x.size, 7)), np.linspace(y[0], y[-1], min(y.size, 7))
     base = spec.variants[0].vehicle
-    _check_fields(base, (x_field, y_field), spec)
+    _check_fields(base, ((x_field, x), (y_field, y)), spec)
     result_map = design_map(lambda xv, yv: apply_overrides(base, {x_field: xv, y_field: yv}),
                             x_field, x, y_field, y, speeds,
                             oscillatory_only=s["modes"] == "oscillatory", progress=lambda row: progress(f"row {row} of {y.size}"))
@@ -287,21 +287,13 @@ def _run_design_map(spec, quick: bool, progress) -> KindResult:
     return result
 
 
-def _check_fields(vehicle, fields, spec) -> None:
-    for f in fields:
+def _check_fields(vehicle, axes, spec) -> None:
+    """Fail before computing if an axis names no vehicle field (or its first value is invalid)."""
+    for field_name, grid in axes:
         try:
-            apply_overrides(vehicle, {f: 0.0 if f in DERIVED_FIELDS else _current(vehicle, f)})
+            apply_overrides(vehicle, {field_name: float(grid[0])})
         except ParameterError as exc:
             raise ParameterError(f"{spec.path or spec.name}: settings: {exc}") from None
-
-
-def _current(vehicle, dotted):
-    node = vehicle_to_dict(vehicle)
-    for k in dotted.split("."):
-        if not isinstance(node, dict) or k not in node:
-            raise ParameterError(f"{dotted}: unknown vehicle field")
-        node = node[k]
-    return node
 
 
 def progress_steps(spec) -> int:

@@ -217,14 +217,11 @@ def _variant(raw: Any, index: int, base: Vehicle, where: str, base_dir: Path | N
 
 def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None):
     """``"table2"``, ``"dense"``, a JSON file, or ``{ setpoints = [[u, q, r], ...] }``."""
-    from ..stabilisers.active import NAMED_SETPOINTS, design_schedule, load_schedule, named_schedule
+    from ..stabilisers.active import NAMED_SETPOINTS, design_schedule, resolve_schedule
 
-    if value in NAMED_SETPOINTS:
-        sched = named_schedule(vehicle, value)
-        return sched, sched.source
     if isinstance(value, str):
-        path = (base_dir / value) if base_dir is not None else Path(value)
-        return load_schedule(path), f"file {value}"
+        sched = resolve_schedule(vehicle, value, base_dir)
+        return sched, sched.source if value in NAMED_SETPOINTS else f"file {value}"
     if isinstance(value, dict):
         unknown = sorted(set(value) - {"setpoints", "design_acceleration"})
         if unknown:
