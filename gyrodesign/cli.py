@@ -185,7 +185,7 @@ def study_list(
 def modes(
     vehicle: str = typer.Option("reference", help="Shipped set name or vehicle TOML file."),
     stabiliser: str = typer.Option("none", help="none | fixed | free | passive | active"),
-    schedule: str = typer.Option("table2", help="Active gains: table2 | dense | a JSON file."),
+    schedule: str = typer.Option("table2", help="Active gains: table2 | dense | braking | a JSON file."),
     speeds: str = typer.Option("0.5:80:200", help="START:STOP:N in m/s."),
     accel: float = typer.Option(0.0, help="Longitudinal acceleration a_x in m/s^2 (braking < 0)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
@@ -242,7 +242,7 @@ def _plot_modes(sweep, path: str, title: str) -> None:
 def simulate(
     vehicle: str = typer.Option("reference", help="Shipped set name or vehicle TOML file."),
     stabiliser: str = typer.Option("passive", help="none | fixed | free | passive | active"),
-    schedule: str = typer.Option("table2", help="Active gains: table2 | dense | a JSON file."),
+    schedule: str = typer.Option("table2", help="Active gains: table2 | dense | braking | a JSON file."),
     speed: float = typer.Option(15.0, help="Speed held during the manoeuvre, m/s."),
     roll: float = typer.Option(40.0, help="Roll-angle target of the turn, deg."),
     duration: float = typer.Option(5.0, help="Simulated time, s."),

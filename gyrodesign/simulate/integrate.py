@@ -1,9 +1,10 @@
-"""Simulate the non-linear model with a rider, a held speed and (optionally) the active stabiliser.
+"""Simulate the non-linear model with a rider, a speed target and (optionally) the active stabiliser.
 
 The closed loop is one CasADi expression of (t, x): the rider's PD steer torque on the
-roll target, a speed-holding longitudinal force (drag plus a proportional correction),
-and, with a gain schedule, the swing torque T_sigma = -K(u) x_c with the gains
-interpolated linearly in speed (clamped) and x_c the paper's ten controlled states read
+roll target, a longitudinal force that follows the speed target (drag, m a_ref, and a
+proportional correction), and, with a gain schedule, the swing torque
+T_sigma = -K(u, a_ref) x_c with the gains interpolated linearly in speed (and in the
+commanded acceleration for a schedule that has that axis), clamped, and x_c the paper's ten controlled states read
 off the non-linear state (tyre forces from the magic formula).  The expression is
 expanded to one SX graph and CVODES (BDF, the tyre relaxation makes the system stiff at
 low speed) integrates it in one call over the output grid, with its step bounded by a
@@ -98,15 +99,24 @@ class SimulationResult:
 
 
 def _gain_function(schedule) -> ca.Function:
-    """K(u) as CasADi: linear interpolation in speed, clamped outside the set-points."""
-    u = ca.MX.sym("u")
-    speeds = list(schedule.speeds)
-    if len(speeds) == 1:
-        return ca.Function("K", [u], [ca.DM(schedule.gains[0]).T])
-    clamped = ca.fmin(ca.fmax(u, speeds[0]), speeds[-1])
-    rows = [ca.interpolant(f"K{j}", "linear", [speeds], schedule.gains[:, j].tolist())(clamped)
-            for j in range(schedule.gains.shape[1])]
-    return ca.Function("K", [u], [ca.horzcat(*rows)])
+    """K(u, a_x) as CasADi: linear interpolation in speed and acceleration, clamped outside the
+    set-points (``GainSchedule.at``)."""
+    u, a = ca.MX.sym("u"), ca.MX.sym("a")
+    speeds, accels = list(schedule.speeds), list(schedule.accelerations)
+    table = schedule.table                                        # (n_a, n_u, 10)
+    grid, args = [], []
+    for axis, arg in ((speeds, u), (accels, a)):
+        if len(axis) > 1:
+            grid.append(axis)
+            args.append(ca.fmin(ca.fmax(arg, axis[0]), axis[-1]))
+    if not grid:
+        return ca.Function("K", [u, a], [ca.DM(table[0, 0]).T])
+    # CasADi's grid values run over the first axis fastest: speed, then acceleration.
+    rows = [ca.interpolant(f"K{j}", "linear", grid,
+                           table[:, :, j].ravel().tolist() if len(speeds) > 1
+                           else table[:, 0, j].tolist())(ca.vertcat(*args))
+            for j in range(table.shape[2])]
+    return ca.Function("K", [u, a], [ca.horzcat(*rows)])
 
 
 def closed_loop_expressions(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None):
@@ -121,8 +131,10 @@ def closed_loop_expressions(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, sc
     phi_ref_rate = ca.jacobian(phi_ref, t)
     steer_torque = (rider.proportional * (phi_ref - x[idx["roll"]])
                     + rider.derivative * (phi_ref_rate - x[idx["roll_rate"]]))
-    longitudinal = (out["drag"]
-                    + _total_mass(vehicle) * SPEED_GAIN * (manoeuvre.speed - x[idx["speed"]]))
+    # Speed held or braked along its target: feed-forward m a_ref plus a proportional correction.
+    a_ref = manoeuvre.acceleration_target(t)
+    longitudinal = (out["drag"] + _total_mass(vehicle) * (
+        a_ref + SPEED_GAIN * (manoeuvre.speed_target(t) - x[idx["speed"]])))
     swing_torque = ca.MX(0)
     if schedule is not None:
         if "swing" not in idx:
@@ -135,7 +147,7 @@ def closed_loop_expressions(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, sc
                                   forces[1] if s == "front_lateral_force" else
                                   paper_v if s == "lateral_velocity" else x[idx[s]]
                                   for s in CONTROLLED_STATES])
-        swing_torque = -(_gain_function(schedule)(x[idx["speed"]]) @ controlled)
+        swing_torque = -(_gain_function(schedule)(x[idx["speed"]], a_ref) @ controlled)
     w = ca.vertcat(steer_torque, swing_torque, 0, longitudinal)
     return x, t, w, d.state_derivative(x, w, model.p), phi_ref
 
@@ -158,7 +170,11 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
 
     grid = np.linspace(0.0, manoeuvre.duration,
                        int(round(manoeuvre.duration * samples_per_second)) + 1)
-    x0 = model.zero_state(manoeuvre.speed) if initial_state is None else np.asarray(initial_state)
+    if initial_state is None:
+        x0 = model.zero_state(manoeuvre.speed)
+        x0[idx["roll"]] = manoeuvre.initial_roll
+    else:
+        x0 = np.asarray(initial_state, dtype=float)
     # A bounded step: where the vehicle sits at rest CVODES would otherwise grow its step
     # until it strides over the whole roll target and never sees it.
     max_step = manoeuvre.ramp / 10.0

@@ -10,8 +10,15 @@ the reduced descriptor model.  Between set-points the gains are interpolated
 linearly in speed and clamped outside them.  Closed-loop analysis is always on
 the full model: the gains act on its first ten states and not on the lean.
 
+A schedule may also be designed at several longitudinal accelerations a_j (the
+same LQR at every (u_i, a_j)); it is then interpolated bilinearly in (u, a_x).
+The paper schedules on speed only.  gyrodesign adds the acceleration axis
+because on its reference motorcycle the optimal swing-angle gain changes sign
+between constant speed and 4 m/s^2 braking (see ``analysis/steady_turn.py``):
+no gain that ignores a_x can serve both.
+
 A schedule is a value: it can be saved to and loaded from JSON and evaluated at
-any speed; ``table2_schedule`` designs the paper's schedule for a vehicle.
+any speed (and acceleration); ``table2_schedule`` designs the paper's schedule.
 """
 
 from __future__ import annotations
@@ -30,7 +37,7 @@ from ..model import linearise, vehicle_model
 from ..model.linearise import LinearModel
 from ..vehicle.parameters import Vehicle
 
-__all__ = ["GainSchedule", "TABLE2", "DENSE", "NAMED_SETPOINTS", "design_schedule",
+__all__ = ["GainSchedule", "TABLE2", "DENSE", "BRAKING_ACCELERATIONS", "NAMED_SETPOINTS", "design_schedule",
            "table2_schedule", "named_schedule", "resolve_schedule", "closed_loop", "active_vehicle", "load_schedule"]
 
 # Paper Table 2: set-point speed (m/s), swing-angle weight q, swing-torque weight r.
@@ -39,11 +46,16 @@ TABLE2 = ((80.0, 1e6, 1.0), (16.0, 1e6, 1.0), (4.0, 1.0, 1e-3), (0.5, 1.0, 1e-3)
 # Ours (same cost structure, set-points chosen by us): Table 2's weights, with set-points every
 # 1-2 m/s at walking pace where the gains change fastest, a blend of q between 10 and 16 m/s, and
 # every 10 m/s above.  With Table 2's four set-points the interpolated gains leave the capsize
-# unstable between about 4.5 and 7.5 m/s on our model (and under braking up to 57 m/s).
-DENSE = (tuple((u, 1.0, 1e-3) for u in (0.5, 1, 2, 3, 4, 5, 6, 7, 8, 10))
+# unstable between about 4.5 and 7.5 m/s on our model.  At standstill r = 1e-2: with r = 1e-3
+# the gains are so high that the rider's free lean, absent from the design model, destabilises.
+DENSE = (((0.0, 1.0, 1e-2),) + tuple((u, 1.0, 1e-3) for u in (0.5, 1, 2, 3, 4, 5, 6, 7, 8, 10))
          + ((12.0, 1e3, 1.0), (14.0, 1e5, 1.0))
          + tuple((u, 1e6, 1.0) for u in (16, 20, 30, 40, 50, 60, 70, 80)))
-NAMED_SETPOINTS = {"table2": TABLE2, "dense": DENSE}
+# Design accelerations (m/s^2) of the "braking" schedule: DENSE's set-points at every 1 m/s^2
+# from 6 m/s^2 braking to 3 m/s^2 acceleration.
+BRAKING_ACCELERATIONS = (-6.0, -5.0, -4.0, -3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0)
+NAMED_SETPOINTS = {"table2": (TABLE2, (0.0,)), "dense": (DENSE, (0.0,)),
+                   "braking": (DENSE, BRAKING_ACCELERATIONS)}
 
 CONTROLLED_STATES = ("lateral_velocity", "yaw_rate", "roll_rate", "steer_rate",
                      "rear_lateral_force", "front_lateral_force", "roll", "steer",
@@ -52,48 +64,78 @@ CONTROLLED_STATES = ("lateral_velocity", "yaw_rate", "roll_rate", "steer_rate",
 
 @dataclass(frozen=True)
 class GainSchedule:
-    """Swing-torque gains K_i (N m per unit state) at increasing set-point speeds u_i.
+    """Swing-torque gains K (N m per unit state) at increasing set-point speeds u_i, and
+    optionally at increasing design accelerations a_j.
 
-    ``gains`` has shape (n, 10) in the order of ``CONTROLLED_STATES``;
-    ``weights`` records (q_i, r_i) where the gains came from an LQR design.
+    ``gains`` has shape (n_u, 10) for a speed-only schedule (``accelerations == (0.0,)``,
+    the paper's kind) or (n_a, n_u, 10), in the order of ``CONTROLLED_STATES``;
+    ``weights`` records (q_i, r_i) per speed where the gains came from an LQR design.
     """
 
     speeds: tuple[float, ...]
     gains: np.ndarray
     weights: tuple[tuple[float, float], ...] = ()
     source: str = ""
+    accelerations: tuple[float, ...] = (0.0,)
 
     def __post_init__(self):
-        speeds = np.asarray(self.speeds, dtype=float)
+        _check_axis("schedule.speeds", self.speeds, "m/s")
+        _check_axis("schedule.accelerations", self.accelerations, "m/s^2")
+        n_u, n_a, n_x = len(self.speeds), len(self.accelerations), len(CONTROLLED_STATES)
         gains = np.asarray(self.gains, dtype=float)
-        if speeds.ndim != 1 or speeds.size < 1 or not np.all(np.isfinite(speeds)):
-            raise ParameterError(f"schedule.speeds = {list(self.speeds)} m/s: must be a list of "
-                                 "at least one finite speed")
-        if speeds.size > 1 and np.any(np.diff(speeds) <= 0):
-            raise ParameterError(f"schedule.speeds = {list(self.speeds)} m/s: must be strictly "
-                                 "increasing (sorted, no duplicates)")
-        if gains.shape != (speeds.size, len(CONTROLLED_STATES)) or not np.all(np.isfinite(gains)):
-            raise ParameterError(f"schedule.gains: shape {gains.shape}: must be "
-                                 f"({speeds.size}, {len(CONTROLLED_STATES)}) finite numbers, one "
-                                 "row per speed in the order " + ", ".join(CONTROLLED_STATES))
+        shape = (n_u, n_x) if n_a == 1 else (n_a, n_u, n_x)
+        if gains.shape != shape or not np.all(np.isfinite(gains)):
+            raise ParameterError(f"schedule.gains: shape {gains.shape}: must be {shape} finite "
+                                 "numbers, one row per speed (per acceleration) in the order "
+                                 + ", ".join(CONTROLLED_STATES))
         object.__setattr__(self, "gains", gains)
+        object.__setattr__(self, "speeds", tuple(float(u) for u in self.speeds))
+        object.__setattr__(self, "accelerations", tuple(float(a) for a in self.accelerations))
 
-    def at(self, speed) -> np.ndarray:
-        """Gains at ``speed`` (scalar or array): linear in speed, clamped outside the set-points."""
+    @property
+    def table(self) -> np.ndarray:
+        """Gains as (n_a, n_u, 10) whatever the kind of schedule."""
+        return self.gains.reshape(len(self.accelerations), len(self.speeds), -1)
+
+    def at(self, speed, acceleration=0.0) -> np.ndarray:
+        """Gains at ``speed`` (scalar or array) and ``acceleration``: linear in speed, then in
+        acceleration, clamped outside the set-points."""
         u = np.atleast_1d(np.asarray(speed, dtype=float))
-        s = np.asarray(self.speeds)
-        out = np.stack([np.interp(u, s, self.gains[:, j]) for j in range(self.gains.shape[1])],
-                       axis=-1)
+        rows = np.stack([[np.interp(u, self.speeds, row[:, j]) for j in range(row.shape[1])]
+                         for row in self.table])                     # (n_a, 10, m)
+        if len(self.accelerations) == 1:
+            out = rows[0].T
+        else:
+            a = np.broadcast_to(np.asarray(acceleration, dtype=float), u.shape)
+            k = np.clip(np.searchsorted(self.accelerations, a) - 1, 0, len(self.accelerations) - 2)
+            lo, hi = np.asarray(self.accelerations)[k], np.asarray(self.accelerations)[k + 1]
+            t = np.clip((a - lo) / (hi - lo), 0.0, 1.0)
+            m = np.arange(u.size)
+            out = ((1 - t)[:, None] * rows[k, :, m] + t[:, None] * rows[k + 1, :, m])
         return out[0] if np.ndim(speed) == 0 else out
 
     def to_dict(self) -> dict:
-        return {"speeds": list(self.speeds), "states": list(CONTROLLED_STATES),
-                "gains": self.gains.tolist(), "weights": [list(w) for w in self.weights],
-                "source": self.source}
+        return {"speeds": list(self.speeds), "accelerations": list(self.accelerations),
+                "states": list(CONTROLLED_STATES), "gains": self.gains.tolist(),
+                "weights": [list(w) for w in self.weights], "source": self.source}
 
     def save(self, path: str | Path) -> Path:
         """Write the schedule as JSON (atomically)."""
         return atomic_write_text(path, json.dumps(self.to_dict(), indent=1) + "\n")
+
+
+def _check_axis(field: str, values, unit: str) -> None:
+    """A schedule axis: at least one finite value, strictly increasing."""
+    try:
+        axis = np.asarray(values, dtype=float)
+    except (TypeError, ValueError):
+        axis = np.array([np.nan])
+    if axis.ndim != 1 or axis.size < 1 or not np.all(np.isfinite(axis)):
+        raise ParameterError(f"{field} = {list(values)} {unit}: must be a list of at least one "
+                             "finite number")
+    if axis.size > 1 and np.any(np.diff(axis) <= 0):
+        raise ParameterError(f"{field} = {list(values)} {unit}: must be strictly increasing "
+                             "(sorted, no duplicates)")
 
 
 def load_schedule(path: str | Path) -> GainSchedule:
@@ -105,7 +147,8 @@ def load_schedule(path: str | Path) -> GainSchedule:
         raise ParameterError(f"schedule '{path}': no such file") from None
     except json.JSONDecodeError as exc:
         raise ParameterError(f"schedule '{path}': not valid JSON: {exc}") from None
-    unknown = sorted(set(data) - {"speeds", "states", "gains", "weights", "source"})
+    unknown = sorted(set(data) - {"speeds", "accelerations", "states", "gains", "weights",
+                                  "source"})
     if unknown:
         raise ParameterError(f"schedule '{path}': {unknown[0]}: unknown key")
     if data.get("states", list(CONTROLLED_STATES)) != list(CONTROLLED_STATES):
@@ -113,7 +156,7 @@ def load_schedule(path: str | Path) -> GainSchedule:
     try:
         return GainSchedule(tuple(data["speeds"]), np.asarray(data["gains"], dtype=float),
                             tuple(tuple(w) for w in data.get("weights", ())),
-                            data.get("source", str(path)))
+                            data.get("source", str(path)), tuple(data.get("accelerations", (0.0,))))
     except (KeyError, TypeError, ValueError) as exc:
         if isinstance(exc, ParameterError):
             raise
@@ -130,30 +173,39 @@ def active_vehicle(vehicle: Vehicle) -> Vehicle:
     return dataclasses.replace(vehicle, gyroscope=gyro)
 
 
-def design_schedule(vehicle: Vehicle, setpoints, acceleration: float = 0.0,
+def design_schedule(vehicle: Vehicle, setpoints, acceleration=0.0,
                     source: str = "") -> GainSchedule:
-    """LQR gains at each (speed, q, r) set-point for the active vehicle (eq. 22)."""
+    """LQR gains at each (speed, q, r) set-point for the active vehicle (eq. 22), designed at
+    the longitudinal ``acceleration`` (m/s^2), or at each of several accelerations."""
     setpoints = sorted((float(u), float(q), float(r)) for u, q, r in setpoints)
     for u, q, r in setpoints:
         if q < 0 or r <= 0:
             raise ParameterError(f"set-point at {u:g} m/s: q = {q:g} must be >= 0 and r = {r:g} > 0")
+    accelerations = tuple(float(a) for a in np.atleast_1d(acceleration))
+    speeds = tuple(u for u, _, _ in setpoints)
+    _check_axis("schedule.speeds", speeds, "m/s")
+    _check_axis("schedule.accelerations", accelerations, "m/s^2")
     model = vehicle_model(active_vehicle(vehicle))
-    lin = linearise(model, [u for u, _, _ in setpoints], acceleration).reduced()
-    if lin.state_names != CONTROLLED_STATES:
-        raise ParameterError(f"active design needs the states {', '.join(CONTROLLED_STATES)}; "
-                             f"vehicle '{vehicle.name}' has {', '.join(lin.state_names)}")
-    a, b = lin.standard_form()
     i_roll, i_swing = CONTROLLED_STATES.index("roll"), CONTROLLED_STATES.index("swing")
-    j_swing = lin.input_names.index("swing_torque")
-    gains = []
-    for k, (u, q, r) in enumerate(setpoints):
-        Q = np.zeros((10, 10))
-        Q[i_roll, i_roll] = 1.0
-        Q[i_swing, i_swing] = q
-        K, _, _ = control.lqr(a[k], b[k][:, j_swing:j_swing + 1], Q, np.array([[r]]))
-        gains.append(np.asarray(K)[0])
-    return GainSchedule(tuple(u for u, _, _ in setpoints), np.array(gains),
-                        tuple((q, r) for _, q, r in setpoints), source)
+    table = []
+    for a_x in accelerations:
+        lin = linearise(model, speeds, a_x).reduced()
+        if lin.state_names != CONTROLLED_STATES:
+            raise ParameterError(f"active design needs the states {', '.join(CONTROLLED_STATES)}"
+                                 f"; vehicle '{vehicle.name}' has {', '.join(lin.state_names)}")
+        a, b = lin.standard_form()
+        j_swing = lin.input_names.index("swing_torque")
+        row = []
+        for k, (u, q, r) in enumerate(setpoints):
+            Q = np.zeros((10, 10))
+            Q[i_roll, i_roll] = 1.0
+            Q[i_swing, i_swing] = q
+            K, _, _ = control.lqr(a[k], b[k][:, j_swing:j_swing + 1], Q, np.array([[r]]))
+            row.append(np.asarray(K)[0])
+        table.append(row)
+    gains = np.array(table[0]) if len(accelerations) == 1 else np.array(table)
+    return GainSchedule(speeds, gains, tuple((q, r) for _, q, r in setpoints), source,
+                        accelerations)
 
 
 def table2_schedule(vehicle: Vehicle) -> GainSchedule:
@@ -161,19 +213,25 @@ def table2_schedule(vehicle: Vehicle) -> GainSchedule:
     return design_schedule(vehicle, TABLE2, source="paper Table 2")
 
 
+_SOURCES = {"table2": "paper Table 2 set-points", "dense": "gyrodesign dense set-points",
+            "braking": "gyrodesign dense set-points at a_x = -6..3 m/s^2 every 1 m/s^2"}
+
+
 def named_schedule(vehicle: Vehicle, name: str) -> GainSchedule:
-    """``"table2"`` (the paper's set-points) or ``"dense"`` (ours), designed for ``vehicle``."""
+    """``"table2"`` (the paper's set-points), ``"dense"`` (ours) or ``"braking"`` (ours, also
+    scheduled on acceleration), designed for ``vehicle``."""
     if name not in NAMED_SETPOINTS:
         raise ParameterError(f"schedule = {name!r}: must be one of {', '.join(NAMED_SETPOINTS)} "
                              "or a JSON file")
-    source = "paper Table 2 set-points" if name == "table2" else "gyrodesign dense set-points"
-    return design_schedule(vehicle, NAMED_SETPOINTS[name], source=f"{source}, LQR on our model")
+    setpoints, accelerations = NAMED_SETPOINTS[name]
+    return design_schedule(vehicle, setpoints, accelerations,
+                           source=f"{_SOURCES[name]}, LQR on our model")
 
 
 def resolve_schedule(vehicle: Vehicle, name_or_path: str, base_dir: Path | None = None
                      ) -> GainSchedule:
-    """A named schedule (``"table2"``, ``"dense"``) designed for ``vehicle``, or a JSON file
-    (relative to ``base_dir`` if given)."""
+    """A named schedule (``"table2"``, ``"dense"``, ``"braking"``) designed for ``vehicle``, or a
+    JSON file (relative to ``base_dir`` if given)."""
     if name_or_path in NAMED_SETPOINTS:
         return named_schedule(vehicle, name_or_path)
     path = Path(name_or_path) if base_dir is None else Path(base_dir) / name_or_path
@@ -188,6 +246,6 @@ def closed_loop(lin: LinearModel, schedule: GainSchedule) -> LinearModel:
     idx = [lin.state_names.index(s) for s in CONTROLLED_STATES]
     j = lin.input_names.index("swing_torque")
     K = np.zeros((lin.speeds.size, len(lin.state_names)))
-    K[:, idx] = schedule.at(lin.speeds)
+    K[:, idx] = schedule.at(lin.speeds, lin.acceleration)
     A = lin.A - lin.B[:, :, j:j + 1] * K[:, None, :]
     return dataclasses.replace(lin, A=A)

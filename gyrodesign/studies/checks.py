@@ -157,6 +157,31 @@ def stable(ctx, claim, *, variant: str, modes: list | None = None, speeds: list 
                        note)
 
 
+def stable_except_steady_turns(ctx, claim, *, variant: str, window: float = 5.0,
+                               paper: str = "stable 0.5-80 m/s"):
+    """Every root of ``variant`` is stable except within ``window`` m/s of a speed where the
+    clamped-gyroscope vehicle has a torque-free steady turn, where no swing-torque feedback
+    can stabilise (analysis/steady_turn.py).  The note names those speeds and the unstable
+    intervals."""
+    from ..analysis.steady_turn import steady_turn_speeds
+
+    sweep = ctx.sweep(variant)
+    vehicle = next(v.vehicle for v in ctx.spec.variants if v.name == variant)
+    turns = np.array(steady_turn_speeds(vehicle, sweep.speeds, sweep.acceleration))
+    real = np.where(np.abs(sweep.all_eigenvalues) > 1e-6, sweep.all_eigenvalues.real, -np.inf)
+    bad = real.max(axis=1) >= 0.0
+    near = (np.abs(sweep.speeds[:, None] - turns[None, :]) <= window).any(axis=1) \
+        if turns.size else np.zeros_like(bad)
+    turns_text = ", ".join(f"{u:.2f}" for u in turns) or "none"
+    note = (f"'{variant}' at a_x = {sweep.acceleration:g} m/s^2: torque-free steady turns of the "
+            f"clamped-gyroscope vehicle at {turns_text} m/s")
+    note += f"; unstable at {_intervals(sweep.speeds, bad)} m/s" if bad.any() else "; stable"
+    far = bad & ~near
+    ours = ("unstable only within " if not far.any() else "also unstable away from them, at ") + \
+        (_intervals(sweep.speeds, far) if far.any() else f"{window:g} m/s of them")
+    return CheckResult(claim, paper, ours if bad.any() else "stable", not far.any(), note)
+
+
 def _intervals(speeds: np.ndarray, flags: np.ndarray) -> str:
     """'4.4-7.5, 60-62' for the runs of True in ``flags``."""
     runs, start = [], None
@@ -408,12 +433,13 @@ CHECKS = {f.__name__: f for f in (critical_speed, frequency_band, stable, unstab
                                    same_eigenvalues, modes_present, critical_damping,
                                    damping_similar, less_damped, parameter_threshold, impulse,
                                    gain_ratio, gain_slope, speed_insensitive, cornering_ratio,
-                                   minimum_speed, map_point, peak,
+                                   minimum_speed, map_point, peak, stable_except_steady_turns,
                                    not_evaluated)}
 # The kind of study whose measurements a check reads (None: any kind).
 _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stable", "unstable",
                                         "frequency_at", "same_eigenvalues", "modes_present",
-                                        "damping_similar", "less_damped", "parameter_threshold")},
+                                        "damping_similar", "less_damped", "parameter_threshold",
+                                        "stable_except_steady_turns")},
                "impulse": "gyroscopic_torque", "gain_ratio": "frequency_response",
                "gain_slope": "frequency_response", "speed_insensitive": "frequency_response",
                "cornering_ratio": "cornering", "minimum_speed": "cornering",

@@ -100,9 +100,13 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         "modes": ("oscillatory", lambda v, k, w: _choice(v, k, w, ("oscillatory", "all"))),
     },
     "manoeuvre": {
-        "speed": (15.0, lambda v, k, w: _number(v, k, w, 0.5, 80, "m/s")),
+        "manoeuvre": ("cornering", lambda v, k, w: _choice(v, k, w, ("cornering", "braking",
+                                                                     "standstill_recovery"))),
+        "speed": (15.0, lambda v, k, w: _number(v, k, w, 0.0, 80, "m/s")),
         "roll_deg": (40.0, lambda v, k, w: _number(v, k, w, -60, 60, "deg")),
         "duration": (5.0, lambda v, k, w: _number(v, k, w, 0.5, 60, "s")),
+        "deceleration": (4.0, lambda v, k, w: _number(v, k, w, 0.1, 12, "m/s^2")),
+        "initial_roll_deg": (1.0, lambda v, k, w: _number(v, k, w, -60, 60, "deg")),
         "samples_per_second": (100, lambda v, k, w: int(_number(v, k, w, 10, 2000, "1/s"))),
     },
     "gyroscopic_torque": {
@@ -305,11 +309,22 @@ def progress_steps(spec) -> int:
 
 # -- non-linear manoeuvre (Figs. 8, 13) ---------------------------------------------------------
 
+def _manoeuvre(s):
+    """The manoeuvre the settings describe (each kind reads its own settings)."""
+    from ..simulate import braking, cornering, standstill_recovery
+
+    if s["manoeuvre"] == "braking":
+        return braking(s["speed"], s["deceleration"], s["initial_roll_deg"])
+    if s["manoeuvre"] == "standstill_recovery":
+        return standstill_recovery(s["speed"], s["initial_roll_deg"], s["duration"])
+    return cornering(s["speed"], s["roll_deg"], s["duration"])
+
+
 def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
-    from ..simulate import cornering, simulate, tune_rider
+    from ..simulate import simulate, tune_rider
 
     s = spec.settings
-    man = cornering(s["speed"], s["roll_deg"], s["duration"])
+    man = _manoeuvre(s)
     rate = min(s["samples_per_second"], 50) if quick else s["samples_per_second"]
     runs = {}
     for variant in spec.variants:
@@ -328,19 +343,26 @@ def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
                       "peak_steer_torque_N_m": r.peak("steer_torque"),
                       "peak_swing_deg": float(np.degrees(r.peak("swing"))) if "swing" in r.states
                       else None, "peak_swing_torque_N_m": r.peak("swing_torque"),
-                      "peak_swing_power_W": r.peak("swing_power")} for name, r in runs.items()}
+                      "peak_swing_power_W": r.peak("swing_power"),
+                      "final_roll_deg": float(np.degrees(r.states["roll"][-1])),
+                      "final_speed_m_s": float(r.states["speed"][-1]),
+                      "end_time_s": float(r.time[-1])} for name, r in runs.items()}
     result.data["simulation.json"] = json.dumps(summary, indent=1)
-    fig, axes = plots.new_axes(2, 2, size=(6.0, 3.2))
-    for k, (name, r) in enumerate(runs.items()):
-        style = ("-", "--", ":", "-.")[k % 4]
-        axes[0, 0].plot(r.time, np.degrees(r.states["roll"]), style, label=name)
-        axes[0, 1].plot(r.time, r.inputs["steer_torque"], style, label=name)
-        axes[1, 0].plot(r.time, np.degrees(r.states["steer"]), style, label=name)
-        if "swing" in r.states:
-            axes[1, 1].plot(r.time, np.degrees(r.states["swing"]), style, label=name)
-    for ax, ylabel in zip(axes.ravel(), ("roll (deg)", "steer torque (N m)", "steer angle (deg)",
-                                         "swing angle (deg)")):
-        plots.label_axes(ax, "time (s)", ylabel)
+    third = ("speed", "speed (m/s)", 1.0) if man.deceleration else \
+        ("steer", "steer angle (deg)", 180 / np.pi)
+    panels = [(lambda r: np.degrees(r.states["roll"]), "roll (deg)"),
+              (lambda r: r.inputs["steer_torque"], "steer torque (N m)"),
+              (lambda r: third[2] * r.states[third[0]], third[1]),
+              (lambda r: np.degrees(r.states["swing"]), "swing angle (deg)"),
+              (lambda r: r.inputs["swing_torque"], "swing torque (N m)"),
+              (lambda r: r.outputs["swing_power"], "swing power (W)")]
+    fig, axes = plots.new_axes(3, 2, size=(6.0, 2.6))
+    for ax, (value, ylabel) in zip(axes.ravel(), panels):
+        for k, (name, r) in enumerate(runs.items()):
+            if ylabel.startswith("swing") and "swing" not in r.states:
+                continue
+            ax.plot(r.time, value(r), ("-", "--", ":", "-.")[k % 4], label=name)
+        plots.label_axes(ax, "time (s)", ylabel, legend=bool(ax.get_lines()))
     result.figures["manoeuvre.png"] = fig
     return result
 

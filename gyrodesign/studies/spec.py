@@ -216,7 +216,8 @@ def _variant(raw: Any, index: int, base: Vehicle, where: str, base_dir: Path | N
 
 
 def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None):
-    """``"table2"``, ``"dense"``, a JSON file, or ``{ setpoints = [[u, q, r], ...] }``."""
+    """A schedule name (``"table2"``, ``"dense"``, ``"braking"``), a JSON file, or
+    ``{ setpoints = [[u, q, r], ...], design_acceleration = a or [a, ...] }``."""
     from ..stabilisers.active import NAMED_SETPOINTS, design_schedule, resolve_schedule
 
     if isinstance(value, str):
@@ -235,7 +236,12 @@ def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None):
         if len(set(speeds)) != len(speeds):
             raise ParameterError(f"setpoints: duplicate speeds {sorted(speeds)}")
         accel = value.get("design_acceleration", 0.0)
+        accel = accel if isinstance(accel, list) else [accel]
+        if not accel or not all(isinstance(a, (int, float)) for a in accel):
+            raise ParameterError("design_acceleration: must be a number or a list of numbers (m/s^2)")
         text = ", ".join(f"{u:g}" for u in sorted(speeds))
-        return (design_schedule(vehicle, points, acceleration=float(accel)),
-                f"LQR at set-points {text} m/s (design a_x = {accel:g} m/s^2)")
-    raise ParameterError(f"{value!r}: must be 'table2', 'dense', a JSON file, or a table of setpoints")
+        return (design_schedule(vehicle, points, acceleration=accel),
+                f"LQR at set-points {text} m/s (design a_x = "
+                f"{', '.join(f'{a:g}' for a in accel)} m/s^2)")
+    raise ParameterError(f"{value!r}: must be 'table2', 'dense', 'braking', a JSON file, or a table "
+                         "of setpoints")

@@ -5,17 +5,20 @@ K = R^-1 B^T P), LQR's guarantee of a stable closed loop at each set-point, and 
 definition T_sigma = -K x of the closed loop.
 """
 
+import dataclasses
 import json
 
 import numpy as np
 import pytest
 import scipy.linalg
 
+from gyrodesign.analysis.steady_turn import steady_turn_speeds
 from gyrodesign.errors import ParameterError
 from gyrodesign.model import linearise, vehicle_model
 from gyrodesign.stabilisers.active import (CONTROLLED_STATES, TABLE2, GainSchedule, active_vehicle,
                                            closed_loop, design_schedule, load_schedule,
                                            named_schedule, table2_schedule)
+from tests.helpers import with_gyroscope
 
 
 @pytest.fixture(scope="module")
@@ -54,6 +57,18 @@ def test_schedule_interpolates_linearly_and_clamps(table2):
     assert table2.at(np.array([1.0, 2.0])).shape == (2, 10)
 
 
+def test_acceleration_schedule_interpolates_bilinearly_and_clamps():
+    rng = np.random.default_rng(2)
+    table = rng.normal(size=(3, 2, 10))                 # accelerations x speeds x states
+    sched = GainSchedule((2.0, 10.0), table, accelerations=(-4.0, -2.0, 0.0))
+    np.testing.assert_array_equal(sched.at(10.0, -2.0), table[1, 1])
+    np.testing.assert_allclose(sched.at(6.0, -3.0), 0.25 * table[:2].sum(axis=(0, 1)),
+                               rtol=1e-12)
+    np.testing.assert_array_equal(sched.at(0.0, -9.0), table[0, 0])     # clamped both ways
+    np.testing.assert_array_equal(sched.at(99.0, 5.0), table[2, 1])
+    assert sched.at(np.array([2.0, 3.0, 4.0]), -1.0).shape == (3, 10)
+
+
 def test_closed_loop_is_a_minus_b_k(active, table2):
     lin = linearise(vehicle_model(active), [3.0, 25.0])
     cl = closed_loop(lin, table2)
@@ -72,17 +87,31 @@ def test_save_and_load_round_trip(table2, tmp_path):
     again = load_schedule(path)
     assert again.speeds == table2.speeds
     np.testing.assert_array_equal(again.gains, table2.gains)
+    table = np.arange(60.0).reshape(2, 3, 10)
+    two = GainSchedule((1.0, 2.0, 3.0), table, accelerations=(-1.0, 0.0))
+    again = load_schedule(two.save(tmp_path / "k2.json"))
+    assert again.accelerations == (-1.0, 0.0)
+    np.testing.assert_array_equal(again.gains, table)
 
 
 @pytest.mark.parametrize("speeds, gains, message", [
     ((4.0, 0.5), np.zeros((2, 10)), "must be strictly increasing"),
     ((0.5, 0.5), np.zeros((2, 10)), "must be strictly increasing"),
     ((0.5, 4.0), np.zeros((2, 9)), "shape (2, 9): must be (2, 10)"),
+    ((0.5, 4.0), np.zeros((2, 2, 10)), "shape (2, 2, 10): must be (2, 10)"),
 ])
 def test_bad_schedules_fail_with_one_line(speeds, gains, message):
     with pytest.raises(ParameterError) as info:
         GainSchedule(speeds, gains)
     assert message in str(info.value) and "\n" not in str(info.value)
+
+
+def test_bad_acceleration_axis():
+    with pytest.raises(ParameterError, match=r"schedule.accelerations = \[0.0, -1.0\] m/s\^2: "
+                                             "must be strictly increasing"):
+        GainSchedule((1.0, 2.0), np.zeros((2, 2, 10)), accelerations=(0.0, -1.0))
+    with pytest.raises(ParameterError, match=r"shape \(2, 10\): must be \(3, 2, 10\)"):
+        GainSchedule((1.0, 2.0), np.zeros((2, 10)), accelerations=(-2.0, -1.0, 0.0))
 
 
 def test_bad_schedule_file(tmp_path):
@@ -113,3 +142,41 @@ def test_table2_closed_loop_on_a_dense_grid(active, table2):
 
     assert worst(0.5, 4.3) < 0 and worst(7.7, 34.0) < 0
     assert worst(4.5, 7.5) > 0 and worst(35.0, 74.0) > 0
+
+
+def _unstable_speeds(vehicle, schedule, speeds, acceleration):
+    lin = closed_loop(linearise(vehicle_model(vehicle), speeds, acceleration), schedule)
+    return speeds[np.linalg.eigvals(lin.standard_form()[0]).real.max(axis=1) >= 0.0]
+
+
+def _without_aligning_moment(vehicle):
+    tyres = {k: dataclasses.replace(getattr(vehicle, k), aligning_coefficient=0.0)
+             for k in ("front_tyre", "rear_tyre")}
+    return dataclasses.replace(vehicle, **tyres)
+
+
+@pytest.mark.parametrize("layout", ["single", "twin"])
+def test_table2_holds_the_whole_range_where_capsize_is_stable(reference, layout):
+    """With the aligning moment removed our capsize is stable 0.5-80 m/s as the paper's is, and
+    Table 2 then stabilises every root of the full model at constant speed on a dense grid, and
+    under 4 m/s^2 braking from 2.5 m/s up (paper sec. 5; studies fig09, fig10)."""
+    vehicle = active_vehicle(with_gyroscope(_without_aligning_moment(reference), layout=layout))
+    schedule = table2_schedule(vehicle)
+    assert _unstable_speeds(vehicle, schedule, np.linspace(0.5, 80.0, 800), 0.0).size == 0
+    assert _unstable_speeds(vehicle, schedule, np.linspace(2.5, 80.0, 800), -4.0).size == 0
+
+
+@pytest.mark.parametrize("layout", ["single", "twin"])
+def test_braking_schedule_fails_only_next_to_torque_free_turns(reference, layout):
+    """On the reference no feedback can stabilise at a torque-free steady turn (tested in
+    tests/analysis/test_steady_turn.py); our acceleration-scheduled gains are stable at every
+    other speed of a dense grid but in windows of at most 6 m/s beside those speeds."""
+    vehicle = with_gyroscope(reference, layout=layout)
+    active = active_vehicle(vehicle)
+    schedule = named_schedule(active, "braking")
+    speeds = np.linspace(0.5, 80.0, 800)
+    for acceleration in (0.0, -4.0):
+        bad = _unstable_speeds(active, schedule, speeds, acceleration)
+        turns = np.array(steady_turn_speeds(vehicle, speeds, acceleration))
+        assert bad.size and turns.size
+        assert np.abs(bad[:, None] - turns[None, :]).min(axis=1).max() < 6.0
