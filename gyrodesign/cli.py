@@ -240,37 +240,61 @@ def _plot_modes(sweep, path: str, title: str) -> None:
 
 @app.command()
 def simulate(
+    manoeuvre: str = typer.Option("cornering", help="cornering | braking | standstill_recovery | "
+                                                    "a manoeuvre TOML file."),
     vehicle: str = typer.Option("reference", help="Shipped set name or vehicle TOML file."),
     stabiliser: str = typer.Option("passive", help="none | fixed | free | passive | active"),
     schedule: str = typer.Option("table2", help="Active gains: table2 | dense | braking | a JSON file."),
-    speed: float = typer.Option(15.0, help="Speed held during the manoeuvre, m/s."),
-    roll: float = typer.Option(40.0, help="Roll-angle target of the turn, deg."),
-    duration: float = typer.Option(5.0, help="Simulated time, s."),
+    speed: float = typer.Option(None, help="Initial speed, m/s (default: the manoeuvre's)."),
+    roll: float = typer.Option(None, help="Cornering roll target, deg."),
+    deceleration: float = typer.Option(None, help="Braking deceleration, m/s^2."),
+    initial_roll: float = typer.Option(None, help="Initial roll (braking, recovery), deg."),
+    duration: float = typer.Option(None, help="Simulated time, s (cornering, recovery)."),
+    rider: str = typer.Option("tuned", help="tuned (PD steer torque on the roll target, tuned "
+                                            "at the initial speed) | none (hands off)."),
     out: str = typer.Option("results/simulation", help="Output folder."),
     quiet: bool = typer.Option(False, help="Print only the result line."),
 ) -> None:
-    """Simulate the cornering manoeuvre on the non-linear model (rider PD on a roll target).
+    """Simulate a manoeuvre on the non-linear model and write its results.
 
-    Writes simulation.csv (every state, input and output) and simulation.png.
+    Writes simulation.csv (every state, input and output) and simulation.png; exits 1 when an
+    event (fall, swing stop, tyre saturation) stopped the run.  Options override the named
+    manoeuvre's defaults (a file gives every value itself).
 
-    Example: gyrodesign simulate --stabiliser passive --speed 15 --roll 40
+    Example: gyrodesign simulate --manoeuvre braking --stabiliser active --schedule braking --rider none
     """
     import math
     from pathlib import Path
 
-    from .simulate import cornering, simulate as run, tune_rider
+    from .simulate import MANOEUVRES, RiderGains, resolve_manoeuvre, simulate as run, tune_rider
 
+    given = {k: v for k, v in dict(speed=speed, roll_deg=roll, deceleration=deceleration,
+                                   initial_roll_deg=initial_roll, duration=duration).items()
+             if v is not None}
     try:
-        if not 0.5 <= speed <= 80.0:
-            raise ParameterError(f"speed = {speed:g} m/s: must be from 0.5 to 80 m/s")
-        if not 0.0 < duration <= 600.0:
-            raise ParameterError(f"duration = {duration:g} s: must be > 0 and <= 600 s")
-        manoeuvre = cornering(speed, roll, duration)
+        if rider not in ("tuned", "none"):
+            raise ParameterError(f"rider = {rider!r}: must be tuned or none")
+        if manoeuvre in MANOEUVRES:
+            import inspect
+
+            allowed = inspect.signature(MANOEUVRES[manoeuvre]).parameters
+            extra = sorted(set(given) - set(allowed))
+            if extra:
+                raise ParameterError(f"--{extra[0].replace('_deg', '').replace('_', '-')}: not an "
+                                     f"option of the {manoeuvre} manoeuvre (it takes: "
+                                     f"{', '.join(allowed)})")
+            man = MANOEUVRES[manoeuvre](**given)
+        elif given:
+            raise ParameterError(f"manoeuvre file '{manoeuvre}': give every value in the file, "
+                                 f"not as options ({', '.join(given)})")
+        else:
+            man = resolve_manoeuvre(manoeuvre)
         configured, gains = _configure(vehicle, stabiliser, schedule)
     except ParameterError as exc:
         _fail_input(exc)
-    rider = tune_rider(configured, speed, gains)
-    result = run(configured, manoeuvre, rider, gains)
+    steer = (tune_rider(configured, max(man.speed, 0.5), gains) if rider == "tuned"
+             else RiderGains(0.0, 0.0, float("nan")))
+    result = run(configured, man, steer, gains)
     folder = Path(out)
     result.save_csv(folder / "simulation.csv")
     result.plot(folder / "simulation.png")
@@ -280,8 +304,9 @@ def simulate(
         peaks += [f"peak swing {math.degrees(result.peak('swing')):.1f} deg",
                   f"peak swing torque {result.peak('swing_torque'):.1f} N m"]
     if not quiet:
-        console.print(f"rider: k_p = {rider.proportional:.0f} N m/rad, "
-                      f"k_d = {rider.derivative:.0f} N m s/rad (tuned on the linear model)")
+        console.print(f"{man.name}: rider k_p = {steer.proportional:.0f} N m/rad, "
+                      f"k_d = {steer.derivative:.0f} N m s/rad"
+                      + (" (tuned on the linear model)" if rider == "tuned" else " (hands off)"))
     console.print(f"{result.stopped_by} at {result.time[-1]:.2f} s; " + "; ".join(peaks)
                   + f"; results in {folder}/", highlight=False)
     if result.stopped_by != "completed":

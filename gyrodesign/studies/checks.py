@@ -166,7 +166,7 @@ def stable_except_steady_turns(ctx, claim, *, variant: str, window: float = 5.0,
     from ..analysis.steady_turn import steady_turn_speeds
 
     sweep = ctx.sweep(variant)
-    vehicle = next(v.vehicle for v in ctx.spec.variants if v.name == variant)
+    vehicle = ctx.spec.variant(variant).vehicle
     turns = np.array(steady_turn_speeds(vehicle, sweep.speeds, sweep.acceleration))
     real = np.where(np.abs(sweep.all_eigenvalues) > 1e-6, sweep.all_eigenvalues.real, -np.inf)
     bad = real.max(axis=1) >= 0.0
@@ -424,6 +424,22 @@ def peak(ctx, claim, *, variant: str, quantity: str, paper: float, tolerance: fl
                        f"{run.settings['rider'].derivative:.0f} N m s/rad")
 
 
+def final(ctx, claim, *, variant: str, quantity: str, paper: float, tolerance: float,
+          degrees: bool = False, unit: str = ""):
+    """A simulated state or input at the end of the manoeuvre within ``tolerance`` (absolute,
+    in the reported unit) of ``paper``; a run stopped by an event fails with the event."""
+    run = ctx.measurements[variant]
+    series = {**run.states, **run.inputs}
+    if quantity not in series:
+        return _missing(claim, f"{paper:g} {unit}", f"no quantity '{quantity}' in '{variant}'")
+    value = float(series[quantity][-1]) * (180.0 / np.pi if degrees else 1.0)
+    completed = run.stopped_by == "completed"
+    note = (f"{quantity} at t = {run.time[-1]:.2f} s, final speed {run.states['speed'][-1]:.2f} "
+            f"m/s; {run.stopped_by}")
+    return CheckResult(claim, f"{paper:g} {unit}", f"{value:.3g} {unit}",
+                       completed and abs(value - paper) <= tolerance, note)
+
+
 def not_evaluated(ctx, claim, *, paper: str, reason: str):
     """A claim this study cannot evaluate yet: always reported as not met, with the reason."""
     return CheckResult(claim, paper, "not evaluated", False, reason)
@@ -433,7 +449,7 @@ CHECKS = {f.__name__: f for f in (critical_speed, frequency_band, stable, unstab
                                    same_eigenvalues, modes_present, critical_damping,
                                    damping_similar, less_damped, parameter_threshold, impulse,
                                    gain_ratio, gain_slope, speed_insensitive, cornering_ratio,
-                                   minimum_speed, map_point, peak, stable_except_steady_turns,
+                                   minimum_speed, map_point, peak, final, stable_except_steady_turns,
                                    not_evaluated)}
 # The kind of study whose measurements a check reads (None: any kind).
 _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stable", "unstable",
@@ -443,7 +459,7 @@ _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stab
                "impulse": "gyroscopic_torque", "gain_ratio": "frequency_response",
                "gain_slope": "frequency_response", "speed_insensitive": "frequency_response",
                "cornering_ratio": "cornering", "minimum_speed": "cornering",
-               "map_point": "design_map", "peak": "manoeuvre"}
+               "map_point": "design_map", "peak": "manoeuvre", "final": "manoeuvre"}
 
 
 def validate_check(raw: Any, where: str, variants: list[str], kind: str) -> CheckSpec:

@@ -107,6 +107,7 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         "duration": (5.0, lambda v, k, w: _number(v, k, w, 0.5, 60, "s")),
         "deceleration": (4.0, lambda v, k, w: _number(v, k, w, 0.1, 12, "m/s^2")),
         "initial_roll_deg": (1.0, lambda v, k, w: _number(v, k, w, -60, 60, "deg")),
+        "rider": ("tuned", lambda v, k, w: _choice(v, k, w, ("tuned", "none"))),
         "samples_per_second": (100, lambda v, k, w: int(_number(v, k, w, 10, 2000, "1/s"))),
     },
     "gyroscopic_torque": {
@@ -321,7 +322,7 @@ def _manoeuvre(s):
 
 
 def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
-    from ..simulate import simulate, tune_rider
+    from ..simulate import RiderGains, simulate, tune_rider
 
     s = spec.settings
     man = _manoeuvre(s)
@@ -330,7 +331,8 @@ def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
     for variant in spec.variants:
         # The rider adapts to each vehicle: gains tuned on its own closed loop (a rider tuned
         # for the original motorcycle makes the actively stabilised one unstable).
-        rider = tune_rider(variant.vehicle, man.speed, variant.schedule)
+        rider = (tune_rider(variant.vehicle, man.speed, variant.schedule)
+                 if s["rider"] == "tuned" else RiderGains(0.0, 0.0, float("nan")))
         runs[variant.name] = simulate(variant.vehicle, man, rider, variant.schedule,
                                       samples_per_second=rate)
         progress(variant.name)

@@ -14,7 +14,7 @@ from scipy.integrate import solve_ivp
 
 from gyrodesign.errors import ParameterError
 from gyrodesign.model import linearise, vehicle_model
-from gyrodesign.simulate import Manoeuvre, RiderGains, simulate
+from gyrodesign.simulate import Manoeuvre, RiderGains, braking, load_manoeuvre, simulate
 from gyrodesign.simulate.rider import close_rider_loop
 from gyrodesign.stabilisers import with_stabiliser
 
@@ -111,6 +111,40 @@ def test_simulate_cli_writes_results_and_rejects_bad_input(tmp_path):
     assert "completed" in ok.stdout
     assert (tmp_path / "simulation.csv").stat().st_size > 0
     assert (tmp_path / "simulation.png").stat().st_size > 0
-    bad = subprocess.run([sys.executable, "-m", "gyrodesign", "simulate", "--duration", "0"],
-                         capture_output=True, text=True, timeout=120)
-    assert bad.returncode == 2 and "duration = 0 s: must be > 0" in bad.stderr
+    def fails(*args):
+        bad = subprocess.run([sys.executable, "-m", "gyrodesign", "simulate", *args],
+                             capture_output=True, text=True, timeout=120)
+        assert bad.returncode == 2, bad.stderr
+        return bad.stderr
+
+    assert "manoeuvre.duration = 0.0 s: must be > 0 s" in fails("--duration", "0")
+    assert "no such file (named manoeuvres: cornering, braking" in fails("--manoeuvre", "loop")
+    assert "--roll: not an option of the braking manoeuvre" in fails("--manoeuvre", "braking",
+                                                                      "--roll", "5")
+    assert "manoeuvre.deceleration = 20.0 m/s^2: must be from 0 to 15" in fails(
+        "--manoeuvre", "braking", "--deceleration", "20")
+
+
+def test_manoeuvre_files(tmp_path):
+    path = tmp_path / "brake.toml"
+    path.write_text("[manoeuvre]\nspeed = 10.0\nduration = 6.0\ndeceleration = 3.0\n"
+                    "brake_start = 0.5\ninitial_roll_deg = 2.0\n")
+    man = load_manoeuvre(path)
+    assert (man.name, man.speed, man.deceleration) == ("brake", 10.0, 3.0)
+    assert man.initial_roll == pytest.approx(np.radians(2.0))
+    path.write_text("[manoeuvre]\nspeed = 10.0\nduration = 6.0\nbrakes = 3.0\n")
+    with pytest.raises(ParameterError, match="brakes: unknown key"):
+        load_manoeuvre(path)
+    path.write_text("[manoeuvre]\nduration = 6.0\n")
+    with pytest.raises(ParameterError, match="speed: missing"):
+        load_manoeuvre(path)
+
+
+def test_braking_profile_integrates_to_a_stop():
+    """u_ref is the integral of a_ref (finite differences) and ends at rest."""
+    man = braking(20.0, 4.0)
+    t = np.linspace(0.0, man.duration, 400)
+    u = np.array([float(man.speed_target(x)) for x in t])
+    a = np.array([float(man.acceleration_target(x)) for x in t])
+    np.testing.assert_allclose(np.gradient(u, t)[5:-5], a[5:-5], atol=0.05)
+    assert u[0] == 20.0 and u[-1] == 0.0 and a.min() == pytest.approx(-4.0)
