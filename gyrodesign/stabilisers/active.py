@@ -37,7 +37,7 @@ from ..model import linearise, vehicle_model
 from ..model.linearise import LinearModel
 from ..vehicle.parameters import Vehicle
 
-__all__ = ["GainSchedule", "TABLE2", "DENSE", "BRAKING_ACCELERATIONS", "NAMED_SETPOINTS", "design_schedule",
+__all__ = ["GainSchedule", "interpolate_schedule", "TABLE2", "DENSE", "BRAKING_ACCELERATIONS", "NAMED_SETPOINTS", "design_schedule",
            "table2_schedule", "named_schedule", "resolve_schedule", "closed_loop", "active_vehicle", "load_schedule"]
 
 # Paper Table 2: set-point speed (m/s), swing-angle weight q, swing-torque weight r.
@@ -100,19 +100,8 @@ class GainSchedule:
     def at(self, speed, acceleration=0.0) -> np.ndarray:
         """Gains at ``speed`` (scalar or array) and ``acceleration``: linear in speed, then in
         acceleration, clamped outside the set-points."""
-        u = np.atleast_1d(np.asarray(speed, dtype=float))
-        rows = np.stack([[np.interp(u, self.speeds, row[:, j]) for j in range(row.shape[1])]
-                         for row in self.table])                     # (n_a, 10, m)
-        if len(self.accelerations) == 1:
-            out = rows[0].T
-        else:
-            a = np.broadcast_to(np.asarray(acceleration, dtype=float), u.shape)
-            k = np.clip(np.searchsorted(self.accelerations, a) - 1, 0, len(self.accelerations) - 2)
-            lo, hi = np.asarray(self.accelerations)[k], np.asarray(self.accelerations)[k + 1]
-            t = np.clip((a - lo) / (hi - lo), 0.0, 1.0)
-            m = np.arange(u.size)
-            out = ((1 - t)[:, None] * rows[k, :, m] + t[:, None] * rows[k + 1, :, m])
-        return out[0] if np.ndim(speed) == 0 else out
+        return interpolate_schedule(self.speeds, self.accelerations, self.table, speed,
+                                    acceleration)
 
     def to_dict(self) -> dict:
         return {"speeds": list(self.speeds), "accelerations": list(self.accelerations),
@@ -122,6 +111,28 @@ class GainSchedule:
     def save(self, path: str | Path) -> Path:
         """Write the schedule as JSON (atomically)."""
         return atomic_write_text(path, json.dumps(self.to_dict(), indent=1) + "\n")
+
+
+def interpolate_schedule(speeds, accelerations, table, speed, acceleration=0.0) -> np.ndarray:
+    """Rows of ``table`` (n_a, n_u, ...) interpolated linearly in speed, then in acceleration,
+    clamped outside the set-points; ``speed`` a scalar or an array (leading axis of the
+    result), ``acceleration`` a scalar or an array of the same shape."""
+    u = np.atleast_1d(np.asarray(speed, dtype=float))
+    trailing = table.shape[2:]
+    flat = table.reshape(len(accelerations), len(speeds), -1)
+    rows = np.stack([np.stack([np.interp(u, speeds, row[:, j]) for j in range(row.shape[1])],
+                              axis=-1) for row in flat])                     # (n_a, m, p)
+    if len(accelerations) == 1:
+        out = rows[0]
+    else:
+        axis = np.asarray(accelerations)
+        a = np.broadcast_to(np.asarray(acceleration, dtype=float), u.shape)
+        k = np.clip(np.searchsorted(axis, a) - 1, 0, axis.size - 2)
+        t = np.clip((a - axis[k]) / (axis[k + 1] - axis[k]), 0.0, 1.0)[:, None]
+        m = np.arange(u.size)
+        out = (1 - t) * rows[k, m] + t * rows[k + 1, m]
+    out = out.reshape((u.size,) + trailing)
+    return out[0] if np.ndim(speed) == 0 else out
 
 
 def _check_axis(field: str, values, unit: str) -> None:

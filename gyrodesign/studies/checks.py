@@ -440,6 +440,38 @@ def final(ctx, claim, *, variant: str, quantity: str, paper: float, tolerance: f
                        completed and abs(value - paper) <= tolerance, note)
 
 
+def observer_stable(ctx, claim, *, variant: str, acceleration: float, speeds: list | None = None,
+                    except_steady_turns: float = 0.0, paper: str = "stable"):
+    """With the Kalman observer in the loop every root is stable over ``speeds`` at
+    ``acceleration`` (except within ``except_steady_turns`` m/s of a torque-free steady turn,
+    where no feedback can stabilise); ours also gives the least damping ratio of the
+    oscillatory roots with the observer against full-state feedback (the loss)."""
+    from ..analysis.steady_turn import steady_turn_speeds
+
+    m = ctx.measurements[variant]
+    if acceleration not in m.accelerations:
+        return _missing(claim, paper, f"acceleration {acceleration:g} m/s^2 not in the study "
+                                      f"settings ({', '.join(f'{a:g}' for a in m.accelerations)})")
+    i = m.accelerations.index(acceleration)
+    lo, hi = speeds if speeds is not None else (m.speeds[0], m.speeds[-1])
+    window = (m.speeds >= lo - 1e-9) & (m.speeds <= hi + 1e-9)
+    if except_steady_turns > 0:
+        turns = np.array(steady_turn_speeds(ctx.spec.variant(variant).vehicle, m.speeds,
+                                            acceleration))
+        if turns.size:
+            window &= np.abs(m.speeds[:, None] - turns[None, :]).min(axis=1) > except_steady_turns
+    worst, full = float(m.observer_real[i][window].max()), float(m.full_real[i][window].max())
+    z_obs, z_full = float(m.observer_damping[i][window].min()), float(m.full_damping[i][window].min())
+    bad = window & (m.observer_real[i] >= 0)
+    note = (f"'{variant}' at a_x = {acceleration:g} m/s^2 over {lo:g}-{hi:g} m/s"
+            + (f" but within {except_steady_turns:g} m/s of torque-free steady turns"
+               if except_steady_turns > 0 else "")
+            + f"; full state: max real part {full:+.2g} 1/s, least damping ratio {z_full:.3f}"
+            + (f"; observer loop unstable at {_intervals(m.speeds, bad)} m/s" if bad.any() else ""))
+    return CheckResult(claim, paper, f"max real part {worst:+.2g} 1/s, least damping ratio "
+                                     f"{z_obs:.3f} (full state {z_full:.3f})", worst < 0, note)
+
+
 def not_evaluated(ctx, claim, *, paper: str, reason: str):
     """A claim this study cannot evaluate yet: always reported as not met, with the reason."""
     return CheckResult(claim, paper, "not evaluated", False, reason)
@@ -450,6 +482,7 @@ CHECKS = {f.__name__: f for f in (critical_speed, frequency_band, stable, unstab
                                    damping_similar, less_damped, parameter_threshold, impulse,
                                    gain_ratio, gain_slope, speed_insensitive, cornering_ratio,
                                    minimum_speed, map_point, peak, final, stable_except_steady_turns,
+                                   observer_stable,
                                    not_evaluated)}
 # The kind of study whose measurements a check reads (None: any kind).
 _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stable", "unstable",
@@ -459,7 +492,8 @@ _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stab
                "impulse": "gyroscopic_torque", "gain_ratio": "frequency_response",
                "gain_slope": "frequency_response", "speed_insensitive": "frequency_response",
                "cornering_ratio": "cornering", "minimum_speed": "cornering",
-               "map_point": "design_map", "peak": "manoeuvre", "final": "manoeuvre"}
+               "map_point": "design_map", "peak": "manoeuvre", "final": "manoeuvre",
+               "observer_stable": "observer"}
 
 
 def validate_check(raw: Any, where: str, variants: list[str], kind: str) -> CheckSpec:

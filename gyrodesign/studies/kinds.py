@@ -18,6 +18,7 @@ from .. import plots
 from ..analysis import vehicle_modes
 from ..analysis.cornering import steer_torque_per_roll
 from ..analysis.design_map import design_map
+from ..analysis.eig import stacked_eigvals
 from ..analysis.frequency import frequency_response
 from ..errors import ParameterError
 from ..files import csv_text
@@ -76,6 +77,14 @@ def _axis(value, key, where):
     return value["field"], grid
 
 
+def _accelerations(value, key, where):
+    if not (isinstance(value, list) and value and all(
+            isinstance(v, (int, float)) and -20 <= v <= 20 for v in value)):
+        raise ParameterError(f"{where}: settings.{key} = {value!r}: must be a list of "
+                             "accelerations from -20 to 20 m/s^2")
+    return [float(v) for v in value]
+
+
 # name -> (default, validator(value, key, where) -> value)
 _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
     "modes": {
@@ -109,6 +118,10 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         "initial_roll_deg": (1.0, lambda v, k, w: _number(v, k, w, -60, 60, "deg")),
         "rider": ("tuned", lambda v, k, w: _choice(v, k, w, ("tuned", "none"))),
         "samples_per_second": (100, lambda v, k, w: int(_number(v, k, w, 10, 2000, "1/s"))),
+    },
+    "observer": {
+        "speeds": ("0.5:80:400", lambda v, k, w: (v, _range(v, k, w))),
+        "accelerations": ([0.0, -4.0], lambda v, k, w: _accelerations(v, k, w)),
     },
     "gyroscopic_torque": {
         "swing_rate": (1.0, lambda v, k, w: _number(v, k, w, 1e-6, 1e3, "rad/s")),
@@ -183,6 +196,76 @@ def _run_modes(spec, quick: bool, progress) -> KindResult:
     grid[0, 0].legend(fontsize=6, ncol=3)
     grid[2, 0].set_xlabel("speed (m/s)")
     result.figures["mode_properties.png"] = fig
+    return result
+
+
+# -- output feedback (observer) ---------------------------------------------------------------
+
+@dataclass(frozen=True)
+class LoopMargins:
+    """Per speed and acceleration: largest real part and least damping ratio of the oscillatory
+    roots, with full-state feedback and with the Kalman observer in the loop."""
+
+    speeds: np.ndarray
+    accelerations: tuple[float, ...]
+    full_real: np.ndarray          # (n_a, n_u)
+    full_damping: np.ndarray
+    observer_real: np.ndarray
+    observer_damping: np.ndarray
+
+
+def _margins(lin) -> tuple[np.ndarray, np.ndarray]:
+    ev = stacked_eigvals(lin.standard_form()[0])
+    live = np.abs(ev) > 1e-6                      # a free swing angle is neutral, not unstable
+    real = np.where(live, ev.real, -np.inf).max(axis=1)
+    oscillatory = live & (np.abs(ev.imag) > 2 * np.pi * 0.05)
+    zeta = np.where(oscillatory, -ev.real / np.maximum(np.abs(ev), 1e-300), np.inf).min(axis=1)
+    return real, zeta
+
+
+def _run_observer(spec, quick: bool, progress) -> KindResult:
+    from ..stabilisers.observer import design_observer, observer_closed_loop
+
+    speeds = _grid(spec.settings["speeds"], quick)
+    accels = tuple(spec.settings["accelerations"])
+    margins = {}
+    for variant in spec.variants:
+        if variant.schedule is None:
+            raise ParameterError(f"{spec.path or spec.name}: variant '{variant.name}': the "
+                                 "observer kind needs stabiliser = 'active'")
+        observer = design_observer(variant.vehicle, variant.schedule)
+        model = vehicle_model(variant.vehicle)
+        rows = []
+        for a_x in accels:
+            lin = linearise(model, speeds, a_x)
+            rows.append(_margins(closed_loop(lin, variant.schedule))
+                        + _margins(observer_closed_loop(lin, variant.schedule, observer)))
+        fr, fz, orl, oz = (np.array(x) for x in zip(*rows))
+        margins[variant.name] = LoopMargins(speeds, accels, fr, fz, orl, oz)
+        progress(variant.name)
+    result = KindResult(margins)
+    for name, m in margins.items():
+        cols = {"speed_m_s": m.speeds}
+        for i, a_x in enumerate(m.accelerations):
+            tag = f"a{a_x:+g}"
+            cols.update({f"full_state_max_real_{tag}": m.full_real[i],
+                         f"full_state_least_damping_{tag}": m.full_damping[i],
+                         f"observer_max_real_{tag}": m.observer_real[i],
+                         f"observer_least_damping_{tag}": m.observer_damping[i]})
+        result.data[f"observer_{_slug(name)}.csv"] = csv_text(cols)
+    fig, axes = plots.new_axes(2, len(accels), size=(5.0, 3.0))
+    for i, a_x in enumerate(accels):
+        for k, (name, m) in enumerate(margins.items()):
+            for row, (full, obs) in enumerate(((m.full_real, m.observer_real),
+                                               (m.full_damping, m.observer_damping))):
+                ax = axes[row, i]
+                ax.plot(m.speeds, full[i], "-", color=f"C{k}", label=f"{name}, full state")
+                ax.plot(m.speeds, obs[i], "--", color=f"C{k}", label=f"{name}, observer")
+        axes[0, i].axhline(0, color="0.4", lw=0.8)
+        axes[0, i].set_title(f"a_x = {a_x:g} m/s^2", fontsize=9)
+        plots.label_axes(axes[0, i], "speed (m/s)", "largest real part (1/s)")
+        plots.label_axes(axes[1, i], "speed (m/s)", "least damping ratio", legend=False)
+    result.figures["observer.png"] = fig
     return result
 
 
@@ -369,7 +452,8 @@ def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
     return result
 
 
-_RUNNERS = {"design_map": _run_design_map, "manoeuvre": _run_manoeuvre, "modes": _run_modes, "frequency_response": _run_frequency,
+_RUNNERS = {"design_map": _run_design_map, "manoeuvre": _run_manoeuvre, "modes": _run_modes,
+            "frequency_response": _run_frequency, "observer": _run_observer,
             "cornering": _run_cornering, "gyroscopic_torque": _run_gyroscopic_torque}
 
 
