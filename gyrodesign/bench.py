@@ -143,6 +143,6 @@ def _simulation_times(vehicle, repeats: int) -> tuple[float, float]:
 
     def scipy_run():
         solve_ivp(lambda tt, xx: np.asarray(f(tt, xx)).ravel(), (0.0, man.duration), x0,
-                  method="BDF", t_eval=grid, rtol=1e-8, atol=1e-8, max_step=0.01)
+                  method="BDF", t_eval=grid, rtol=1e-6, atol=1e-8, max_step=man.ramp / 10)
 
     return ours, _best(scipy_run, 1)
