@@ -314,6 +314,103 @@ def simulate(
 
 
 @app.command()
+def certify(
+    vehicle: str = typer.Option("reference", help="Shipped set name or vehicle TOML file."),
+    schedule: str = typer.Option("table2", help="Gains: table2 | dense | braking | a JSON file."),
+    gyro: str = typer.Option(None, help="single | twin (default: the vehicle file's layout)."),
+    speeds: str = typer.Option("0.5:80", help="Speed interval LOW:HIGH, m/s."),
+    accel: str = typer.Option("0", help="Acceleration interval LOW:HIGH, m/s^2 (u' = a_x)."),
+    form: str = typer.Option("parameter-dependent", help="parameter-dependent (P(u), rate "
+                                                         "bounded by --accel) | quadratic."),
+    pieces: int = typer.Option(4, help="Cells per interval between set-points."),
+    decay: float = typer.Option(0.0, help="Guaranteed decay rate to prove, 1/s."),
+    solver: str = typer.Option("CLARABEL", help="CLARABEL | SCS."),
+    out: str = typer.Option(None, help="Write the certificate here (JSON)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+) -> None:
+    """Prove (or fail to prove) that a gain schedule stabilises the active motorcycle over a
+    speed/acceleration region, with a Lyapunov certificate re-checked by numpy.
+
+    Exit 0 when the whole region is proved, 1 when not, 2 on bad input.
+
+    Example: gyrodesign certify --schedule table2 --speeds 20:60 --accel -0.5:0 --out cert.json
+    """
+    import dataclasses
+    import json
+
+    from .ranges import parse_interval
+    from .robust.certificate import certify_schedule
+    from .stabilisers.active import active_vehicle, resolve_schedule
+    from .vehicle import load_vehicle
+
+    try:
+        base = load_vehicle(vehicle)
+        if gyro is not None:
+            if gyro not in ("single", "twin") or base.gyroscope is None:
+                raise ParameterError(f"gyro = {gyro!r}: must be single or twin (on a vehicle "
+                                     "with a [gyroscope] table)")
+            base = dataclasses.replace(base, gyroscope=dataclasses.replace(base.gyroscope,
+                                                                           layout=gyro))
+        active = active_vehicle(base)
+        gains = resolve_schedule(active, schedule)
+        u_range = parse_interval(speeds, "speeds", "m/s", 0.0, 200.0)
+        if u_range[0] <= 0 or u_range[0] == u_range[1]:
+            raise ParameterError(f"speeds = {speeds!r}: need 0 < LOW < HIGH m/s")
+        a_range = parse_interval(accel, "accel", "m/s^2", -20.0, 20.0)
+        if solver.upper() not in ("CLARABEL", "SCS"):
+            raise ParameterError(f"solver = {solver!r}: must be CLARABEL or SCS")
+        with console.status("solving the Lyapunov LMIs, then checking every cell alone if the "
+                            "region fails"):
+            cert = certify_schedule(base, gains, u_range, a_range, form=form, pieces=pieces,
+                                    decay=decay, solver=solver.upper())
+    except ParameterError as exc:
+        _fail_input(exc)
+    if out:
+        cert.save(out)
+    r = cert.result
+    if json_out:
+        print(json.dumps({"proved": cert.proved, "statement": cert.statement(),
+                          "segments": cert.segments(), "solver_status": r.status,
+                          "solve_time_s": r.solve_time_s, "variables": r.variables,
+                          "lmi_blocks": r.blocks}, indent=1))
+    else:
+        table = Table(title=f"{base.name}: {gains.source}")
+        for col in ("speeds (m/s)", "verdict", "margin"):
+            table.add_column(col)
+        for seg in cert.segments():
+            verdict = "proved" if seg["proved"] else ("fails alone" if seg["fails_alone"]
+                                                      else "not proved")
+            margin = "" if seg["margin"] is None else f"{seg['margin']:.3g}"
+            table.add_row(f"{seg['speeds'][0]:g}-{seg['speeds'][1]:g}", verdict, margin)
+        console.print(table)
+        console.print(f"{cert.statement()}; {r.variables} variables, {r.blocks} LMI blocks, "
+                      f"{r.solver} {r.solve_time_s:.1f} s" + (f"; written to {out}" if out else ""),
+                      highlight=False)
+    if not cert.proved:
+        raise typer.Exit(1)
+
+
+@app.command()
+def verify(
+    certificate: str = typer.Argument(..., help="A certificate JSON file from gyrodesign certify."),
+) -> None:
+    """Re-check a certificate with numpy alone (no solver): exit 0 only if every inequality holds.
+
+    Example: gyrodesign verify cert.json
+    """
+    from .robust.certificate import verify_file
+
+    try:
+        ok, notes = verify_file(certificate)
+    except ParameterError as exc:
+        _fail_input(exc)
+    console.print(("valid: every inequality re-checks" if ok else "INVALID: ") +
+                  "; ".join(notes), highlight=False)
+    if not ok:
+        raise typer.Exit(1)
+
+
+@app.command()
 def bench(
     speeds: int = typer.Option(1000, min=1, max=100000, help="Number of speeds to linearise at."),
     repeats: int = typer.Option(5, min=1, max=100, help="Best of this many runs."),

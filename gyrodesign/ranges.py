@@ -31,3 +31,23 @@ def parse_range(text: str, field: str = "speeds", unit: str = "m/s", minimum: fl
     if not 2 <= count <= MAX_POINTS:
         raise ParameterError(f"{field} = {text!r}: N = {count} must be between 2 and {MAX_POINTS}")
     return np.linspace(start, stop, count)
+
+
+def parse_interval(text: str, field: str, unit: str, minimum: float, maximum: float
+                   ) -> tuple[float, float]:
+    """``"-4:0"`` -> (-4.0, 0.0), validated (a single value ``"-4"`` is the interval [-4, -4])."""
+    usage = f"must be LOW:HIGH in {unit} (or one value), e.g. -4:0"
+    parts = str(text).split(":")
+    try:
+        values = [float(x) for x in parts]
+    except ValueError:
+        raise ParameterError(f"{field} = {text!r}: {usage}") from None
+    if len(values) == 1:
+        values *= 2
+    if len(values) != 2 or not all(np.isfinite(values)):
+        raise ParameterError(f"{field} = {text!r}: {usage}")
+    low, high = values
+    if not minimum <= low <= high <= maximum:
+        raise ParameterError(f"{field} = {text!r}: need {minimum:g} <= LOW <= HIGH <= "
+                             f"{maximum:g} {unit}")
+    return low, high

@@ -37,7 +37,7 @@ from .assembly import Derivation
 from .evaluate import evaluate
 from .vehicle_model import VehicleModel
 
-__all__ = ["LATERAL_STATES", "LATERAL_INPUTS", "LinearModel", "linearise",
+__all__ = ["LATERAL_STATES", "LATERAL_INPUTS", "LinearModel", "linearise", "model_coordinates",
            "operating_point_function", "straight_running_point"]
 
 # Paper name -> model state it comes from.
@@ -143,7 +143,15 @@ def operating_point_function(derivation: Derivation) -> ca.Function:
 
 
 @functools.lru_cache(maxsize=None)
-def _lateral_function(derivation: Derivation) -> tuple[ca.Function, tuple[str, ...]]:
+def model_coordinates(derivation: Derivation) -> tuple[ca.Function, tuple[str, ...]]:
+    """(speed, acceleration, p) -> (E, A, B, T, S) of the lateral states in the model's own
+    coordinates (tyre slip s, the contact point's v), T with x_paper = T x_model and S its
+    tyre-force scaling (T = V S, V the change to the paper's v).
+
+    The robust analysis (``robust/lpv.py``) works here: the paper's tyre force Y = N C s
+    rescales with the normal load N(u, a_x), so the paper's coordinates change along a
+    time-varying trajectory while these do not.
+    """
     names = derivation.state_names
     present = [(paper, model) for paper, model in LATERAL_STATES if model in names]
     idx = [names.index(model) for _, model in present]
@@ -166,19 +174,34 @@ def _lateral_function(derivation: Derivation) -> tuple[ca.Function, tuple[str, .
             end = paper.split("_")[0]
             c_l = p[pnames.index(f"{end}_tyre.cornering_stiffness")]
             scale[k] = N[0 if end == "rear" else 1] * c_l
-    S, S_inv = ca.diag(scale), ca.diag(1 / scale)
-    E, A, B = S @ E @ S_inv, S @ A @ S_inv, S @ B
     # The paper's v: the lateral velocity of the rear frame's point on the ground under the
     # rear axle, v_p = v - rho_r w_phi (the model's v is the contact point's, which moves
-    # across the crown as the vehicle rolls).  A congruence keeps E symmetric.
+    # across the crown as the vehicle rolls).
     i_v, i_roll = present.index(("lateral_velocity", "lateral_velocity")), \
         present.index(("roll_rate", "roll_rate"))
-    T_inv = ca.SX.eye(len(idx))
-    T_inv[i_v, i_roll] = p[pnames.index("rear_tyre.crown_radius")]
-    E, A, B = T_inv.T @ E @ T_inv, T_inv.T @ A @ T_inv, T_inv.T @ B
+    V = ca.SX.eye(len(idx))
+    V[i_v, i_roll] = -p[pnames.index("rear_tyre.crown_radius")]
+    S = ca.diag(scale)
+    fn = ca.Function("model_coordinates", [speed, accel, p],
+                     [ca.densify(M) for M in (E, A, B, V @ S, S)],
+                     ["speed", "acceleration", "p"], ["E", "A", "B", "T", "S"], {"cse": True})
+    return fn, tuple(paper for paper, _ in present)
+
+
+@functools.lru_cache(maxsize=None)
+def _lateral_function(derivation: Derivation) -> tuple[ca.Function, tuple[str, ...]]:
+    coords, names = model_coordinates(derivation)
+    speed, accel = ca.SX.sym("speed"), ca.SX.sym("acceleration")
+    p = ca.SX.sym("p", coords.size1_in(2))
+    E, A, B, T, S = coords(speed, accel, p)
+    # x_paper = T x_model, T = V S: columns by T^-1 = S^-1 V^-1; rows by V^-T S, which makes
+    # E(5,5) = sigma_r as in eq. (20) and keeps E symmetric (the v change is a congruence).
+    V_inv = ca.solve(T @ ca.inv(S), ca.SX.eye(T.size1()))
+    rows, cols = V_inv.T @ S, ca.inv(S) @ V_inv
+    E, A, B = rows @ E @ cols, rows @ A @ cols, rows @ B
     fn = ca.Function("lateral", [speed, accel, p], [ca.densify(M) for M in (E, A, B)],
                      ["speed", "acceleration", "p"], ["E", "A", "B"], {"cse": True})
-    return fn, tuple(paper for paper, _ in present)
+    return fn, names
 
 
 @functools.lru_cache(maxsize=64)

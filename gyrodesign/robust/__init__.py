@@ -1,0 +1,1 @@
+"""Robust analysis: LPV form over speed/acceleration, Lyapunov certificates as LMIs, verification."""

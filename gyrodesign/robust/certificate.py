@@ -1,0 +1,188 @@
+"""Certify a gain schedule on a vehicle over a speed/acceleration region; export and re-check.
+
+``certify_schedule`` builds the exact LPV form of the active vehicle (``lpv.py``), the
+closed loop with the schedule on cells of the region, solves the Lyapunov LMIs
+(``lyapunov.py``) and verifies the answer with numpy.  When the whole region is not
+proved, every cell is tried alone (its own P at its two ends) so the result names the
+cells that fail by themselves; if each passes alone, what fails is joining them with one
+continuous P(u), and the result says so.
+
+The JSON certificate holds everything a re-check needs without CasADi or a solver: the
+LPV matrices, the schedule, the scaling, the cells, the P matrices, the margins and what
+was proved.  ``verify_file`` rebuilds every cell's coefficients from the LPV matrices and
+the schedule (numpy only) and re-checks every inequality.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..files import atomic_write_text
+from ..stabilisers.active import GainSchedule, active_vehicle
+from .lpv import LPVModel, closed_loop_cells, lpv_form
+from .lyapunov import Certificate, certify, verify
+
+__all__ = ["ScheduleCertificate", "certify_schedule", "load_certificate", "verify_file"]
+
+FORMS = ("quadratic", "parameter-dependent")
+
+
+@dataclass
+class ScheduleCertificate:
+    """A certificate attempt for one schedule on one vehicle and region."""
+
+    vehicle_name: str
+    schedule: GainSchedule
+    speeds: tuple[float, float]
+    accelerations: tuple[float, float]
+    pieces: int
+    lpv: LPVModel
+    scaling: np.ndarray
+    result: Certificate
+    failing_alone: list[tuple[float, float, float, float]] = field(default_factory=list)
+
+    @property
+    def proved(self) -> bool:
+        return self.result.proved
+
+    def statement(self) -> str:
+        """What was proved, in one sentence."""
+        (u0, u1), (a0, a1) = self.speeds, self.accelerations
+        region = f"every speed in {u0:g}-{u1:g} m/s with u' = a_x in [{a0:g}, {a1:g}] m/s^2"
+        if self.proved:
+            rate = (f"exponentially with rate {self.result.decay:g} 1/s" if self.result.decay
+                    else "asymptotically")
+            kind = ("one quadratic Lyapunov function (any rate of change)"
+                    if self.result.form == "quadratic" else
+                    "a Lyapunov function P(u) continuous and piecewise affine in speed")
+            return (f"proved: the closed loop is stable {rate} for {region}, by {kind}, "
+                    f"checked by numpy on {len(self.result.cells)} cells")
+        why = self.result.status
+        if self.failing_alone:
+            unique = list(dict.fromkeys(self.failing_alone))
+            cells = ", ".join(f"{c[0]:g}-{c[1]:g} m/s x [{c[2]:g}, {c[3]:g}] m/s^2"
+                              for c in unique[:6]) + (" ..." if len(unique) > 6 else "")
+            why += f"; cells that fail on their own: {cells}"
+        elif self.result.P is None and "unknown" not in why:
+            why += "; every cell passes on its own, but no continuous P(u) joins them"
+        return f"not proved for {region} ({why})"
+
+    def segments(self) -> list[dict]:
+        """Per speed segment: proved or not and the worst coefficient eigenvalue (margin)."""
+        out = {}
+        worst = self.result.worst or [None] * len(self.result.cells)
+        for cell, w in zip(self.result.cells, worst):
+            key = cell.speeds
+            failed = any(c[0] == key[0] and c[1] == key[1] for c in self.failing_alone)
+            entry = out.setdefault(key, {"speeds": list(key), "proved": self.proved,
+                                         "margin": None, "fails_alone": False})
+            entry["fails_alone"] |= failed
+            if w is not None:
+                entry["margin"] = -w if entry["margin"] is None else min(entry["margin"], -w)
+        return list(out.values())
+
+    def to_dict(self) -> dict:
+        r = self.result
+        return {
+            "format": "gyrodesign certificate 1",
+            "vehicle": self.vehicle_name, "proved": self.proved, "statement": self.statement(),
+            "region": {"speeds_m_s": list(self.speeds),
+                       "accelerations_m_s2": list(self.accelerations)},
+            "form": r.form, "decay_rate_1_s": r.decay, "margin": r.margin,
+            "pieces": self.pieces, "solver": r.solver, "solver_status": r.status,
+            "solve_time_s": r.solve_time_s, "variables": r.variables, "lmi_blocks": r.blocks,
+            "scaling": self.scaling.tolist(),
+            "nodes_m_s": r.nodes.tolist(),
+            "P": None if r.P is None else np.asarray(r.P).tolist(),
+            "cells": [{"speeds": list(c.speeds), "accelerations": list(c.accelerations),
+                       "piece": c.piece} for c in r.cells],
+            "segments": self.segments(), "verification_notes": r.notes,
+            "schedule": self.schedule.to_dict(), "lpv": self.lpv.to_dict(),
+        }
+
+    def save(self, path: str | Path) -> Path:
+        return atomic_write_text(path, json.dumps(self.to_dict(), indent=1) + "\n")
+
+
+def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
+                     accelerations=(0.0, 0.0), *, form: str = "parameter-dependent",
+                     pieces: int = 4, decay: float = 0.0, margin: float = 1e-3,
+                     solver: str = "CLARABEL", diagnose: bool = True) -> ScheduleCertificate:
+    """Try to prove ``schedule`` stabilises ``vehicle`` (active) over the region."""
+    if form not in FORMS:
+        raise ParameterError(f"form = {form!r}: must be one of {', '.join(FORMS)}")
+    if not 1 <= pieces <= 64:
+        raise ParameterError(f"pieces = {pieces}: must be from 1 to 64 per set-point interval")
+    if decay < 0 or margin <= 0:
+        raise ParameterError(f"decay = {decay:g} 1/s must be >= 0, margin = {margin:g} > 0")
+    lpv = lpv_form(active_vehicle(vehicle))
+    cells, scaling = closed_loop_cells(lpv, schedule, tuple(speeds), tuple(accelerations),
+                                       pieces)
+    quadratic = form == "quadratic"
+    result = certify(cells, quadratic=quadratic, decay=decay, margin=margin, solver=solver)
+    cert = ScheduleCertificate(vehicle.name, schedule, tuple(speeds), tuple(accelerations),
+                               pieces, lpv, scaling, result)
+    if not result.proved and diagnose:
+        for cell in cells:
+            alone = certify([cell], quadratic=quadratic, decay=decay, margin=margin,
+                            solver=solver)
+            if not alone.proved:
+                cert.failing_alone.append(cell.speeds + cell.accelerations)
+    return cert
+
+
+def load_certificate(path: str | Path) -> dict:
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ParameterError(f"certificate '{path}': no such file") from None
+    except json.JSONDecodeError as exc:
+        raise ParameterError(f"certificate '{path}': not valid JSON: {exc}") from None
+    if data.get("format") != "gyrodesign certificate 1":
+        raise ParameterError(f"certificate '{path}': not a gyrodesign certificate")
+    return data
+
+
+def verify_file(path: str | Path) -> tuple[bool, list[str]]:
+    """Re-check a certificate file with numpy alone: (valid, notes)."""
+    from .lyapunov import Cell
+    from . import bernstein
+    from .lpv import closed_loop_matrix
+
+    data = load_certificate(path)
+    if data["P"] is None:
+        return False, ["the certificate has no Lyapunov matrices (nothing was proved)"]
+    lpv = LPVModel.from_dict(data["lpv"])
+    s = data["schedule"]
+    schedule = GainSchedule(tuple(s["speeds"]), np.array(s["gains"]), (), s.get("source", ""),
+                            tuple(s.get("accelerations", (0.0,))))
+    D = np.diag(data["scaling"])
+    D_inv = np.diag(1 / np.asarray(data["scaling"]))
+    A_terms, T_terms = lpv.pieces["driving"]
+    du = max(A_terms.shape[0] - 1, T_terms.shape[0])
+    scheduled_a = len(schedule.accelerations) > 1
+    cells = []
+    for c in data["cells"]:
+        (ua, ub), (aa, ab) = c["speeds"], c["accelerations"]
+        da = 0 if aa == ab else max(A_terms.shape[1] - 1, T_terms.shape[1] - 1 + scheduled_a)
+        t = np.linspace(0, 1, du + 1)
+        sv = np.linspace(0, 1, da + 1) if da else np.array([0.0])
+        values = np.array([[D_inv @ closed_loop_matrix(lpv, schedule, ua + x * (ub - ua),
+                                                       aa + y * (ab - aa), c["piece"])[0] @ D
+                            for y in sv] for x in t])
+        cells.append(Cell((ua, ub), (aa, ab), bernstein.coefficients(values, du, da), c["piece"]))
+    cert = Certificate(data["form"], data["decay_rate_1_s"], data["margin"],
+                       np.array(data["nodes_m_s"]), cells, P=np.array(data["P"]))
+    ok = verify(cert)
+    notes = list(cert.notes)
+    if not ok and not notes:
+        notes.append("an inequality does not hold")
+    if ok and not data["proved"]:
+        notes.append("the inequalities hold although the file says not proved")
+    return ok, notes

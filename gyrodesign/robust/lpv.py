@@ -1,0 +1,228 @@
+"""The LPV form of the shared model: A(u, a_x) = sum_ij u^i a_x^j A_ij, exact, in two pieces.
+
+In the model's own coordinates (tyre slip states; ``model.linearise.model_coordinates``)
+the straight-running Jacobians are polynomials in speed and acceleration: speed enters
+through wheel spin, the tyres' rolling speed and the drag and aerodynamic loads (u^2),
+acceleration through the longitudinal force and the load transfer.  One thing is not
+polynomial: the longitudinal force X = m a_x + drag(u) drives the rear wheel when positive
+and is split front/rear (``braking.front_fraction``) when negative, so A has a kink on the
+curve X(u, a_x) = 0.  There are therefore two polynomial pieces, "driving" (X >= 0) and
+"braking" (X <= 0), each exact on its side and continuous across the curve.  A cell that
+the curve crosses must satisfy the Lyapunov inequality for both pieces, which is
+sufficient (each point of the cell is governed by one of them).
+
+The degrees are read off the symbolic model on each side (the first derivative with
+respect to u and to a_x that vanishes at probe points), the coefficient matrices are
+interpolated on a tensor grid of nodes (exact for a polynomial of those degrees), and the
+representation is checked against direct evaluation on a dense grid on its own side:
+``LPVModel.residual``.  For the reference motorcycle each piece has the basis
+(1, u, u^2, a_x), E and B are constant, and the paper's change of coordinates T(u, a_x)
+(the tyre force Y = N C s with N(u, a_x)) has the same form.
+
+With a gain schedule T_sigma = -K(u, a_x) T(u, a_x) x, K piecewise linear between its
+set-points, the closed loop is a polynomial on every cell between set-points, of degree
+deg A in u plus one (and in a_x plus one when K has an acceleration axis): ``cells``
+gives its Bernstein coefficients, balanced by one diagonal scaling (part of the
+certificate).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.linalg
+
+from ..errors import ParameterError
+from ..model import vehicle_model
+from ..model.linearise import model_coordinates
+from ..stabilisers.active import CONTROLLED_STATES
+from . import bernstein
+from .lyapunov import Cell
+
+__all__ = ["LPVModel", "lpv_form", "closed_loop_cells"]
+
+# Nodes and probes on each side of the kink: X > 0 for a_x >= 0 at any speed > 0, and X < 0
+# for a_x <= -8 m/s^2 up to 80 m/s on any road vehicle whose drag deceleration there is
+# below 8 m/s^2 (checked when the form is built).
+_SIDES = {"driving": (0.5, 3.0), "braking": (-12.0, -8.0)}
+_SPEEDS = (1.0, 80.0)
+
+
+@dataclass(frozen=True)
+class LPVModel:
+    """Per piece ("driving", "braking"): standard-form A(u, a) = sum u^i a^j A[i, j] and
+    T(u, a) likewise (x_paper = T x); B constant; the longitudinal force X(u, a) that
+    selects the piece."""
+
+    state_names: tuple[str, ...]
+    pieces: dict            # name -> (A terms (du+1, da+1, n, n), T terms)
+    B: np.ndarray           # (n, inputs)
+    force: np.ndarray       # X(u, a) terms (du+1, da+1)
+    input_names: tuple[str, ...]
+    residual: float         # largest relative error of the form on the check grid
+
+    @staticmethod
+    def matrix(terms: np.ndarray, u, a) -> np.ndarray:
+        """sum_ij u^i a^j terms[i, j] at arrays u, a (leading axis m)."""
+        u, a = np.atleast_1d(u).astype(float), np.atleast_1d(a).astype(float)
+        pu = u[:, None] ** np.arange(terms.shape[0])[None, :]
+        pa = a[:, None] ** np.arange(terms.shape[1])[None, :]
+        return np.einsum("mi,mj,ij...->m...", pu, pa, terms)
+
+    def basis(self, piece: str = "driving") -> list[str]:
+        """Monomials with a non-zero coefficient in A of ``piece``."""
+        A = self.pieces[piece][0]
+        scale = np.abs(A).max()
+        names = []
+        for i in range(A.shape[0]):
+            for j in range(A.shape[1]):
+                if np.abs(A[i, j]).max() > 1e-12 * scale:
+                    names.append("*".join(filter(None, [f"u^{i}" if i > 1 else "u" * i,
+                                                        f"a^{j}" if j > 1 else "a" * j])) or "1")
+        return names
+
+    def to_dict(self) -> dict:
+        return {"state_names": list(self.state_names), "input_names": list(self.input_names),
+                "B": self.B.tolist(), "force": self.force.tolist(), "residual": self.residual,
+                "pieces": {k: {"A": A.tolist(), "T": T.tolist()}
+                           for k, (A, T) in self.pieces.items()}}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "LPVModel":
+        return cls(tuple(d["state_names"]),
+                   {k: (np.array(v["A"]), np.array(v["T"])) for k, v in d["pieces"].items()},
+                   np.array(d["B"]), np.array(d["force"]), tuple(d["input_names"]),
+                   float(d["residual"]))
+
+
+def _degree(expr: ca.SX, var: ca.SX, others, probes, what: str, limit: int = 8) -> int:
+    """Polynomial degree of ``expr`` in ``var``: the first derivative that vanishes at the
+    probe points (relative to the expression's size)."""
+    f0 = ca.Function("f0", others, [expr])
+    size = max(np.abs(np.array(f0(*q))).max() for q in probes) or 1.0
+    d = expr
+    for k in range(limit + 1):
+        fk = ca.Function("fk", others, [d])
+        if max(np.abs(np.array(fk(*q))).max() for q in probes) <= 1e-11 * size:
+            return max(k - 1, 0)
+        d = ca.jacobian(d, var)
+    raise ParameterError(f"{what}: not a polynomial of degree <= {limit} in {var.name()} "
+                         "(the LPV form needs a polynomial model)")
+
+
+def _fit(function, du: int, da: int, accels) -> np.ndarray:
+    """Monomial coefficients (du+1, da+1, ...) of a polynomial function by interpolation."""
+    us = np.linspace(*_SPEEDS, du + 1)
+    as_ = np.linspace(*accels, da + 1) if da else np.array([accels[0]])
+    values = np.array([[function(u, a) for a in as_] for u in us])
+    Vu = np.vander(us, du + 1, increasing=True)
+    Va = np.vander(as_, da + 1, increasing=True)
+    return np.einsum("ik,jl,kl...->ij...", np.linalg.inv(Vu), np.linalg.inv(Va), values)
+
+
+def lpv_form(vehicle) -> LPVModel:
+    """The exact piecewise-polynomial form of ``vehicle``'s lateral model (standard form)."""
+    from ..model.linearise import operating_point_function
+
+    model = vehicle_model(vehicle)
+    fn, names = model_coordinates(model.derivation)
+    u, a = ca.SX.sym("u"), ca.SX.sym("a")
+    E, A, B, T, _ = fn(u, a, model.p)
+    force = operating_point_function(model.derivation)(u, a, model.p)[2][3]
+    numeric = ca.Function("coords", [u, a], [E, A, B, T, force])
+    E0, _, B0, _, _ = (np.array(x) for x in numeric(10.0, 0.0))
+    E_inv = np.linalg.inv(E0)
+    pieces, errors = {}, []
+    for side, accels in _SIDES.items():
+        probes = [(uu, aa) for uu in (3.7, 33.0, 77.0) for aa in accels]
+        sign = np.sign([float(numeric(*q)[4]) for q in probes])
+        if np.any(sign != (1 if side == "driving" else -1)):
+            raise ParameterError(f"LPV form: the longitudinal force does not keep its sign at "
+                                 f"a_x in {accels} m/s^2 ({side}); drag too high for this form")
+        degrees = {}
+        for label, M in (("E", E), ("A", A), ("B", B), ("T", T)):
+            degrees[label] = (_degree(ca.vec(M), u, [u, a], probes, f"{label}(u, a_x)"),
+                              _degree(ca.vec(M), a, [u, a], probes, f"{label}(u, a_x)"))
+        if degrees["E"] != (0, 0) or degrees["B"] != (0, 0):
+            raise ParameterError("LPV form: E and B must not depend on speed or acceleration")
+        A_terms = _fit(lambda uu, aa: E_inv @ np.array(numeric(uu, aa)[1]), *degrees["A"], accels)
+        T_terms = _fit(lambda uu, aa: np.array(numeric(uu, aa)[3]), *degrees["T"], accels)
+        pieces[side] = (A_terms, T_terms)
+        # The representation against direct evaluation on a dense grid of its side.
+        uu, aa = np.meshgrid(np.linspace(0.5, 80.0, 40), np.linspace(*accels, 3), indexing="ij")
+        uu, aa = uu.ravel(), aa.ravel()
+        for k, terms in ((1, A_terms), (3, T_terms)):
+            direct = np.array([(E_inv if k == 1 else np.eye(len(names)))
+                               @ np.array(numeric(x, y)[k]) for x, y in zip(uu, aa)])
+            errors.append(np.abs(LPVModel.matrix(terms, uu, aa) - direct).max()
+                          / np.abs(direct).max())
+    force_terms = _fit(lambda uu, aa: float(numeric(uu, aa)[4]), 2, 1, (-1.0, 1.0))
+    err = max(errors)
+    if err > 1e-9:
+        raise ParameterError(f"LPV form: relative residual {err:.1e} on the check grid")
+    return LPVModel(names, pieces, E_inv @ B0, force_terms,
+                    ("steer_torque", "swing_torque", "lean_torque"), float(err))
+
+
+def closed_loop_matrix(lpv: LPVModel, schedule, u, a, piece: str) -> np.ndarray:
+    """A - b_sigma K(u, a) T(u, a) of ``piece`` (rows of T for the controlled states) at
+    arrays u, a."""
+    u = np.atleast_1d(u).astype(float)
+    a = np.broadcast_to(np.atleast_1d(a).astype(float), u.shape)
+    idx = [lpv.state_names.index(s) for s in CONTROLLED_STATES]
+    j = lpv.input_names.index("swing_torque")
+    A_terms, T_terms = lpv.pieces[piece]
+    A = lpv.matrix(A_terms, u, a)
+    T = lpv.matrix(T_terms, u, a)[:, idx, :]                                 # (m, 10, n)
+    K = np.stack([schedule.at(ui, ai) for ui, ai in zip(u, a)])              # (m, 10)
+    return A - lpv.B[None, :, j:j + 1] * np.einsum("mc,mcn->mn", K, T)[:, None, :]
+
+
+def closed_loop_cells(lpv: LPVModel, schedule, speeds: tuple[float, float],
+                      accelerations: tuple[float, float], pieces: int = 1
+                      ) -> tuple[list[Cell], np.ndarray]:
+    """Cells of the region (split at the schedule's set-points, then each into ``pieces``)
+    with the Bernstein coefficients of the balanced closed loop, one cell per polynomial
+    piece that governs part of it, and the balancing D (coordinates z = D^-1 x)."""
+    u_lo, u_hi = speeds
+    a_lo, a_hi = accelerations
+    if not (0 < u_lo < u_hi) or a_lo > a_hi:
+        raise ParameterError(f"region: speeds {u_lo:g}..{u_hi:g} m/s and accelerations "
+                             f"{a_lo:g}..{a_hi:g} m/s^2: need 0 < u_min < u_max, a_min <= a_max")
+    knots = [u for u in schedule.speeds if u_lo < u < u_hi]
+    edges = np.array([u_lo, *knots, u_hi])
+    edges = np.unique(np.concatenate([np.linspace(x, y, pieces + 1)
+                                      for x, y in zip(edges[:-1], edges[1:])]))
+    scheduled_a = len(schedule.accelerations) > 1
+    a_knots = [x for x in schedule.accelerations if a_lo < x < a_hi] if scheduled_a else []
+    a_edges = np.array([a_lo, *a_knots, a_hi])
+    A_terms, T_terms = lpv.pieces["driving"]
+    du = max(A_terms.shape[0] - 1, T_terms.shape[0])           # K(u) affine times T(u)
+    da = 0 if a_lo == a_hi else max(A_terms.shape[1] - 1, T_terms.shape[1] - 1 + scheduled_a)
+    # One diagonal balancing for the whole region (at its middle).
+    mid = closed_loop_matrix(lpv, schedule, 0.5 * (u_lo + u_hi), 0.5 * (a_lo + a_hi),
+                             "driving")[0]
+    _, (scale, _) = scipy.linalg.matrix_balance(mid, permute=False, separate=True)
+    D, D_inv = np.diag(scale), np.diag(1 / scale)
+    rng = np.random.default_rng(0)
+    cells = []
+    for ua, ub in zip(edges[:-1], edges[1:]):
+        for aa, ab in zip(a_edges[:-1], a_edges[1:]) if a_lo < a_hi else [(a_lo, a_hi)]:
+            # X grows with u (drag) and a_x: its extremes are at opposite corners.
+            x_min = float(lpv.matrix(lpv.force, ua, aa)[0])
+            x_max = float(lpv.matrix(lpv.force, ub, ab)[0])
+            for piece in [p for p, on in (("driving", x_max >= 0), ("braking", x_min <= 0)) if on]:
+                def closed(x, y):
+                    return D_inv @ closed_loop_matrix(lpv, schedule, ua + x * (ub - ua),
+                                                      aa + y * (ab - aa), piece)[0] @ D
+                t = np.linspace(0, 1, du + 1)
+                s = np.linspace(0, 1, da + 1) if da else np.array([0.0])
+                values = np.array([[closed(x, y) for y in s] for x in t])
+                coeffs = bernstein.coefficients(values, du, da)
+                bernstein.check_degree(coeffs, closed, rng.uniform(0.05, 0.95, 4),
+                                       rng.uniform(0.05, 0.95, 4) if da else np.zeros(4),
+                                       f"closed loop ({piece}) on {ua:g}-{ub:g} m/s", rtol=1e-7)
+                cells.append(Cell((float(ua), float(ub)), (float(aa), float(ab)), coeffs, piece))
+    return cells, scale

@@ -1,0 +1,68 @@
+"""The vehicle's LPV form against the linearisation, and schedule certificates end to end:
+proved and re-checked from the file, tampering caught, a destabilising schedule refused
+with the failing cells named."""
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from gyrodesign.model import linearise, vehicle_model
+from gyrodesign.robust.certificate import certify_schedule, verify_file
+from gyrodesign.robust.lpv import closed_loop_matrix, lpv_form
+from gyrodesign.stabilisers.active import active_vehicle, closed_loop, table2_schedule
+
+
+@pytest.fixture(scope="module")
+def paper_like(reference):
+    """The reference without the aligning moment: its capsize is stable as the paper's is."""
+    tyres = {k: dataclasses.replace(getattr(reference, k), aligning_coefficient=0.0)
+             for k in ("front_tyre", "rear_tyre")}
+    return dataclasses.replace(reference, **tyres)
+
+
+@pytest.fixture(scope="module")
+def setup(paper_like):
+    active = active_vehicle(paper_like)
+    return active, table2_schedule(active), lpv_form(active)
+
+
+def test_lpv_form_is_exact_and_matches_the_linearisation(setup):
+    active, schedule, lpv = setup
+    assert lpv.residual < 1e-12
+    for piece in ("driving", "braking"):
+        assert lpv.basis(piece) == ["1", "a", "u", "u^2"]
+    model = vehicle_model(active)
+    # Closed-loop eigenvalues by two paths: LPV in model coordinates, linearise + closed_loop in
+    # the paper's; on both sides of the force kink (X(80, -4) > 0 > X(10, -4)).
+    for u, a in ((10.0, -4.0), (80.0, -4.0), (33.0, 0.0), (61.0, -1.5)):
+        force = float(lpv.matrix(lpv.force, u, a)[0])
+        piece = "driving" if force >= 0 else "braking"
+        mine = np.sort_complex(np.linalg.eigvals(closed_loop_matrix(lpv, schedule, u, a,
+                                                                    piece)[0]))
+        ref = closed_loop(linearise(model, [u], a), schedule).standard_form()[0][0]
+        theirs = np.sort_complex(np.linalg.eigvals(ref))
+        np.testing.assert_allclose(mine, theirs, rtol=1e-8, atol=1e-8)
+
+
+def test_certificate_proves_verifies_and_catches_tampering(paper_like, setup, tmp_path):
+    _, schedule, _ = setup
+    cert = certify_schedule(paper_like, schedule, (20.0, 40.0), (-0.5, 0.0), pieces=2)
+    assert cert.proved, cert.statement()
+    assert "proved: the closed loop is stable" in cert.statement()
+    path = cert.save(tmp_path / "cert.json")
+    assert verify_file(path) == (True, [])
+    data = json.loads(path.read_text())
+    data["P"][1][0][0] *= 1e-3                       # one entry of one stored P
+    (tmp_path / "bad.json").write_text(json.dumps(data))
+    ok, notes = verify_file(tmp_path / "bad.json")
+    assert not ok and notes
+
+
+def test_destabilising_schedule_is_refused_with_the_failing_cells(paper_like, setup):
+    _, schedule, _ = setup
+    wrong = dataclasses.replace(schedule, gains=-schedule.gains, source="negated Table 2")
+    cert = certify_schedule(paper_like, wrong, (20.0, 40.0), (0.0, 0.0), pieces=1)
+    assert not cert.proved
+    assert cert.failing_alone and "cells that fail on their own: 20-40 m/s" in cert.statement()

@@ -1,0 +1,93 @@
+"""The LMI layer on problems with known answers (no vehicle): Bernstein algebra, a scalar
+stability region, the best decay rate of an LTI system, a polytope stable at every frozen
+point but not quadratically stable, solver independence, and tampering caught by verify."""
+
+import numpy as np
+import pytest
+
+from gyrodesign.robust import bernstein
+from gyrodesign.robust.lyapunov import Cell, certify, verify
+
+
+def cells_for(f, u_lo, u_hi, pieces, du, accel=(0.0, 0.0), da=0):
+    """Cells of a matrix polynomial f(u, a) of degrees (du, da)."""
+    edges = np.linspace(u_lo, u_hi, pieces + 1)
+    s = np.linspace(0, 1, da + 1) if da else np.array([0.0])
+    out = []
+    for ua, ub in zip(edges[:-1], edges[1:]):
+        values = np.array([[f(ua + t * (ub - ua), accel[0] + y * (accel[1] - accel[0]))
+                            for y in s] for t in np.linspace(0, 1, du + 1)])
+        out.append(Cell((ua, ub), accel, bernstein.coefficients(values, du, da)))
+    return out
+
+
+def test_bernstein_algebra_reproduces_polynomials():
+    rng = np.random.default_rng(0)
+    C = rng.normal(size=(4, 3, 2, 2))                        # degree (3, 2) matrix polynomial
+    t, s = rng.uniform(size=7), rng.uniform(size=7)
+    direct = bernstein.evaluate(C, t, s)
+    # Interpolating its values gives back the same coefficients.
+    nodes = np.array([[bernstein.evaluate(C, [x], [y])[0] for y in np.linspace(0, 1, 3)]
+                      for x in np.linspace(0, 1, 4)])
+    np.testing.assert_allclose(bernstein.coefficients(nodes, 3, 2), C, atol=1e-12)
+    # Degree elevation and the product rule are identities of polynomials.
+    c = rng.normal(size=3)
+    up = bernstein.elevate(2, 5) @ c
+    np.testing.assert_allclose(bernstein.basis(5, t) @ up, bernstein.basis(2, t) @ c)
+    w = bernstein.product_weights(2, 1)
+    lhs = bernstein.basis(2, t)[:, :, None] * bernstein.basis(1, t)[:, None, :]
+    rhs = np.stack([[w[k, i] * bernstein.basis(3, t)[:, k + i] for i in range(2)]
+                    for k in range(3)]).transpose(2, 0, 1)
+    np.testing.assert_allclose(lhs, rhs, atol=1e-14)
+
+
+def test_scalar_stability_region():
+    """x' = (u - 1) x is stable exactly for u < 1."""
+    f = lambda u, a: np.array([[u - 1.0]])                              # noqa: E731
+    assert certify(cells_for(f, 0.1, 0.9, 4, 1)).proved
+    beyond = certify(cells_for(f, 0.1, 1.1, 4, 1))
+    assert not beyond.proved and beyond.status == "infeasible"
+    # Each cell alone: only the one that reaches u = 1 fails.
+    failing = [c.speeds for c in cells_for(f, 0.1, 1.1, 4, 1) if not certify([c]).proved]
+    assert failing == [pytest.approx((0.85, 1.1))]
+
+
+def test_best_decay_rate_of_an_lti_system():
+    """The largest provable decay rate is -max Re(lambda) (here 0.7)."""
+    A = np.array([[-0.7, 5.0], [-5.0, -0.7], ])
+    cells = cells_for(lambda u, a: A, 0.0, 1.0, 1, 0)
+    assert certify(cells, quadratic=True, decay=0.69, margin=1e-6).proved
+    assert not certify(cells, quadratic=True, decay=0.71, margin=1e-6).proved
+
+
+A1 = np.array([[0.489, 1.669], [-1.415, -1.141]])
+A2 = np.array([[-2.827, 4.086], [0.475, -1.477]])
+
+
+def test_frozen_stable_polytope_that_is_not_quadratically_stable():
+    segment = lambda u, a: (1 - u) * A1 + u * A2                          # noqa: E731
+    frozen = max(np.linalg.eigvals(segment(t, 0)).real.max() for t in np.linspace(0, 1, 501))
+    assert frozen < 0
+    assert not certify(cells_for(segment, 0.0, 1.0, 1, 1), quadratic=True, margin=1e-6).proved
+    # With the parameter frozen (rate zero) a parameter-dependent P(u) exists.
+    assert certify(cells_for(segment, 0.0, 1.0, 8, 1), margin=1e-6).proved
+
+
+def test_rate_bound_enters_through_the_derivative_of_p():
+    """u' = a_x: the same polytope, traversed at a rate, may lose the proof; a slow rate keeps
+    it.  The LMI is affine in a_x, so [a_lo, a_hi] is checked at its ends."""
+    segment = lambda u, a: (1 - u) * A1 + u * A2                          # noqa: E731
+    slow = certify(cells_for(segment, 0.0, 1.0, 8, 1, accel=(-0.01, 0.01), da=1), margin=1e-6)
+    fast = certify(cells_for(segment, 0.0, 1.0, 8, 1, accel=(-100.0, 100.0), da=1), margin=1e-6)
+    assert slow.proved and not fast.proved
+
+
+def test_solvers_agree_and_tampering_is_caught():
+    f = lambda u, a: np.array([[-1.0, u], [0.0, -2.0 + u]])              # noqa: E731
+    cells = cells_for(f, 0.0, 1.5, 3, 1)
+    clarabel, scs = certify(cells, solver="CLARABEL"), certify(cells, solver="SCS")
+    assert clarabel.proved and scs.proved
+    assert verify(clarabel)
+    clarabel.P = clarabel.P.copy()
+    clarabel.P[1] = -clarabel.P[1]
+    assert not verify(clarabel) and clarabel.notes
