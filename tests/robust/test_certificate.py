@@ -66,3 +66,28 @@ def test_destabilising_schedule_is_refused_with_the_failing_cells(paper_like, se
     cert = certify_schedule(paper_like, wrong, (20.0, 40.0), (0.0, 0.0), pieces=1)
     assert not cert.proved
     assert cert.failing_alone and "cells that fail on their own: 20-40 m/s" in cert.statement()
+
+
+def test_certify_and_verify_cli(paper_like, tmp_path):
+    import subprocess
+    import sys
+
+    from gyrodesign.vehicle.io import save_vehicle
+
+    vehicle = save_vehicle(paper_like, tmp_path / "paper_like.toml")
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "gyrodesign", *args], capture_output=True,
+                              text=True, timeout=300)
+
+    cert = tmp_path / "cert.json"
+    ok = run("certify", "--vehicle", str(vehicle), "--speeds", "20:40", "--accel", "-0.5:0",
+             "--pieces", "2", "--out", str(cert), "--json")
+    assert ok.returncode == 0, ok.stdout + ok.stderr
+    assert json.loads(ok.stdout)["proved"] is True
+    assert run("verify", str(cert)).returncode == 0
+    assert run("verify", str(tmp_path / "none.json")).returncode == 2
+    bad = run("certify", "--accel", "fast")
+    assert bad.returncode == 2 and "accel = 'fast': must be LOW:HIGH" in bad.stderr
+    bad = run("certify", "--speeds", "0:40")
+    assert bad.returncode == 2 and "need 0 < LOW < HIGH" in bad.stderr
