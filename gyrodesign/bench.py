@@ -105,6 +105,7 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
     floor_s = _best(lambda: np.linalg.eigvals(a_std), repeats)
     modes_s = _best(lambda: vehicle_modes(vehicle, grid), max(1, repeats // 2))
     sim_ours, sim_scipy = _simulation_times(vehicle, max(1, repeats // 3))
+    cert_rows = _certificate_rows(vehicle)
     return [
         BenchRow(f"model for one configuration ({vehicle_name})", "cached lookup", cached_s,
                  "derive symbolically + generate Functions", build_s),
@@ -118,7 +119,35 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
                  modes_s, "eigenvalues only (batched linearise + eig)", sweep_s),
         BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)", "CVODES in CasADi, one call",
                  sim_ours, "scipy solve_ivp (BDF) on the same CasADi RHS", sim_scipy),
+        *cert_rows,
     ]
+
+
+def _certificate_rows(vehicle) -> list[BenchRow]:
+    """Certify Table 2 (paper-like capsize: aligning moment removed) with Clarabel and with
+    SCS on the same LMIs: 20-60 m/s braking at up to 0.5 m/s^2 (the full 0.5-80 m/s problem
+    takes SCS minutes; the closing note of the robust issue gives those numbers)."""
+    import dataclasses
+
+    from .robust.lpv import closed_loop_cells, lpv_form
+    from .robust.lyapunov import certify
+    from .stabilisers.active import active_vehicle, table2_schedule
+
+    tyres = {k: dataclasses.replace(getattr(vehicle, k), aligning_coefficient=0.0)
+             for k in ("front_tyre", "rear_tyre")}
+    active = active_vehicle(dataclasses.replace(vehicle, **tyres))
+    schedule = table2_schedule(active)
+    start = time.perf_counter()
+    cells, _ = closed_loop_cells(lpv_form(active), schedule, (20.0, 60.0), (-0.5, 0.0), 2)
+    build = time.perf_counter() - start
+    times = {}
+    for solver in ("CLARABEL", "SCS"):
+        cert = certify(cells, solver=solver)
+        times[solver] = (build + cert.solve_time_s, cert.proved, cert.variables, cert.blocks)
+    (c_s, c_ok, nvar, nblk), (s_s, s_ok, _, _) = times["CLARABEL"], times["SCS"]
+    task = f"certify Table 2, 20-60 m/s, a_x -0.5..0 ({nvar} variables, {nblk} LMI blocks)"
+    return [BenchRow(task, f"LPV + Bernstein LMIs, Clarabel ({'proved' if c_ok else 'not proved'})",
+                     c_s, f"the same LMIs with SCS ({'proved' if s_ok else 'not proved'})", s_s)]
 
 
 def _simulation_times(vehicle, repeats: int) -> tuple[float, float]:

@@ -472,6 +472,16 @@ def observer_stable(ctx, claim, *, variant: str, acceleration: float, speeds: li
                                      f"{z_obs:.3f} (full state {z_full:.3f})", worst < 0, note)
 
 
+def certified(ctx, claim, *, variant: str, expect: bool = True, paper: str = "stable"):
+    """The Lyapunov certificate of ``variant`` is proved (``expect = false``: the claim is that
+    it is not, e.g. a region the closed loop cannot hold); the note is its statement."""
+    cert = ctx.measurements[variant]
+    r = cert.result
+    ours = ("proved" if cert.proved else "not proved") + \
+        f" ({r.variables} variables, {r.blocks} LMI blocks, {r.solver} {r.solve_time_s:.1f} s)"
+    return CheckResult(claim, paper, ours, cert.proved == expect, cert.statement())
+
+
 def not_evaluated(ctx, claim, *, paper: str, reason: str):
     """A claim this study cannot evaluate yet: always reported as not met, with the reason."""
     return CheckResult(claim, paper, "not evaluated", False, reason)
@@ -482,7 +492,7 @@ CHECKS = {f.__name__: f for f in (critical_speed, frequency_band, stable, unstab
                                    damping_similar, less_damped, parameter_threshold, impulse,
                                    gain_ratio, gain_slope, speed_insensitive, cornering_ratio,
                                    minimum_speed, map_point, peak, final, stable_except_steady_turns,
-                                   observer_stable,
+                                   observer_stable, certified,
                                    not_evaluated)}
 # The kind of study whose measurements a check reads (None: any kind).
 _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stable", "unstable",
@@ -493,7 +503,7 @@ _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stab
                "gain_slope": "frequency_response", "speed_insensitive": "frequency_response",
                "cornering_ratio": "cornering", "minimum_speed": "cornering",
                "map_point": "design_map", "peak": "manoeuvre", "final": "manoeuvre",
-               "observer_stable": "observer"}
+               "observer_stable": "observer", "certified": "certificate"}
 
 
 def validate_check(raw: Any, where: str, variants: list[str], kind: str) -> CheckSpec:

@@ -77,6 +77,12 @@ def _axis(value, key, where):
     return value["field"], grid
 
 
+def _interval(value, key, where, unit, lo, hi):
+    from ..ranges import parse_interval
+
+    return parse_interval(value, f"{where}: settings.{key}", unit, lo, hi)
+
+
 def _accelerations(value, key, where):
     if not (isinstance(value, list) and value and all(
             isinstance(v, (int, float)) and -20 <= v <= 20 for v in value)):
@@ -122,6 +128,14 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
     "observer": {
         "speeds": ("0.5:80:400", lambda v, k, w: (v, _range(v, k, w))),
         "accelerations": ([0.0, -4.0], lambda v, k, w: _accelerations(v, k, w)),
+    },
+    "certificate": {
+        "speeds": ("0.5:80", lambda v, k, w: _interval(v, k, w, "m/s", 0.0, 200.0)),
+        "accelerations": ("0", lambda v, k, w: _interval(v, k, w, "m/s^2", -20.0, 20.0)),
+        "form": ("parameter-dependent", lambda v, k, w: _choice(v, k, w, ("parameter-dependent",
+                                                                          "quadratic"))),
+        "pieces": (4, lambda v, k, w: int(_number(v, k, w, 1, 64, "cells"))),
+        "decay": (0.0, lambda v, k, w: _number(v, k, w, 0.0, 100.0, "1/s")),
     },
     "gyroscopic_torque": {
         "swing_rate": (1.0, lambda v, k, w: _number(v, k, w, 1e-6, 1e3, "rad/s")),
@@ -266,6 +280,44 @@ def _run_observer(spec, quick: bool, progress) -> KindResult:
         plots.label_axes(axes[0, i], "speed (m/s)", "largest real part (1/s)")
         plots.label_axes(axes[1, i], "speed (m/s)", "least damping ratio", legend=False)
     result.figures["observer.png"] = fig
+    return result
+
+
+# -- robust certificates ----------------------------------------------------------------------
+
+def _run_certificate(spec, quick: bool, progress) -> KindResult:
+    from ..robust.certificate import certify_schedule
+
+    s = spec.settings
+    pieces = min(s["pieces"], 2) if quick else s["pieces"]
+    certs = {}
+    for variant in spec.variants:
+        if variant.schedule is None:
+            raise ParameterError(f"{spec.path or spec.name}: variant '{variant.name}': the "
+                                 "certificate kind needs stabiliser = 'active'")
+        certs[variant.name] = certify_schedule(variant.vehicle, variant.schedule, s["speeds"],
+                                               s["accelerations"], form=s["form"],
+                                               pieces=pieces, decay=s["decay"])
+        progress(variant.name)
+    result = KindResult(certs)
+    for name, cert in certs.items():
+        result.data[f"certificate_{_slug(name)}.json"] = json.dumps(cert.to_dict(), indent=1)
+    fig, axes = plots.new_axes(1, 1, size=(7.0, 3.2))
+    ax = axes[0, 0]
+    for k, (name, cert) in enumerate(certs.items()):
+        segs = cert.segments()
+        for seg in segs:
+            lo, hi = seg["speeds"]
+            colour = "C2" if seg["proved"] else ("C3" if seg["fails_alone"] else "C1")
+            ax.plot([lo, hi], [k, k], "-", color=colour, lw=8, solid_capstyle="butt")
+        ax.text(segs[-1]["speeds"][1], k, "  proved" if cert.proved else "  not proved",
+                va="center", fontsize=8)
+    ax.set_yticks(range(len(certs)), list(certs), fontsize=8)
+    ax.set_xlabel("speed (m/s)")
+    ax.set_title("green: proved; orange: not proved jointly; red: cell fails on its own",
+                 fontsize=8)
+    ax.grid(True, axis="x", alpha=0.3)
+    result.figures["certificate.png"] = fig
     return result
 
 
@@ -454,6 +506,7 @@ def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
 
 _RUNNERS = {"design_map": _run_design_map, "manoeuvre": _run_manoeuvre, "modes": _run_modes,
             "frequency_response": _run_frequency, "observer": _run_observer,
+            "certificate": _run_certificate,
             "cornering": _run_cornering, "gyroscopic_torque": _run_gyroscopic_torque}
 
 
