@@ -104,7 +104,8 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
     control_s = _best(python_control_loop, max(1, repeats // 2))
     floor_s = _best(lambda: np.linalg.eigvals(a_std), repeats)
     modes_s = _best(lambda: vehicle_modes(vehicle, grid), max(1, repeats // 2))
-    sim_ours, sim_scipy = _simulation_times(vehicle, max(1, repeats // 3))
+    sim_ours, sim_compiled, sim_compile, sim_scipy = _simulation_times(vehicle,
+                                                                       max(2, repeats // 2))
     cert_rows = _certificate_rows(vehicle)
     return [
         BenchRow(f"model for one configuration ({vehicle_name})", "cached lookup", cached_s,
@@ -119,6 +120,10 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
                  modes_s, "eigenvalues only (batched linearise + eig)", sweep_s),
         BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)", "CVODES in CasADi, one call",
                  sim_ours, "scipy solve_ivp (BDF) on the same CasADi RHS", sim_scipy),
+        BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)", "the same, compiled (warm)",
+                 sim_compiled, "scipy solve_ivp (BDF) on the same CasADi RHS", sim_scipy),
+        BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)", "the same, compiled (warm)",
+                 sim_compiled, "its one-off compilation (gcc -O1)", sim_compile),
         *cert_rows,
     ]
 
@@ -150,8 +155,11 @@ def _certificate_rows(vehicle) -> list[BenchRow]:
                      c_s, f"the same LMIs with SCS ({'proved' if s_ok else 'not proved'})", s_s)]
 
 
-def _simulation_times(vehicle, repeats: int) -> tuple[float, float]:
-    """Our simulate() against solve_ivp calling the same closed-loop RHS from Python."""
+def _simulation_times(vehicle, repeats: int) -> tuple[float, float, float, float]:
+    """Our simulate() (default; compiled, after its one-off compilation) against solve_ivp
+    calling the same closed-loop RHS from Python.  Ours are best-of-N after a first run, so
+    the graph and the integrator come from the cache, as in any sweep; the compilation
+    itself is returned as the fourth number."""
     import dataclasses
 
     from scipy.integrate import solve_ivp
@@ -165,6 +173,11 @@ def _simulation_times(vehicle, repeats: int) -> tuple[float, float]:
     man = cornering()
     rider = RiderGains(-500.0, -75.0, 0.0)
     ours = _best(lambda: simulate(passive, man, rider, samples_per_second=100), repeats)
+    start = time.perf_counter()
+    simulate(passive, man, rider, samples_per_second=100, compiled=True)
+    compile_s = time.perf_counter() - start
+    compiled = _best(lambda: simulate(passive, man, rider, samples_per_second=100,
+                                      compiled=True), repeats)
     x, t, _, xdot, _ = closed_loop_expressions(passive, man, rider)
     f = ca.Function("f", [t, x], [xdot]).expand()  # the same SX graph simulate() integrates
     x0 = vehicle_model(passive).zero_state(man.speed)
@@ -174,4 +187,6 @@ def _simulation_times(vehicle, repeats: int) -> tuple[float, float]:
         solve_ivp(lambda tt, xx: np.asarray(f(tt, xx)).ravel(), (0.0, man.duration), x0,
                   method="BDF", t_eval=grid, rtol=1e-6, atol=1e-8, max_step=man.ramp / 10)
 
-    return ours, _best(scipy_run, 1)
+    return ours, compiled, compile_s, _best(scipy_run, 1)
+
+

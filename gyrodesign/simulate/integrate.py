@@ -19,7 +19,9 @@ the first grid point past the event.
 
 from __future__ import annotations
 
+import functools
 import math
+import types
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -98,74 +100,140 @@ class SimulationResult:
         return fig
 
 
-def _gain_function(schedule) -> ca.Function:
-    """K(u, a_x) as CasADi: linear interpolation in speed and acceleration, clamped outside the
-    set-points (``GainSchedule.at``)."""
-    u, a = ca.MX.sym("u"), ca.MX.sym("a")
-    speeds, accels = list(schedule.speeds), list(schedule.accelerations)
-    table = schedule.table                                        # (n_a, n_u, 10)
-    grid, args = [], []
-    for axis, arg in ((speeds, u), (accels, a)):
-        if len(axis) > 1:
-            grid.append(axis)
-            args.append(ca.fmin(ca.fmax(arg, axis[0]), axis[-1]))
-    if not grid:
-        return ca.Function("K", [u, a], [ca.DM(table[0, 0]).T])
-    # CasADi's grid values run over the first axis fastest: speed, then acceleration.
-    rows = [ca.interpolant(f"K{j}", "linear", grid,
-                           table[:, :, j].ravel().tolist() if len(speeds) > 1
-                           else table[:, 0, j].tolist())(ca.vertcat(*args))
-            for j in range(table.shape[2])]
-    return ca.Function("K", [u, a], [ca.horzcat(*rows)])
+_MANOEUVRE_FIELDS = ("speed", "roll", "start", "ramp", "hold", "deceleration", "brake_start")
 
 
-def closed_loop_expressions(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None):
-    """MX (x, t, w, x', phi_ref) of the closed loop: rider, speed hold, optional active swing."""
-    model = vehicle_model(vehicle)
-    d = model.derivation
-    x = ca.MX.sym("x", len(model.state_names))
-    t = ca.MX.sym("t")
-    out = d.outputs(x=x, w=ca.MX.zeros(4), p=model.p)
-    idx = {name: i for i, name in enumerate(model.state_names)}
-    phi_ref = manoeuvre.roll_target(t)
-    phi_ref_rate = ca.jacobian(phi_ref, t)
-    steer_torque = (rider.proportional * (phi_ref - x[idx["roll"]])
-                    + rider.derivative * (phi_ref_rate - x[idx["roll_rate"]]))
+@dataclass(frozen=True)
+class _Loop:
+    """The closed loop as Functions of (x, t, theta), theta = (p, rider gains, manoeuvre
+    fields, total mass, gains table): one per configuration and schedule grid, so that runs
+    differing only in numbers share one graph (and one integrator, compiled or not)."""
+
+    rhs: ca.Function          # (x, t, theta) -> x'
+    post: ca.Function         # (x, t, theta) -> (w, phi_ref, outputs...)
+    output_names: tuple[str, ...]
+    size: int                 # theta's length
+
+
+@functools.lru_cache(maxsize=32)
+def _parametric_loop(derivation, grid: tuple | None, braking: bool) -> _Loop:
+    names = derivation.state_names
+    idx = {name: i for i, name in enumerate(names)}
+    n_p = derivation.residual.size1_in(3)
+    per_state = 0 if grid is None else int(np.prod([len(g) for g in grid]))
+    n_gains = len(CONTROLLED_STATES) * per_state
+    size = n_p + 2 + len(_MANOEUVRE_FIELDS) + 1 + n_gains
+    x, t, theta = ca.MX.sym("x", len(names)), ca.MX.sym("t"), ca.MX.sym("theta", size)
+    p = theta[:n_p]
+    kp, kd = theta[n_p], theta[n_p + 1]
+    fields = {f: theta[n_p + 2 + k] for k, f in enumerate(_MANOEUVRE_FIELDS)}
+    mass = theta[n_p + 2 + len(_MANOEUVRE_FIELDS)]
+    profile = types.SimpleNamespace(**fields, braking=braking)
+    out = derivation.outputs(x=x, w=ca.MX.zeros(4), p=p)
+    phi_ref = Manoeuvre.roll_target(profile, t)
+    steer_torque = (kp * (phi_ref - x[idx["roll"]])
+                    + kd * (ca.jacobian(phi_ref, t) - x[idx["roll_rate"]]))
     # Speed held or braked along its target: feed-forward m a_ref plus a proportional correction.
-    a_ref = manoeuvre.acceleration_target(t)
-    longitudinal = (out["drag"] + _total_mass(vehicle) * (
-        a_ref + SPEED_GAIN * (manoeuvre.speed_target(t) - x[idx["speed"]])))
+    a_ref = Manoeuvre.acceleration_target(profile, t)
+    longitudinal = out["drag"] + mass * (
+        a_ref + SPEED_GAIN * (Manoeuvre.speed_target(profile, t) - x[idx["speed"]]))
     swing_torque = ca.MX(0)
-    if schedule is not None:
+    if grid is not None:
         if "swing" not in idx:
             raise ParameterError("an active schedule needs a swinging gyroscope (stabiliser active)")
         forces = out["lateral_force"]
         # The gains act on the linear model's states: the paper's v is that of the frame
         # point under the rear axle, v - rho_r w_phi (model/linearise.py).
-        paper_v = x[idx["lateral_velocity"]] - vehicle.rear_tyre.crown_radius * x[idx["roll_rate"]]
+        rho = p[derivation.parameter_names.index("rear_tyre.crown_radius")]
+        paper_v = x[idx["lateral_velocity"]] - rho * x[idx["roll_rate"]]
         controlled = ca.vertcat(*[forces[0] if s == "rear_lateral_force" else
                                   forces[1] if s == "front_lateral_force" else
                                   paper_v if s == "lateral_velocity" else x[idx[s]]
                                   for s in CONTROLLED_STATES])
-        swing_torque = -(_gain_function(schedule)(x[idx["speed"]], a_ref) @ controlled)
+        gains = theta[size - n_gains:]
+        swing_torque = -(_gains(grid, gains, per_state, x[idx["speed"]], a_ref) @ controlled)
     w = ca.vertcat(steer_torque, swing_torque, 0, longitudinal)
-    return x, t, w, d.state_derivative(x, w, model.p), phi_ref
+    xdot = derivation.state_derivative(x, w, p)
+    output_names = tuple(derivation.outputs.name_out())
+    symbolic = derivation.outputs(x=x, w=w, p=p)
+    # Expanded to SX (one flat expression graph): 7x faster per step than the MX graph.
+    rhs = ca.Function("closed_loop_rhs", [x, t, theta], [xdot]).expand()
+    post = ca.Function("post", [x, t, theta],
+                       [w, phi_ref] + [symbolic[k] for k in output_names]).expand()
+    return _Loop(rhs, post, output_names, size)
+
+
+def _gains(grid, values, per_state: int, u, a):
+    """K(u, a_x) (1 x 10) from the schedule's table in ``values``: linear in speed and
+    acceleration, clamped outside the set-points (``GainSchedule.at``)."""
+    axes, args = [], []
+    for axis, arg in zip(grid, (u, a)):
+        if len(axis) > 1:
+            axes.append(list(axis))
+            args.append(ca.fmin(ca.fmax(arg, axis[0]), axis[-1]))
+    columns = [values[j * per_state:(j + 1) * per_state] for j in range(len(CONTROLLED_STATES))]
+    if not axes:
+        return ca.horzcat(*columns)
+    return ca.horzcat(*[ca.interpolant(f"K{j}", "linear", axes, 1)(ca.vertcat(*args), c)
+                        for j, c in enumerate(columns)])
+
+
+def _theta(vehicle, model, manoeuvre: Manoeuvre, rider: RiderGains, schedule) -> np.ndarray:
+    """The numbers of one run, in the layout of ``_parametric_loop``."""
+    parts = [np.asarray(model.p, dtype=float).ravel(), [rider.proportional, rider.derivative],
+             [float(getattr(manoeuvre, f)) for f in _MANOEUVRE_FIELDS], [_total_mass(vehicle)]]
+    if schedule is not None:
+        # Per controlled state, the (n_a, n_u) table with speed running fastest (CasADi's order).
+        parts += [schedule.table[:, :, j].ravel() for j in range(len(CONTROLLED_STATES))]
+    return np.concatenate([np.asarray(x, dtype=float).ravel() for x in parts])
+
+
+def _loop_for(vehicle, manoeuvre, schedule):
+    model = vehicle_model(vehicle)
+    grid = None if schedule is None else (tuple(schedule.speeds), tuple(schedule.accelerations))
+    return model, _parametric_loop(model.derivation, grid, manoeuvre.braking)
+
+
+def closed_loop_expressions(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None):
+    """MX (x, t, w, x', phi_ref) of the closed loop: rider, speed target, optional active swing."""
+    model, loop = _loop_for(vehicle, manoeuvre, schedule)
+    theta = ca.DM(_theta(vehicle, model, manoeuvre, rider, schedule))
+    x, t = ca.MX.sym("x", len(model.state_names)), ca.MX.sym("t")
+    w, phi_ref, *_ = loop.post(x, t, theta)
+    return x, t, w, loop.rhs(x, t, theta), phi_ref
+
+
+@functools.lru_cache(maxsize=16)
+def _integrator(rhs: ca.Function, times: tuple[float, ...], opts_key: tuple, compiled: bool):
+    """CVODES over the output grid with theta as its parameter (cached: the same grid and
+    options serve every run of a configuration)."""
+    xs = ca.SX.sym("x", rhs.size1_in(0))
+    ts, theta = ca.SX.sym("t"), ca.SX.sym("theta", rhs.size1_in(2))
+    opts = dict(opts_key)
+    if compiled:
+        opts.update(jit=True, compiler="shell", jit_options={"flags": ["-O1"]})
+    dae = {"x": xs, "t": ts, "p": theta, "ode": rhs(xs, ts, theta)}
+    return ca.integrator("closed_loop", "cvodes", dae, 0.0, list(times), opts)
 
 
 def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
              samples_per_second: int = 200, rtol: float = 1e-6, atol: float = 1e-8,
              fall_limit: float = math.radians(70.0), swing_stop: float = math.radians(85.0),
-             saturation: float = 0.98, initial_state=None) -> SimulationResult:
+             saturation: float = 0.98, initial_state=None, compiled: bool = False
+             ) -> SimulationResult:
     """Run ``manoeuvre`` on the non-linear model of ``vehicle``.
 
     ``rider`` steers on the roll target; ``schedule`` (a ``GainSchedule``) closes the active
     swing loop, otherwise the swing is passive (spring and damper of the vehicle file).
+    ``compiled``: CVODES calls C code compiled from the closed loop (seconds, once per
+    configuration, output grid and tolerances in this process; then several times faster),
+    worth it for many runs of one set-up.
     """
     if samples_per_second < 1:
         raise ParameterError(f"samples_per_second = {samples_per_second}: must be >= 1")
-    model = vehicle_model(vehicle)
+    model, loop = _loop_for(vehicle, manoeuvre, schedule)
     d = model.derivation
-    x, t, w, xdot, phi_ref = closed_loop_expressions(vehicle, manoeuvre, rider, schedule)
+    theta = _theta(vehicle, model, manoeuvre, rider, schedule)
     idx = {name: i for i, name in enumerate(model.state_names)}
 
     grid = np.linspace(0.0, manoeuvre.duration,
@@ -177,28 +245,21 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
         x0 = np.asarray(initial_state, dtype=float)
     # A bounded step: where the vehicle sits at rest CVODES would otherwise grow its step
     # until it strides over the whole roll target and never sees it.
-    max_step = manoeuvre.ramp / 10.0
-    opts = {"abstol": atol, "reltol": rtol, "max_num_steps": 20000, "max_step_size": max_step}
-    # Expanded to SX (one flat expression graph): 7x faster than the MX graph per step.
-    rhs = ca.Function("closed_loop_rhs", [x, t], [xdot]).expand()
-    xs, ts = ca.SX.sym("x", x.numel()), ca.SX.sym("t")
-    dae = {"x": xs, "t": ts, "ode": rhs(xs, ts)}
-    integrator = ca.integrator("closed_loop", "cvodes", dae, 0.0, grid[1:], opts)
+    opts = (("abstol", atol), ("reltol", rtol), ("max_num_steps", 20000),
+            ("max_step_size", manoeuvre.ramp / 10.0))
+    integrator = _integrator(loop.rhs, tuple(grid[1:]), opts, compiled)
     try:
-        traj = np.column_stack([x0, np.asarray(integrator(x0=x0)["xf"])])
+        traj = np.column_stack([x0, np.asarray(integrator(x0=x0, p=theta)["xf"])])
         failure = ""
     except RuntimeError as exc:  # e.g. the vehicle fell and the solver could not continue
-        traj, grid, failure = _chunked(rhs, grid, x0, opts, exc)
+        traj, grid, failure = _chunked(loop.rhs, theta, grid, x0, dict(opts), exc)
 
     # Inputs, outputs and the roll target along the grid: one expanded (SX) function mapped over
     # the samples, 3x faster than the MX graph.
-    names = list(d.outputs.name_out())
-    symbolic = d.outputs(x=x, w=w, p=model.p)
-    post = ca.Function("post", [x, t], [w, phi_ref] + [symbolic[k] for k in names]).expand()
     count = grid.size
-    W, target, *O = (np.asarray(v) for v in post.map(count)(traj, grid[None, :]))
+    W, target, *O = (np.asarray(v) for v in loop.post.map(count)(traj, grid[None, :], theta))
     target = target.ravel()
-    outputs = {k: (v.T if v.shape[0] > 1 else v[0]) for k, v in zip(names, O)}
+    outputs = {k: (v.T if v.shape[0] > 1 else v[0]) for k, v in zip(loop.output_names, O)}
 
     stop, reason = _first_event(traj, idx, outputs, vehicle, fall_limit, swing_stop, saturation)
     if failure and not reason:
@@ -210,7 +271,8 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
         {name: W[j, :end] for j, name in enumerate(d.input_names)},
         {k: v[:end] for k, v in outputs.items()}, target[:end], reason or "completed",
         dict(rider=rider, schedule=None if schedule is None else schedule.source,
-             integrator="CVODES (BDF)", rtol=rtol, atol=atol, samples_per_second=samples_per_second))
+             integrator="CVODES (BDF)" + (", compiled" if compiled else ""), rtol=rtol,
+             atol=atol, samples_per_second=samples_per_second))
 
 
 def _total_mass(vehicle) -> float:
@@ -223,21 +285,23 @@ def _total_mass(vehicle) -> float:
     return float(sum(masses))
 
 
-def _chunked(rhs, grid, x0, opts, exc):
+def _chunked(rhs, theta, grid, x0, opts, exc):
     """Integrate grid interval by grid interval up to the point where the solver fails.
 
     One integrator over a single interval, in time shifted by a parameter, serves every
     interval.
     """
-    xs, ts, offset = ca.SX.sym("x", len(x0)), ca.SX.sym("t"), ca.SX.sym("offset")
+    xs, ts = ca.SX.sym("x", len(x0)), ca.SX.sym("t")
+    offset, th = ca.SX.sym("offset"), ca.SX.sym("theta", theta.size)
     step = float(grid[1] - grid[0])
     one = ca.integrator("interval", "cvodes",
-                        {"x": xs, "p": offset, "t": ts, "ode": rhs(xs, ts + offset)},
-                        0.0, step, opts)
+                        {"x": xs, "p": ca.vertcat(offset, th), "t": ts,
+                         "ode": rhs(xs, ts + offset, th)}, 0.0, step, opts)
     states = [np.asarray(x0, dtype=float)]
     for k in range(1, grid.size):
         try:
-            states.append(np.asarray(one(x0=states[-1], p=grid[k - 1])["xf"]).ravel())
+            p = np.concatenate([[grid[k - 1]], theta])
+            states.append(np.asarray(one(x0=states[-1], p=p)["xf"]).ravel())
         except RuntimeError:
             return (np.column_stack(states), grid[:k],
                     f"integrator failed at t = {grid[k - 1]:.3f} s ({str(exc).splitlines()[0]})")

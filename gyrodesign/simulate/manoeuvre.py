@@ -70,19 +70,24 @@ class Manoeuvre:
         """phi_ref(t) (works on floats and CasADi symbols)."""
         return lean_in_profile(t, self.roll, self.start, self.ramp, self.hold)
 
+    @property
+    def braking(self) -> bool:
+        return self.deceleration > 0
+
+    # The targets read only attributes, so they also work on an object whose fields are CasADi
+    # symbols (simulate/integrate.py makes one, so that one compiled integrator serves many runs).
     def acceleration_target(self, t):
         """a_ref(t) = du_ref/dt (m/s^2): -deceleration between two cosine ramps."""
-        if self.deceleration == 0:
+        if not self.braking:
             return 0.0 * t
-        return -lean_in_profile(t, self.deceleration, self.brake_start, self.ramp,
-                                self._plateau())
+        return -lean_in_profile(t, self.deceleration, self.brake_start, self.ramp, _plateau(self))
 
     def speed_target(self, t):
         """u_ref(t) (m/s): the integral of ``acceleration_target`` from ``speed``."""
-        if self.deceleration == 0:
+        if not self.braking:
             return self.speed + 0.0 * t
         r, d = self.ramp, self.deceleration
-        t1 = self.brake_start + r + self._plateau()
+        t1 = self.brake_start + r + _plateau(self)
 
         def ramp_integral(x):  # int_0^x of the half-cosine ramp, in units of the ramp time
             x = ca.fmin(ca.fmax(x, 0), 1)
@@ -93,9 +98,10 @@ class Manoeuvre:
 
         return ca.fmax(self.speed - d * (ramp_area(self.brake_start) - ramp_area(t1)), 0.0)
 
-    def _plateau(self) -> float:
-        """Time at full deceleration: the two ramps together take off d * ramp."""
-        return self.speed / self.deceleration - self.ramp
+
+def _plateau(m):
+    """Time at full deceleration: the two ramps together take off d * ramp."""
+    return m.speed / m.deceleration - m.ramp
 
 
 def _ramp(x):
