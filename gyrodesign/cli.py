@@ -323,6 +323,7 @@ def certify(
     form: str = typer.Option("parameter-dependent", help="parameter-dependent (P(u), rate "
                                                          "bounded by --accel) | quadratic."),
     pieces: int = typer.Option(4, help="Cells per interval between set-points."),
+    refine: int = typer.Option(0, help="Rounds of splitting failed cells and trying again."),
     decay: float = typer.Option(0.0, help="Guaranteed decay rate to prove, 1/s."),
     solver: str = typer.Option("CLARABEL", help="CLARABEL | SCS."),
     out: str = typer.Option(None, help="Write the certificate here (JSON)."),
@@ -359,10 +360,10 @@ def certify(
         a_range = parse_interval(accel, "accel", "m/s^2", -20.0, 20.0)
         if solver.upper() not in ("CLARABEL", "SCS"):
             raise ParameterError(f"solver = {solver!r}: must be CLARABEL or SCS")
-        with console.status("solving the Lyapunov LMIs, then checking every cell alone if the "
-                            "region fails"):
+        with console.status("solving the Lyapunov LMIs") as status:
             cert = certify_schedule(base, gains, u_range, a_range, form=form, pieces=pieces,
-                                    decay=decay, solver=solver.upper())
+                                    decay=decay, solver=solver.upper(), refine=refine,
+                                    progress=lambda text: status.update(text))
     except ParameterError as exc:
         _fail_input(exc)
     if out:

@@ -24,7 +24,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..files import atomic_write_text
 from ..stabilisers.active import GainSchedule, active_vehicle
-from .lpv import LPVModel, closed_loop_cells, lpv_form
+from .lpv import LPVModel, closed_loop_cells, lpv_form, speed_edges
 from .lyapunov import Certificate, certify, verify
 
 __all__ = ["ScheduleCertificate", "certify_schedule", "load_certificate", "verify_file"]
@@ -112,27 +112,42 @@ class ScheduleCertificate:
 def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
                      accelerations=(0.0, 0.0), *, form: str = "parameter-dependent",
                      pieces: int = 4, decay: float = 0.0, margin: float = 1e-3,
-                     solver: str = "CLARABEL", diagnose: bool = True) -> ScheduleCertificate:
-    """Try to prove ``schedule`` stabilises ``vehicle`` (active) over the region."""
+                     solver: str = "CLARABEL", diagnose: bool = True, refine: int = 0,
+                     progress=lambda text: None) -> ScheduleCertificate:
+    """Try to prove ``schedule`` stabilises ``vehicle`` (active) over the region.
+
+    With ``refine`` > 0, a region that is not proved is split and tried again, up to that
+    many times: the cells that fail on their own are halved in speed, or every cell when
+    none does (a finer P(u) may then join them).
+    """
     if form not in FORMS:
         raise ParameterError(f"form = {form!r}: must be one of {', '.join(FORMS)}")
     if not 1 <= pieces <= 64:
         raise ParameterError(f"pieces = {pieces}: must be from 1 to 64 per set-point interval")
     if decay < 0 or margin <= 0:
         raise ParameterError(f"decay = {decay:g} 1/s must be >= 0, margin = {margin:g} > 0")
+    if not 0 <= refine <= 6:
+        raise ParameterError(f"refine = {refine}: must be from 0 to 6 rounds")
     lpv = lpv_form(active_vehicle(vehicle))
-    cells, scaling = closed_loop_cells(lpv, schedule, tuple(speeds), tuple(accelerations),
-                                       pieces)
     quadratic = form == "quadratic"
-    result = certify(cells, quadratic=quadratic, decay=decay, margin=margin, solver=solver)
-    cert = ScheduleCertificate(vehicle.name, schedule, tuple(speeds), tuple(accelerations),
-                               pieces, lpv, scaling, result)
-    if not result.proved and diagnose:
+    edges = speed_edges(schedule, tuple(speeds), pieces)
+    for round_ in range(refine + 1):
+        progress(f"{len(edges) - 1} speed cells: solving")
+        cells, scaling = closed_loop_cells(lpv, schedule, tuple(speeds), tuple(accelerations),
+                                           edges=edges)
+        result = certify(cells, quadratic=quadratic, decay=decay, margin=margin, solver=solver)
+        cert = ScheduleCertificate(vehicle.name, schedule, tuple(speeds), tuple(accelerations),
+                                   pieces, lpv, scaling, result)
+        if result.proved or not (diagnose or round_ < refine):
+            return cert
+        progress(f"{len(edges) - 1} speed cells: not proved, trying each cell alone")
         for cell in cells:
             alone = certify([cell], quadratic=quadratic, decay=decay, margin=margin,
                             solver=solver)
             if not alone.proved:
                 cert.failing_alone.append(cell.speeds + cell.accelerations)
+        split = {c[:2] for c in cert.failing_alone} or set(zip(edges[:-1], edges[1:]))
+        edges = np.unique(np.concatenate([edges, [0.5 * (a + b) for a, b in split]]))
     return cert
 
 

@@ -180,21 +180,31 @@ def closed_loop_matrix(lpv: LPVModel, schedule, u, a, piece: str) -> np.ndarray:
     return A - lpv.B[None, :, j:j + 1] * np.einsum("mc,mcn->mn", K, T)[:, None, :]
 
 
+def speed_edges(schedule, speeds: tuple[float, float], pieces: int = 1) -> np.ndarray:
+    """Cell edges in speed: the region's ends and the schedule's set-points inside it (the
+    gains are linear between set-points), each interval then cut into ``pieces``."""
+    u_lo, u_hi = speeds
+    edges = np.array([u_lo, *[u for u in schedule.speeds if u_lo < u < u_hi], u_hi])
+    return np.unique(np.concatenate([np.linspace(x, y, pieces + 1)
+                                     for x, y in zip(edges[:-1], edges[1:])]))
+
+
 def closed_loop_cells(lpv: LPVModel, schedule, speeds: tuple[float, float],
-                      accelerations: tuple[float, float], pieces: int = 1
+                      accelerations: tuple[float, float], pieces: int = 1, edges=None
                       ) -> tuple[list[Cell], np.ndarray]:
-    """Cells of the region (split at the schedule's set-points, then each into ``pieces``)
-    with the Bernstein coefficients of the balanced closed loop, one cell per polynomial
-    piece that governs part of it, and the balancing D (coordinates z = D^-1 x)."""
+    """Cells of the region (at ``edges`` in speed, by default ``speed_edges``) with the
+    Bernstein coefficients of the balanced closed loop, one cell per polynomial piece that
+    governs part of it, and the balancing D (coordinates z = D^-1 x)."""
     u_lo, u_hi = speeds
     a_lo, a_hi = accelerations
     if not (0 < u_lo < u_hi) or a_lo > a_hi:
         raise ParameterError(f"region: speeds {u_lo:g}..{u_hi:g} m/s and accelerations "
                              f"{a_lo:g}..{a_hi:g} m/s^2: need 0 < u_min < u_max, a_min <= a_max")
-    knots = [u for u in schedule.speeds if u_lo < u < u_hi]
-    edges = np.array([u_lo, *knots, u_hi])
-    edges = np.unique(np.concatenate([np.linspace(x, y, pieces + 1)
-                                      for x, y in zip(edges[:-1], edges[1:])]))
+    if edges is None:
+        edges = speed_edges(schedule, speeds, pieces)
+    knots = set(schedule.speeds)
+    if any(lo < k < hi for k in knots for lo, hi in zip(edges[:-1], edges[1:])):
+        raise ParameterError("cell edges must include every set-point inside the region")
     scheduled_a = len(schedule.accelerations) > 1
     a_knots = [x for x in schedule.accelerations if a_lo < x < a_hi] if scheduled_a else []
     a_edges = np.array([a_lo, *a_knots, a_hi])

@@ -91,3 +91,15 @@ def test_certify_and_verify_cli(paper_like, tmp_path):
     assert bad.returncode == 2 and "accel = 'fast': must be LOW:HIGH" in bad.stderr
     bad = run("certify", "--speeds", "0:40")
     assert bad.returncode == 2 and "need 0 < LOW < HIGH" in bad.stderr
+
+
+def test_adaptive_splitting_finds_a_proof_the_coarse_cells_miss(paper_like, setup):
+    """One cell over 20-60 m/s is too coarse for the Bernstein bound; halving it (the cell fails
+    alone, so it is the one split) proves the region."""
+    _, schedule, _ = setup
+    coarse = certify_schedule(paper_like, schedule, (20.0, 60.0), (-0.5, 0.0), pieces=1,
+                              diagnose=False)
+    refined = certify_schedule(paper_like, schedule, (20.0, 60.0), (-0.5, 0.0), pieces=1,
+                               refine=2)
+    assert not coarse.proved and refined.proved
+    assert sorted({c.speeds for c in refined.result.cells}) == [(20.0, 40.0), (40.0, 60.0)]
