@@ -412,6 +412,66 @@ def verify(
 
 
 @app.command()
+def synthesise(
+    problem: str = typer.Argument(..., help="A synthesis problem file (problems/*.toml)."),
+    out: str = typer.Option("results/synthesis", help="Output folder."),
+    json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+) -> None:
+    """Synthesise scheduled swing-torque gains by LMIs (region, limits from the problem file),
+    then certify them on the full model; writes schedule.json and certificate.json.
+
+    Exit 0 when the gains are found and certified, 1 when not, 2 on bad input.
+
+    Example: gyrodesign synthesise problems/synthesis_limits.toml --out results/synthesis
+    """
+    import json
+    import math
+    from pathlib import Path
+
+    from .robust.certificate import certify_schedule
+    from .robust.problem import load_problem
+    from .robust.synthesis import synthesise as run
+
+    try:
+        spec = load_problem(problem)
+    except ParameterError as exc:
+        _fail_input(exc)
+    folder = Path(out)
+    with console.status("synthesising (LMIs on the design model)") as status:
+        syn = run(spec.vehicle, spec.speeds, spec.accelerations, nodes=spec.nodes,
+                  decay=spec.decay, limits=spec.limits)
+        cert = None
+        if syn.feasible:
+            syn.schedule.save(folder / "schedule.json")
+            status.update("certifying the gains on the full model")
+            cert = certify_schedule(spec.vehicle, syn.schedule, spec.speeds, spec.accelerations,
+                                    pieces=spec.pieces, decay=spec.decay, refine=1)
+            cert.save(folder / "certificate.json")
+    ok = cert is not None and cert.proved
+    lim = spec.limits
+    summary = {"feasible": syn.feasible, "synthesis_status": syn.status,
+               "synthesis_check": list(syn.notes) or "every inequality re-checks",
+               "solve_time_s": syn.solve_time_s, "variables": syn.variables,
+               "lmi_blocks": syn.blocks, "certified": ok,
+               "certificate": None if cert is None else cert.statement(),
+               "limits": {"swing_angle_deg": None if lim.swing_angle is None
+                          else math.degrees(lim.swing_angle),
+                          "swing_torque_N_m": lim.swing_torque,
+                          "initial_roll_deg": math.degrees(lim.initial_roll)}}
+    if json_out:
+        print(json.dumps(summary, indent=1))
+    else:
+        console.print(f"{spec.title}: synthesis {syn.status} ({syn.variables} variables, "
+                      f"{syn.blocks} LMI blocks, {syn.solve_time_s:.1f} s)"
+                      + (f"; re-check failed: {'; '.join(syn.notes)}" if syn.notes else ""),
+                      highlight=False)
+        if cert is not None:
+            console.print(f"{cert.statement()}; files in {folder}/", highlight=False)
+    if not ok:
+        raise typer.Exit(1)
+
+
+@app.command()
 def bench(
     speeds: int = typer.Option(1000, min=1, max=100000, help="Number of speeds to linearise at."),
     repeats: int = typer.Option(5, min=1, max=100, help="Best of this many runs."),

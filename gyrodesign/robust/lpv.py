@@ -168,13 +168,15 @@ def lpv_form(vehicle) -> LPVModel:
 
 def closed_loop_matrix(lpv: LPVModel, schedule, u, a, piece: str) -> np.ndarray:
     """A - b_sigma K(u, a) T(u, a) of ``piece`` (rows of T for the controlled states) at
-    arrays u, a."""
+    arrays u, a; the open-loop A when ``schedule`` is None."""
     u = np.atleast_1d(u).astype(float)
     a = np.broadcast_to(np.atleast_1d(a).astype(float), u.shape)
-    idx = [lpv.state_names.index(s) for s in CONTROLLED_STATES]
-    j = lpv.input_names.index("swing_torque")
     A_terms, T_terms = lpv.pieces[piece]
     A = lpv.matrix(A_terms, u, a)
+    if schedule is None:
+        return A
+    idx = [lpv.state_names.index(s) for s in CONTROLLED_STATES]
+    j = lpv.input_names.index("swing_torque")
     T = lpv.matrix(T_terms, u, a)[:, idx, :]                                 # (m, 10, n)
     K = np.stack([schedule.at(ui, ai) for ui, ai in zip(u, a)])              # (m, 10)
     return A - lpv.B[None, :, j:j + 1] * np.einsum("mc,mcn->mn", K, T)[:, None, :]
@@ -184,7 +186,8 @@ def speed_edges(schedule, speeds: tuple[float, float], pieces: int = 1) -> np.nd
     """Cell edges in speed: the region's ends and the schedule's set-points inside it (the
     gains are linear between set-points), each interval then cut into ``pieces``."""
     u_lo, u_hi = speeds
-    edges = np.array([u_lo, *[u for u in schedule.speeds if u_lo < u < u_hi], u_hi])
+    inside = [] if schedule is None else [u for u in schedule.speeds if u_lo < u < u_hi]
+    edges = np.array([u_lo, *inside, u_hi])
     return np.unique(np.concatenate([np.linspace(x, y, pieces + 1)
                                      for x, y in zip(edges[:-1], edges[1:])]))
 
@@ -202,14 +205,15 @@ def closed_loop_cells(lpv: LPVModel, schedule, speeds: tuple[float, float],
                              f"{a_lo:g}..{a_hi:g} m/s^2: need 0 < u_min < u_max, a_min <= a_max")
     if edges is None:
         edges = speed_edges(schedule, speeds, pieces)
-    knots = set(schedule.speeds)
+    knots = set(schedule.speeds) if schedule is not None else set()
     if any(lo < k < hi for k in knots for lo, hi in zip(edges[:-1], edges[1:])):
         raise ParameterError("cell edges must include every set-point inside the region")
-    scheduled_a = len(schedule.accelerations) > 1
+    scheduled_a = schedule is not None and len(schedule.accelerations) > 1
     a_knots = [x for x in schedule.accelerations if a_lo < x < a_hi] if scheduled_a else []
     a_edges = np.array([a_lo, *a_knots, a_hi])
     A_terms, T_terms = lpv.pieces["driving"]
-    du = max(A_terms.shape[0] - 1, T_terms.shape[0])           # K(u) affine times T(u)
+    # K(u) affine times T(u) (nothing without a schedule).
+    du = A_terms.shape[0] - 1 if schedule is None else max(A_terms.shape[0] - 1, T_terms.shape[0])
     da = 0 if a_lo == a_hi else max(A_terms.shape[1] - 1, T_terms.shape[1] - 1 + scheduled_a)
     # One diagonal balancing for the whole region (at its middle).
     mid = closed_loop_matrix(lpv, schedule, 0.5 * (u_lo + u_hi), 0.5 * (a_lo + a_hi),

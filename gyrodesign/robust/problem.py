@@ -1,0 +1,105 @@
+"""Synthesis problem files (``problems/*.toml`` with ``kind = "synthesis"``), validated.
+
+    kind = "synthesis"
+    vehicle = "reference"                       # shipped name or TOML file
+    overrides = { "gyroscope.layout" = "twin" } # optional, dotted vehicle fields
+    [region]
+    speeds = "5:60"                             # m/s
+    accelerations = "0"                         # m/s^2, LOW:HIGH or one value (u' = a_x)
+    [limits]                                    # optional
+    swing_angle_deg = 20.0
+    swing_torque = 100.0                        # N m
+    initial_roll_deg = 2.0
+    [design]                                    # optional
+    nodes = 5                                   # speeds of Q(u), Y(u)
+    decay = 0.0                                 # 1/s
+    pieces = 2                                  # certificate cells per node interval
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import ParameterError
+from ..ranges import parse_interval
+from .synthesis import Limits
+
+__all__ = ["SynthesisProblem", "load_problem"]
+
+_KEYS = {"": {"kind", "vehicle", "overrides", "region", "limits", "design", "title"},
+         "region": {"speeds", "accelerations"},
+         "limits": {"swing_angle_deg", "swing_torque", "initial_roll_deg"},
+         "design": {"nodes", "decay", "pieces"}}
+
+
+@dataclass(frozen=True)
+class SynthesisProblem:
+    path: Path
+    title: str
+    vehicle: object
+    speeds: tuple[float, float]
+    accelerations: tuple[float, float]
+    limits: Limits
+    nodes: int
+    decay: float
+    pieces: int
+
+
+def _number(table, key, where, lo, hi, unit, default=None):
+    value = table.get(key, default)
+    if value is None:
+        return None
+    if not isinstance(value, (int, float)) or isinstance(value, bool) or not lo <= value <= hi:
+        raise ParameterError(f"{where}{key} = {value!r} {unit}: must be a number from {lo:g} "
+                             f"to {hi:g} {unit}")
+    return float(value)
+
+
+def load_problem(path: str | Path) -> SynthesisProblem:
+    """Read and validate a synthesis problem; one line on the first error."""
+    from ..studies.spec import apply_overrides
+    from ..vehicle import load_vehicle
+
+    path = Path(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ParameterError(f"problem '{path}': no such file") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ParameterError(f"problem '{path}': not valid TOML: {exc}") from None
+    where = f"{path}: "
+    for section, keys in _KEYS.items():
+        table = data if not section else data.get(section, {})
+        if not isinstance(table, dict):
+            raise ParameterError(f"{where}[{section}]: must be a table")
+        unknown = sorted(set(table) - keys)
+        if unknown:
+            raise ParameterError(f"{where}{(section + '.') if section else ''}{unknown[0]}: "
+                                 f"unknown key (allowed: {', '.join(sorted(keys))})")
+    if data.get("kind") != "synthesis":
+        raise ParameterError(f"{where}kind = {data.get('kind')!r}: must be 'synthesis'")
+    region, limits, design = (data.get(k, {}) for k in ("region", "limits", "design"))
+    if "speeds" not in region:
+        raise ParameterError(f"{where}region.speeds: missing (LOW:HIGH in m/s)")
+    speeds = parse_interval(region["speeds"], f"{where}region.speeds", "m/s", 0.0, 200.0)
+    if not 0 < speeds[0] < speeds[1]:
+        raise ParameterError(f"{where}region.speeds = {region['speeds']!r}: need 0 < LOW < HIGH")
+    accels = parse_interval(region.get("accelerations", "0"), f"{where}region.accelerations",
+                            "m/s^2", -20.0, 20.0)
+    angle = _number(limits, "swing_angle_deg", f"{where}limits.", 0.1, 90.0, "deg")
+    roll = _number(limits, "initial_roll_deg", f"{where}limits.", 0.0, 60.0, "deg", 0.0)
+    try:
+        lim = Limits(None if angle is None else math.radians(angle),
+                     _number(limits, "swing_torque", f"{where}limits.", 1e-3, 1e5, "N m"),
+                     math.radians(roll))
+        vehicle = apply_overrides(load_vehicle(data.get("vehicle", "reference")),
+                                  data.get("overrides", {}))
+    except ParameterError as exc:
+        raise ParameterError(f"{where}{exc}") from None
+    return SynthesisProblem(path, data.get("title", path.stem), vehicle, speeds, accels, lim,
+                            int(_number(design, "nodes", f"{where}design.", 2, 65, "nodes", 5)),
+                            _number(design, "decay", f"{where}design.", 0.0, 100.0, "1/s", 0.0),
+                            int(_number(design, "pieces", f"{where}design.", 1, 16, "cells", 2)))

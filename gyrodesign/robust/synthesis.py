@@ -1,0 +1,201 @@
+"""LMI synthesis of a scheduled swing-torque state feedback, with swing-angle and torque limits.
+
+With Q(u) = P(u)^-1 and Y(u) = K(u) Q(u), both continuous and affine in speed on each cell,
+the closed loop x' = (A - b K) x with u' = a_x has V = x^T Q(u)^-1 x decreasing at rate
+2 alpha for every trajectory of the region if (congruence of the analysis inequality of
+``lyapunov.py`` with Q; Boyd et al. 1994, sec. 7.2; Gahinet, Apkarian, Chilali 1996 for the
+rate term)
+
+    A Q + Q A^T - b Y - Y^T b^T - a_x Q'(u) + 2 alpha Q  <=  -eps I,
+
+which is linear in (Q, Y) and is imposed on the Bernstein coefficients of every cell, as in
+the analysis.  The ellipsoid E(u) = {x : x^T Q(u)^-1 x <= 1} is then invariant along any
+trajectory, and on it (Schur complements; Boyd et al. 1994, sec. 7.2.3)
+
+    swing angle  |sigma| <= sigma_max   if  c_sigma^T Q(u) c_sigma <= sigma_max^2,
+    swing torque |T_sigma| <= T_max     if  [[T_max^2, Y(u)], [Y(u)^T, Q(u)]] >= 0,
+    initial states x0 lie in E(u)       if  [[1, x0^T], [x0, Q(u)]] >= 0,
+
+all affine in speed on a cell, so their values at the speed nodes suffice.  The initial set
+is an initial roll of +-phi_0 with every rate zero.  The design model is the reduced one
+(rider lean locked, as for the LQR: the lean is not measured); the gains K(u) = Y Q^-1 at
+the nodes, in the paper's coordinates, form a ``GainSchedule`` that is then certified on the
+full model by ``certificate.certify_schedule`` -- the synthesis proposes, the certificate
+proves.  A synthesis at an optimum is backed off: the decay rate used is the one asked, not
+a maximised one, so Q is not near-singular.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import ParameterError
+from ..stabilisers.active import CONTROLLED_STATES, GainSchedule, active_vehicle
+from .bernstein import elevate
+from .lpv import closed_loop_cells, lpv_form
+from .lyapunov import Cell, lmi_blocks
+
+__all__ = ["Limits", "Synthesis", "synthesise"]
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What the synthesised loop must respect for every initial roll up to ``initial_roll``."""
+
+    swing_angle: float | None = None        # sigma_max, rad
+    swing_torque: float | None = None       # T_max, N m
+    initial_roll: float = 0.0               # phi_0, rad
+
+    def __post_init__(self):
+        for name, value, unit in (("swing_angle", self.swing_angle, "rad"),
+                                  ("swing_torque", self.swing_torque, "N m")):
+            if value is not None and not value > 0:
+                raise ParameterError(f"limits.{name} = {value!r} {unit}: must be > 0")
+        if not 0 <= self.initial_roll < 1.5:
+            raise ParameterError(f"limits.initial_roll = {self.initial_roll!r} rad: must be "
+                                 "from 0 to 1.5 rad")
+        if (self.swing_angle or self.swing_torque) and self.initial_roll == 0:
+            raise ParameterError("limits: a swing-angle or torque limit needs initial_roll > 0 "
+                                 "(the initial set it holds for)")
+
+
+@dataclass
+class Synthesis:
+    """The result: the schedule (or None), the solver's word, the problem size."""
+
+    schedule: GainSchedule | None
+    status: str
+    solve_time_s: float
+    variables: int
+    blocks: int
+    nodes: np.ndarray
+    decay: float
+    limits: Limits
+    verified: bool = False
+    notes: tuple[str, ...] = ()
+
+    @property
+    def feasible(self) -> bool:
+        """Gains found and every synthesis inequality re-checked with numpy."""
+        return self.schedule is not None and self.verified
+
+
+def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: int = 5,
+               decay: float = 0.0, limits: Limits = Limits(), margin: float = 1e-3,
+               solver: str = "CLARABEL") -> Synthesis:
+    """Gains K(u) for ``vehicle``'s active gyroscope over the region (see the module text)."""
+    import cvxpy as cp
+
+    if not 2 <= nodes <= 65:
+        raise ParameterError(f"nodes = {nodes}: must be from 2 to 65 speeds")
+    locked = dataclasses.replace(vehicle, rider=dataclasses.replace(vehicle.rider, lean="locked")) \
+        if vehicle.rider is not None else vehicle
+    design = active_vehicle(locked)
+    lpv = lpv_form(design)
+    if lpv.state_names != CONTROLLED_STATES:
+        raise ParameterError(f"synthesis needs the states {', '.join(CONTROLLED_STATES)}")
+    edges = np.linspace(*speeds, nodes)
+    cells, scale = closed_loop_cells(lpv, None, tuple(speeds), tuple(accelerations), edges=edges)
+    n = len(lpv.state_names)
+    j = lpv.input_names.index("swing_torque")
+    b = (lpv.B[:, j] / scale)[:, None]                         # balanced: z = D^-1 x
+    Q = [cp.Variable((n, n), symmetric=True) for _ in edges]
+    Y = [cp.Variable((1, n)) for _ in edges]
+    eye = np.eye(n)
+    def stability_blocks(Qs, Ys):
+        """Every Bernstein block of the decrease condition (numpy or cvxpy)."""
+        out = []
+        for cell in cells:
+            ia = int(np.searchsorted(edges, cell.speeds[0]))
+            ib = int(np.searchsorted(edges, cell.speeds[1]))
+            # A Q + Q A^T - a Q' + 2 alpha Q: the analysis blocks with A^T and -a_x ...
+            dual = Cell(cell.speeds, (-cell.accelerations[0], -cell.accelerations[1]),
+                        np.swapaxes(cell.coefficients, -1, -2), cell.piece)
+            blocks = lmi_blocks(dual, Qs[ia], Qs[ib], decay, quadratic=False)
+            du, da = cell.coefficients.shape[0], max(cell.coefficients.shape[1] - 1, 1)
+            Rt = elevate(1, du)
+            for m in range(du + 1):
+                # ... minus b Y + Y^T b^T, affine in speed, constant in a_x.
+                BY = sum(Rt[m, i] * (b @ (Ys[ia], Ys[ib])[i]) for i in range(2))
+                out += [blocks[m * (da + 1) + k] - BY - BY.T for k in range(da + 1)]
+        return out
+
+    constraints = [blk << -margin * eye for blk in stability_blocks(Q, Y)]
+    index = {s: k for k, s in enumerate(lpv.state_names)}
+    x0 = np.zeros(n)
+    x0[index["roll"]] = limits.initial_roll / scale[index["roll"]]
+    c_sigma = np.zeros(n)
+    c_sigma[index["swing"]] = scale[index["swing"]]
+    for q, y in zip(Q, Y):
+        if limits.initial_roll > 0:
+            constraints.append(cp.bmat([[np.ones((1, 1)), x0[None, :]], [x0[:, None], q]]) >> 0)
+        else:
+            constraints.append(q >> eye)
+        if limits.swing_angle is not None:
+            constraints.append(c_sigma @ q @ c_sigma <= limits.swing_angle ** 2)
+        if limits.swing_torque is not None:
+            constraints.append(cp.bmat([[np.array([[limits.swing_torque ** 2]]), y],
+                                        [y.T, q]]) >> 0)
+
+    def check(Qs, Ys) -> list[str]:
+        """The synthesis inequalities re-checked with numpy (stated tolerances)."""
+        notes = []
+        worst = max(np.linalg.eigvalsh(0.5 * (m + m.T)).max() for m in stability_blocks(Qs, Ys))
+        if worst > -0.5 * margin:
+            notes.append(f"decrease condition: a block has eigenvalue {worst:+.3g}")
+        for u, q, y in zip(edges, Qs, Ys):
+            q = 0.5 * (q + q.T)
+            low = np.linalg.eigvalsh(q).min()
+            if limits.initial_roll > 0:
+                inside = x0 @ np.linalg.solve(q, x0)
+                if low <= 0 or inside > 1 + 1e-6:
+                    notes.append(f"{u:g} m/s: the initial roll is outside the ellipsoid "
+                                 f"({inside:.6g} > 1)")
+            elif low < 1 - 1e-6:
+                notes.append(f"{u:g} m/s: Q >= I fails ({low:.6g})")
+            if limits.swing_angle is not None and c_sigma @ q @ c_sigma > \
+                    limits.swing_angle ** 2 * (1 + 1e-6):
+                notes.append(f"{u:g} m/s: the swing-angle bound fails")
+            if limits.swing_torque is not None and \
+                    (y @ np.linalg.solve(q, y.T)).item() > limits.swing_torque ** 2 * (1 + 1e-6):
+                notes.append(f"{u:g} m/s: the torque bound fails")
+        return notes
+    problem = cp.Problem(cp.Minimize(sum(cp.norm(y) for y in Y)), constraints)
+    start = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=solver)
+        status = problem.status
+    except cp.error.SolverError as exc:
+        status = f"unknown (solver error: {str(exc).splitlines()[0]})"
+    elapsed = time.perf_counter() - start
+    size = sum(v.size for v in problem.variables())
+    result = Synthesis(None, status, elapsed, size, len(constraints), edges, decay, limits)
+    if status not in ("optimal", "optimal_inaccurate"):
+        return result
+    result.notes = tuple(check([q.value for q in Q], [y.value for y in Y]))
+    result.verified = not result.notes
+    # K = Y Q^-1 in balanced model coordinates -> model -> the paper's coordinates at each
+    # node and acceleration end (T depends on the normal loads, so on a_x).
+    accels = sorted(set(accelerations))
+    table = []
+    for a_x in accels:
+        row = []
+        for u, q, y in zip(edges, Q, Y):
+            k_model = (y.value @ np.linalg.inv(q.value)).ravel() / scale
+            piece = "driving" if float(lpv.matrix(lpv.force, u, a_x)[0]) >= 0 else "braking"
+            T = lpv.matrix(lpv.pieces[piece][1], u, a_x)[0]
+            row.append(k_model @ np.linalg.inv(T))
+        table.append(row)
+    gains = np.array(table[0]) if len(accels) == 1 else np.array(table)
+    result.schedule = GainSchedule(tuple(float(u) for u in edges), gains, (),
+                                   f"LMI synthesis over {speeds[0]:g}-{speeds[1]:g} m/s, a_x "
+                                   f"{accelerations[0]:g}..{accelerations[1]:g} m/s^2",
+                                   tuple(accels))
+    return result
