@@ -223,10 +223,25 @@ def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None):
     if isinstance(value, str):
         sched = resolve_schedule(vehicle, value, base_dir)
         return sched, sched.source if value in NAMED_SETPOINTS else f"file {value}"
+    if isinstance(value, dict) and set(value) == {"synthesis"}:
+        # LMI synthesis from a problem file (relative to the study): its region and limits,
+        # this variant's vehicle.
+        from ..robust.problem import load_problem
+        from ..robust.synthesis import synthesise
+
+        path = Path(value["synthesis"])
+        problem = load_problem(path if base_dir is None else Path(base_dir) / path)
+        result = synthesise(vehicle, problem.speeds, problem.accelerations, nodes=problem.nodes,
+                            decay=problem.decay, limits=problem.limits)
+        if not result.feasible:
+            raise ParameterError(f"synthesis from {path}: no gains ({result.status}"
+                                 + (f"; {'; '.join(result.notes)}" if result.notes else "") + ")")
+        return result.schedule, f"{result.schedule.source} (problem {path})"
     if isinstance(value, dict):
         unknown = sorted(set(value) - {"setpoints", "design_acceleration"})
         if unknown:
-            raise ParameterError(f"{unknown[0]}: unknown key (allowed: setpoints, design_acceleration)")
+            raise ParameterError(f"{unknown[0]}: unknown key (allowed: setpoints, "
+                                 "design_acceleration, or synthesis alone)")
         points = value.get("setpoints")
         if not (isinstance(points, list) and points and all(
                 isinstance(p, list) and len(p) == 3 and all(isinstance(x, (int, float)) for x in p)
