@@ -289,7 +289,7 @@ def _run_certificate(spec, quick: bool, progress) -> KindResult:
     from ..robust.certificate import certify_schedule
 
     s = spec.settings
-    pieces = min(s["pieces"], 2) if quick else s["pieces"]
+    # No quick variant: fewer cells could change the verdict, not only the resolution.
     certs = {}
     for variant in spec.variants:
         if variant.schedule is None:
@@ -297,7 +297,7 @@ def _run_certificate(spec, quick: bool, progress) -> KindResult:
                                  "certificate kind needs stabiliser = 'active'")
         certs[variant.name] = certify_schedule(variant.vehicle, variant.schedule, s["speeds"],
                                                s["accelerations"], form=s["form"],
-                                               pieces=pieces, decay=s["decay"])
+                                               pieces=s["pieces"], decay=s["decay"])
         progress(variant.name)
     result = KindResult(certs)
     for name, cert in certs.items():

@@ -80,6 +80,13 @@ def test_shipped_study_runs_quick(path, tmp_path):
     summary = (tmp_path / "summary.md").read_text()
     for check in spec.checks:
         assert check.claim in summary
+    # Every certificate a study writes re-checks from its file, and says what it claims.
+    from gyrodesign.robust.certificate import verify_file
+
+    for name in result.files:
+        if name.startswith("certificate_"):
+            claimed = json.loads((tmp_path / name).read_text())["proved"]
+            assert verify_file(tmp_path / name)[0] == claimed, name
 
 
 def test_study_cli_bad_input_exit_2(tmp_path):
