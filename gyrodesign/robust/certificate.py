@@ -165,11 +165,8 @@ def load_certificate(path: str | Path) -> dict:
 
 
 def verify_file(path: str | Path) -> tuple[bool, list[str]]:
-    """Re-check a certificate file with numpy alone: (valid, notes)."""
-    from .lyapunov import Cell
-    from . import bernstein
-    from .lpv import closed_loop_matrix
-
+    """Re-check a certificate file without a solver: every cell's coefficients are rebuilt
+    from the file's LPV matrices and schedule (numpy), then every inequality re-checked."""
     data = load_certificate(path)
     if data["P"] is None:
         return False, ["the certificate has no Lyapunov matrices (nothing was proved)"]
@@ -177,27 +174,17 @@ def verify_file(path: str | Path) -> tuple[bool, list[str]]:
     s = data["schedule"]
     schedule = GainSchedule(tuple(s["speeds"]), np.array(s["gains"]), (), s.get("source", ""),
                             tuple(s.get("accelerations", (0.0,))))
-    D = np.diag(data["scaling"])
-    D_inv = np.diag(1 / np.asarray(data["scaling"]))
-    A_terms, T_terms = lpv.pieces["driving"]
-    du = max(A_terms.shape[0] - 1, T_terms.shape[0])
-    scheduled_a = len(schedule.accelerations) > 1
-    cells = []
-    for c in data["cells"]:
-        (ua, ub), (aa, ab) = c["speeds"], c["accelerations"]
-        da = 0 if aa == ab else max(A_terms.shape[1] - 1, T_terms.shape[1] - 1 + scheduled_a)
-        t = np.linspace(0, 1, du + 1)
-        sv = np.linspace(0, 1, da + 1) if da else np.array([0.0])
-        values = np.array([[D_inv @ closed_loop_matrix(lpv, schedule, ua + x * (ub - ua),
-                                                       aa + y * (ab - aa), c["piece"])[0] @ D
-                            for y in sv] for x in t])
-        cells.append(Cell((ua, ub), (aa, ab), bernstein.coefficients(values, du, da), c["piece"]))
+    region = data["region"]
+    cells, _ = closed_loop_cells(lpv, schedule, tuple(region["speeds_m_s"]),
+                                 tuple(region["accelerations_m_s2"]),
+                                 edges=np.array(data["nodes_m_s"]), scale=data["scaling"])
+    listed = [(tuple(c["speeds"]), tuple(c["accelerations"]), c["piece"]) for c in data["cells"]]
+    if [(c.speeds, c.accelerations, c.piece) for c in cells] != listed:
+        return False, ["the cells listed do not cover the region as the schedule requires"]
     cert = Certificate(data["form"], data["decay_rate_1_s"], data["margin"],
                        np.array(data["nodes_m_s"]), cells, P=np.array(data["P"]))
     ok = verify(cert)
     notes = list(cert.notes)
-    if not ok and not notes:
-        notes.append("an inequality does not hold")
     if ok and not data["proved"]:
         notes.append("the inequalities hold although the file says not proved")
     return ok, notes

@@ -193,11 +193,12 @@ def speed_edges(schedule, speeds: tuple[float, float], pieces: int = 1) -> np.nd
 
 
 def closed_loop_cells(lpv: LPVModel, schedule, speeds: tuple[float, float],
-                      accelerations: tuple[float, float], pieces: int = 1, edges=None
-                      ) -> tuple[list[Cell], np.ndarray]:
+                      accelerations: tuple[float, float], pieces: int = 1, edges=None,
+                      scale=None) -> tuple[list[Cell], np.ndarray]:
     """Cells of the region (at ``edges`` in speed, by default ``speed_edges``) with the
     Bernstein coefficients of the balanced closed loop, one cell per polynomial piece that
-    governs part of it, and the balancing D (coordinates z = D^-1 x)."""
+    governs part of it, and the balancing D = diag(``scale``) (coordinates z = D^-1 x;
+    computed at the region's middle unless given)."""
     u_lo, u_hi = speeds
     a_lo, a_hi = accelerations
     if not (0 < u_lo < u_hi) or a_lo > a_hi:
@@ -215,10 +216,11 @@ def closed_loop_cells(lpv: LPVModel, schedule, speeds: tuple[float, float],
     # K(u) affine times T(u) (nothing without a schedule).
     du = A_terms.shape[0] - 1 if schedule is None else max(A_terms.shape[0] - 1, T_terms.shape[0])
     da = 0 if a_lo == a_hi else max(A_terms.shape[1] - 1, T_terms.shape[1] - 1 + scheduled_a)
-    # One diagonal balancing for the whole region (at its middle).
-    mid = closed_loop_matrix(lpv, schedule, 0.5 * (u_lo + u_hi), 0.5 * (a_lo + a_hi),
-                             "driving")[0]
-    _, (scale, _) = scipy.linalg.matrix_balance(mid, permute=False, separate=True)
+    if scale is None:  # one diagonal balancing for the whole region (at its middle)
+        mid = closed_loop_matrix(lpv, schedule, 0.5 * (u_lo + u_hi), 0.5 * (a_lo + a_hi),
+                                 "driving")[0]
+        _, (scale, _) = scipy.linalg.matrix_balance(mid, permute=False, separate=True)
+    scale = np.asarray(scale, dtype=float)
     D, D_inv = np.diag(scale), np.diag(1 / scale)
     rng = np.random.default_rng(0)
     cells = []
