@@ -108,7 +108,7 @@ def derive(configuration: tuple[str, ...], parameter_names: tuple[str, ...]) -> 
 
     # -- rear frame pose: yaw, roll, rear tyre on the ground ---------------------------------
     R_rear = rot_z(psi) @ rot_x(phi)
-    rho_r, rho_f = P["rear_tyre.crown_radius"], P["front_tyre.crown_radius"]
+    rho_r = P["rear_tyre.crown_radius"]
     origin = vec3(X, Y, 0) + rho_r * (R_rear @ E_Z - E_Z)
 
     def rear_point(b, h):

@@ -6,8 +6,6 @@ state); truncation error O(h^2) ~ 1e-12 and round-off O(eps/h) ~ 1e-10 relative,
 so agreement to 1e-6 relative leaves four orders of margin.
 """
 
-import dataclasses
-
 import numpy as np
 import pytest
 

@@ -25,7 +25,13 @@ def test_bernstein_algebra_reproduces_polynomials():
     rng = np.random.default_rng(0)
     C = rng.normal(size=(4, 3, 2, 2))                        # degree (3, 2) matrix polynomial
     t, s = rng.uniform(size=7), rng.uniform(size=7)
-    direct = bernstein.evaluate(C, t, s)
+    # evaluate() against the definition sum_kl b_k^3(t) b_l^2(s) C_kl written out.
+    from math import comb
+
+    direct = np.array([sum(comb(3, k) * ti ** k * (1 - ti) ** (3 - k) * comb(2, l) * si ** l
+                           * (1 - si) ** (2 - l) * C[k, l] for k in range(4) for l in range(3))
+                       for ti, si in zip(t, s)])
+    np.testing.assert_allclose(bernstein.evaluate(C, t, s), direct, atol=1e-12)
     # Interpolating its values gives back the same coefficients.
     nodes = np.array([[bernstein.evaluate(C, [x], [y])[0] for y in np.linspace(0, 1, 3)]
                       for x in np.linspace(0, 1, 4)])
