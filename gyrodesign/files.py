@@ -1,15 +1,19 @@
-"""Atomic file output: write to a temporary file beside the target, then rename.
-
-An interrupted run therefore never leaves a half-written result behind.
+"""Atomic file output (write to a temporary file beside the target, then rename, so an
+interrupted run never leaves a half-written result behind), and reading the JSON and TOML
+inputs with one-line errors.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import tempfile
+import tomllib
 from pathlib import Path
 
-__all__ = ["atomic_write_text", "atomic_write_bytes", "csv_text"]
+from .errors import ParameterError
+
+__all__ = ["atomic_write_text", "atomic_write_bytes", "csv_text", "read_json", "read_toml"]
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
@@ -41,3 +45,23 @@ def csv_text(columns: dict) -> str:
     data = np.column_stack([np.asarray(v, dtype=float) for v in columns.values()])
     lines = [",".join(columns)] + [",".join(f"{x:.10g}" for x in row) for row in data]
     return "\n".join(lines) + "\n"
+
+
+def _read(path, what: str, parse, error, kind: str, hint: str):
+    path = Path(path)
+    try:
+        return parse(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ParameterError(f"{what} '{path}': no such file{hint}") from None
+    except error as exc:
+        raise ParameterError(f"{what} '{path}': not valid {kind}: {exc}") from None
+
+
+def read_json(path, what: str, hint: str = ""):
+    """The parsed JSON file; ``ParameterError`` naming ``what`` if missing or malformed."""
+    return _read(path, what, json.loads, json.JSONDecodeError, "JSON", hint)
+
+
+def read_toml(path, what: str, hint: str = "") -> dict:
+    """The parsed TOML file; ``ParameterError`` naming ``what`` if missing or malformed."""
+    return _read(path, what, tomllib.loads, tomllib.TOMLDecodeError, "TOML", hint)

@@ -20,6 +20,14 @@ def original(reference):
 
 
 @pytest.fixture(scope="session")
+def paper_like(reference):
+    """The reference with the paper's stable capsize (aligning moment removed)."""
+    from tests.helpers import without_aligning_moment
+
+    return without_aligning_moment(reference)
+
+
+@pytest.fixture(scope="session")
 def reference_model(reference):
     return vehicle_model(reference)
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
-from ..files import atomic_write_text
+from ..files import atomic_write_text, read_json
 from ..stabilisers.active import GainSchedule, active_vehicle
 from .lpv import LPVModel, closed_loop_cells, lpv_form, speed_edges
 from .lyapunov import Certificate, certify, verify
@@ -152,13 +152,7 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
 
 
 def load_certificate(path: str | Path) -> dict:
-    path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ParameterError(f"certificate '{path}': no such file") from None
-    except json.JSONDecodeError as exc:
-        raise ParameterError(f"certificate '{path}': not valid JSON: {exc}") from None
+    data = read_json(path, "certificate")
     if data.get("format") != "gyrodesign certificate 1":
         raise ParameterError(f"certificate '{path}': not a gyrodesign certificate")
     return data

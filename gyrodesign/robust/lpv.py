@@ -178,7 +178,7 @@ def closed_loop_matrix(lpv: LPVModel, schedule, u, a, piece: str) -> np.ndarray:
     idx = [lpv.state_names.index(s) for s in CONTROLLED_STATES]
     j = lpv.input_names.index("swing_torque")
     T = lpv.matrix(T_terms, u, a)[:, idx, :]                                 # (m, 10, n)
-    K = np.stack([schedule.at(ui, ai) for ui, ai in zip(u, a)])              # (m, 10)
+    K = schedule.at(u, a)                                                    # (m, 10)
     return A - lpv.B[None, :, j:j + 1] * np.einsum("mc,mcn->mn", K, T)[:, None, :]
 
 

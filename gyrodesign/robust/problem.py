@@ -19,11 +19,11 @@
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ParameterError
+from ..files import read_toml
 from ..ranges import parse_interval
 from .synthesis import Limits
 
@@ -64,12 +64,7 @@ def load_problem(path: str | Path) -> SynthesisProblem:
     from ..vehicle import load_vehicle
 
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ParameterError(f"problem '{path}': no such file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"problem '{path}': not valid TOML: {exc}") from None
+    data = read_toml(path, "problem")
     where = f"{path}: "
     for section, keys in _KEYS.items():
         table = data if not section else data.get(section, {})

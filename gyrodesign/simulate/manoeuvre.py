@@ -15,13 +15,13 @@ whose ``[manoeuvre]`` table takes the fields of :class:`Manoeuvre` with angles i
 from __future__ import annotations
 
 import math
-import tomllib
 from dataclasses import dataclass, fields
 from pathlib import Path
 
 import casadi as ca
 
 from ..errors import ParameterError
+from ..files import read_toml
 
 __all__ = ["Manoeuvre", "cornering", "braking", "standstill_recovery", "lean_in_profile",
            "MANOEUVRES", "resolve_manoeuvre", "load_manoeuvre"]
@@ -145,13 +145,7 @@ MANOEUVRES = {"cornering": cornering, "braking": braking,
 def load_manoeuvre(path: str | Path) -> Manoeuvre:
     """A manoeuvre from the ``[manoeuvre]`` table of a TOML file (angles in degrees)."""
     path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ParameterError(f"manoeuvre '{path}': no such file (named manoeuvres: "
-                             f"{', '.join(MANOEUVRES)})") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"manoeuvre '{path}': not valid TOML: {exc}") from None
+    data = read_toml(path, "manoeuvre", f" (named manoeuvres: {', '.join(MANOEUVRES)})")
     table = data.get("manoeuvre")
     if not isinstance(table, dict):
         raise ParameterError(f"manoeuvre '{path}': needs a [manoeuvre] table")

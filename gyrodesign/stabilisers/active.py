@@ -32,7 +32,7 @@ import control
 import numpy as np
 
 from ..errors import ParameterError
-from ..files import atomic_write_text
+from ..files import atomic_write_text, read_json
 from ..model import linearise, vehicle_model
 from ..model.linearise import LinearModel
 from ..vehicle.parameters import Vehicle
@@ -152,12 +152,7 @@ def _check_axis(field: str, values, unit: str) -> None:
 def load_schedule(path: str | Path) -> GainSchedule:
     """Read a schedule written by :meth:`GainSchedule.save` (validated)."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ParameterError(f"schedule '{path}': no such file") from None
-    except json.JSONDecodeError as exc:
-        raise ParameterError(f"schedule '{path}': not valid JSON: {exc}") from None
+    data = read_json(path, "schedule")
     unknown = sorted(set(data) - {"speeds", "accelerations", "states", "gains", "weights",
                                   "source"})
     if unknown:

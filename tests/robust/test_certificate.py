@@ -15,14 +15,6 @@ from gyrodesign.stabilisers.active import active_vehicle, closed_loop, table2_sc
 
 
 @pytest.fixture(scope="module")
-def paper_like(reference):
-    """The reference without the aligning moment: its capsize is stable as the paper's is."""
-    tyres = {k: dataclasses.replace(getattr(reference, k), aligning_coefficient=0.0)
-             for k in ("front_tyre", "rear_tyre")}
-    return dataclasses.replace(reference, **tyres)
-
-
-@pytest.fixture(scope="module")
 def setup(paper_like):
     active = active_vehicle(paper_like)
     return active, table2_schedule(active), lpv_form(active)

@@ -21,13 +21,6 @@ LIMITS = Limits(math.radians(20.0), 100.0, math.radians(2.0))
 
 
 @pytest.fixture(scope="module")
-def paper_like(reference):
-    tyres = {k: dataclasses.replace(getattr(reference, k), aligning_coefficient=0.0)
-             for k in ("front_tyre", "rear_tyre")}
-    return dataclasses.replace(reference, **tyres)
-
-
-@pytest.fixture(scope="module")
 def synthesis(paper_like):
     return synthesise(paper_like, (5.0, 60.0), (0.0, 0.0), nodes=5, limits=LIMITS)
 

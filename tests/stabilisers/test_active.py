@@ -5,7 +5,6 @@ K = R^-1 B^T P), LQR's guarantee of a stable closed loop at each set-point, and 
 definition T_sigma = -K x of the closed loop.
 """
 
-import dataclasses
 import json
 
 import numpy as np
@@ -149,18 +148,12 @@ def _unstable_speeds(vehicle, schedule, speeds, acceleration):
     return speeds[np.linalg.eigvals(lin.standard_form()[0]).real.max(axis=1) >= 0.0]
 
 
-def _without_aligning_moment(vehicle):
-    tyres = {k: dataclasses.replace(getattr(vehicle, k), aligning_coefficient=0.0)
-             for k in ("front_tyre", "rear_tyre")}
-    return dataclasses.replace(vehicle, **tyres)
-
-
 @pytest.mark.parametrize("layout", ["single", "twin"])
-def test_table2_holds_the_whole_range_where_capsize_is_stable(reference, layout):
+def test_table2_holds_the_whole_range_where_capsize_is_stable(paper_like, layout):
     """With the aligning moment removed our capsize is stable 0.5-80 m/s as the paper's is, and
     Table 2 then stabilises every root of the full model at constant speed on a dense grid, and
     under 4 m/s^2 braking from 2.5 m/s up (paper sec. 5; studies fig09, fig10)."""
-    vehicle = active_vehicle(with_gyroscope(_without_aligning_moment(reference), layout=layout))
+    vehicle = active_vehicle(with_gyroscope(paper_like, layout=layout))
     schedule = table2_schedule(vehicle)
     assert _unstable_speeds(vehicle, schedule, np.linspace(0.5, 80.0, 800), 0.0).size == 0
     assert _unstable_speeds(vehicle, schedule, np.linspace(2.5, 80.0, 800), -4.0).size == 0
