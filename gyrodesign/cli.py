@@ -6,6 +6,8 @@ Exit codes: 0 success, 1 a failed check or an infeasible/unsolved problem,
 
 from __future__ import annotations
 
+import contextlib
+
 import sys
 
 import typer
@@ -22,7 +24,7 @@ study_app = typer.Typer(no_args_is_help=True, help="Run and list design studies 
 app.add_typer(study_app, name="study")
 
 console = Console()
-errors = Console(stderr=True)
+errors = Console(stderr=True, soft_wrap=True)  # one line per error, however long
 
 
 def _configure(vehicle: str, stabiliser: str, schedule: str):
@@ -468,6 +470,73 @@ def synthesise(
         if cert is not None:
             console.print(f"{cert.statement()}; files in {folder}/", highlight=False)
     if not ok:
+        raise typer.Exit(1)
+
+
+@app.command()
+def solve(
+    problem: str = typer.Argument(..., help="An optimal-control problem file (problems/*.toml)."),
+    out: str = typer.Option(None, help="Output folder (default results/<problem name>)."),
+    method: str = typer.Option(None, help="Transcription (collocation; overrides the file)."),
+    intervals: int = typer.Option(None, help="Mesh intervals (overrides the file)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+    quiet: bool = typer.Option(False, "--quiet", help="No progress display."),
+) -> None:
+    """Solve a trajectory-optimisation or sizing problem on the non-linear model (IPOPT), then
+    re-simulate the optimum and check the eq. (7) impulse bound; writes result.json,
+    trajectory.csv and trajectory.png.
+
+    Exit 0 when solved, 1 when infeasible or not converged (the message names the binding
+    limits), 2 on bad input.
+
+    Example: gyrodesign solve problems/standstill_recovery.toml --json
+    """
+    import json
+    import math
+    from pathlib import Path
+
+    from .optimal.problems import load_problem, run_problem
+
+    try:
+        spec = load_problem(problem, method=method, intervals=intervals)
+    except ParameterError as exc:
+        _fail_input(exc)
+    folder = Path(out or f"results/{spec.path.stem}")
+    with console.status(f"solving {spec.path.name} ({spec.transcription.name})") if not quiet \
+            else contextlib.nullcontext():
+        result = run_problem(spec)
+    result.save(folder)
+    if json_out:
+        summary = {"status": result.status, "success": result.success,
+                   "message": result.message, "objective": result.objective,
+                   "max_violation": result.max_violation, "solve_time_s": result.solve_time_s,
+                   "iterations": result.iterations, "binding": result.binding,
+                   "design": result.design, "checks": result.to_dict()["checks"]}
+        if "angular_momentum" in result.design:
+            summary["angular_momentum"] = result.design["angular_momentum"]
+        if "impulse_bound" in result.checks:
+            summary["impulse_bound"] = result.checks["impulse_bound"]
+        print(json.dumps(summary, indent=1))
+    else:
+        console.print(f"{spec.title}: {result.message}; objective {result.objective:.6g}, "
+                      f"{result.solve_time_s:.1f} s; files in {folder}/", highlight=False)
+        checks = result.checks
+        if "replay" in checks:
+            r = checks["replay"]
+            console.print(f"  re-simulated (CVODES, interval by interval): largest defect "
+                          f"{r['interval_defect']:.3g} of scale ({r['worst_state']} at "
+                          f"{r['worst_time_s']:g} s); roll {r['defects']['roll']:.2g}, swing "
+                          f"{r['defects']['swing']:.2g}", highlight=False)
+        if "impulse_bound" in checks:
+            b = checks["impulse_bound"]
+            console.print(f"  eq. (7): roll impulse needed {b['needed_N_m_s']:.1f} N m s, "
+                          f"available I_g Omega sin(sigma_max) {b['capacity_N_m_s']:.1f} N m s: "
+                          + ("holds" if b["holds"] else "VIOLATED"), highlight=False)
+        for name, value in result.design.items():
+            unit = "N m s" if name == "angular_momentum" else "deg"
+            shown = value if name == "angular_momentum" else math.degrees(value)
+            console.print(f"  {name} = {shown:.4g} {unit}", highlight=False)
+    if not result.success:
         raise typer.Exit(1)
 
 

@@ -25,6 +25,7 @@ from pathlib import Path
 from ..errors import ParameterError
 from ..files import read_toml
 from ..ranges import parse_interval
+from ..validate import check_keys, number
 from .synthesis import Limits
 
 __all__ = ["SynthesisProblem", "load_problem"]
@@ -48,16 +49,6 @@ class SynthesisProblem:
     pieces: int
 
 
-def _number(table, key, where, lo, hi, unit, default=None):
-    value = table.get(key, default)
-    if value is None:
-        return None
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not lo <= value <= hi:
-        raise ParameterError(f"{where}{key} = {value!r} {unit}: must be a number from {lo:g} "
-                             f"to {hi:g} {unit}")
-    return float(value)
-
-
 def load_problem(path: str | Path) -> SynthesisProblem:
     """Read and validate a synthesis problem; one line on the first error."""
     from ..studies.spec import apply_overrides
@@ -66,14 +57,7 @@ def load_problem(path: str | Path) -> SynthesisProblem:
     path = Path(path)
     data = read_toml(path, "problem")
     where = f"{path}: "
-    for section, keys in _KEYS.items():
-        table = data if not section else data.get(section, {})
-        if not isinstance(table, dict):
-            raise ParameterError(f"{where}[{section}]: must be a table")
-        unknown = sorted(set(table) - keys)
-        if unknown:
-            raise ParameterError(f"{where}{(section + '.') if section else ''}{unknown[0]}: "
-                                 f"unknown key (allowed: {', '.join(sorted(keys))})")
+    check_keys(data, _KEYS, where)
     if data.get("kind") != "synthesis":
         raise ParameterError(f"{where}kind = {data.get('kind')!r}: must be 'synthesis'")
     region, limits, design = (data.get(k, {}) for k in ("region", "limits", "design"))
@@ -84,17 +68,17 @@ def load_problem(path: str | Path) -> SynthesisProblem:
         raise ParameterError(f"{where}region.speeds = {region['speeds']!r}: need 0 < LOW < HIGH")
     accels = parse_interval(region.get("accelerations", "0"), f"{where}region.accelerations",
                             "m/s^2", -20.0, 20.0)
-    angle = _number(limits, "swing_angle_deg", f"{where}limits.", 0.1, 90.0, "deg")
-    roll = _number(limits, "initial_roll_deg", f"{where}limits.", 0.0, 60.0, "deg", 0.0)
+    angle = number(limits, "swing_angle_deg", f"{where}limits.", 0.1, 90.0, "deg")
+    roll = number(limits, "initial_roll_deg", f"{where}limits.", 0.0, 60.0, "deg", 0.0)
     try:
         lim = Limits(None if angle is None else math.radians(angle),
-                     _number(limits, "swing_torque", f"{where}limits.", 1e-3, 1e5, "N m"),
+                     number(limits, "swing_torque", f"{where}limits.", 1e-3, 1e5, "N m"),
                      math.radians(roll))
         vehicle = apply_overrides(load_vehicle(data.get("vehicle", "reference")),
                                   data.get("overrides", {}))
     except ParameterError as exc:
         raise ParameterError(f"{where}{exc}") from None
     return SynthesisProblem(path, data.get("title", path.stem), vehicle, speeds, accels, lim,
-                            int(_number(design, "nodes", f"{where}design.", 2, 65, "nodes", 5)),
-                            _number(design, "decay", f"{where}design.", 0.0, 100.0, "1/s", 0.0),
-                            int(_number(design, "pieces", f"{where}design.", 1, 16, "cells", 2)))
+                            int(number(design, "nodes", f"{where}design.", 2, 65, "nodes", 5)),
+                            number(design, "decay", f"{where}design.", 0.0, 100.0, "1/s", 0.0),
+                            int(number(design, "pieces", f"{where}design.", 1, 16, "cells", 2)))

@@ -1,0 +1,129 @@
+"""An optimal-control problem stated apart from its transcription (``transcription.py``).
+
+    minimise   (1/T) integral sum_i w_i (q_i / s_i)^2 dt  +  sum_j v_j d_j / s_j
+    subject to r(x, x', c, d) = 0                 (the plant, ``plant.py``)
+               x(0) = x_0(d),  x_k(T) = x_k,T      (named initial and final conditions)
+               lower_l <= q_l(t) <= upper_l        (named limits on states and controls)
+               d_lower <= d <= d_upper             (design variables, ``sizing.DESIGN_VARIABLES``)
+
+q are states or controls by name, s their scales (a limit's bound when there is one);
+the effort term is normalised by the horizon T so that its size does not depend on it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ParameterError
+from .plant import Plant
+
+__all__ = ["Limit", "DesignVariable", "OptimalControlProblem", "default_scale"]
+
+
+@dataclass(frozen=True)
+class Limit:
+    """lower <= quantity <= upper for all t; ``unit`` and ``label`` are for messages.
+
+    A ``relaxable`` limit is a design limit the diagnosis of an infeasible problem may
+    relax; the others (the model's range of validity) stay hard.
+    """
+
+    quantity: str
+    lower: float
+    upper: float
+    unit: str
+    label: str
+    relaxable: bool = True
+
+    @property
+    def scale(self) -> float:
+        return max(abs(self.lower), abs(self.upper))
+
+
+@dataclass(frozen=True)
+class DesignVariable:
+    """A constant decided by the optimiser (``initial_roll`` rad, ``angular_momentum`` N m s)."""
+
+    name: str
+    lower: float
+    upper: float
+    guess: float
+    unit: str
+
+    @property
+    def scale(self) -> float:
+        return max(abs(self.lower), abs(self.upper))
+
+
+@dataclass(frozen=True)
+class OptimalControlProblem:
+    """A plant, a horizon, boundary conditions, limits and an objective (see module doc)."""
+
+    name: str
+    plant: Plant
+    duration: float
+    initial: dict[str, float]
+    final: dict[str, float]
+    limits: tuple[Limit, ...]
+    effort: dict[str, float]
+    design: tuple[DesignVariable, ...] = ()
+    design_objective: dict[str, float] = field(default_factory=dict)
+    settings: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        names = self.plant.state_names + self.plant.control_names
+        for where, keys in (("initial", self.initial), ("final", self.final),
+                            ("effort", self.effort),
+                            ("limits", [lim.quantity for lim in self.limits])):
+            for key in keys:
+                if key not in names:
+                    raise ParameterError(f"{where}: '{key}' is not a state or control of the "
+                                         f"plant; allowed: {', '.join(names)}")
+        for lim in self.limits:
+            if not lim.lower < lim.upper:
+                raise ParameterError(f"limits.{lim.label} = [{lim.lower}, {lim.upper}] {lim.unit}:"
+                                     " lower must be below upper")
+        if self.plant.design_names != tuple(d.name for d in self.design):
+            raise ParameterError("design variables of the problem and its plant differ")
+        if not self.duration > 0:
+            raise ParameterError(f"duration = {self.duration} s: must be > 0")
+
+    def limit(self, quantity: str) -> Limit | None:
+        return next((lim for lim in self.limits if lim.quantity == quantity), None)
+
+    def scale(self, quantity: str) -> float:
+        """The size the transcription divides ``quantity`` by: the initial roll for the roll,
+        else the quantity's limit, else a default."""
+        if quantity == "roll":
+            return max(abs(self.initial.get("roll", 0.0)), math.radians(1.0),
+                       *(d.scale for d in self.design if d.name == "initial_roll"))
+        lim = self.limit(quantity)
+        return default_scale(quantity, self.plant.speed) if lim is None else lim.scale
+
+    def initial_state(self, design_values=None) -> np.ndarray:
+        """x_0 as numbers (with ``design_values`` for a designed initial roll)."""
+        x0 = np.array(self.plant.reference_state, dtype=float)
+        for key, value in self.initial.items():
+            x0[self.plant.index(key)] = value
+        for k, dv in enumerate(self.design):
+            if dv.name == "initial_roll":
+                x0[self.plant.index("roll")] = dv.guess if design_values is None else design_values[k]
+        return x0
+
+
+def default_scale(quantity: str, speed: float) -> float:
+    """Typical magnitudes of the model's states (rad, m/s, rad/s; slips are angles)."""
+    if quantity == "speed":
+        return max(speed, 1.0)
+    if quantity.endswith("_slip"):
+        return 0.01
+    if quantity in ("steer", "lean", "yaw"):
+        return 0.05
+    if quantity == "lateral_velocity":
+        return 0.1
+    if quantity.endswith("_rate"):
+        return 1.0
+    return 1.0

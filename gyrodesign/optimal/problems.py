@@ -1,0 +1,199 @@
+"""Optimal-control problem files (``problems/*.toml``), validated, and their runs.
+
+    kind = "standstill_recovery"     # or "min_angular_momentum", "largest_recoverable_roll"
+    title = "..."
+    vehicle = "reference"            # shipped name or TOML file
+    overrides = { "gyroscope.layout" = "twin" }   # optional, dotted vehicle fields
+    [scenario]
+    speed = 0.0                      # m/s, held by the longitudinal force
+    initial_roll_deg = 5.0           # deg (the upper bound of the search for
+                                     #      largest_recoverable_roll)
+    duration = 3.0                   # s
+    [rider]
+    lean = "locked"                  # or "free" (the vehicle file's lean spring and damper)
+    steer_stiffness = 300.0          # N m/rad: the arms holding the bars
+    steer_damping = 30.0             # N m s/rad
+    [gyroscope]
+    swing_damping = 3.35             # N m s/rad of the gimbal (default: the vehicle file's)
+    [limits]
+    swing_angle_deg = 60.0
+    swing_torque = 150.0             # N m
+    swing_rate = 5.0                 # rad/s
+    [objective]                      # weights of (q / q_max)^2 in the effort
+    swing_torque = 1.0
+    swing_rate = 1.0
+    [sizing]                         # min_angular_momentum only
+    angular_momentum = [20.0, 400.0] # N m s, the search interval
+    [transcription]
+    method = "collocation"           # the one transcription so far
+    intervals = 60
+    degree = 3                       # Radau points per interval
+
+The recovery ends upright and at rest: roll, roll rate, steer, steer rate and swing rate
+zero at the end of the horizon (the swing angle is free: upright with the gimbal turned
+is an equilibrium, and where it ends says how much of eq. (7)'s impulse was used).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..errors import ParameterError
+from ..files import read_toml
+from ..validate import check_keys, number
+from . import sizing
+from .ocp import DesignVariable, Limit, OptimalControlProblem
+from .plant import SteerLaw, plant
+from .transcription import Collocation
+
+__all__ = ["KINDS", "ProblemFile", "load_problem", "run_problem"]
+
+KINDS = ("standstill_recovery", "min_angular_momentum", "largest_recoverable_roll")
+FALLEN = math.radians(60.0)  # beyond, the vehicle lies on the ground: the model's range
+FINAL_AT_REST = ("roll", "roll_rate", "steer", "steer_rate", "swing_rate")
+
+_KEYS = {"": {"kind", "title", "vehicle", "overrides", "scenario", "rider", "gyroscope",
+              "limits", "objective", "sizing", "transcription"},
+         "scenario": {"speed", "initial_roll_deg", "duration"},
+         "rider": {"lean", "steer_stiffness", "steer_damping"},
+         "gyroscope": {"swing_damping"},
+         "limits": {"swing_angle_deg", "swing_torque", "swing_rate"},
+         "objective": {"swing_torque", "swing_rate"},
+         "sizing": {"angular_momentum"},
+         "transcription": {"method", "intervals", "degree"}}
+
+
+@dataclass(frozen=True)
+class ProblemFile:
+    """A problem file read: the OCP, its transcription, and what the checks need."""
+
+    path: Path
+    kind: str
+    title: str
+    problem: OptimalControlProblem
+    transcription: object
+    swing_limit: float  # rad
+
+
+def load_problem(path: str | Path, *, method: str | None = None,
+                 intervals: int | None = None) -> ProblemFile:
+    """Read and validate an OCP problem file; one line on the first error.
+
+    ``method`` and ``intervals`` override the file's [transcription].
+    """
+    path = Path(path)
+    data = read_toml(path, "problem")
+    where = f"{path}: "
+    check_keys(data, _KEYS, where)
+    kind = data.get("kind")
+    if kind not in KINDS:
+        hint = " (synthesis problems run with gyrodesign synthesise)" if kind == "synthesis" else ""
+        raise ParameterError(f"{where}kind = {kind!r}: must be one of {', '.join(KINDS)}{hint}")
+    try:
+        return _problem_file(path, kind, data, where, method, intervals)
+    except ParameterError as exc:
+        message = str(exc)
+        raise ParameterError(message if message.startswith(where) else where + message) from None
+
+
+def _problem_file(path, kind, data, where, method, intervals) -> ProblemFile:
+    from ..stabilisers.active import active_vehicle
+    from ..studies.spec import apply_overrides
+    from ..vehicle import load_vehicle
+
+    scenario, rider, gyro, limits, objective, tr = (
+        data.get(k, {}) for k in ("scenario", "rider", "gyroscope", "limits", "objective",
+                                  "transcription"))
+    vehicle = apply_overrides(load_vehicle(data.get("vehicle", "reference")),
+                              data.get("overrides", {}))
+    if vehicle.gyroscope is None:
+        raise ParameterError(f"vehicle: '{vehicle.name}' has no [gyroscope] to size or swing")
+    damping = number(gyro, "swing_damping", "gyroscope.", 0.0, 1e4, "N m s/rad",
+                     vehicle.gyroscope.swing_damping)
+    vehicle = active_vehicle(vehicle)
+    vehicle = dataclasses.replace(vehicle, gyroscope=dataclasses.replace(
+        vehicle.gyroscope, swing_damping=damping))
+    lean = rider.get("lean", "locked")
+    if vehicle.rider is not None:
+        if lean not in ("locked", "free"):
+            raise ParameterError(f"rider.lean = {lean!r}: must be 'locked' or 'free'")
+        vehicle = dataclasses.replace(vehicle, rider=dataclasses.replace(vehicle.rider, lean=lean))
+    steer = SteerLaw(number(rider, "steer_stiffness", "rider.", 0.0, 1e5, "N m/rad", 300.0),
+                     number(rider, "steer_damping", "rider.", 0.0, 1e4, "N m s/rad", 30.0))
+    speed = number(scenario, "speed", "scenario.", 0.0, 80.0, "m/s", 0.0)
+    roll = math.radians(number(scenario, "initial_roll_deg", "scenario.", 0.0, 45.0, "deg", 5.0))
+    duration = number(scenario, "duration", "scenario.", 0.1, 30.0, "s", 3.0)
+    swing = math.radians(number(limits, "swing_angle_deg", "limits.", 1.0, 90.0, "deg", 60.0))
+    torque = number(limits, "swing_torque", "limits.", 1e-3, 1e5, "N m", 150.0)
+    rate = number(limits, "swing_rate", "limits.", 1e-3, 1e3, "rad/s", 5.0)
+
+    design, design_objective, initial = (), {}, {"roll": roll}
+    H = vehicle.gyroscope.angular_momentum
+    if kind == "min_angular_momentum":
+        bounds = data.get("sizing", {}).get("angular_momentum", [0.1 * H, 4.0 * H])
+        if (not isinstance(bounds, list) or len(bounds) != 2
+                or not all(isinstance(b, (int, float)) for b in bounds) or not 0 < bounds[0] < bounds[1]):
+            raise ParameterError(f"sizing.angular_momentum = {bounds!r} N m s: must be "
+                                 "[LOW, HIGH] with 0 < LOW < HIGH")
+        design = (DesignVariable("angular_momentum", float(bounds[0]), float(bounds[1]),
+                                 min(max(H, bounds[0]), bounds[1]), "N m s"),)
+        design_objective = {"angular_momentum": 1.0}
+    elif kind == "largest_recoverable_roll":
+        # guessed small: the LQR forward simulation from a large roll may already fall
+        design = (DesignVariable("initial_roll", 0.0, roll, min(roll, math.radians(2.0)), "rad"),)
+        design_objective = {"initial_roll": -1.0}
+        initial = {}
+    effort = {k: number(objective, k, "objective.", 0.0, 1e6, "", 1.0)
+              for k in ("swing_torque", "swing_rate")}
+    if design:  # the effort then only regularises the design objective
+        effort = {k: 1e-3 * v for k, v in effort.items()}
+    ocp_plant = plant(vehicle, steer=steer, speed=speed, design=tuple(d.name for d in design))
+    problem = OptimalControlProblem(
+        name=path.stem, plant=ocp_plant, duration=duration, initial=initial,
+        final={k: 0.0 for k in FINAL_AT_REST if k in ocp_plant.state_names},
+        limits=(Limit("roll", -FALLEN, FALLEN, "rad", "roll_angle", relaxable=False),
+                Limit("swing", -swing, swing, "rad", "swing_angle"),
+                Limit("swing_torque", -torque, torque, "N m", "swing_torque"),
+                Limit("swing_rate", -rate, rate, "rad/s", "swing_rate")),
+        effort={k: v for k, v in effort.items() if v > 0},
+        design=design, design_objective=design_objective,
+        settings=dict(kind=kind, vehicle=vehicle.name, speed_m_s=speed,
+                      initial_roll_deg=math.degrees(roll), duration_s=duration,
+                      swing_angle_limit_deg=math.degrees(swing), swing_torque_limit_N_m=torque,
+                      swing_rate_limit_rad_s=rate, rider_lean=lean,
+                      steer_hold=dataclasses.asdict(steer), swing_damping_N_m_s_rad=damping,
+                      angular_momentum_N_m_s=H,
+                      limit_units=dict(swing_angle="rad", swing_torque="N m",
+                                       swing_rate="rad/s")))
+    return ProblemFile(path, kind, data.get("title", path.stem), problem,
+                       _transcription(tr, method, intervals), swing)
+
+
+def _transcription(table, method, intervals):
+    method = method or table.get("method", "collocation")
+    if method != "collocation":
+        raise ParameterError(f"transcription.method = {method!r}: must be 'collocation' "
+                             "(multiple shooting is not offered yet)")
+    n = intervals or int(number(table, "intervals", "transcription.", 2, 5000, "intervals", 60))
+    return Collocation(n, int(number(table, "degree", "transcription.", 1, 9, "points", 3)))
+
+
+def run_problem(pf: ProblemFile, **options):
+    """Solve, then re-simulate (``replay``) and check eq. (7) (``sizing.impulse_check``)."""
+    from ..model import linearise
+    from .replay import replay
+    from .transcription import solve
+
+    result = solve(pf.problem, pf.transcription, **options)
+    if not result.success:
+        return result
+    plant_ = pf.problem.plant
+    H = result.design.get("angular_momentum", plant_.model.vehicle.gyroscope.angular_momentum)
+    # a(3,7) = m g h - rho_r N_r - rho_f N_f: the gravity roll stiffness (paper coordinates)
+    lin = linearise(plant_.model, [plant_.speed])
+    k_roll = float(lin.A[0, 2, lin.state_names.index("roll")])
+    impulse = sizing.impulse_check(result.time, result.states["roll"], k_roll, H, pf.swing_limit)
+    return result.with_checks(replay=replay(pf.problem, result), impulse_bound=impulse)

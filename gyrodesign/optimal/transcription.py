@@ -1,0 +1,268 @@
+"""Transcription of an ``OptimalControlProblem`` into an NLP (CasADi Opti, IPOPT with MUMPS).
+
+The transcription is chosen by the caller (the problem does not know it):
+
+- ``Collocation(intervals, degree)``: direct collocation at Radau points; on each
+  interval the state is the Lagrange polynomial through its start and ``degree``
+  collocation points, and the plant's implicit residual r(x, x', c, d) = 0 is imposed at
+  the collocation points (Radau IIA: L-stable, so the stiff tyre relaxation is no
+  trouble, but a lightly damped mode faster than about 2/h is damped numerically: the
+  mesh must resolve the gyroscope's nutation, ``fastest_rate``).
+- multiple shooting is not offered yet: RK4 stages in the NLP (17 per 0.1 s interval for
+  the gimbal's 163 rad/s root) took minutes to differentiate and, from the LQR guess whose
+  first interval saturates the torque, IPOPT declared the shipped recovery infeasible;
+  CVODES inside the NLP took over 14 minutes for 30 intervals.
+
+Controls are constant on each interval.  Variables are scaled by ``Opti.set_linear_scale``
+with the problem's scales, defect rows by the size of their x' coefficients times the
+state scales, so that every row and column is O(1); limits go to IPOPT as simple bounds
+(``detect_simple_bounds``); the NLP is expanded to one SX graph (``expand``), whose
+derivatives evaluate ten times faster than the MX graph's.
+
+A failed solve is diagnosed: the problem is solved again, from the same initial guess,
+with each relaxable limit widened by a non-negative slack whose sum (in units of each
+limit's scale) is minimised, an L1 penalty that leaves the binding limits, and only
+those, with slack; the boundary conditions stay hard (they are the task).  A relaxed
+problem that needs no slack says the limits were not the trouble, the solver was.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from .ocp import OptimalControlProblem
+from .result import OCPResult
+
+__all__ = ["Collocation", "solve", "fastest_rate"]
+
+SLACK_TOLERANCE = 1e-5   # a relaxed limit is binding when its slack exceeds this (scaled)
+IPOPT_TOLERANCE = 1e-6  # on the scaled NLP (objective, rows and variables O(1))
+
+
+@dataclass(frozen=True)
+class Collocation:
+    """Direct collocation at ``degree`` Radau points on each of ``intervals`` intervals."""
+
+    intervals: int = 100
+    degree: int = 3
+
+    @property
+    def name(self) -> str:
+        return f"Radau collocation, degree {self.degree}, {self.intervals} intervals"
+
+
+def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=None,
+          max_iter: int = 500, diagnose: bool = True, print_level: int = 0) -> OCPResult:
+    """Transcribe, solve with IPOPT and return the result (never raises on a failed solve).
+
+    ``guess`` is an ``OCPResult`` (or None for a forward simulation of the plant under an
+    LQR stabiliser, ``guess.py``).
+    """
+    from .guess import initial_guess
+
+    start = time.perf_counter()
+    nlp = _Transcribed(problem, transcription)
+    first_guess = guess if guess is not None else initial_guess(problem, transcription.intervals)
+    nlp.set_guess(first_guess)
+    build_time = time.perf_counter() - start
+    stats, values = nlp.solve(max_iter, print_level)
+    result = nlp.result(values, stats, build_time)
+    if not result.success and diagnose:
+        relaxed = _Transcribed(problem, transcription, relax=True)
+        # from the unsaturated LQR recovery: it meets the dynamics and the end conditions,
+        # and its excess over each limit is a feasible starting slack
+        relaxed.set_guess(initial_guess(problem, transcription.intervals, saturate=False))
+        r_stats, r_values = relaxed.solve(max_iter, print_level)
+        result = result.with_binding(relaxed.binding(r_values), r_stats["return_status"])
+    return result
+
+
+def fastest_rate(problem: OptimalControlProblem) -> float:
+    """Largest |lambda| (1/s) of the plant linearised at its reference state."""
+    from .guess import linear_plant
+
+    a, _ = linear_plant(problem)
+    return float(np.abs(np.linalg.eigvals(a)).max())
+
+
+class _Transcribed:
+    """One transcription of one problem as an Opti instance (optionally L1-relaxed)."""
+
+    def __init__(self, problem: OptimalControlProblem, transcription, relax: bool = False):
+        self.problem, self.transcription, self.relax = problem, transcription, relax
+        plant = problem.plant
+        N = transcription.intervals
+        self.h = problem.duration / N
+        nx, nc, nd = len(plant.state_names), len(plant.control_names), len(problem.design)
+        opti = self.opti = ca.Opti()
+        self.sx = np.array([problem.scale(s) for s in plant.state_names])
+        self.sc = np.array([problem.scale(c) for c in plant.control_names])
+        self.X, self.U = opti.variable(nx, N + 1), opti.variable(nc, N)
+        self.D = opti.variable(nd) if nd else ca.MX(0, 1)
+        opti.set_linear_scale(self.X, ca.repmat(ca.DM(self.sx), 1, N + 1))
+        opti.set_linear_scale(self.U, ca.repmat(ca.DM(self.sc), 1, N))
+        if nd:
+            opti.set_linear_scale(self.D, ca.DM([d.scale for d in problem.design]))
+        self._collocation()
+        self.slacks: dict[str, ca.MX] = {}
+        self._boundary()
+        self._limits()
+        self._objective()
+
+    # -- dynamics ------------------------------------------------------------------------------
+    def _collocation(self):
+        plant, tr, opti = self.problem.plant, self.transcription, self.opti
+        nx, N, deg = len(plant.state_names), tr.intervals, tr.degree
+        tau = ca.collocation_points(deg, "radau")
+        C, D_end, _ = ca.collocation_coeff(tau)
+        self.tau = np.asarray(tau, dtype=float)
+        self.XC = opti.variable(nx, deg * N)
+        opti.set_linear_scale(self.XC, ca.repmat(ca.DM(self.sx), 1, deg * N))
+        xk, xc = ca.SX.sym("xk", nx), ca.SX.sym("xc", nx, deg)
+        ck, d = ca.SX.sym("c", len(plant.control_names)), ca.SX.sym("d", len(self.problem.design))
+        Z = ca.horzcat(xk, xc)
+        slopes = Z @ C / self.h
+        rows = _residual_scale(self.problem, self.sx)
+        defects = ca.vertcat(*[rows * plant.residual(xc[:, j], slopes[:, j], ck, d)
+                               for j in range(deg)])
+        interval = ca.Function("interval", [xk, xc, ck, d], [defects, Z @ D_end])
+        defects, ends = interval.map(N)(self.X[:, :N], self.XC, self.U,
+                                        ca.repmat(self.D, 1, N))
+        opti.subject_to(ca.vec(defects) == 0)
+        opti.subject_to(ca.vec((ends - self.X[:, 1:]) / ca.repmat(ca.DM(self.sx), 1, N)) == 0)
+
+    # -- boundary conditions, limits, objective --------------------------------------------
+    def _x0(self):
+        problem = self.problem
+        x0 = ca.MX(ca.DM(problem.initial_state()))
+        for k, dv in enumerate(problem.design):
+            if dv.name == "initial_roll":
+                x0[problem.plant.index("roll")] = self.D[k]
+        return x0
+
+    def _boundary(self):
+        problem, opti, plant = self.problem, self.opti, self.problem.plant
+        opti.subject_to((self.X[:, 0] - self._x0()) / ca.DM(self.sx) == 0)
+        for key, value in problem.final.items():
+            i = plant.index(key)
+            opti.subject_to((self.X[i, -1] - value) / self.sx[i] == 0)
+        for k, dv in enumerate(problem.design):
+            opti.subject_to(opti.bounded(dv.lower, self.D[k], dv.upper))
+
+    def _trajectory(self, quantity):
+        plant = self.problem.plant
+        if quantity in plant.control_names:
+            return self.U[plant.control_names.index(quantity), :]
+        i = plant.index(quantity)
+        return ca.horzcat(self.X[i, :], self.XC[i, :])
+
+    def _limits(self):
+        opti = self.opti
+        for lim in self.problem.limits:
+            q = self._trajectory(lim.quantity)
+            if self.relax and lim.relaxable:
+                e = self._slack(lim.label) * lim.scale
+                opti.subject_to(opti.bounded(-np.inf, q - lim.upper - e, 0))
+                opti.subject_to(opti.bounded(0, q - lim.lower + e, np.inf))
+            else:
+                opti.subject_to(opti.bounded(lim.lower, q, lim.upper))
+
+    def _slack(self, name: str) -> ca.MX:
+        e = self.opti.variable()
+        self.opti.subject_to(e >= 0)
+        self.slacks[name] = e
+        return e
+
+    def _objective(self):
+        problem, plant = self.problem, self.problem.plant
+        J = 0
+        for quantity, weight in problem.effort.items():
+            if quantity in plant.control_names:
+                q = self.U[plant.control_names.index(quantity), :]
+            else:
+                q = self.X[plant.index(quantity), 1:]
+            J += weight * self.h * ca.sumsqr(q / problem.scale(quantity)) / problem.duration
+        for k, dv in enumerate(problem.design):
+            J += problem.design_objective.get(dv.name, 0.0) * self.D[k] / dv.scale
+        self.objective = J
+        if self.relax:  # the L1 penalty first; the objective only breaks ties
+            self.opti.minimize(sum(self.slacks.values()) + 1e-3 * J)
+        else:
+            self.opti.minimize(J)
+
+    # -- solving ---------------------------------------------------------------------------------
+    def set_guess(self, guess):
+        opti = self.opti
+        opti.set_initial(self.X, guess.state_matrix(self.problem.plant.state_names))
+        opti.set_initial(self.U, guess.control_matrix(self.problem.plant.control_names))
+        if self.problem.design:
+            opti.set_initial(self.D, [guess.design[d.name] for d in self.problem.design])
+        for lim in self.problem.limits:
+            if lim.label in self.slacks:
+                q = guess.states.get(lim.quantity, guess.controls.get(lim.quantity))
+                excess = max(0.0, float(np.max(q)) - lim.upper, lim.lower - float(np.min(q)))
+                opti.set_initial(self.slacks[lim.label], excess / lim.scale + 1e-3)
+        x = guess.state_matrix(self.problem.plant.state_names)
+        # collocation points interpolated between the guess's mesh values
+        t = (np.arange(self.transcription.intervals)[:, None] + self.tau[None, :]).ravel()
+        opti.set_initial(self.XC, np.stack([np.interp(t, np.arange(x.shape[1]), row) for row in x]))
+
+    def solve(self, max_iter: int, print_level: int = 0):
+        # expanded to one SX graph: derivatives ten times faster than the MX graph's
+        self.opti.solver("ipopt", {"print_time": False, "expand": True,
+                                   "detect_simple_bounds": True},
+                         {"print_level": print_level, "sb": "yes", "max_iter": max_iter,
+                          "linear_solver": "mumps", "tol": IPOPT_TOLERANCE})
+        start = time.perf_counter()
+        try:
+            sol = self.opti.solve()
+            stats, value = sol.stats(), sol.value
+        except RuntimeError:
+            stats, value = self.opti.stats(), self.opti.debug.value
+        # wall time of the whole solve, the NLP's expansion and derivatives included
+        return dict(stats, solve_time_s=time.perf_counter() - start), value
+
+    def result(self, value, stats, build_time) -> OCPResult:
+        problem, plant = self.problem, self.problem.plant
+        X, U = np.atleast_2d(value(self.X)), np.atleast_2d(value(self.U))
+        D = np.atleast_1d(value(self.D)) if problem.design else np.zeros(0)
+        g, lbg, ubg = (np.asarray(value(v), dtype=float).ravel()
+                       for v in (self.opti.g, self.opti.lbg, self.opti.ubg))
+        violations = {}
+        for lim in problem.limits:
+            q = np.asarray(value(self._trajectory(lim.quantity)), dtype=float).ravel()
+            violations[lim.label] = float(max(0.0, (q - lim.upper).max(), (lim.lower - q).max()))
+        for key, target in problem.final.items():
+            violations[f"final {key}"] = float(abs(X[plant.index(key), -1] - target))
+        return OCPResult(
+            problem=problem.name, transcription=self.transcription.name,
+            status=stats["return_status"], success=bool(stats["success"]),
+            iterations=int(stats["iter_count"]), build_time_s=build_time,
+            solve_time_s=float(stats["solve_time_s"]),
+            objective=float(value(self.objective)),
+            time=np.linspace(0.0, problem.duration, self.transcription.intervals + 1),
+            states={n: X[i] for i, n in enumerate(plant.state_names)},
+            controls={n: U[j] for j, n in enumerate(plant.control_names)},
+            design={d.name: float(D[k]) for k, d in enumerate(problem.design)},
+            max_violation=float(max(0.0, (lbg - g).max(initial=0.0), (g - ubg).max(initial=0.0))),
+            violations=violations, settings=dict(problem.settings))
+
+    def binding(self, value) -> dict[str, float]:
+        """Relaxed limits with slack, in their own units (the L1 diagnosis)."""
+        scales = {lim.label: lim.scale for lim in self.problem.limits}
+        return {name: float(value(e)) * scales[name] for name, e in self.slacks.items()
+                if float(value(e)) > SLACK_TOLERANCE}
+
+
+def _residual_scale(problem, state_scale) -> np.ndarray:
+    """1 / max_j |dr_i/dx'_j s_j| at the reference state: each defect row in scaled x'."""
+    plant = problem.plant
+    x, xd = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("xd", len(plant.state_names))
+    c, d = ca.SX.sym("c", len(plant.control_names)), ca.SX.sym("d", len(plant.design_names))
+    jac = ca.Function("residual_slopes", [x, xd, c, d], [ca.jacobian(plant.residual(x, xd, c, d), xd)])
+    m = np.abs(np.asarray(jac(plant.reference_state, 0, 0, [dv.guess for dv in problem.design])))
+    return 1.0 / np.maximum((m * state_scale[None, :]).max(axis=1), 1e-12)

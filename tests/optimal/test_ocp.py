@@ -1,0 +1,120 @@
+"""Standstill recovery, minimum angular momentum and the diagnosis of an infeasible problem,
+solved on the non-linear model (slow: each solve builds an NLP of 30-60 intervals).
+
+What is asserted and why:
+- the optimum respects every limit and ends upright at rest (IPOPT's word is not taken:
+  the limits are re-checked on the trajectory);
+- refining the mesh from 30 to 60 intervals moves the objective and the roll trajectory
+  by less than stated bounds;
+- re-simulated with CVODES under the optimal controls, the slow states (roll, swing
+  angle) stay on the plan within a stated fraction of their scale;
+- eq. (7): the roll impulse the recovery needed is within I_g Omega sin sigma_max;
+- the minimum angular momentum is binding: 10 % less cannot right the vehicle;
+- a torque limit too small is reported with that limit named, not as an exception.
+"""
+
+import dataclasses
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gyrodesign.optimal import Collocation
+from gyrodesign.optimal.problems import load_problem, run_problem
+
+pytestmark = pytest.mark.slow
+
+ROOT = Path(__file__).resolve().parents[2]
+STANDSTILL = ROOT / "problems" / "standstill_recovery.toml"
+
+
+def _run(path, transcription, **changes):
+    pf = load_problem(path)
+    problem = dataclasses.replace(pf.problem, **changes) if changes else pf.problem
+    return run_problem(dataclasses.replace(pf, problem=problem, transcription=transcription))
+
+
+@pytest.fixture(scope="module")
+def collocation():
+    return _run(STANDSTILL, Collocation(30, 3))
+
+
+def test_standstill_recovery_respects_limits_and_ends_upright(collocation):
+    r = collocation
+    assert r.success, r.message
+    pf = load_problem(STANDSTILL)
+    for lim in pf.problem.limits:
+        q = r.controls.get(lim.quantity, r.states.get(lim.quantity))
+        assert lim.lower - 1e-6 * lim.scale <= q.min() and q.max() <= lim.upper + 1e-6 * lim.scale
+    for name in ("roll", "roll_rate", "steer", "swing_rate"):
+        assert abs(r.states[name][-1]) < 1e-8
+    assert r.states["roll"][0] == pytest.approx(math.radians(5.0))
+
+
+def test_mesh_refinement_moves_the_objective_by_little(collocation):
+    # 30 -> 60 intervals: 5 % measured (the gimbal's 163 rad/s transient is resolved by
+    # neither mesh; README "Known limits"); 10 % is the stated bound
+    finer = _run(STANDSTILL, Collocation(60, 3))
+    assert finer.success, finer.message
+    assert finer.objective == pytest.approx(collocation.objective, rel=0.1)
+    roll = np.interp(collocation.time, finer.time, finer.states["roll"])
+    assert np.abs(roll - collocation.states["roll"]).max() < 0.05 * math.radians(5.0)
+
+
+def test_replay_follows_the_plan_and_eq7_holds(collocation):
+    replay = collocation.checks["replay"]
+    # roll and swing angle over any one interval within 1 % of their scales
+    assert replay["defects"]["roll"] < 1e-2 and replay["defects"]["swing"] < 1e-2
+    impulse = collocation.checks["impulse_bound"]
+    assert impulse["holds"] and impulse["needed_N_m_s"] > 0.3 * impulse["capacity_N_m_s"]
+
+
+def test_minimum_angular_momentum_is_binding():
+    path = ROOT / "problems" / "min_angular_momentum.toml"
+    sized = _run(path, Collocation(30, 3))
+    assert sized.success, sized.message
+    H = sized.design["angular_momentum"]
+    assert sized.checks["impulse_bound"]["holds"]
+    # the same recovery with a rotor 10 % smaller (by the same sizing law) is infeasible
+    pf = load_problem(path)
+    smaller = dataclasses.replace(pf.problem.design[0], lower=0.9 * H, upper=0.9 * H,
+                                  guess=0.9 * H)
+    r = _run(path, Collocation(30, 3), design=(smaller,))
+    assert not r.success
+
+
+def test_too_small_torque_limit_names_the_binding_limit(tmp_path):
+    result = _run(ROOT / "tests" / "data" / "infeasible_standstill.toml", Collocation(30, 3))
+    assert not result.success
+    assert "swing_torque" in result.binding and result.binding["swing_torque"] > 1.0
+    assert "swing_torque" in result.message
+    cli = subprocess.run([sys.executable, "-m", "gyrodesign", "solve",
+                          str(ROOT / "tests" / "data" / "infeasible_standstill.toml"),
+                          "--out", str(tmp_path), "--json", "--quiet"],
+                         capture_output=True, text=True)
+    assert cli.returncode == 1
+    summary = json.loads(cli.stdout)
+    assert summary["success"] is False and "swing_torque" in summary["binding"]
+    assert (tmp_path / "result.json").exists() and (tmp_path / "trajectory.png").exists()
+
+
+@pytest.mark.parametrize("text, message", [
+    ('kind = "standstill_recovery"\n[limits]\nswing_torque = -3.0\n',
+     "limits.swing_torque = -3.0 N m: must be a number from"),
+    ('kind = "standstill_recovery"\n[scenario]\nroll = 3\n', "scenario.roll: unknown key"),
+    ('kind = "sizing"\n', "kind = 'sizing': must be one of"),
+    ('kind = "min_angular_momentum"\n[sizing]\nangular_momentum = [50, 10]\n',
+     "sizing.angular_momentum = [50, 10] N m s: must be [LOW, HIGH]"),
+])
+def test_malformed_problem_fails_before_solving_with_one_line(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    cli = subprocess.run([sys.executable, "-m", "gyrodesign", "solve", str(path), "--quiet"],
+                         capture_output=True, text=True)
+    assert cli.returncode == 2
+    err = cli.stderr.strip()
+    assert message in err and len(err.splitlines()) == 1, err
