@@ -78,11 +78,12 @@ class ProblemFile:
     swing_limit: float  # rad
 
 
-def load_problem(path: str | Path, *, method: str | None = None,
-                 intervals: int | None = None) -> ProblemFile:
+def load_problem(path: str | Path, *, method: str | None = None, intervals: int | None = None,
+                 vehicle=None, swing_angle: float | None = None) -> ProblemFile:
     """Read and validate an OCP problem file; one line on the first error.
 
-    ``method`` and ``intervals`` override the file's [transcription].
+    ``method`` and ``intervals`` override the file's [transcription], ``vehicle`` (a
+    ``Vehicle``) its vehicle and overrides, ``swing_angle`` (rad) its swing-angle limit.
     """
     path = Path(path)
     data = read_toml(path, "problem")
@@ -93,13 +94,13 @@ def load_problem(path: str | Path, *, method: str | None = None,
         hint = " (synthesis problems run with gyrodesign synthesise)" if kind == "synthesis" else ""
         raise ParameterError(f"{where}kind = {kind!r}: must be one of {', '.join(KINDS)}{hint}")
     try:
-        return _problem_file(path, kind, data, where, method, intervals)
+        return _problem_file(path, kind, data, where, method, intervals, vehicle, swing_angle)
     except ParameterError as exc:
         message = str(exc)
         raise ParameterError(message if message.startswith(where) else where + message) from None
 
 
-def _problem_file(path, kind, data, where, method, intervals) -> ProblemFile:
+def _problem_file(path, kind, data, where, method, intervals, vehicle, swing_angle):
     from ..stabilisers.active import active_vehicle
     from ..studies.spec import apply_overrides
     from ..vehicle import load_vehicle
@@ -107,8 +108,9 @@ def _problem_file(path, kind, data, where, method, intervals) -> ProblemFile:
     scenario, rider, gyro, limits, objective, tr = (
         data.get(k, {}) for k in ("scenario", "rider", "gyroscope", "limits", "objective",
                                   "transcription"))
-    vehicle = apply_overrides(load_vehicle(data.get("vehicle", "reference")),
-                              data.get("overrides", {}))
+    if vehicle is None:
+        vehicle = apply_overrides(load_vehicle(data.get("vehicle", "reference")),
+                                  data.get("overrides", {}))
     if vehicle.gyroscope is None:
         raise ParameterError(f"vehicle: '{vehicle.name}' has no [gyroscope] to size or swing")
     damping = number(gyro, "swing_damping", "gyroscope.", 0.0, 1e4, "N m s/rad",
@@ -127,6 +129,8 @@ def _problem_file(path, kind, data, where, method, intervals) -> ProblemFile:
     roll = math.radians(number(scenario, "initial_roll_deg", "scenario.", 0.0, 45.0, "deg", 5.0))
     duration = number(scenario, "duration", "scenario.", 0.1, 30.0, "s", 3.0)
     swing = math.radians(number(limits, "swing_angle_deg", "limits.", 1.0, 90.0, "deg", 60.0))
+    if swing_angle is not None:
+        swing = swing_angle
     torque = number(limits, "swing_torque", "limits.", 1e-3, 1e5, "N m", 150.0)
     rate = number(limits, "swing_rate", "limits.", 1e-3, 1e3, "rad/s", 5.0)
 

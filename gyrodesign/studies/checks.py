@@ -482,6 +482,25 @@ def certified(ctx, claim, *, variant: str, expect: bool = True, paper: str = "st
     return CheckResult(claim, paper, ours, cert.proved == expect, cert.statement())
 
 
+def sizing_bound(ctx, claim, *, variant: str, paper: str = "eq. (7)"):
+    """Every sizing of ``variant`` solved and its optimum within eq. (7): the roll impulse the
+    recovery needed fits in I_g Omega sin(sigma_max)."""
+    rows = ctx.measurements[variant]
+    failed = [f"{r['swing_angle_deg']:g} deg: {r['message']}" for r in rows if not r["solved"]]
+    ours = "; ".join(f"{r['swing_angle_deg']:g} deg: {r['angular_momentum']:.1f} N m s "
+                     f"(needed {r['needed']:.1f} of {r['capacity']:.1f})" for r in rows)
+    met = not failed and all(r["bound_holds"] for r in rows)
+    return CheckResult(claim, paper, ours, met, "; ".join(failed))
+
+
+def sizing_decreasing(ctx, claim, *, variant: str, paper: str = "not addressed"):
+    """The minimum I_g Omega falls as the swing-angle limit widens (eq. 7: sin(sigma_max) grows)."""
+    rows = sorted(ctx.measurements[variant], key=lambda r: r["swing_angle_deg"])
+    H = [r["angular_momentum"] for r in rows]
+    ours = " > ".join(f"{h:.1f}" for h in H) + " N m s"
+    return CheckResult(claim, paper, ours, all(a > b for a, b in zip(H, H[1:])))
+
+
 def not_evaluated(ctx, claim, *, paper: str, reason: str):
     """A claim this study cannot evaluate yet: always reported as not met, with the reason."""
     return CheckResult(claim, paper, "not evaluated", False, reason)
@@ -492,8 +511,8 @@ CHECKS = {f.__name__: f for f in (critical_speed, frequency_band, stable, unstab
                                    damping_similar, less_damped, parameter_threshold, impulse,
                                    gain_ratio, gain_slope, speed_insensitive, cornering_ratio,
                                    minimum_speed, map_point, peak, final, stable_except_steady_turns,
-                                   observer_stable, certified,
-                                   not_evaluated)}
+                                   observer_stable, certified, sizing_bound,
+                                   sizing_decreasing, not_evaluated)}
 # The kind of study whose measurements a check reads (None: any kind).
 _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stable", "unstable",
                                         "frequency_at", "same_eigenvalues", "modes_present",
@@ -503,7 +522,8 @@ _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stab
                "gain_slope": "frequency_response", "speed_insensitive": "frequency_response",
                "cornering_ratio": "cornering", "minimum_speed": "cornering",
                "map_point": "design_map", "peak": "manoeuvre", "final": "manoeuvre",
-               "observer_stable": "observer", "certified": "certificate"}
+               "observer_stable": "observer", "certified": "certificate",
+               "sizing_bound": "sizing", "sizing_decreasing": "sizing"}
 
 
 def validate_check(raw: Any, where: str, variants: list[str], kind: str) -> CheckSpec:
