@@ -36,6 +36,7 @@ class BenchRow:
     ours_s: float
     alternative: str
     alternative_s: float
+    alternative_failed: bool = False   # no ratio: the alternative did not do the work
 
     @property
     def ratio(self) -> float:
@@ -107,6 +108,7 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
     sim_ours, sim_compiled, sim_compile, sim_scipy = _simulation_times(vehicle,
                                                                        max(2, repeats // 2))
     cert_rows = _certificate_rows(vehicle)
+    ocp_rows = _ocp_rows()
     return [
         BenchRow(f"model for one configuration ({vehicle_name})", "cached lookup", cached_s,
                  "derive symbolically + generate Functions", build_s),
@@ -125,6 +127,7 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
         BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)", "the same, compiled (warm)",
                  sim_compiled, "its one-off compilation (gcc -O1)", sim_compile),
         *cert_rows,
+        *ocp_rows,
     ]
 
 
@@ -153,6 +156,75 @@ def _certificate_rows(vehicle) -> list[BenchRow]:
     task = f"certify Table 2, 20-60 m/s, a_x -0.5..0 ({nvar} variables, {nblk} LMI blocks)"
     return [BenchRow(task, f"LPV + Bernstein LMIs, Clarabel ({'proved' if c_ok else 'not proved'})",
                      c_s, f"the same LMIs with SCS ({'proved' if s_ok else 'not proved'})", s_s)]
+
+
+def _ocp_rows(intervals: int = 30) -> list[BenchRow]:
+    """The shipped standstill recovery at ``intervals``: our collocation (build + solve)
+    against scipy's SLSQP single shooting on the same plant, controls, objective and limits
+    (CVODES over the horizon in one call, finite-difference gradients, the same LQR guess)."""
+    from pathlib import Path
+
+    import scipy.optimize
+
+    from .optimal.guess import initial_guess
+    from .optimal.problems import load_problem
+    from .optimal.transcription import solve
+
+    path = Path(__file__).resolve().parents[1] / "problems" / "standstill_recovery.toml"
+    if not path.is_file():  # an installed package without the repository's problems/
+        return []
+    pf = load_problem(path, intervals=intervals)
+    problem, plant = pf.problem, pf.problem.plant
+    start = time.perf_counter()
+    ours = solve(problem, pf.transcription, diagnose=False)
+    ours_s = time.perf_counter() - start
+
+    h = problem.duration / intervals
+    x, c = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("c", 1)
+    step = ca.integrator("step", "cvodes", {"x": x, "p": c, "ode": plant.derivative(x, c, [])},
+                         0.0, h, {"abstol": 1e-10, "reltol": 1e-8,
+                                  "show_eval_warnings": False,
+                                  "disable_internal_warnings": True})
+    horizon = step.mapaccum(intervals)
+    x0 = problem.initial_state()
+    lim = {l.quantity: l for l in problem.limits}
+    idx = {n: plant.index(n) for n in ("swing", "swing_rate", "roll")}
+    final = [plant.index(k) for k in problem.final]
+    cache = {}
+
+    def trajectory(u):
+        key = u.tobytes()
+        if key not in cache:
+            cache.clear()
+            cache[key] = np.asarray(horizon(x0=x0, p=u[None, :])["xf"])
+        return cache[key]
+
+    def objective(u):
+        X = trajectory(u)
+        return h * (np.sum((u / lim["swing_torque"].upper) ** 2)
+                    + np.sum((X[idx["swing_rate"]] / lim["swing_rate"].upper) ** 2)) / problem.duration
+
+    def inequalities(u):  # >= 0
+        X = trajectory(u)
+        return np.concatenate([lim[q].upper - np.abs(X[idx[q]]) for q in ("swing", "swing_rate", "roll")])
+
+    guess = initial_guess(problem, intervals).controls["swing_torque"]
+    start = time.perf_counter()
+    try:
+        alt = scipy.optimize.minimize(
+            objective, guess, method="SLSQP",
+            bounds=[(lim["swing_torque"].lower, lim["swing_torque"].upper)] * intervals,
+            constraints=[{"type": "eq", "fun": lambda u: trajectory(u)[final, -1]},
+                         {"type": "ineq", "fun": inequalities}],
+            options={"maxiter": 200})
+        failed = not alt.success
+        verdict = f"failed: {alt.message}" if failed else f"objective {alt.fun:.4g}"
+    except RuntimeError:  # CVODES gives up: open loop, the guess's controls let it fall over
+        failed, verdict = True, "fails: the vehicle falls over in the open-loop simulation"
+    alt_s = time.perf_counter() - start
+    task = f"standstill recovery OCP, {intervals} intervals (3 s, 5 deg)"
+    return [BenchRow(task, f"Radau collocation, IPOPT (objective {ours.objective:.4g})", ours_s,
+                     f"SLSQP single shooting, FD gradients ({verdict})", alt_s, failed)]
 
 
 def _simulation_times(vehicle, repeats: int) -> tuple[float, float, float, float]:

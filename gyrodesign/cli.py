@@ -557,7 +557,8 @@ def bench(
         table.add_column(col, justify="right" if col in ("time", "alternative / ours") else "left")
     for r in rows:
         table.add_row(r.task, r.ours, f"{r.ours_s * 1e3:.2f} ms", r.alternative,
-                      f"{r.alternative_s * 1e3:.2f} ms", f"{r.ratio:.1f}x")
+                      f"{r.alternative_s * 1e3:.2f} ms",
+                      "no ratio" if r.alternative_failed else f"{r.ratio:.1f}x")
     console.print(table)
 
 
