@@ -56,7 +56,6 @@ class Plant:
     design_names: tuple[str, ...]
     residual: ca.Function       # (x, xdot, c, d) -> r, SX, rows in state order
     derivative: ca.Function     # (x, c, d) -> x', the explicit form (guess, replay)
-    inputs: ca.Function         # (x, c, d) -> w, the model's four inputs
     parameters: ca.Function     # d -> p, the model's parameter vector
     reference_state: np.ndarray = field(repr=False)  # upright at the initial speed
     steer: SteerLaw | None = None
@@ -64,14 +63,6 @@ class Plant:
 
     def index(self, name: str) -> int:
         return self.state_names.index(name)
-
-    def full_state(self, x: np.ndarray) -> np.ndarray:
-        """The model's state (cyclic coordinates zero) from reduced states (n, ...) ."""
-        names = self.model.state_names
-        out = np.zeros((len(names),) + np.shape(x)[1:])
-        for i, name in enumerate(self.state_names):
-            out[names.index(name)] = x[i]
-        return out
 
 
 def plant(vehicle, *, controls=("swing_torque",), steer: SteerLaw | None = None,
@@ -122,10 +113,9 @@ def _build(model: VehicleModel, controls, steer, speed, design) -> Plant:
     xdot_explicit = derivation.state_derivative(full, w, p)[keep]
     derivative = ca.Function("plant_derivative", [x, c, d], [xdot_explicit],
                              ["x", "c", "d"], ["xdot"])
-    inputs = ca.Function("plant_inputs", [x, c, d], [w], ["x", "c", "d"], ["w"])
     parameters = ca.Function("plant_parameters", [d], [p], ["d"], ["p"])
     reference = model.zero_state(speed)[keep]
-    return Plant(model, reduced, controls, design, residual, derivative, inputs, parameters, reference,
+    return Plant(model, reduced, controls, design, residual, derivative, parameters, reference,
                  steer, speed)
 
 
@@ -161,8 +151,8 @@ def _parameters(model: VehicleModel, design, d) -> ca.SX:
     p = ca.SX(ca.DM(model.p))
     if "angular_momentum" in design:
         names = model.derivation.parameter_names
-        scaled = sizing.rotor_parameters(model.vehicle.gyroscope, d[design.index("angular_momentum")])
-        for key, value in scaled.items():
+        momentum = d[design.index("angular_momentum")]
+        for key, value in sizing.rotor_parameters(model.vehicle.gyroscope, momentum).items():
             p[names.index(f"gyroscope.{key}")] = value
     return p
 

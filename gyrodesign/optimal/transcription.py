@@ -19,11 +19,12 @@ state scales, so that every row and column is O(1); limits go to IPOPT as simple
 (``detect_simple_bounds``); the NLP is expanded to one SX graph (``expand``), whose
 derivatives evaluate ten times faster than the MX graph's.
 
-A failed solve is diagnosed: the problem is solved again, from the same initial guess,
-with each relaxable limit widened by a non-negative slack whose sum (in units of each
-limit's scale) is minimised, an L1 penalty that leaves the binding limits, and only
-those, with slack; the boundary conditions stay hard (they are the task).  A relaxed
-problem that needs no slack says the limits were not the trouble, the solver was.
+A failed solve is diagnosed: the problem is solved again, from the LQR recovery without
+its saturation (it meets the dynamics and the end conditions), with each relaxable limit
+widened by a non-negative slack whose sum (in units of each limit's scale) is minimised,
+an L1 penalty that leaves the binding limits, and only those, with slack; the boundary
+conditions stay hard (they are the task).  A relaxed problem that needs no slack says the
+limits were not the trouble, the solver was.
 """
 
 from __future__ import annotations
@@ -66,11 +67,13 @@ def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=
 
     start = time.perf_counter()
     nlp = _Transcribed(problem, transcription)
-    first_guess = guess if guess is not None else initial_guess(problem, transcription.intervals)
-    nlp.set_guess(first_guess)
+    nlp.set_guess(guess if guess is not None else initial_guess(problem, transcription.intervals))
     build_time = time.perf_counter() - start
     stats, values = nlp.solve(max_iter, print_level)
-    result = nlp.result(values, stats, build_time)
+    rate = fastest_rate(problem)
+    result = nlp.result(values, stats, build_time).with_checks(mesh=dict(
+        interval_s=nlp.h, fastest_root_per_s=rate, h_times_root=nlp.h * rate,
+        statement="the mesh resolves the plant's fastest root when h |lambda| is below about 1"))
     if not result.success and diagnose:
         relaxed = _Transcribed(problem, transcription, relax=True)
         # from the unsaturated LQR recovery: it meets the dynamics and the end conditions,
@@ -263,6 +266,7 @@ def _residual_scale(problem, state_scale) -> np.ndarray:
     plant = problem.plant
     x, xd = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("xd", len(plant.state_names))
     c, d = ca.SX.sym("c", len(plant.control_names)), ca.SX.sym("d", len(plant.design_names))
-    jac = ca.Function("residual_slopes", [x, xd, c, d], [ca.jacobian(plant.residual(x, xd, c, d), xd)])
+    jac = ca.Function("residual_slopes", [x, xd, c, d],
+                      [ca.jacobian(plant.residual(x, xd, c, d), xd)])
     m = np.abs(np.asarray(jac(plant.reference_state, 0, 0, [dv.guess for dv in problem.design])))
     return 1.0 / np.maximum((m * state_scale[None, :]).max(axis=1), 1e-12)

@@ -8,7 +8,7 @@ import pytest
 
 from gyrodesign.errors import ParameterError
 from gyrodesign.model import linearise
-from gyrodesign.optimal import DesignVariable, Limit, OptimalControlProblem, SteerLaw, plant
+from gyrodesign.optimal import Limit, OptimalControlProblem, SteerLaw, plant
 from gyrodesign.optimal.guess import linear_plant
 from gyrodesign.stabilisers.active import active_vehicle
 
