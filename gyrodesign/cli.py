@@ -7,6 +7,7 @@ Exit codes: 0 success, 1 a failed check or an infeasible/unsolved problem,
 from __future__ import annotations
 
 import contextlib
+import time
 
 import sys
 
@@ -438,6 +439,9 @@ def synthesise(
         spec = load_problem(problem)
     except ParameterError as exc:
         _fail_input(exc)
+    if spec.kind != "synthesis":
+        _fail_input(ParameterError(f"{problem}: kind = {spec.kind!r}: synthesise runs "
+                                   "kind = 'synthesis' (an lmi_sizing runs with gyrodesign solve)"))
     folder = Path(out)
     with console.status("synthesising (LMIs on the design model)") as status:
         syn = run(spec.vehicle, spec.speeds, spec.accelerations, nodes=spec.nodes,
@@ -495,9 +499,12 @@ def solve(
     import math
     from pathlib import Path
 
+    from .files import read_toml
     from .optimal.problems import load_problem, run_problem
 
     try:
+        if read_toml(problem, "problem").get("kind") == "lmi_sizing":
+            return _solve_lmi_sizing(problem, out, json_out, quiet)
         spec = load_problem(problem, method=method, intervals=intervals)
     except ParameterError as exc:
         _fail_input(exc)
@@ -537,6 +544,60 @@ def solve(
             shown = value if name == "angular_momentum" else math.degrees(value)
             console.print(f"  {name} = {shown:.4g} {unit}", highlight=False)
     if not result.success:
+        raise typer.Exit(1)
+
+
+def _solve_lmi_sizing(problem: str, out, json_out: bool, quiet: bool) -> None:
+    """``gyrodesign solve`` for kind = "lmi_sizing": bisection over robust syntheses."""
+    import json
+    from pathlib import Path
+
+    from .files import atomic_write_text
+    from .optimal.lmi_sizing import minimum_momentum_lmi
+    from .optimal.sizing import impulse_capacity
+    from .robust.problem import load_problem
+
+    spec = load_problem(problem)
+    folder = Path(out or f"results/{spec.path.stem}")
+    start = time.perf_counter()
+    with console.status("bisecting I_g Omega (one LMI synthesis per trial)") if not quiet \
+            else contextlib.nullcontext() as status:
+        def progress(H, ok):
+            if status is not None:
+                status.update(f"I_g Omega = {H:.2f} N m s: {'feasible' if ok else 'infeasible'}")
+        result = minimum_momentum_lmi(spec.vehicle, spec.speeds, spec.accelerations, spec.limits,
+                                      bounds=spec.momentum_bounds, tolerance=spec.tolerance,
+                                      nodes=spec.nodes, decay=spec.decay, progress=progress)
+    elapsed = time.perf_counter() - start
+    H, sigma = result.angular_momentum, spec.limits.swing_angle
+    summary = {
+        "status": "solved" if result.found else "infeasible in the interval",
+        "success": result.found, "objective": H, "angular_momentum": H,
+        "infeasible_below": result.infeasible_below, "tolerance": result.tolerance,
+        "max_violation": None, "verified": result.found,
+        "solve_time_s": elapsed,
+        "trials": [{"angular_momentum": h, "feasible": ok, "solver": st}
+                   for h, ok, st in result.trials],
+        "impulse_bound": {
+            "capacity_N_m_s": (impulse_capacity(H, sigma) if result.found and sigma else None),
+            "statement": "eq. (7) bounds a trajectory's roll impulse; the LMI sizing has no "
+                         "single trajectory, so only the capacity I_g Omega sin(sigma_max) "
+                         "is reported"},
+    }
+    folder.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(folder / "result.json", json.dumps(summary, indent=1) + "\n")
+    if result.found:
+        result.synthesis.schedule.save(folder / "schedule.json")
+    if json_out:
+        print(json.dumps(summary, indent=1))
+    elif result.found:
+        console.print(f"{spec.title}: minimum I_g Omega {H:.2f} N m s (verified; "
+                      f"{result.infeasible_below:.2f} N m s is not), {len(result.trials)} "
+                      f"syntheses, {elapsed:.1f} s; files in {folder}/", highlight=False)
+    else:
+        console.print(f"{spec.title}: no feasible I_g Omega up to "
+                      f"{spec.momentum_bounds[1]:g} N m s", highlight=False)
+    if not result.found:
         raise typer.Exit(1)
 
 

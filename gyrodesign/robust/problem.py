@@ -1,5 +1,12 @@
 """Synthesis problem files (``problems/*.toml`` with ``kind = "synthesis"``), validated.
 
+``kind = "lmi_sizing"`` is the same problem with a [sizing] table: the smallest I_g Omega for
+which it is feasible (``optimal/lmi_sizing.py``, run by ``gyrodesign solve``):
+
+    [sizing]
+    angular_momentum = [5.0, 400.0]             # N m s, the bisection's interval
+    tolerance = 0.02                            # relative
+
     kind = "synthesis"
     vehicle = "reference"                       # shipped name or TOML file
     overrides = { "gyroscope.layout" = "twin" } # optional, dotted vehicle fields
@@ -30,7 +37,8 @@ from .synthesis import Limits
 
 __all__ = ["SynthesisProblem", "load_problem"]
 
-_KEYS = {"": {"kind", "vehicle", "overrides", "region", "limits", "design", "title"},
+_KEYS = {"": {"kind", "vehicle", "overrides", "region", "limits", "design", "title", "sizing"},
+         "sizing": {"angular_momentum", "tolerance"},
          "region": {"speeds", "accelerations"},
          "limits": {"swing_angle_deg", "swing_torque", "initial_roll_deg"},
          "design": {"nodes", "decay", "pieces"}}
@@ -47,6 +55,9 @@ class SynthesisProblem:
     nodes: int
     decay: float
     pieces: int
+    kind: str = "synthesis"
+    momentum_bounds: tuple[float, float] = (5.0, 400.0)   # N m s, lmi_sizing only
+    tolerance: float = 0.02                                # relative, lmi_sizing only
 
 
 def load_problem(path: str | Path) -> SynthesisProblem:
@@ -58,8 +69,18 @@ def load_problem(path: str | Path) -> SynthesisProblem:
     data = read_toml(path, "problem")
     where = f"{path}: "
     check_keys(data, _KEYS, where)
-    if data.get("kind") != "synthesis":
-        raise ParameterError(f"{where}kind = {data.get('kind')!r}: must be 'synthesis'")
+    kind = data.get("kind")
+    if kind not in ("synthesis", "lmi_sizing"):
+        raise ParameterError(f"{where}kind = {kind!r}: must be 'synthesis' or 'lmi_sizing'")
+    if "sizing" in data and kind != "lmi_sizing":
+        raise ParameterError(f"{where}[sizing]: only for kind = 'lmi_sizing'")
+    sizing = data.get("sizing", {})
+    bounds = sizing.get("angular_momentum", [5.0, 400.0])
+    if (not isinstance(bounds, list) or len(bounds) != 2
+            or not all(isinstance(b, (int, float)) for b in bounds) or not 0 < bounds[0] < bounds[1]):
+        raise ParameterError(f"{where}sizing.angular_momentum = {bounds!r} N m s: must be "
+                             "[LOW, HIGH] with 0 < LOW < HIGH")
+    tolerance = number(sizing, "tolerance", f"{where}sizing.", 1e-4, 0.5, "", 0.02)
     region, limits, design = (data.get(k, {}) for k in ("region", "limits", "design"))
     if "speeds" not in region:
         raise ParameterError(f"{where}region.speeds: missing (LOW:HIGH in m/s)")
@@ -81,4 +102,5 @@ def load_problem(path: str | Path) -> SynthesisProblem:
     return SynthesisProblem(path, data.get("title", path.stem), vehicle, speeds, accels, lim,
                             int(number(design, "nodes", f"{where}design.", 2, 65, "nodes", 5)),
                             number(design, "decay", f"{where}design.", 0.0, 100.0, "1/s", 0.0),
-                            int(number(design, "pieces", f"{where}design.", 1, 16, "cells", 2)))
+                            int(number(design, "pieces", f"{where}design.", 1, 16, "cells", 2)),
+                            kind, (float(bounds[0]), float(bounds[1])), tolerance)

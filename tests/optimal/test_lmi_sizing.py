@@ -29,3 +29,23 @@ def test_bisection_brackets_the_smallest_feasible_momentum(paper_like):
 def test_bad_bounds_fail_with_one_line(paper_like):
     with pytest.raises(ParameterError, match=r"bounds = \(50, 10\) N m s"):
         minimum_momentum_lmi(paper_like, (5.0, 60.0), (0.0, 0.0), Limits(), bounds=(50, 10))
+
+
+def test_cli_solves_an_lmi_sizing_problem(tmp_path):
+    import json
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from gyrodesign.stabilisers.active import load_schedule
+
+    path = Path(__file__).resolve().parents[2] / "problems" / "lmi_min_angular_momentum.toml"
+    cli = subprocess.run([sys.executable, "-m", "gyrodesign", "solve", str(path), "--json",
+                          "--quiet", "--out", str(tmp_path)], capture_output=True, text=True)
+    assert cli.returncode == 0, cli.stderr
+    out = json.loads(cli.stdout)
+    for key in ("status", "objective", "max_violation", "solve_time_s", "angular_momentum",
+                "impulse_bound"):
+        assert key in out
+    assert out["verified"] and out["angular_momentum"] / out["infeasible_below"] <= 1.02
+    load_schedule(tmp_path / "schedule.json")   # the gains at the answer, usable as they are
