@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from .errors import ParameterError
 
-__all__ = ["check_keys", "number"]
+__all__ = ["check_keys", "number", "positive_interval"]
 
 
 def check_keys(data: dict, keys: dict[str, set[str]], where: str) -> None:
@@ -28,3 +28,14 @@ def number(table: dict, key: str, where: str, lo: float, hi: float, unit: str, d
         raise ParameterError(f"{where}{key} = {value!r} {unit}: must be a number from {lo:g} "
                              f"to {hi:g} {unit}")
     return float(value)
+
+
+def positive_interval(table: dict, key: str, where: str, unit: str, default) -> tuple[float, float]:
+    """table[key] as [LOW, HIGH] with 0 < LOW < HIGH (``default`` when absent)."""
+    value = table.get(key, default)
+    if (not isinstance(value, (list, tuple)) or len(value) != 2
+            or not all(isinstance(b, (int, float)) and not isinstance(b, bool) for b in value)
+            or not 0 < value[0] < value[1]):
+        raise ParameterError(f"{where}{key} = {value!r} {unit}: must be [LOW, HIGH] with "
+                             "0 < LOW < HIGH")
+    return float(value[0]), float(value[1])

@@ -43,7 +43,7 @@ from pathlib import Path
 
 from ..errors import ParameterError
 from ..files import read_toml
-from ..validate import check_keys, number
+from ..validate import check_keys, number, positive_interval
 from . import sizing
 from .ocp import DesignVariable, Limit, OptimalControlProblem
 from .plant import SteerLaw, plant
@@ -137,12 +137,9 @@ def _problem_file(path, kind, data, where, method, intervals, vehicle, swing_ang
     design, design_objective, initial = (), {}, {"roll": roll}
     H = vehicle.gyroscope.angular_momentum
     if kind == "min_angular_momentum":
-        bounds = data.get("sizing", {}).get("angular_momentum", [0.1 * H, 4.0 * H])
-        if (not isinstance(bounds, list) or len(bounds) != 2
-                or not all(isinstance(b, (int, float)) for b in bounds) or not 0 < bounds[0] < bounds[1]):
-            raise ParameterError(f"sizing.angular_momentum = {bounds!r} N m s: must be "
-                                 "[LOW, HIGH] with 0 < LOW < HIGH")
-        design = (DesignVariable("angular_momentum", float(bounds[0]), float(bounds[1]),
+        bounds = positive_interval(data.get("sizing", {}), "angular_momentum", "sizing.",
+                                   "N m s", [0.1 * H, 4.0 * H])
+        design = (DesignVariable("angular_momentum", bounds[0], bounds[1],
                                  min(max(H, bounds[0]), bounds[1]), "N m s"),)
         design_objective = {"angular_momentum": 1.0}
     elif kind == "largest_recoverable_roll":
@@ -169,9 +166,7 @@ def _problem_file(path, kind, data, where, method, intervals, vehicle, swing_ang
                       swing_angle_limit_deg=math.degrees(swing), swing_torque_limit_N_m=torque,
                       swing_rate_limit_rad_s=rate, rider_lean=lean,
                       steer_hold=dataclasses.asdict(steer), swing_damping_N_m_s_rad=damping,
-                      angular_momentum_N_m_s=H,
-                      limit_units=dict(swing_angle="rad", swing_torque="N m",
-                                       swing_rate="rad/s")))
+                      angular_momentum_N_m_s=H))
     return ProblemFile(path, kind, data.get("title", path.stem), problem,
                        _transcription(tr, method, intervals), swing)
 

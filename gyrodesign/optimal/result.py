@@ -42,6 +42,7 @@ class OCPResult:
     max_violation: float
     violations: dict[str, float]
     binding: dict[str, float] = field(default_factory=dict)
+    units: dict[str, str] = field(default_factory=dict)   # of each limit, by label
     diagnosis_status: str = ""
     checks: dict = field(default_factory=dict)
     settings: dict = field(default_factory=dict)
@@ -74,9 +75,8 @@ class OCPResult:
                      "; no limit is binding (the relaxed problem needs no slack): a solver "
                      "failure, not an infeasible problem")
         if self.binding:
-            units = self.settings.get("limit_units", {})
             text += "; binding limits: " + ", ".join(
-                f"{k} (needs {v:.4g} {units.get(k, '')} more)".replace("  ", " ")
+                f"{k} (needs {v:.4g} {self.units.get(k, '')} more)".replace("  ", " ")
                 for k, v in self.binding.items())
         return text
 

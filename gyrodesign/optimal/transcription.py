@@ -252,7 +252,8 @@ class _Transcribed:
             controls={n: U[j] for j, n in enumerate(plant.control_names)},
             design={d.name: float(D[k]) for k, d in enumerate(problem.design)},
             max_violation=float(max(0.0, (lbg - g).max(initial=0.0), (g - ubg).max(initial=0.0))),
-            violations=violations, settings=dict(problem.settings))
+            violations=violations, units={lim.label: lim.unit for lim in problem.limits},
+            settings=dict(problem.settings))
 
     def binding(self, value) -> dict[str, float]:
         """Relaxed limits with slack, in their own units (the L1 diagnosis)."""

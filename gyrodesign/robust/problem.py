@@ -32,7 +32,7 @@ from pathlib import Path
 from ..errors import ParameterError
 from ..files import read_toml
 from ..ranges import parse_interval
-from ..validate import check_keys, number
+from ..validate import check_keys, number, positive_interval
 from .synthesis import Limits
 
 __all__ = ["SynthesisProblem", "load_problem"]
@@ -75,11 +75,7 @@ def load_problem(path: str | Path) -> SynthesisProblem:
     if "sizing" in data and kind != "lmi_sizing":
         raise ParameterError(f"{where}[sizing]: only for kind = 'lmi_sizing'")
     sizing = data.get("sizing", {})
-    bounds = sizing.get("angular_momentum", [5.0, 400.0])
-    if (not isinstance(bounds, list) or len(bounds) != 2
-            or not all(isinstance(b, (int, float)) for b in bounds) or not 0 < bounds[0] < bounds[1]):
-        raise ParameterError(f"{where}sizing.angular_momentum = {bounds!r} N m s: must be "
-                             "[LOW, HIGH] with 0 < LOW < HIGH")
+    bounds = positive_interval(sizing, "angular_momentum", f"{where}sizing.", "N m s", [5.0, 400.0])
     tolerance = number(sizing, "tolerance", f"{where}sizing.", 1e-4, 0.5, "", 0.02)
     region, limits, design = (data.get(k, {}) for k in ("region", "limits", "design"))
     if "speeds" not in region:
@@ -103,4 +99,4 @@ def load_problem(path: str | Path) -> SynthesisProblem:
                             int(number(design, "nodes", f"{where}design.", 2, 65, "nodes", 5)),
                             number(design, "decay", f"{where}design.", 0.0, 100.0, "1/s", 0.0),
                             int(number(design, "pieces", f"{where}design.", 1, 16, "cells", 2)),
-                            kind, (float(bounds[0]), float(bounds[1])), tolerance)
+                            kind, bounds, tolerance)
