@@ -490,8 +490,8 @@ def solve(
     re-simulate the optimum and check the eq. (7) impulse bound; writes result.json,
     trajectory.csv and trajectory.png.
 
-    Exit 0 when solved, 1 when infeasible or not converged (the message names the binding
-    limits), 2 on bad input.
+    Exit 0 when solved and every check holds, 1 when infeasible or not converged (the message
+    names the binding limits) or a check fails, 2 on bad input.
 
     Example: gyrodesign solve problems/standstill_recovery.toml --json
     """
@@ -530,10 +530,11 @@ def solve(
         checks = result.checks
         if "replay" in checks:
             r = checks["replay"]
-            console.print(f"  re-simulated (CVODES, interval by interval): largest defect "
-                          f"{r['interval_defect']:.3g} of scale ({r['worst_state']} at "
-                          f"{r['worst_time_s']:g} s); roll {r['defects']['roll']:.2g}, swing "
-                          f"{r['defects']['swing']:.2g}", highlight=False)
+            console.print(f"  re-simulated (CVODES, interval by interval): roll and swing within "
+                          f"{r['slow_state_defect']:.2g} of scale (bound {r['bound']:g}: "
+                          f"{'holds' if r['holds'] else 'EXCEEDED'}); largest defect "
+                          f"{r['interval_defect']:.3g} ({r['worst_state']} at "
+                          f"{r['worst_time_s']:g} s)", highlight=False)
         if "impulse_bound" in checks:
             b = checks["impulse_bound"]
             console.print(f"  eq. (7): roll impulse needed {b['needed_N_m_s']:.1f} N m s, "
@@ -543,7 +544,8 @@ def solve(
             unit = "N m s" if name == "angular_momentum" else "deg"
             shown = value if name == "angular_momentum" else math.degrees(value)
             console.print(f"  {name} = {shown:.4g} {unit}", highlight=False)
-    if not result.success:
+    # a solved problem whose re-simulation or eq. (7) check fails is a failed check too
+    if not result.success or any(c.get("holds") is False for c in result.checks.values()):
         raise typer.Exit(1)
 
 

@@ -8,6 +8,8 @@ like e^(t sqrt(m g h / I)), a factor of about 10^5 over 3 s):
   end, the largest difference in units of each state's scale: the transcription's error,
   which refining the mesh drives down (the fast gimbal rates last: their transient after
   each step of the torque needs intervals shorter than their time constant);
+- ``holds``: the slow states (roll, swing angle) within ``DEFECT_BOUND`` of their scale
+  over every interval;
 - ``open_loop_deviation``: the whole horizon integrated from x_0 under the controls
   alone, the largest scaled difference: how far the unstable vehicle strays from the
   plan without feedback, reported but not a measure of the transcription.
@@ -18,7 +20,10 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-__all__ = ["replay"]
+__all__ = ["replay", "SLOW_STATES", "DEFECT_BOUND"]
+
+SLOW_STATES = ("roll", "swing")   # what a recovery is about; the fast rates are reported
+DEFECT_BOUND = 1e-2               # of each slow state's scale, over any one interval
 
 
 def replay(problem, result, rtol: float = 1e-10, atol: float = 1e-12) -> dict:
@@ -44,8 +49,11 @@ def replay(problem, result, rtol: float = 1e-10, atol: float = 1e-12) -> dict:
     except RuntimeError:
         deviation = float("inf")
     worst = np.unravel_index(int(np.argmax(defect)), defect.shape)
-    return dict(interval_defect=float(defect.max()),
+    slow = max(float(defect[plant.index(n)].max()) for n in SLOW_STATES if n in plant.state_names)
+    return dict(holds=slow <= DEFECT_BOUND, slow_state_defect=slow, bound=DEFECT_BOUND,
+                interval_defect=float(defect.max()),
                 defects={n: float(defect[i].max()) for i, n in enumerate(plant.state_names)},
                 worst_state=plant.state_names[worst[0]], worst_time_s=float(result.time[worst[1] + 1]),
                 open_loop_deviation=deviation, integrator=f"CVODES rtol {rtol:g} atol {atol:g}",
-                statement="largest |x_sim - x_ocp| / scale over one interval from the OCP's state")
+                statement="largest |x_sim - x_ocp| / scale over one interval from the OCP's "
+                          f"state; holds when roll and swing stay within {DEFECT_BOUND:g}")

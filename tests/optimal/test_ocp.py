@@ -69,6 +69,7 @@ def test_replay_follows_the_plan_and_eq7_holds(collocation):
     replay = collocation.checks["replay"]
     # roll and swing angle over any one interval within 1 % of their scales
     assert replay["defects"]["roll"] < 1e-2 and replay["defects"]["swing"] < 1e-2
+    assert replay["holds"]
     impulse = collocation.checks["impulse_bound"]
     assert impulse["holds"] and impulse["needed_N_m_s"] > 0.3 * impulse["capacity_N_m_s"]
 
