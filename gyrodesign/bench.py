@@ -7,6 +7,8 @@ asserts a time; these numbers are for people.
 
 from __future__ import annotations
 
+import dataclasses
+import math
 import os
 import platform
 import time
@@ -135,7 +137,6 @@ def _certificate_rows(vehicle) -> list[BenchRow]:
     """Certify Table 2 (paper-like capsize: aligning moment removed) with Clarabel and with
     SCS on the same LMIs: 20-60 m/s braking at up to 0.5 m/s^2 (the full 0.5-80 m/s problem
     takes SCS minutes; the closing note of the robust issue gives those numbers)."""
-    import dataclasses
 
     from .robust.lpv import closed_loop_cells, lpv_form
     from .robust.lyapunov import certify
@@ -158,9 +159,9 @@ def _certificate_rows(vehicle) -> list[BenchRow]:
                      c_s, f"the same LMIs with SCS ({'proved' if s_ok else 'not proved'})", s_s)]
 
 
-def _ocp_rows(intervals: int = 30) -> list[BenchRow]:
-    """The shipped standstill recovery at ``intervals``: our collocation (build + solve)
-    against scipy's SLSQP single shooting on the same plant, controls, objective and limits
+def _ocp_rows(intervals: int = 200) -> list[BenchRow]:
+    """The shipped standstill recovery at ``intervals``: our collocation (build + solve, and
+    a second solve with the NLP kept) against scipy's SLSQP single shooting on the same plant, controls, objective and limits
     (CVODES over the horizon in one call, finite-difference gradients, the same LQR guess)."""
     from pathlib import Path
 
@@ -178,6 +179,11 @@ def _ocp_rows(intervals: int = 30) -> list[BenchRow]:
     start = time.perf_counter()
     ours = solve(problem, pf.transcription, diagnose=False)
     ours_s = time.perf_counter() - start
+    # the same NLP kept, new numbers (a 4 deg initial roll): the solve without the build
+    other = dataclasses.replace(problem, initial={"roll": math.radians(4.0)})
+    start = time.perf_counter()
+    warm = solve(other, pf.transcription, diagnose=False)
+    warm_s = time.perf_counter() - start
 
     h = problem.duration / intervals
     x, c = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("c", 1)
@@ -199,7 +205,11 @@ def _ocp_rows(intervals: int = 30) -> list[BenchRow]:
             cache[key] = np.asarray(horizon(x0=x0, p=u[None, :])["xf"])
         return cache[key]
 
+    budget = 60.0  # s: the alternative is stopped there (it needs minutes, then falls)
+
     def objective(u):
+        if time.perf_counter() - start > budget:
+            raise TimeoutError
         X = trajectory(u)
         return h * (np.sum((u / lim["swing_torque"].upper) ** 2)
                     + np.sum((X[idx["swing_rate"]] / lim["swing_rate"].upper) ** 2)) / problem.duration
@@ -221,10 +231,16 @@ def _ocp_rows(intervals: int = 30) -> list[BenchRow]:
         verdict = f"failed: {alt.message}" if failed else f"objective {alt.fun:.4g}"
     except RuntimeError:  # CVODES gives up: open loop, the guess's controls let it fall over
         failed, verdict = True, "fails: the vehicle falls over in the open-loop simulation"
+    except TimeoutError:
+        failed, verdict = True, f"stopped after {budget:g} s, not converged"
     alt_s = time.perf_counter() - start
     task = f"standstill recovery OCP, {intervals} intervals (3 s, 5 deg)"
-    return [BenchRow(task, f"Radau collocation, IPOPT (objective {ours.objective:.4g})", ours_s,
-                     f"SLSQP single shooting, FD gradients ({verdict})", alt_s, failed)]
+    alternative = f"SLSQP single shooting, FD gradients ({verdict})"
+    return [BenchRow(task, f"Radau collocation, IPOPT, NLP built (objective {ours.objective:.4g})",
+                     ours_s, alternative, alt_s, failed),
+            BenchRow(task.replace("5 deg", "4 deg"), "the same NLP kept, new initial roll "
+                     f"({'solved' if warm.success else 'failed'})", warm_s, alternative, alt_s,
+                     failed)]
 
 
 def _simulation_times(vehicle, repeats: int) -> tuple[float, float, float, float]:
@@ -232,7 +248,6 @@ def _simulation_times(vehicle, repeats: int) -> tuple[float, float, float, float
     calling the same closed-loop RHS from Python.  Ours are best-of-N after a first run, so
     the graph and the integrator come from the cache, as in any sweep; the compilation
     itself is returned as the fourth number."""
-    import dataclasses
 
     from scipy.integrate import solve_ivp
 

@@ -29,6 +29,7 @@ limits were not the trouble, the solver was.
 
 from __future__ import annotations
 
+import collections
 import time
 from dataclasses import dataclass
 
@@ -66,7 +67,7 @@ def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=
     from .guess import initial_guess
 
     start = time.perf_counter()
-    nlp = _Transcribed(problem, transcription)
+    nlp = _transcribed(problem, transcription)
     nlp.set_guess(guess if guess is not None else initial_guess(problem, transcription.intervals))
     build_time = time.perf_counter() - start
     stats, values = nlp.solve(max_iter, print_level)
@@ -75,7 +76,7 @@ def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=
         interval_s=nlp.h, fastest_root_per_s=rate, h_times_root=nlp.h * rate,
         statement="the mesh resolves the plant's fastest root when h |lambda| is below about 1"))
     if not result.success and diagnose:
-        relaxed = _Transcribed(problem, transcription, relax=True)
+        relaxed = _transcribed(problem, transcription, relax=True)
         # from the unsaturated LQR recovery: it meets the dynamics and the end conditions,
         # and its excess over each limit is a feasible starting slack
         relaxed.set_guess(initial_guess(problem, transcription.intervals, saturate=False))
@@ -92,11 +93,40 @@ def fastest_rate(problem: OptimalControlProblem) -> float:
     return float(np.abs(np.linalg.eigvals(a)).max())
 
 
+_CACHE: "collections.OrderedDict[tuple, _Transcribed]" = collections.OrderedDict()
+CACHE_SIZE = 8
+
+
+def _structure(problem: OptimalControlProblem, transcription, relax: bool) -> tuple:
+    """What fixes the NLP's graph; the numbers (limits, initial state, final targets, design
+    bounds, objective weights) are Opti parameters and may differ between solves."""
+    plant = problem.plant
+    return (plant.model.vehicle, plant.steer, plant.speed, plant.control_names,
+            plant.design_names, problem.duration, transcription, relax,
+            tuple((lim.quantity, lim.label, lim.relaxable) for lim in problem.limits),
+            tuple(problem.initial), tuple(problem.final), tuple(problem.effort),
+            tuple(d.name for d in problem.design), tuple(sorted(problem.design_objective)))
+
+
+def _transcribed(problem: OptimalControlProblem, transcription, relax: bool = False):
+    """The NLP of this problem's structure, built once and kept (the SX expansion and its
+    derivatives are most of a solve's time), with this problem's numbers bound."""
+    key = _structure(problem, transcription, relax)
+    nlp = _CACHE.pop(key, None) or _Transcribed(problem, transcription, relax)
+    _CACHE[key] = nlp
+    while len(_CACHE) > CACHE_SIZE:
+        _CACHE.popitem(last=False)
+    nlp.bind(problem)
+    return nlp
+
+
 class _Transcribed:
-    """One transcription of one problem as an Opti instance (optionally L1-relaxed)."""
+    """One transcription of one problem structure as an Opti instance (optionally L1-relaxed)."""
 
     def __init__(self, problem: OptimalControlProblem, transcription, relax: bool = False):
         self.problem, self.transcription, self.relax = problem, transcription, relax
+        self.numbers: list[tuple[ca.MX, object]] = []   # (parameter, problem -> its value)
+        self.solver_ready = False
         plant = problem.plant
         N = transcription.intervals
         self.h = problem.duration / N
@@ -139,22 +169,38 @@ class _Transcribed:
         opti.subject_to(ca.vec((ends - self.X[:, 1:]) / ca.repmat(ca.DM(self.sx), 1, N)) == 0)
 
     # -- boundary conditions, limits, objective --------------------------------------------
+    def _number(self, value_of, size: int = 1) -> ca.MX:
+        """An Opti parameter whose value ``value_of(problem)`` is bound before each solve."""
+        par = self.opti.parameter(size)
+        self.numbers.append((par, value_of))
+        return par
+
+    def bind(self, problem: OptimalControlProblem) -> None:
+        """Set every parameter from ``problem`` (of this NLP's structure)."""
+        self.problem = problem
+        for par, value_of in self.numbers:
+            self.opti.set_value(par, value_of(problem))
+
     def _x0(self):
         problem = self.problem
-        x0 = ca.MX(ca.DM(problem.initial_state()))
+        x0 = self._number(lambda pr: pr.initial_state(), len(problem.plant.state_names))
         for k, dv in enumerate(problem.design):
             if dv.name == "initial_roll":
-                x0[problem.plant.index("roll")] = self.D[k]
+                x0 = ca.vertcat(x0[:problem.plant.index("roll")], self.D[k],
+                                x0[problem.plant.index("roll") + 1:])
         return x0
 
     def _boundary(self):
         problem, opti, plant = self.problem, self.opti, self.problem.plant
         opti.subject_to((self.X[:, 0] - self._x0()) / ca.DM(self.sx) == 0)
-        for key, value in problem.final.items():
+        for key in problem.final:
             i = plant.index(key)
-            opti.subject_to((self.X[i, -1] - value) / self.sx[i] == 0)
-        for k, dv in enumerate(problem.design):
-            opti.subject_to(opti.bounded(dv.lower, self.D[k], dv.upper))
+            target = self._number(lambda pr, key=key: pr.final[key])
+            opti.subject_to((self.X[i, -1] - target) / self.sx[i] == 0)
+        for k in range(len(problem.design)):
+            lower = self._number(lambda pr, k=k: pr.design[k].lower)
+            upper = self._number(lambda pr, k=k: pr.design[k].upper)
+            opti.subject_to(opti.bounded(lower, self.D[k], upper))
 
     def _trajectory(self, quantity):
         plant = self.problem.plant
@@ -165,14 +211,18 @@ class _Transcribed:
 
     def _limits(self):
         opti = self.opti
-        for lim in self.problem.limits:
+        self.slack_scale = {}
+        for k, lim in enumerate(self.problem.limits):
             q = self._trajectory(lim.quantity)
+            lower = self._number(lambda pr, k=k: pr.limits[k].lower)
+            upper = self._number(lambda pr, k=k: pr.limits[k].upper)
             if self.relax and lim.relaxable:
+                self.slack_scale[lim.label] = lim.scale   # the slack's unit, fixed at build
                 e = self._slack(lim.label) * lim.scale
-                opti.subject_to(opti.bounded(-np.inf, q - lim.upper - e, 0))
-                opti.subject_to(opti.bounded(0, q - lim.lower + e, np.inf))
+                opti.subject_to(opti.bounded(-np.inf, q - upper - e, 0))
+                opti.subject_to(opti.bounded(0, q - lower + e, np.inf))
             else:
-                opti.subject_to(opti.bounded(lim.lower, q, lim.upper))
+                opti.subject_to(opti.bounded(lower, q, upper))
 
     def _slack(self, name: str) -> ca.MX:
         e = self.opti.variable()
@@ -183,14 +233,17 @@ class _Transcribed:
     def _objective(self):
         problem, plant = self.problem, self.problem.plant
         J = 0
-        for quantity, weight in problem.effort.items():
+        for quantity in problem.effort:
             if quantity in plant.control_names:
                 q = self.U[plant.control_names.index(quantity), :]
             else:
                 q = self.X[plant.index(quantity), 1:]
-            J += weight * self.h * ca.sumsqr(q / problem.scale(quantity)) / problem.duration
+            weight = self._number(lambda pr, q=quantity: pr.effort[q] / pr.scale(q) ** 2)
+            J += weight * self.h * ca.sumsqr(q) / problem.duration
         for k, dv in enumerate(problem.design):
-            J += problem.design_objective.get(dv.name, 0.0) * self.D[k] / dv.scale
+            coefficient = self._number(lambda pr, k=k: pr.design_objective.get(
+                pr.design[k].name, 0.0) / pr.design[k].scale)
+            J += coefficient * self.D[k]
         self.objective = J
         if self.relax:  # the L1 penalty first; the objective only breaks ties
             self.opti.minimize(sum(self.slacks.values()) + 1e-3 * J)
@@ -215,11 +268,14 @@ class _Transcribed:
         opti.set_initial(self.XC, np.stack([np.interp(t, np.arange(x.shape[1]), row) for row in x]))
 
     def solve(self, max_iter: int, print_level: int = 0):
-        # expanded to one SX graph: derivatives ten times faster than the MX graph's
-        self.opti.solver("ipopt", {"print_time": False, "expand": True,
-                                   "detect_simple_bounds": True},
-                         {"print_level": print_level, "sb": "yes", "max_iter": max_iter,
-                          "linear_solver": "mumps", "tol": IPOPT_TOLERANCE})
+        options = (max_iter, print_level)
+        if self.solver_ready != options:  # a new solver means a new expansion: only on change
+            # expanded to one SX graph: derivatives ten times faster than the MX graph's
+            self.opti.solver("ipopt", {"print_time": False, "expand": True,
+                                       "detect_simple_bounds": True},
+                             {"print_level": print_level, "sb": "yes", "max_iter": max_iter,
+                              "linear_solver": "mumps", "tol": IPOPT_TOLERANCE})
+            self.solver_ready = options
         start = time.perf_counter()
         try:
             sol = self.opti.solve()
@@ -257,8 +313,7 @@ class _Transcribed:
 
     def binding(self, value) -> dict[str, float]:
         """Relaxed limits with slack, in their own units (the L1 diagnosis)."""
-        scales = {lim.label: lim.scale for lim in self.problem.limits}
-        return {name: float(value(e)) * scales[name] for name, e in self.slacks.items()
+        return {name: float(value(e)) * self.slack_scale[name] for name, e in self.slacks.items()
                 if float(value(e)) > SLACK_TOLERANCE}
 
 

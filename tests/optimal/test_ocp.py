@@ -119,3 +119,24 @@ def test_malformed_problem_fails_before_solving_with_one_line(tmp_path, text, me
     assert cli.returncode == 2
     err = cli.stderr.strip()
     assert message in err and len(err.splitlines()) == 1, err
+
+
+def test_kept_nlp_with_new_numbers_solves_like_a_fresh_one():
+    """The NLP is built once per structure; limits and initial state are parameters."""
+    import math as m
+
+    from gyrodesign.optimal import transcription
+
+    tr = Collocation(20, 3)
+    wide = load_problem(STANDSTILL).problem
+    narrow = load_problem(STANDSTILL, swing_angle=m.radians(30.0)).problem  # binds: 39 deg free
+    transcription._CACHE.clear()
+    first = transcription.solve(wide, tr, diagnose=False)
+    kept = transcription.solve(narrow, tr, diagnose=False)
+    assert len(transcription._CACHE) == 1          # the second solve reused the first NLP
+    transcription._CACHE.clear()
+    fresh = transcription.solve(narrow, tr, diagnose=False)
+    assert first.success and kept.success and fresh.success
+    assert kept.objective == pytest.approx(fresh.objective, rel=1e-5)
+    assert np.abs(kept.states["swing"] - fresh.states["swing"]).max() < 1e-4
+    assert kept.peak("swing") <= m.radians(30.0) * (1 + 1e-6) < first.peak("swing")
