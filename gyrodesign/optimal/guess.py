@@ -25,13 +25,8 @@ SHIFT = 0.01  # 1/s
 def linear_plant(problem):
     """(a, b) of x' = a x + b c at the plant's reference state and the design guess."""
     plant = problem.plant
-    n, m = len(plant.state_names), len(plant.control_names)
-    x, xd = ca.SX.sym("x", n), ca.SX.sym("xd", n)
-    c, d = ca.SX.sym("c", m), ca.SX.sym("d", len(plant.design_names))
-    r = plant.residual(x, xd, c, d)
-    jac = ca.Function("plant_jacobians", [x, xd, c, d],
-                      [ca.jacobian(r, xd), ca.jacobian(r, x), ca.jacobian(r, c)])
-    E, Ax, Bc = (np.asarray(v) for v in jac(plant.reference_state, 0, 0, _design_guess(problem)))
+    E, Ax, Bc = (np.asarray(v) for v in plant.jacobians(plant.reference_state, 0, 0,
+                                                          _design_guess(problem)))
     return np.linalg.solve(E, -Ax), np.linalg.solve(E, -Bc)
 
 

@@ -56,6 +56,7 @@ class Plant:
     design_names: tuple[str, ...]
     residual: ca.Function       # (x, xdot, c, d) -> r, SX, rows in state order
     derivative: ca.Function     # (x, c, d) -> x', the explicit form (guess, replay)
+    jacobians: ca.Function      # (x, xdot, c, d) -> (dr/dx', dr/dx, dr/dc), built once
     parameters: ca.Function     # d -> p, the model's parameter vector
     reference_state: np.ndarray = field(repr=False)  # upright at the initial speed
     steer: SteerLaw | None = None
@@ -110,13 +111,16 @@ def _build(model: VehicleModel, controls, steer, speed, design) -> Plant:
     _check_cyclic(derivation, tuple(model.p), tuple(keep))
     residual = ca.Function("plant_residual", [x, xdot, c, d], [r[keep]],
                            ["x", "xdot", "c", "d"], ["r"])
+    rows = r[keep]
+    jacobians = ca.Function("plant_jacobians", [x, xdot, c, d],
+                            [ca.jacobian(rows, xdot), ca.jacobian(rows, x), ca.jacobian(rows, c)])
     xdot_explicit = derivation.state_derivative(full, w, p)[keep]
     derivative = ca.Function("plant_derivative", [x, c, d], [xdot_explicit],
                              ["x", "c", "d"], ["xdot"])
     parameters = ca.Function("plant_parameters", [d], [p], ["d"], ["p"])
     reference = model.zero_state(speed)[keep]
-    return Plant(model, reduced, controls, design, residual, derivative, parameters, reference,
-                 steer, speed)
+    return Plant(model, reduced, controls, design, residual, derivative, jacobians, parameters,
+                 reference, steer, speed)
 
 
 def _embed(x, keep, n):

@@ -320,9 +320,6 @@ class _Transcribed:
 def _residual_scale(problem, state_scale) -> np.ndarray:
     """1 / max_j |dr_i/dx'_j s_j| at the reference state: each defect row in scaled x'."""
     plant = problem.plant
-    x, xd = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("xd", len(plant.state_names))
-    c, d = ca.SX.sym("c", len(plant.control_names)), ca.SX.sym("d", len(plant.design_names))
-    jac = ca.Function("residual_slopes", [x, xd, c, d],
-                      [ca.jacobian(plant.residual(x, xd, c, d), xd)])
-    m = np.abs(np.asarray(jac(plant.reference_state, 0, 0, [dv.guess for dv in problem.design])))
+    slopes = plant.jacobians(plant.reference_state, 0, 0, [dv.guess for dv in problem.design])[0]
+    m = np.abs(np.asarray(slopes))
     return 1.0 / np.maximum((m * state_scale[None, :]).max(axis=1), 1e-12)
