@@ -481,7 +481,7 @@ def synthesise(
 def solve(
     problem: str = typer.Argument(..., help="An optimal-control problem file (problems/*.toml)."),
     out: str = typer.Option(None, help="Output folder (default results/<problem name>)."),
-    method: str = typer.Option(None, help="Transcription (collocation; overrides the file)."),
+    method: str = typer.Option(None, help="Transcription: collocation or multiple_shooting (overrides the file)."),
     intervals: int = typer.Option(None, help="Mesh intervals (overrides the file)."),
     json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress display."),

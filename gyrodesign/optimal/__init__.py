@@ -3,7 +3,7 @@
 from .ocp import DesignVariable, Limit, OptimalControlProblem
 from .plant import Plant, SteerLaw, plant
 from .result import OCPResult
-from .transcription import Collocation, solve
+from .transcription import Collocation, MultipleShooting, solve
 
 __all__ = ["DesignVariable", "Limit", "OptimalControlProblem", "Plant", "SteerLaw", "plant",
-           "OCPResult", "Collocation", "solve"]
+           "OCPResult", "Collocation", "MultipleShooting", "solve"]

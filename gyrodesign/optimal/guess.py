@@ -1,12 +1,20 @@
 """Initial guess of an OCP: a forward simulation of the plant under a saturated LQR.
 
 The plant is linearised exactly at its reference state (E = dr/dx', A = -dr/dx,
-B = -dr/dc), an LQR with Bryson weights (1/scale^2 on every state and control) is
+B = -dr/dc) and an LQR with Bryson weights (1/scale^2 on every state and control) is
 designed on it, shifted by ``SHIFT`` so that the tyre slips' zero root at standstill (not
-controllable) does not stop the Riccati solver, and the non-linear plant is integrated by
-CVODES under c = sat(-K (x - x_ref)) from the initial state.  A guess that falls over is
-still a guess; one that the integrator cannot carry (it fails) falls back to holding the
-initial state.
+controllable) does not stop the Riccati solver.  The non-linear plant is then integrated
+by CVODES from the initial state under c = sat(-K (x - x_ref)), either
+
+- continuously (``held=False``): the controls on the mesh are the law's values there;
+- sampled and held (``held=True``): the LQR is designed for the plant discretised with
+  the controls held over each interval (exact zero-order hold, ``scipy.linalg.expm``),
+  and each interval is integrated with its control constant, so the guess meets the
+  dynamics of a transcription with piecewise-constant controls (multiple shooting starts
+  with its matching conditions already met, up to the integrator's error).
+
+A guess that falls over is still a guess; one that the integrator cannot carry (it fails)
+falls back to holding the state where the integrator stopped.
 """
 
 from __future__ import annotations
@@ -30,38 +38,65 @@ def linear_plant(problem):
     return np.linalg.solve(E, -Ax), np.linalg.solve(E, -Bc)
 
 
-def initial_guess(problem, intervals: int, saturate: bool = True) -> OCPResult:
+def initial_guess(problem, intervals: int, saturate: bool = True,
+                  held: bool = False) -> OCPResult:
     """Mesh values of the LQR forward simulation (see module doc); ``saturate=False``
     lets the controls exceed their limits (the start of the infeasibility diagnosis)."""
     plant = problem.plant
     a, b = linear_plant(problem)
-    sx = np.array([problem.scale(s) for s in plant.state_names])
-    sc = np.array([problem.scale(c) for c in plant.control_names])
-    P = scipy.linalg.solve_continuous_are(a - SHIFT * np.eye(len(a)), b, np.diag(sx ** -2.0),
-                                          np.diag(sc ** -2.0))
-    K = np.diag(sc ** 2.0) @ b.T @ P
-    lower, upper = _control_bounds(problem) if saturate else (np.full(len(sc), -np.inf),
-                                                              np.full(len(sc), np.inf))
+    h = problem.duration / intervals
+    Q = np.diag(np.array([problem.scale(s) for s in plant.state_names]) ** -2.0)
+    R = np.diag(np.array([problem.scale(c) for c in plant.control_names]) ** -2.0)
+    lower, upper = _control_bounds(problem) if saturate else (np.full(len(R), -np.inf),
+                                                              np.full(len(R), np.inf))
     design = _design_guess(problem)
-    x = ca.SX.sym("x", len(sx))
-    control = ca.fmin(ca.fmax(-ca.DM(K) @ (x - plant.reference_state), lower), upper)
+    x, c = ca.SX.sym("x", len(a)), ca.SX.sym("c", len(R))
+    ode = {"x": x, "p": c, "ode": plant.derivative(x, c, design)}
     grid = np.linspace(0.0, problem.duration, intervals + 1)
-    x0 = problem.initial_state()
+    X = np.repeat(problem.initial_state()[:, None], intervals + 1, axis=1)
+    if held:
+        ad, bd = _zero_order_hold(a, b, h)
+        decay = np.exp(-SHIFT * h)
+        P = scipy.linalg.solve_discrete_are(decay * ad, decay * bd, Q * h, R * h)
+        K = np.linalg.solve(R * h + bd.T @ P @ bd, bd.T @ P @ ad)
+        step = ca.integrator("guess", "cvodes", ode, 0.0, h, {"abstol": 1e-8})
+    else:
+        P = scipy.linalg.solve_continuous_are(a - SHIFT * np.eye(len(a)), b, Q, R)
+        K = np.linalg.solve(R, b.T @ P)
+        law = ca.fmin(ca.fmax(-ca.DM(K) @ (x - plant.reference_state), lower), upper)
+        flow = ca.integrator("guess", "cvodes", dict(ode, ode=ca.substitute(ode["ode"], c, law),
+                                                     p=ca.SX(0, 1)), 0.0, grid[1:],
+                             {"abstol": 1e-8})
+
+    def law_at(k):
+        return np.clip(-K @ (X[:, k] - plant.reference_state), lower, upper)
+
     try:
-        ode = {"x": x, "ode": plant.derivative(x, control, design)}
-        sim = ca.integrator("guess", "cvodes", ode, 0.0, grid[1:], {"abstol": 1e-8})
-        X = np.column_stack([x0, np.asarray(sim(x0=x0)["xf"])])
+        if held:
+            for k in range(intervals):
+                X[:, k + 1:] = np.asarray(step(x0=X[:, k], p=law_at(k))["xf"])
+        else:
+            X[:, 1:] = np.asarray(flow(x0=X[:, 0])["xf"])
     except RuntimeError:
-        X = np.repeat(x0[:, None], intervals + 1, axis=1)
-    C = np.clip(-K @ (X[:, :-1] - plant.reference_state[:, None]), lower[:, None],
-                upper[:, None])
-    return OCPResult(problem=problem.name, transcription="LQR forward simulation", status="guess",
-                     success=False, iterations=0, build_time_s=0.0, solve_time_s=0.0,
-                     objective=float("nan"), time=grid,
+        pass
+    C = np.column_stack([law_at(k) for k in range(intervals)])
+    return OCPResult(problem=problem.name,
+                     transcription="LQR forward simulation" + (", controls held" if held else ""),
+                     status="guess", success=False, iterations=0, build_time_s=0.0,
+                     solve_time_s=0.0, objective=float("nan"), time=grid,
                      states={n: X[i] for i, n in enumerate(plant.state_names)},
                      controls={n: C[j] for j, n in enumerate(plant.control_names)},
                      design={d.name: d.guess for d in problem.design},
                      max_violation=float("nan"), violations={})
+
+
+def _zero_order_hold(a, b, h):
+    """(a_d, b_d) of x_{k+1} = a_d x_k + b_d c_k with c held over the interval h."""
+    n, m = b.shape
+    block = np.zeros((n + m, n + m))
+    block[:n, :n], block[:n, n:] = a, b
+    phi = scipy.linalg.expm(block * h)
+    return phi[:n, :n], phi[:n, n:]
 
 
 def _design_guess(problem):

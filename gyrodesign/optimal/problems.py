@@ -25,9 +25,11 @@
     [sizing]                         # min_angular_momentum only
     angular_momentum = [20.0, 400.0] # N m s, the search interval
     [transcription]
-    method = "collocation"           # the one transcription so far
+    method = "collocation"           # or "multiple_shooting"
     intervals = 60
-    degree = 3                       # Radau points per interval
+    degree = 3                       # collocation: Radau points per interval
+    steps = 3                        # multiple shooting: Gauss-Legendre steps per interval
+    stages = 2                       #   and stages per step
 
 The recovery ends upright and at rest: roll, roll rate, steer, steer rate and swing rate
 zero at the end of the horizon (the swing angle is free: upright with the gimbal turned
@@ -47,11 +49,12 @@ from ..validate import check_keys, number, positive_interval
 from . import sizing
 from .ocp import DesignVariable, Limit, OptimalControlProblem
 from .plant import SteerLaw, plant
-from .transcription import Collocation
+from .transcription import Collocation, MultipleShooting
 
 __all__ = ["KINDS", "ProblemFile", "load_problem", "run_problem"]
 
 KINDS = ("standstill_recovery", "min_angular_momentum", "largest_recoverable_roll")
+METHODS = ("collocation", "multiple_shooting")
 FALLEN = math.radians(60.0)  # beyond, the vehicle lies on the ground: the model's range
 FINAL_AT_REST = ("roll", "roll_rate", "steer", "steer_rate", "swing_rate")
 
@@ -63,7 +66,7 @@ _KEYS = {"": {"kind", "title", "vehicle", "overrides", "scenario", "rider", "gyr
          "limits": {"swing_angle_deg", "swing_torque", "swing_rate"},
          "objective": {"swing_torque", "swing_rate"},
          "sizing": {"angular_momentum"},
-         "transcription": {"method", "intervals", "degree"}}
+         "transcription": {"method", "intervals", "degree", "steps", "stages"}}
 
 
 @dataclass(frozen=True)
@@ -173,11 +176,14 @@ def _problem_file(path, kind, data, where, method, intervals, vehicle, swing_ang
 
 def _transcription(table, method, intervals):
     method = method or table.get("method", "collocation")
-    if method != "collocation":
-        raise ParameterError(f"transcription.method = {method!r}: must be 'collocation' "
-                             "(multiple shooting is not offered yet)")
+    if method not in METHODS:
+        raise ParameterError(f"transcription.method = {method!r}: must be one of "
+                             f"{', '.join(METHODS)}")
     n = intervals or int(number(table, "intervals", "transcription.", 2, 5000, "intervals", 60))
-    return Collocation(n, int(number(table, "degree", "transcription.", 1, 9, "points", 3)))
+    if method == "collocation":
+        return Collocation(n, int(number(table, "degree", "transcription.", 1, 9, "points", 3)))
+    return MultipleShooting(n, int(number(table, "steps", "transcription.", 1, 50, "steps", 3)),
+                            int(number(table, "stages", "transcription.", 1, 5, "stages", 2)))
 
 
 def run_problem(pf: ProblemFile, **options):

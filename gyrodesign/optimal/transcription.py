@@ -1,23 +1,23 @@
 """Transcription of an ``OptimalControlProblem`` into an NLP (CasADi Opti, IPOPT with MUMPS).
 
-The transcription is chosen by the caller (the problem does not know it):
+The transcription is chosen by the caller (the problem does not know it) and imposes the
+dynamics; everything else (boundary conditions, limits, objective, scaling, solving,
+diagnosis) is shared here:
 
-- ``Collocation(intervals, degree)``: direct collocation at Radau points; on each
-  interval the state is the Lagrange polynomial through its start and ``degree``
-  collocation points, and the plant's implicit residual r(x, x', c, d) = 0 is imposed at
-  the collocation points (Radau IIA: L-stable, so the stiff tyre relaxation is no
-  trouble, but a lightly damped mode faster than about 2/h is damped numerically: the
-  mesh must resolve the gyroscope's nutation, ``fastest_rate``).
-- multiple shooting is not offered yet: RK4 stages in the NLP (17 per 0.1 s interval for
-  the gimbal's 163 rad/s root) took minutes to differentiate and, from the LQR guess whose
-  first interval saturates the torque, IPOPT declared the shipped recovery infeasible;
-  CVODES inside the NLP took over 14 minutes for 30 intervals.
+- ``Collocation(intervals, degree)`` (``collocation.py``): Radau collocation, the plant's
+  implicit residual at the collocation points, limits there and at the mesh points;
+- ``MultipleShooting(intervals, steps, stages)`` (``shooting.py``): each interval
+  integrated by an implicit Gauss-Legendre method inside the NLP's functions, limits at
+  the mesh points.
 
-Controls are constant on each interval.  Variables are scaled by ``Opti.set_linear_scale``
-with the problem's scales, defect rows by the size of their x' coefficients times the
-state scales, so that every row and column is O(1); limits go to IPOPT as simple bounds
-(``detect_simple_bounds``); the NLP is expanded to one SX graph (``expand``), whose
-derivatives evaluate ten times faster than the MX graph's.
+Controls are constant on each interval in both, so the two solve the same
+finite-dimensional control problem with different integrators: their agreement is a
+check on each.  Variables are scaled by ``Opti.set_linear_scale`` with the problem's
+scales, residual rows by the size of their x' coefficients times the state scales, so
+that every row and column is O(1); limits go to IPOPT as simple bounds
+(``detect_simple_bounds``).  The collocation NLP is expanded to one SX graph
+(``expand``), whose derivatives evaluate ten times faster than the MX graph's; the
+shooting NLP cannot be (its integrator is a Newton solve) and stays MX.
 
 A failed solve is diagnosed: the problem is solved again, from the LQR recovery without
 its saturation (it meets the dynamics and the end conditions), with each relaxable limit
@@ -31,30 +31,19 @@ from __future__ import annotations
 
 import collections
 import time
-from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 
+from .collocation import Collocation
 from .ocp import OptimalControlProblem
 from .result import OCPResult
+from .shooting import MultipleShooting
 
-__all__ = ["Collocation", "solve", "fastest_rate"]
+__all__ = ["Collocation", "MultipleShooting", "solve", "fastest_rate"]
 
 SLACK_TOLERANCE = 1e-5   # a relaxed limit is binding when its slack exceeds this (scaled)
 IPOPT_TOLERANCE = 1e-6  # on the scaled NLP (objective, rows and variables O(1))
-
-
-@dataclass(frozen=True)
-class Collocation:
-    """Direct collocation at ``degree`` Radau points on each of ``intervals`` intervals."""
-
-    intervals: int = 100
-    degree: int = 3
-
-    @property
-    def name(self) -> str:
-        return f"Radau collocation, degree {self.degree}, {self.intervals} intervals"
 
 
 def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=None,
@@ -68,7 +57,8 @@ def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=
 
     start = time.perf_counter()
     nlp = _transcribed(problem, transcription)
-    nlp.set_guess(guess if guess is not None else initial_guess(problem, transcription.intervals))
+    nlp.set_guess(guess if guess is not None else initial_guess(
+        problem, transcription.intervals, held=transcription.held_guess))
     build_time = time.perf_counter() - start
     stats, values = nlp.solve(max_iter, print_level)
     rate = fastest_rate(problem)
@@ -79,7 +69,8 @@ def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=
         relaxed = _transcribed(problem, transcription, relax=True)
         # from the unsaturated LQR recovery: it meets the dynamics and the end conditions,
         # and its excess over each limit is a feasible starting slack
-        relaxed.set_guess(initial_guess(problem, transcription.intervals, saturate=False))
+        relaxed.set_guess(initial_guess(problem, transcription.intervals, saturate=False,
+                                        held=transcription.held_guess))
         r_stats, r_values = relaxed.solve(max_iter, print_level)
         result = result.with_binding(relaxed.binding(r_values), r_stats["return_status"])
     return result
@@ -140,33 +131,13 @@ class _Transcribed:
         opti.set_linear_scale(self.U, ca.repmat(ca.DM(self.sc), 1, N))
         if nd:
             opti.set_linear_scale(self.D, ca.DM([d.scale for d in problem.design]))
-        self._collocation()
+        self.rows = _residual_scale(problem, self.sx)
+        # the states between mesh points that are NLP variables (limits hold there too)
+        self.inner, self._guess_inner, self.squares = transcription.impose(self)
         self.slacks: dict[str, ca.MX] = {}
         self._boundary()
         self._limits()
         self._objective()
-
-    # -- dynamics ------------------------------------------------------------------------------
-    def _collocation(self):
-        plant, tr, opti = self.problem.plant, self.transcription, self.opti
-        nx, N, deg = len(plant.state_names), tr.intervals, tr.degree
-        tau = ca.collocation_points(deg, "radau")
-        C, D_end, _ = ca.collocation_coeff(tau)
-        self.tau = np.asarray(tau, dtype=float)
-        self.XC = opti.variable(nx, deg * N)
-        opti.set_linear_scale(self.XC, ca.repmat(ca.DM(self.sx), 1, deg * N))
-        xk, xc = ca.SX.sym("xk", nx), ca.SX.sym("xc", nx, deg)
-        ck, d = ca.SX.sym("c", len(plant.control_names)), ca.SX.sym("d", len(self.problem.design))
-        Z = ca.horzcat(xk, xc)
-        slopes = Z @ C / self.h
-        rows = _residual_scale(self.problem, self.sx)
-        defects = ca.vertcat(*[rows * plant.residual(xc[:, j], slopes[:, j], ck, d)
-                               for j in range(deg)])
-        interval = ca.Function("interval", [xk, xc, ck, d], [defects, Z @ D_end])
-        defects, ends = interval.map(N)(self.X[:, :N], self.XC, self.U,
-                                        ca.repmat(self.D, 1, N))
-        opti.subject_to(ca.vec(defects) == 0)
-        opti.subject_to(ca.vec((ends - self.X[:, 1:]) / ca.repmat(ca.DM(self.sx), 1, N)) == 0)
 
     # -- boundary conditions, limits, objective --------------------------------------------
     def _number(self, value_of, size: int = 1) -> ca.MX:
@@ -207,7 +178,7 @@ class _Transcribed:
         if quantity in plant.control_names:
             return self.U[plant.control_names.index(quantity), :]
         i = plant.index(quantity)
-        return ca.horzcat(self.X[i, :], self.XC[i, :])
+        return ca.horzcat(self.X[i, :], self.inner[i, :])
 
     def _limits(self):
         opti = self.opti
@@ -234,12 +205,12 @@ class _Transcribed:
         problem, plant = self.problem, self.problem.plant
         J = 0
         for quantity in problem.effort:
-            if quantity in plant.control_names:
-                q = self.U[plant.control_names.index(quantity), :]
-            else:
-                q = self.X[plant.index(quantity), 1:]
+            if quantity in plant.control_names:  # constant on each interval
+                square = self.h * ca.sumsqr(self.U[plant.control_names.index(quantity), :])
+            else:  # the transcription's quadrature
+                square = self.squares[plant.index(quantity)]
             weight = self._number(lambda pr, q=quantity: pr.effort[q] / pr.scale(q) ** 2)
-            J += weight * self.h * ca.sumsqr(q) / problem.duration
+            J += weight * square / problem.duration
         for k, dv in enumerate(problem.design):
             coefficient = self._number(lambda pr, k=k: pr.design_objective.get(
                 pr.design[k].name, 0.0) / pr.design[k].scale)
@@ -262,16 +233,14 @@ class _Transcribed:
                 q = guess.states.get(lim.quantity, guess.controls.get(lim.quantity))
                 excess = max(0.0, float(np.max(q)) - lim.upper, lim.lower - float(np.min(q)))
                 opti.set_initial(self.slacks[lim.label], excess / lim.scale + 1e-3)
-        x = guess.state_matrix(self.problem.plant.state_names)
-        # collocation points interpolated between the guess's mesh values
-        t = (np.arange(self.transcription.intervals)[:, None] + self.tau[None, :]).ravel()
-        opti.set_initial(self.XC, np.stack([np.interp(t, np.arange(x.shape[1]), row) for row in x]))
+        self._guess_inner(guess.state_matrix(self.problem.plant.state_names))
 
     def solve(self, max_iter: int, print_level: int = 0):
         options = (max_iter, print_level)
         if self.solver_ready != options:  # a new solver means a new expansion: only on change
-            # expanded to one SX graph: derivatives ten times faster than the MX graph's
-            self.opti.solver("ipopt", {"print_time": False, "expand": True,
+            # expanded to one SX graph where it can be (see the module doc)
+            expand = isinstance(self.transcription, Collocation)
+            self.opti.solver("ipopt", {"print_time": False, "expand": expand,
                                        "detect_simple_bounds": True},
                              {"print_level": print_level, "sb": "yes", "max_iter": max_iter,
                               "linear_solver": "mumps", "tol": IPOPT_TOLERANCE})

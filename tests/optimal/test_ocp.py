@@ -6,6 +6,9 @@ What is asserted and why:
   the limits are re-checked on the trajectory);
 - refining the mesh from 30 to 60 intervals moves the objective and the roll trajectory
   by less than stated bounds;
+- multiple shooting (Gauss-Legendre inside the NLP, limits at the mesh points) and Radau
+  collocation, on the same 120 control intervals, agree on the objective and the
+  trajectories within stated bounds;
 - re-simulated with CVODES under the optimal controls, the slow states (roll, swing
   angle) stay on the plan within a stated fraction of their scale;
 - eq. (7): the roll impulse the recovery needed is within I_g Omega sin sigma_max;
@@ -23,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gyrodesign.optimal import Collocation
+from gyrodesign.optimal import Collocation, MultipleShooting
 from gyrodesign.optimal.problems import load_problem, run_problem
 
 pytestmark = pytest.mark.slow
@@ -56,13 +59,35 @@ def test_standstill_recovery_respects_limits_and_ends_upright(collocation):
 
 
 def test_mesh_refinement_moves_the_objective_by_little(collocation):
-    # 30 -> 60 intervals: 5 % measured (the gimbal's 163 rad/s transient is resolved by
-    # neither mesh; README "Known limits"); 10 % is the stated bound
+    # 30 -> 60 intervals: 0.01 % measured, 60 -> 120: 0.5 % (the gimbal's 163 rad/s
+    # transient after the first torque step is resolved by neither mesh; README "Known
+    # limits"); 2 % is the stated bound
     finer = _run(STANDSTILL, Collocation(60, 3))
     assert finer.success, finer.message
-    assert finer.objective == pytest.approx(collocation.objective, rel=0.1)
+    assert finer.objective == pytest.approx(collocation.objective, rel=0.02)
     roll = np.interp(collocation.time, finer.time, finer.states["roll"])
     assert np.abs(roll - collocation.states["roll"]).max() < 0.05 * math.radians(5.0)
+
+
+def test_multiple_shooting_and_collocation_agree():
+    # the same 120 piecewise-constant controls, two integrators: measured 0.22 % apart in
+    # the objective (0.01438 / 0.01441), 0.23 % of the initial roll, 0.24 deg of swing,
+    # 0.96 N m of torque at most; the bounds below are 2-10 times these
+    colloc = _run(STANDSTILL, Collocation(120, 3))
+    shooting = _run(STANDSTILL, MultipleShooting(120, 1, 2))
+    assert colloc.success and shooting.success, (colloc.message, shooting.message)
+    assert shooting.objective == pytest.approx(colloc.objective, rel=0.01)
+    assert np.array_equal(shooting.time, colloc.time)
+    roll = np.abs(shooting.states["roll"] - colloc.states["roll"]).max()
+    swing = np.abs(shooting.states["swing"] - colloc.states["swing"]).max()
+    torque = np.abs(shooting.controls["swing_torque"] - colloc.controls["swing_torque"]).max()
+    print(f"objective {colloc.objective:.5f} / {shooting.objective:.5f}, roll "
+          f"{roll / math.radians(5.0):.4f} of phi0, swing {math.degrees(swing):.3f} deg, "
+          f"torque {torque:.3f} N m")
+    assert roll < 0.02 * math.radians(5.0)
+    assert swing < math.radians(1.0)
+    assert torque < 0.05 * 150.0          # 5 % of the torque limit
+    assert shooting.checks["replay"]["holds"] and colloc.checks["replay"]["holds"]
 
 
 def test_replay_follows_the_plan_and_eq7_holds(collocation):

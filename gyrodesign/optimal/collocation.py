@@ -1,0 +1,61 @@
+"""Direct collocation at Radau points (a transcription of the OCP's dynamics).
+
+On each interval the state is the Lagrange polynomial through its start and ``degree``
+collocation points, and the plant's implicit residual r(x, x', c, d) = 0 is imposed at
+the collocation points (Radau IIA: L-stable, so the stiff tyre relaxation is no trouble,
+but a lightly damped mode faster than about 2/h is damped numerically: the mesh must
+resolve the gyroscope's nutation, ``transcription.fastest_rate``).  The collocation
+states are NLP variables, so limits hold at every collocation point too.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+__all__ = ["Collocation"]
+
+
+@dataclass(frozen=True)
+class Collocation:
+    """Direct collocation at ``degree`` Radau points on each of ``intervals`` intervals."""
+
+    intervals: int = 100
+    degree: int = 3
+    held_guess = False  # the guess's controls follow the continuous LQR
+
+    @property
+    def name(self) -> str:
+        return f"Radau collocation, degree {self.degree}, {self.intervals} intervals"
+
+    def impose(self, nlp):
+        """Add the collocation states and defect rows to ``nlp``; return the collocation
+        states (limits are imposed there too), how to guess them from mesh values, and
+        the integral of each state squared over the horizon."""
+        plant, opti, N, deg = nlp.problem.plant, nlp.opti, self.intervals, self.degree
+        nx = len(plant.state_names)
+        tau = np.asarray(ca.collocation_points(deg, "radau"), dtype=float)
+        C, D_end, B = ca.collocation_coeff(list(tau))
+        XC = opti.variable(nx, deg * N)
+        opti.set_linear_scale(XC, ca.repmat(ca.DM(nlp.sx), 1, deg * N))
+        xk, xc = ca.SX.sym("xk", nx), ca.SX.sym("xc", nx, deg)
+        ck = ca.SX.sym("c", len(plant.control_names))
+        d = ca.SX.sym("d", len(nlp.problem.design))
+        Z = ca.horzcat(xk, xc)
+        slopes = Z @ C / nlp.h
+        defects = ca.vertcat(*[nlp.rows * plant.residual(xc[:, j], slopes[:, j], ck, d)
+                               for j in range(deg)])
+        squares = nlp.h * (xc ** 2 @ B)   # the Radau quadrature of x_i^2 over the interval
+        interval = ca.Function("interval", [xk, xc, ck, d], [defects, Z @ D_end, squares])
+        defects, ends, squares = interval.map(N)(nlp.X[:, :N], XC, nlp.U,
+                                                 ca.repmat(nlp.D, 1, N))
+        opti.subject_to(ca.vec(defects) == 0)
+        opti.subject_to(ca.vec((ends - nlp.X[:, 1:]) / ca.repmat(ca.DM(nlp.sx), 1, N)) == 0)
+
+        def guess(x):  # collocation points interpolated between the mesh values
+            t = (np.arange(N)[:, None] + tau[None, :]).ravel()
+            opti.set_initial(XC, np.stack([np.interp(t, np.arange(x.shape[1]), row)
+                                           for row in x]))
+        return XC, guess, ca.sum2(squares)
