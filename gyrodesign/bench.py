@@ -187,14 +187,17 @@ def _ocp_rows(intervals: int = 200) -> list[BenchRow]:
 
     h = problem.duration / intervals
     x, c = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("c", 1)
-    step = ca.integrator("step", "cvodes", {"x": x, "p": c, "ode": plant.derivative(x, c, [])},
+    lim = {l.quantity: l for l in problem.limits}
+    idx = {n: plant.index(n) for n in ("swing", "swing_rate", "roll")}
+    # the same objective as ours: the swing-rate term integrated (CVODES quadrature)
+    step = ca.integrator("step", "cvodes",
+                         {"x": x, "p": c, "ode": plant.derivative(x, c, []),
+                          "quad": (x[idx["swing_rate"]] / lim["swing_rate"].upper) ** 2},
                          0.0, h, {"abstol": 1e-10, "reltol": 1e-8,
                                   "show_eval_warnings": False,
                                   "disable_internal_warnings": True})
     horizon = step.mapaccum(intervals)
     x0 = problem.initial_state()
-    lim = {l.quantity: l for l in problem.limits}
-    idx = {n: plant.index(n) for n in ("swing", "swing_rate", "roll")}
     final = [plant.index(k) for k in problem.final]
     cache = {}
 
@@ -202,7 +205,8 @@ def _ocp_rows(intervals: int = 200) -> list[BenchRow]:
         key = u.tobytes()
         if key not in cache:
             cache.clear()
-            cache[key] = np.asarray(horizon(x0=x0, p=u[None, :])["xf"])
+            out = horizon(x0=x0, p=u[None, :])
+            cache[key] = np.asarray(out["xf"]), float(np.sum(out["qf"]))  # per interval
         return cache[key]
 
     budget = 60.0  # s: the alternative is stopped there (it needs minutes, then falls)
@@ -210,12 +214,11 @@ def _ocp_rows(intervals: int = 200) -> list[BenchRow]:
     def objective(u):
         if time.perf_counter() - start > budget:
             raise TimeoutError
-        X = trajectory(u)
-        return h * (np.sum((u / lim["swing_torque"].upper) ** 2)
-                    + np.sum((X[idx["swing_rate"]] / lim["swing_rate"].upper) ** 2)) / problem.duration
+        return (h * np.sum((u / lim["swing_torque"].upper) ** 2) + trajectory(u)[1]) \
+            / problem.duration
 
     def inequalities(u):  # >= 0
-        X = trajectory(u)
+        X = trajectory(u)[0]
         return np.concatenate([lim[q].upper - np.abs(X[idx[q]]) for q in ("swing", "swing_rate", "roll")])
 
     guess = initial_guess(problem, intervals).controls["swing_torque"]
@@ -224,7 +227,7 @@ def _ocp_rows(intervals: int = 200) -> list[BenchRow]:
         alt = scipy.optimize.minimize(
             objective, guess, method="SLSQP",
             bounds=[(lim["swing_torque"].lower, lim["swing_torque"].upper)] * intervals,
-            constraints=[{"type": "eq", "fun": lambda u: trajectory(u)[final, -1]},
+            constraints=[{"type": "eq", "fun": lambda u: trajectory(u)[0][final, -1]},
                          {"type": "ineq", "fun": inequalities}],
             options={"maxiter": 200})
         failed = not alt.success
