@@ -521,8 +521,9 @@ def solve(
                    "design": result.design, "checks": result.to_dict()["checks"]}
         if "angular_momentum" in result.design:
             summary["angular_momentum"] = result.design["angular_momentum"]
-        if "impulse_bound" in result.checks:
-            summary["impulse_bound"] = result.checks["impulse_bound"]
+        for key in ("impulse_bound", "minimum_time"):
+            if key in result.checks:
+                summary[key] = result.checks[key]
         print(json.dumps(summary, indent=1))
     else:
         console.print(f"{spec.title}: {result.message}; objective {result.objective:.6g}, "
@@ -540,6 +541,10 @@ def solve(
             console.print(f"  eq. (7): roll impulse needed {b['needed_N_m_s']:.1f} N m s, "
                           f"available I_g Omega sin(sigma_max) {b['capacity_N_m_s']:.1f} N m s: "
                           + ("holds" if b["holds"] else "VIOLATED"), highlight=False)
+        if "minimum_time" in checks:
+            b = checks["minimum_time"]
+            console.print(f"  minimum time between {b['lower_s']:.4g} and {b['upper_s']:.4g} s "
+                          f"({len(b['trials'])} fixed-horizon solves)", highlight=False)
         for name, value in result.design.items():
             unit = "N m s" if name == "angular_momentum" else "deg"
             shown = value if name == "angular_momentum" else math.degrees(value)

@@ -42,15 +42,16 @@ class Collocation:
         opti.set_linear_scale(XC, ca.repmat(ca.DM(nlp.sx), 1, deg * N))
         xk, xc = ca.SX.sym("xk", nx), ca.SX.sym("xc", nx, deg)
         ck = ca.SX.sym("c", len(plant.control_names))
-        d = ca.SX.sym("d", len(nlp.problem.design))
+        d, h = ca.SX.sym("d", len(plant.design_names)), ca.SX.sym("h")
         Z = ca.horzcat(xk, xc)
-        slopes = Z @ C / nlp.h
+        slopes = Z @ C / h
         defects = ca.vertcat(*[nlp.rows * plant.residual(xc[:, j], slopes[:, j], ck, d)
                                for j in range(deg)])
-        squares = nlp.h * (xc ** 2 @ B)   # the Radau quadrature of x_i^2 over the interval
-        interval = ca.Function("interval", [xk, xc, ck, d], [defects, Z @ D_end, squares])
+        squares = h * (xc ** 2 @ B)   # the Radau quadrature of x_i^2 over the interval
+        interval = ca.Function("interval", [xk, xc, ck, d, h], [defects, Z @ D_end, squares])
         defects, ends, squares = interval.map(N)(nlp.X[:, :N], XC, nlp.U,
-                                                 ca.repmat(nlp.D, 1, N))
+                                                 ca.repmat(nlp.plant_design, 1, N),
+                                                 ca.repmat(nlp.h, 1, N))
         opti.subject_to(ca.vec(defects) == 0)
         opti.subject_to(ca.vec((ends - nlp.X[:, 1:]) / ca.repmat(ca.DM(nlp.sx), 1, N)) == 0)
 

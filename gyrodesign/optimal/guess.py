@@ -86,7 +86,7 @@ def initial_guess(problem, intervals: int, saturate: bool = True,
                      solve_time_s=0.0, objective=float("nan"), time=grid,
                      states={n: X[i] for i, n in enumerate(plant.state_names)},
                      controls={n: C[j] for j, n in enumerate(plant.control_names)},
-                     design={d.name: d.guess for d in problem.design},
+                     design={d.name: d.guess for d in problem.design},  # duration included
                      max_violation=float("nan"), violations={})
 
 
@@ -100,7 +100,8 @@ def _zero_order_hold(a, b, h):
 
 
 def _design_guess(problem):
-    return [d.guess for d in problem.design]
+    """The plant's design values at their guesses (the horizon is not the plant's)."""
+    return [problem.design[k].guess for k in problem.plant_design]
 
 
 def _control_bounds(problem):

@@ -1,13 +1,19 @@
 """An optimal-control problem stated apart from its transcription (``transcription.py``).
 
     minimise   (1/T) integral sum_i w_i (q_i / s_i)^2 dt  +  sum_j v_j d_j / s_j
+                 +  sum_k u_k x_k(T) / s_k
     subject to r(x, x', c, d) = 0                 (the plant, ``plant.py``)
                x(0) = x_0(d),  x_k(T) = x_k,T      (named initial and final conditions)
+               r(x(T), 0, c(T), d) = 0            (optionally: the end is an equilibrium)
                lower_l <= q_l(t) <= upper_l        (named limits on states and controls)
                d_lower <= d <= d_upper             (design variables, ``sizing.DESIGN_VARIABLES``)
 
 q are states or controls by name, s their scales (a limit's bound when there is one);
 the effort term is normalised by the horizon T so that its size does not depend on it.
+The horizon is a design variable too when ``design`` holds one named ``duration`` (s;
+``duration`` is then its guess): minimum-time problems put a weight on it.  A
+``steady_end`` asks the final state to be an equilibrium of the plant under the last
+control (for a cornering problem: a steady turn, not a roll reached in passing).
 """
 
 from __future__ import annotations
@@ -72,10 +78,13 @@ class OptimalControlProblem:
     design: tuple[DesignVariable, ...] = ()
     design_objective: dict[str, float] = field(default_factory=dict)
     settings: dict = field(default_factory=dict)
+    steady_end: bool = False
+    final_objective: dict[str, float] = field(default_factory=dict)   # u_k, by state
 
     def __post_init__(self):
         names = self.plant.state_names + self.plant.control_names
         for where, keys in (("initial", self.initial), ("final", self.final),
+                            ("final_objective", self.final_objective),
                             ("effort", self.effort),
                             ("limits", [lim.quantity for lim in self.limits])):
             for key in keys:
@@ -86,10 +95,20 @@ class OptimalControlProblem:
             if not lim.lower < lim.upper:
                 raise ParameterError(f"limits.{lim.label} = [{lim.lower}, {lim.upper}] {lim.unit}:"
                                      " lower must be below upper")
-        if self.plant.design_names != tuple(d.name for d in self.design):
+        if self.plant.design_names != tuple(d.name for d in self.design if d.name != "duration"):
             raise ParameterError("design variables of the problem and its plant differ")
         if not self.duration > 0:
             raise ParameterError(f"duration = {self.duration} s: must be > 0")
+
+    @property
+    def plant_design(self) -> list[int]:
+        """Indices of the design variables the plant takes (all but the horizon)."""
+        return [k for k, d in enumerate(self.design) if d.name != "duration"]
+
+    @property
+    def free_duration(self) -> int | None:
+        """Index of the horizon among the design variables, None when it is fixed."""
+        return next((k for k, d in enumerate(self.design) if d.name == "duration"), None)
 
     def limit(self, quantity: str) -> Limit | None:
         return next((lim for lim in self.limits if lim.quantity == quantity), None)
@@ -98,7 +117,8 @@ class OptimalControlProblem:
         """The size the transcription divides ``quantity`` by: the initial roll for the roll,
         else the quantity's limit, else a default."""
         if quantity == "roll":
-            return max(abs(self.initial.get("roll", 0.0)), math.radians(1.0),
+            return max(abs(self.initial.get("roll", 0.0)), abs(self.final.get("roll", 0.0)),
+                       math.radians(1.0),
                        *(d.scale for d in self.design if d.name == "initial_roll"))
         lim = self.limit(quantity)
         return default_scale(quantity, self.plant.speed) if lim is None else lim.scale

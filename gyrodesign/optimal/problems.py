@@ -43,17 +43,20 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from ..errors import ParameterError
 from ..files import read_toml
 from ..validate import check_keys, number, positive_interval
-from . import sizing
+from . import lean_in, sizing
 from .ocp import DesignVariable, Limit, OptimalControlProblem
 from .plant import SteerLaw, plant
 from .transcription import Collocation, MultipleShooting
 
 __all__ = ["KINDS", "ProblemFile", "load_problem", "run_problem"]
 
-KINDS = ("standstill_recovery", "min_angular_momentum", "largest_recoverable_roll")
+RECOVERIES = ("standstill_recovery", "min_angular_momentum", "largest_recoverable_roll")
+KINDS = RECOVERIES + ("optimal_lean_in",)
 METHODS = ("collocation", "multiple_shooting")
 FALLEN = math.radians(60.0)  # beyond, the vehicle lies on the ground: the model's range
 FINAL_AT_REST = ("roll", "roll_rate", "steer", "steer_rate", "swing_rate")
@@ -79,31 +82,38 @@ class ProblemFile:
     problem: OptimalControlProblem
     transcription: object
     swing_limit: float  # rad
+    swing_rate_limit: float  # rad/s
 
 
 def load_problem(path: str | Path, *, method: str | None = None, intervals: int | None = None,
-                 vehicle=None, swing_angle: float | None = None) -> ProblemFile:
+                 vehicle=None, limits: dict | None = None) -> ProblemFile:
     """Read and validate an OCP problem file; one line on the first error.
 
     ``method`` and ``intervals`` override the file's [transcription], ``vehicle`` (a
-    ``Vehicle``) its vehicle and overrides, ``swing_angle`` (rad) its swing-angle limit.
+    ``Vehicle``, its stabiliser already set up) its vehicle and overrides, ``limits`` entries of its [limits] table (in the
+    file's units, e.g. ``{"swing_angle_deg": 45.0}``), validated like the file's.
     """
     path = Path(path)
     data = read_toml(path, "problem")
     where = f"{path}: "
-    check_keys(data, _KEYS, where)
     kind = data.get("kind")
     if kind not in KINDS:
         hint = " (synthesis problems run with gyrodesign synthesise)" if kind == "synthesis" else ""
         raise ParameterError(f"{where}kind = {kind!r}: must be one of {', '.join(KINDS)}{hint}")
+    keys = lean_in.KEYS if kind == "optimal_lean_in" else _KEYS
+    if limits:
+        data = dict(data, limits={**data.get("limits", {}), **limits})
+    check_keys(data, keys, where)
     try:
-        return _problem_file(path, kind, data, where, method, intervals, vehicle, swing_angle)
+        if kind == "optimal_lean_in":
+            return _lean_in_file(path, data, method, intervals, vehicle)
+        return _problem_file(path, kind, data, where, method, intervals, vehicle)
     except ParameterError as exc:
         message = str(exc)
         raise ParameterError(message if message.startswith(where) else where + message) from None
 
 
-def _problem_file(path, kind, data, where, method, intervals, vehicle, swing_angle):
+def _problem_file(path, kind, data, where, method, intervals, vehicle):
     from ..stabilisers.active import active_vehicle
     from ..studies.spec import apply_overrides
     from ..vehicle import load_vehicle
@@ -132,8 +142,6 @@ def _problem_file(path, kind, data, where, method, intervals, vehicle, swing_ang
     roll = math.radians(number(scenario, "initial_roll_deg", "scenario.", 0.0, 45.0, "deg", 5.0))
     duration = number(scenario, "duration", "scenario.", 0.1, 30.0, "s", 3.0)
     swing = math.radians(number(limits, "swing_angle_deg", "limits.", 1.0, 90.0, "deg", 60.0))
-    if swing_angle is not None:
-        swing = swing_angle
     torque = number(limits, "swing_torque", "limits.", 1e-3, 1e5, "N m", 150.0)
     rate = number(limits, "swing_rate", "limits.", 1e-3, 1e3, "rad/s", 5.0)
 
@@ -171,7 +179,21 @@ def _problem_file(path, kind, data, where, method, intervals, vehicle, swing_ang
                       steer_hold=dataclasses.asdict(steer), swing_damping_N_m_s_rad=damping,
                       angular_momentum_N_m_s=H))
     return ProblemFile(path, kind, data.get("title", path.stem), problem,
-                       _transcription(tr, method, intervals), swing)
+                       _transcription(tr, method, intervals), swing, rate)
+
+
+def _lean_in_file(path, data, method, intervals, vehicle):
+    from ..studies.spec import apply_overrides
+    from ..vehicle import load_vehicle
+
+    configured = vehicle is not None   # a caller's vehicle comes with its stabiliser set up
+    if vehicle is None:
+        vehicle = apply_overrides(load_vehicle(data.get("vehicle", "reference")),
+                                  data.get("overrides", {}))
+    problem = lean_in.lean_in_problem(path.stem, data, vehicle, configured)
+    return ProblemFile(path, "optimal_lean_in", data.get("title", path.stem), problem,
+                       _transcription(data.get("transcription", {}), method, intervals),
+                       math.nan, math.nan)
 
 
 def _transcription(table, method, intervals):
@@ -188,17 +210,52 @@ def _transcription(table, method, intervals):
 
 def run_problem(pf: ProblemFile, **options):
     """Solve, then re-simulate (``replay``) and check eq. (7) (``sizing.impulse_check``)."""
-    from ..model import linearise
     from .replay import replay
     from .transcription import solve
 
+    if pf.kind == "optimal_lean_in":
+        return _run_lean_in(pf, replay, **options)
     result = solve(pf.problem, pf.transcription, **options)
     if not result.success:
         return result
-    plant_ = pf.problem.plant
-    H = result.design.get("angular_momentum", plant_.model.vehicle.gyroscope.angular_momentum)
-    # a(3,7) = m g h - rho_r N_r - rho_f N_f: the gravity roll stiffness (paper coordinates)
-    lin = linearise(plant_.model, [plant_.speed])
-    k_roll = float(lin.A[0, 2, lin.state_names.index("roll")])
+    H = result.design.get("angular_momentum",
+                          pf.problem.plant.model.vehicle.gyroscope.angular_momentum)
+    k_roll, _ = pendulum(pf.problem)(H)
     impulse = sizing.impulse_check(result.time, result.states["roll"], k_roll, H, pf.swing_limit)
     return result.with_checks(replay=replay(pf.problem, result), impulse_bound=impulse)
+
+
+def _run_lean_in(pf: ProblemFile, replay, tolerance: float = 0.01):
+    """The minimum time by bisection to a relative ``tolerance`` (``lean_in.minimum_time``),
+    then the replay check."""
+    result, (lo, hi), trials = lean_in.minimum_time(pf.problem, pf.transcription,
+                                                    tolerance=tolerance)
+    bracket = dict(lower_s=lo, upper_s=hi, trials=[dict(duration_s=T, roll_reached_deg=
+                                                         math.degrees(roll)) for T, roll in trials],
+                   statement="the least horizon reaching the steady turn lies in [lower, upper]: "
+                             "bisection on the largest steady roll reachable in a fixed time")
+    if result is None:
+        from .guess import initial_guess   # nothing reached: report the last trial's failure
+        failed = dataclasses.replace(initial_guess(pf.problem, pf.transcription.intervals),
+                                     status="target roll not reached within max_duration")
+        return failed.with_checks(minimum_time=bracket)
+    result = result.with_checks(minimum_time=bracket)
+    return result.with_checks(replay=replay(pf.problem, result)) if result.success else result
+
+
+def pendulum(problem: OptimalControlProblem):
+    """H -> (k, I): the plant's roll equation at rest upright, read from its exact Jacobians.
+
+    k = -dr_roll/dphi is the gravity roll stiffness, the paper's a(3,7) = m g h - rho_r N_r -
+    rho_f N_f; I = dr_roll/dphi'' the roll inertia about the ground line (the other
+    coordinates held), with the rotor scaled to H when H is a design variable.
+    """
+    plant_ = problem.plant
+    row, roll = plant_.index("roll_rate"), plant_.index("roll")
+
+    def at(H):
+        design = [H if problem.design[k].name == "angular_momentum" else problem.design[k].guess
+                  for k in problem.plant_design]
+        E, A, _ = (np.asarray(m) for m in plant_.jacobians(plant_.reference_state, 0, 0, design))
+        return float(-A[row, roll]), float(E[row, row])
+    return at

@@ -31,7 +31,7 @@ def replay(problem, result, rtol: float = 1e-10, atol: float = 1e-12) -> dict:
     plant = problem.plant
     X = result.state_matrix(plant.state_names)
     U = result.control_matrix(plant.control_names)
-    design = [result.design[d.name] for d in problem.design]
+    design = [result.design[problem.design[k].name] for k in problem.plant_design]
     scale = np.array([problem.scale(s) for s in plant.state_names])
     h = float(result.time[1] - result.time[0])
     x, c = ca.SX.sym("x", X.shape[0]), ca.SX.sym("c", U.shape[0])

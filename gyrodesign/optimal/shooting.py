@@ -52,22 +52,25 @@ class MultipleShooting:
         states between the mesh points, and the integral of each state squared over the
         horizon (the integrator's quadrature)."""
         N = self.intervals
-        flow = self.flow(nlp.problem.plant, nlp.h, nlp.rows, len(nlp.problem.design))
-        ends, squares = flow.map(N, "thread", 2)(nlp.X[:, :N], nlp.U, ca.repmat(nlp.D, 1, N))
+        flow = self.flow(nlp.problem.plant, nlp.rows)
+        ends, squares = flow.map(N, "thread", 2)(nlp.X[:, :N], nlp.U,
+                                                 ca.repmat(nlp.plant_design, 1, N),
+                                                 ca.repmat(nlp.h, 1, N))
         nlp.opti.subject_to(ca.vec((ends - nlp.X[:, 1:]) / ca.repmat(ca.DM(nlp.sx), 1, N)) == 0)
         return ca.MX(len(nlp.sx), 0), lambda x: None, ca.sum2(squares)
 
-    def flow(self, plant, h: float, rows, n_design: int) -> ca.Function:
-        """Phi(x, c, d): the state one interval of length ``h`` later, controls held, and
+    def flow(self, plant, rows) -> ca.Function:
+        """Phi(x, c, d, h): the state one interval of length h later, controls held, and
         the integral of each state squared over the interval (Gauss quadrature on the
         stages, of the method's order)."""
         nx, nc, s = len(plant.state_names), len(plant.control_names), self.stages
+        n_design = len(plant.design_names)
         a, b = _gauss_legendre(s)
-        hs = h / self.steps
         K, x0 = ca.SX.sym("K", nx, s), ca.SX.sym("x0", nx)
-        c, d = ca.SX.sym("c", nc), ca.SX.sym("d", n_design)
+        c, d, h = ca.SX.sym("c", nc), ca.SX.sym("d", n_design), ca.SX.sym("h")
+        hs = h / self.steps
         stages = [rows * plant.residual(x0 + hs * (K @ a[i]), K[:, i], c, d) for i in range(s)]
-        equations = ca.Function("stage_equations", [ca.vec(K), ca.vertcat(x0, c, d)],
+        equations = ca.Function("stage_equations", [ca.vec(K), ca.vertcat(x0, c, d, h)],
                                 [ca.vertcat(*stages)])
         # a Newton that does not converge (far from the optimum, on a wild iterate) returns
         # its last iterate rather than stopping IPOPT; the optimum is re-simulated by
@@ -76,15 +79,17 @@ class MultipleShooting:
                                {"abstol": NEWTON_TOLERANCE, "abstolStep": 1e-10, "max_iter": 50,
                                 "error_on_fail": False})
         x, cm, dm = ca.MX.sym("x", nx), ca.MX.sym("c", nc), ca.MX.sym("d", n_design)
+        hm = ca.MX.sym("h")
+        hs = hm / self.steps
         end, squares = x, 0
         for _ in range(self.steps):
             slopes = ca.reshape(newton(ca.repmat(plant.derivative(end, cm, dm), s, 1),
-                                       ca.vertcat(end, cm, dm)), nx, s)
+                                       ca.vertcat(end, cm, dm, hm)), nx, s)
             stage_states = end + hs * (slopes @ a.T)
             squares += hs * (stage_states ** 2 @ b)
             end = end + hs * (slopes @ b)
-        return ca.Function("interval_flow", [x, cm, dm], [end, squares], ["x", "c", "d"],
-                           ["xf", "squares"])
+        return ca.Function("interval_flow", [x, cm, dm, hm], [end, squares],
+                           ["x", "c", "d", "h"], ["xf", "squares"])
 
 
 def _gauss_legendre(stages: int):

@@ -16,6 +16,24 @@ cos sigma, so while |sigma| <= sigma_max the roll impulse it delivers from sigma
 
 whatever the torque history: a recovery that needs more roll impulse than that is
 impossible with that gyroscope, and every sizing result is checked against it.
+
+Pendulum bound (an analytic companion of eq. (7), not from the paper): how much impulse
+does a recovery need at least?  Model the vehicle as a rigid inverted pendulum about the
+ground line, I phi'' = k phi - G_x, with the gyroscope's roll torque |G_x| <= U =
+I_g Omega sigma'_max (the swing-rate limit; the swing-torque limit and the gimbal's
+inertia, which only slow the swing rate down, are left out, so the pendulum is more
+capable than the vehicle).  Righting from phi_0 at rest to upright at rest needs
+integral G_x dt = integral k phi dt (the roll momentum starts and ends at zero).  By
+Pontryagin's principle the least of it is bang-bang: the costate multiplying G_x is
+-k/a + C_1 e^(w t) + C_2 e^(-w t), w = sqrt(k/I), so G_x switches at most twice, and
+from phi_0 > 0 the cheapest sequence is G_x = +U (right the vehicle) then -U (stop it
+upright).  With A = U/k (the roll the full torque can hold) the two arcs meet at
+
+    phi_s = phi_0/2 - phi_0^2/(4A),   cosh(w t_1) = (A - phi_s)/(A - phi_0),
+                                      cosh(w t_2) = (A + phi_s)/A,
+
+and the least impulse is J = U (t_1 - t_2).  A gyroscope with I_g Omega sin sigma_max < J
+cannot right the pendulum, let alone the vehicle; nor can any with U <= k phi_0.
 """
 
 from __future__ import annotations
@@ -24,7 +42,8 @@ import math
 
 import numpy as np
 
-__all__ = ["DESIGN_VARIABLES", "rotor_parameters", "impulse_capacity", "impulse_check"]
+__all__ = ["DESIGN_VARIABLES", "rotor_parameters", "impulse_capacity", "impulse_check",
+           "least_impulse", "pendulum_minimum_momentum", "pendulum_largest_roll"]
 
 DESIGN_VARIABLES = ("angular_momentum", "initial_roll")
 
@@ -65,3 +84,50 @@ def impulse_check(time, roll, roll_stiffness: float, angular_momentum: float,
     return dict(needed_N_m_s=needed, capacity_N_m_s=capacity,
                 holds=bool(needed <= capacity * (1.0 + tolerance)), tolerance=tolerance,
                 statement="|integral of k phi dt| <= I_g Omega sin(sigma_max), eq. (7)")
+
+
+def least_impulse(roll: float, stiffness: float, inertia: float, torque: float) -> float:
+    """J (N m s): the least roll impulse that rights the rigid pendulum from ``roll`` (rad)
+    with |G_x| <= ``torque`` (N m); k = ``stiffness`` (N m/rad), I = ``inertia`` (kg m^2)
+    (module doc).  ``inf`` when the torque cannot even hold the roll."""
+    phi0, U = abs(roll), torque
+    A = U / stiffness
+    if phi0 >= A:
+        return math.inf
+    if phi0 == 0.0:
+        return 0.0
+    w = math.sqrt(stiffness / inertia)
+    phi_s = phi0 / 2 - phi0 ** 2 / (4 * A)
+    t1 = math.acosh((A - phi_s) / (A - phi0)) / w
+    t2 = math.acosh((A + phi_s) / A) / w
+    return U * (t1 - t2)
+
+
+def pendulum_minimum_momentum(roll, swing_limit, swing_rate_limit, pendulum,
+                              bounds=(0.1, 1e4)) -> float:
+    """The least I_g Omega (N m s) with which the pendulum can be righted from ``roll`` within
+    the swing-angle and swing-rate limits; ``pendulum(H)`` gives (k, I) with that rotor."""
+    import scipy.optimize
+
+    def margin(H):  # capacity minus need, positive when rightable
+        stiffness, inertia = pendulum(H)
+        need = least_impulse(roll, stiffness, inertia, H * swing_rate_limit)
+        return impulse_capacity(H, swing_limit) - min(need, 1e12)
+
+    lo, hi = bounds
+    if margin(hi) <= 0:
+        return math.nan
+    return float(scipy.optimize.brentq(margin, lo, hi, xtol=1e-9, rtol=1e-10)) \
+        if margin(lo) < 0 else lo
+
+
+def pendulum_largest_roll(H, swing_limit, swing_rate_limit, pendulum) -> float:
+    """The largest initial roll (rad) from which the pendulum with rotor ``H`` can be righted."""
+    import scipy.optimize
+
+    stiffness, inertia = pendulum(H)
+    capacity, U = impulse_capacity(H, swing_limit), H * swing_rate_limit
+    hold = U / stiffness   # J grows without bound as the roll approaches what U can hold
+    return float(scipy.optimize.brentq(
+        lambda phi: capacity - min(least_impulse(phi, stiffness, inertia, U), 1e12),
+        1e-12, hold * (1 - 1e-12), xtol=1e-12, rtol=1e-12))

@@ -62,8 +62,10 @@ def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=
     build_time = time.perf_counter() - start
     stats, values = nlp.solve(max_iter, print_level)
     rate = fastest_rate(problem)
-    result = nlp.result(values, stats, build_time).with_checks(mesh=dict(
-        interval_s=nlp.h, fastest_root_per_s=rate, h_times_root=nlp.h * rate,
+    result = nlp.result(values, stats, build_time)
+    h = float(result.time[1] - result.time[0])
+    result = result.with_checks(mesh=dict(
+        interval_s=h, fastest_root_per_s=rate, h_times_root=h * rate,
         statement="the mesh resolves the plant's fastest root when h |lambda| is below about 1"))
     if not result.success and diagnose:
         relaxed = _transcribed(problem, transcription, relax=True)
@@ -93,10 +95,11 @@ def _structure(problem: OptimalControlProblem, transcription, relax: bool) -> tu
     bounds, objective weights) are Opti parameters and may differ between solves."""
     plant = problem.plant
     return (plant.model.vehicle, plant.steer, plant.speed, plant.control_names,
-            plant.design_names, problem.duration, transcription, relax,
+            plant.design_names, problem.free_duration is None, transcription, relax,
             tuple((lim.quantity, lim.label, lim.relaxable) for lim in problem.limits),
             tuple(problem.initial), tuple(problem.final), tuple(problem.effort),
-            tuple(d.name for d in problem.design), tuple(sorted(problem.design_objective)))
+            tuple(d.name for d in problem.design), tuple(sorted(problem.design_objective)),
+            tuple(sorted(problem.final_objective)), problem.steady_end)
 
 
 def _transcribed(problem: OptimalControlProblem, transcription, relax: bool = False):
@@ -120,7 +123,6 @@ class _Transcribed:
         self.solver_ready = False
         plant = problem.plant
         N = transcription.intervals
-        self.h = problem.duration / N
         nx, nc, nd = len(plant.state_names), len(plant.control_names), len(problem.design)
         opti = self.opti = ca.Opti()
         self.sx = np.array([problem.scale(s) for s in plant.state_names])
@@ -131,6 +133,14 @@ class _Transcribed:
         opti.set_linear_scale(self.U, ca.repmat(ca.DM(self.sc), 1, N))
         if nd:
             opti.set_linear_scale(self.D, ca.DM([d.scale for d in problem.design]))
+        # the horizon T and the interval h = T / N: numbers, or the designed horizon
+        k_T = problem.free_duration
+        # a fixed horizon is a parameter too: sweeps over it keep the NLP
+        self.T = self._number(lambda pr: pr.duration) if k_T is None else self.D[k_T]
+        self.h = self.T / N
+        # the plant's own design values (all but the horizon), one column per interval
+        self.plant_design = (ca.vertcat(*[self.D[k] for k in problem.plant_design])
+                             if problem.plant_design else ca.MX(0, 1))
         self.rows = _residual_scale(problem, self.sx)
         # the states between mesh points that are NLP variables (limits hold there too)
         self.inner, self._guess_inner, self.squares = transcription.impose(self)
@@ -164,6 +174,9 @@ class _Transcribed:
     def _boundary(self):
         problem, opti, plant = self.problem, self.opti, self.problem.plant
         opti.subject_to((self.X[:, 0] - self._x0()) / ca.DM(self.sx) == 0)
+        if problem.steady_end:  # at rest in the plant's coordinates: x' = 0 at the end
+            opti.subject_to(self.rows * plant.residual(self.X[:, -1], 0, self.U[:, -1],
+                                                       self.plant_design) == 0)
         for key in problem.final:
             i = plant.index(key)
             target = self._number(lambda pr, key=key: pr.final[key])
@@ -210,11 +223,15 @@ class _Transcribed:
             else:  # the transcription's quadrature
                 square = self.squares[plant.index(quantity)]
             weight = self._number(lambda pr, q=quantity: pr.effort[q] / pr.scale(q) ** 2)
-            J += weight * square / problem.duration
+            J += weight * square / self.T
         for k, dv in enumerate(problem.design):
             coefficient = self._number(lambda pr, k=k: pr.design_objective.get(
                 pr.design[k].name, 0.0) / pr.design[k].scale)
             J += coefficient * self.D[k]
+        for key in sorted(problem.final_objective):
+            i = plant.index(key)
+            weight = self._number(lambda pr, key=key: pr.final_objective[key] / pr.scale(key))
+            J += weight * self.X[i, -1]
         self.objective = J
         if self.relax:  # the L1 penalty first; the objective only breaks ties
             self.opti.minimize(sum(self.slacks.values()) + 1e-3 * J)
@@ -272,7 +289,7 @@ class _Transcribed:
             iterations=int(stats["iter_count"]), build_time_s=build_time,
             solve_time_s=float(stats["solve_time_s"]),
             objective=float(value(self.objective)),
-            time=np.linspace(0.0, problem.duration, self.transcription.intervals + 1),
+            time=np.linspace(0.0, float(value(self.T)), self.transcription.intervals + 1),
             states={n: X[i] for i, n in enumerate(plant.state_names)},
             controls={n: U[j] for j, n in enumerate(plant.control_names)},
             design={d.name: float(D[k]) for k, d in enumerate(problem.design)},
@@ -289,6 +306,7 @@ class _Transcribed:
 def _residual_scale(problem, state_scale) -> np.ndarray:
     """1 / max_j |dr_i/dx'_j s_j| at the reference state: each defect row in scaled x'."""
     plant = problem.plant
-    slopes = plant.jacobians(plant.reference_state, 0, 0, [dv.guess for dv in problem.design])[0]
+    guess = [problem.design[k].guess for k in problem.plant_design]
+    slopes = plant.jacobians(plant.reference_state, 0, 0, guess)[0]
     m = np.abs(np.asarray(slopes))
     return 1.0 / np.maximum((m * state_scale[None, :]).max(axis=1), 1e-12)

@@ -482,23 +482,75 @@ def certified(ctx, claim, *, variant: str, expect: bool = True, paper: str = "st
     return CheckResult(claim, paper, ours, cert.proved == expect, cert.statement())
 
 
+def _sized(row) -> str:
+    """One sizing row as 'value: answer'."""
+    if row["kind"] == "min_angular_momentum":
+        return f"{row['value']:g}: {row['angular_momentum']:.1f} N m s"
+    return f"{row['value']:g}: {row['initial_roll_deg']:.2f} deg"
+
+
 def sizing_bound(ctx, claim, *, variant: str, paper: str = "eq. (7)"):
-    """Every sizing of ``variant`` solved and its optimum within eq. (7): the roll impulse the
-    recovery needed fits in I_g Omega sin(sigma_max)."""
+    """Every sizing of ``variant`` solved, re-simulated within its bound and within eq. (7):
+    the roll impulse the recovery needed fits in I_g Omega sin(sigma_max)."""
     rows = ctx.measurements[variant]
-    failed = [f"{r['swing_angle_deg']:g} deg: {r['message']}" for r in rows if not r["solved"]]
-    ours = "; ".join(f"{r['swing_angle_deg']:g} deg: {r['angular_momentum']:.1f} N m s "
-                     f"(needed {r['needed']:.1f} of {r['capacity']:.1f})" for r in rows)
+    failed = [f"{r['value']:g}: {r['message']}" for r in rows if not r["solved"]]
+    failed += [f"{r['value']:g}: re-simulation off the plan (roll or swing by "
+               f"{r['replay_defect']:.3g} of scale)" for r in rows
+               if r["solved"] and not r["replay_holds"]]
+    ours = "; ".join(f"{_sized(r)} (needed {r['needed']:.1f} of {r['capacity']:.1f} N m s)"
+                     for r in rows)
     met = not failed and all(r["bound_holds"] for r in rows)
     return CheckResult(claim, paper, ours, met, "; ".join(failed))
 
 
-def sizing_decreasing(ctx, claim, *, variant: str, paper: str = "not addressed"):
-    """The minimum I_g Omega falls as the swing-angle limit widens (eq. 7: sin(sigma_max) grows)."""
-    rows = sorted(ctx.measurements[variant], key=lambda r: r["swing_angle_deg"])
-    H = [r["angular_momentum"] for r in rows]
-    ours = " > ".join(f"{h:.1f}" for h in H) + " N m s"
-    return CheckResult(claim, paper, ours, all(a > b for a, b in zip(H, H[1:])))
+def sizing_trend(ctx, claim, *, variant: str, trend: str, paper: str = "not addressed"):
+    """The answer (minimum I_g Omega, or largest roll) moves the stated way along the sweep:
+    ``trend`` is "decreasing", "increasing" or "non-increasing" (1 % counts as level)."""
+    rows = sorted(ctx.measurements[variant], key=lambda r: r["value"])
+    key = "angular_momentum" if rows[0]["kind"] == "min_angular_momentum" else "initial_roll_deg"
+    y = [r[key] for r in rows]
+    steps = list(zip(y, y[1:]))
+    met = {"decreasing": all(b < a for a, b in steps),
+           "increasing": all(b > a for a, b in steps),
+           "non-increasing": all(b <= a * 1.01 for a, b in steps)}[trend]
+    return CheckResult(claim, paper, ", ".join(_sized(r) for r in rows), met)
+
+
+def sizing_pendulum(ctx, claim, *, variant: str, paper: str = "not addressed"):
+    """Every optimum is on the feasible side of the rigid-pendulum bound (a minimum I_g Omega
+    above it, a largest roll below it): the OCP cannot beat a more capable vehicle."""
+    rows = ctx.measurements[variant]
+    minimum = rows[0]["kind"] == "min_angular_momentum"
+    ok = [r["solved"] and (r["angular_momentum"] >= r["pendulum"] if minimum
+                           else r["initial_roll_deg"] <= r["pendulum"]) for r in rows]
+    unit = "N m s" if minimum else "deg"
+    ours = "; ".join(f"{_sized(r)} (pendulum bound {r['pendulum']:.1f} {unit})" for r in rows)
+    return CheckResult(claim, paper, ours, all(ok))
+
+
+def sizing_lmi(ctx, claim, *, variant: str, paper: str = "not addressed"):
+    """The robust LMI sizing found verified gains at every swept swing-angle limit; ours lists
+    both answers side by side (they answer different questions: see the discussion)."""
+    rows = ctx.measurements[variant]
+    if "lmi_found" not in rows[0]:
+        return CheckResult(claim, paper, "no settings.lmi_problem", False)
+    ours = "; ".join(f"{r['value']:g} deg: LMI {r['lmi_angular_momentum']:.1f}, OCP "
+                     f"{r['angular_momentum']:.1f} N m s" for r in rows)
+    return CheckResult(claim, paper, ours, all(r["lmi_found"] for r in rows))
+
+
+def lean_in_cost(ctx, claim, *, variant: str, other: str, at_least: float = 1.0,
+                 paper: str = "not addressed"):
+    """``variant`` needs at least ``at_least`` times ``other``'s minimum lean-in time; both
+    solved and re-simulated on plan.  Ours: each bracket and the ratio of their upper ends."""
+    a, b = ctx.measurements[variant], ctx.measurements[other]
+    failed = [f"{n}: {m['message']}" for n, m in ((variant, a), (other, b)) if not m["solved"]]
+    failed += [f"{n}: re-simulation off the plan" for n, m in ((variant, a), (other, b))
+               if m["solved"] and not m["replay_holds"]]
+    ratio = a["upper"] / b["upper"]
+    ours = (f"{variant} {a['lower']:.3f}-{a['upper']:.3f} s, {other} {b['lower']:.3f}-"
+            f"{b['upper']:.3f} s to {a['target_roll_deg']:g} deg: {ratio:.2f} x")
+    return CheckResult(claim, paper, ours, not failed and ratio >= at_least, "; ".join(failed))
 
 
 def not_evaluated(ctx, claim, *, paper: str, reason: str):
@@ -512,7 +564,8 @@ CHECKS = {f.__name__: f for f in (critical_speed, frequency_band, stable, unstab
                                    gain_ratio, gain_slope, speed_insensitive, cornering_ratio,
                                    minimum_speed, map_point, peak, final, stable_except_steady_turns,
                                    observer_stable, certified, sizing_bound,
-                                   sizing_decreasing, not_evaluated)}
+                                   sizing_trend, sizing_pendulum, sizing_lmi, lean_in_cost,
+                                   not_evaluated)}
 # The kind of study whose measurements a check reads (None: any kind).
 _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stable", "unstable",
                                         "frequency_at", "same_eigenvalues", "modes_present",
@@ -523,7 +576,8 @@ _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stab
                "cornering_ratio": "cornering", "minimum_speed": "cornering",
                "map_point": "design_map", "peak": "manoeuvre", "final": "manoeuvre",
                "observer_stable": "observer", "certified": "certificate",
-               "sizing_bound": "sizing", "sizing_decreasing": "sizing"}
+               **{c: "sizing" for c in ("sizing_bound", "sizing_trend", "sizing_pendulum",
+                                         "sizing_lmi")}, "lean_in_cost": "lean_in"}
 
 
 def validate_check(raw: Any, where: str, variants: list[str], kind: str) -> CheckSpec:

@@ -139,10 +139,19 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
     },
     "sizing": {
         "problem": ("../problems/min_angular_momentum.toml", lambda v, k, w: str(v)),
-        "swing_angles_deg": ([30.0, 45.0, 60.0, 90.0],
-                             lambda v, k, w: [_number(x, k, w, 1.0, 90.0, "deg")
-                                              for x in (v if isinstance(v, list) else [v])]),
+        "sweep": ("swing_angle_deg", lambda v, k, w: _choice(v, k, w, ("swing_angle_deg",
+                                                                      "swing_torque",
+                                                                      "angular_momentum"))),
+        # each value is validated by the problem file's own rules when it is loaded
+        "values": ([30.0, 45.0, 60.0, 90.0],
+                   lambda v, k, w: [_number(x, k, w, 1e-3, 1e5, "")
+                                    for x in (v if isinstance(v, list) else [v])]),
         "intervals": (30, lambda v, k, w: int(_number(v, k, w, 5, 2000, "intervals"))),
+        "lmi_problem": ("", lambda v, k, w: str(v)),
+    },
+    "lean_in": {
+        "problem": ("../problems/optimal_lean_in.toml", lambda v, k, w: str(v)),
+        "intervals": (40, lambda v, k, w: int(_number(v, k, w, 5, 2000, "intervals"))),
     },
     "gyroscopic_torque": {
         "swing_rate": (1.0, lambda v, k, w: _number(v, k, w, 1e-6, 1e3, "rad/s")),
@@ -511,64 +520,23 @@ def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
     return result
 
 
-# -- gyroscope sizing (trajectory optimisation) ----------------------------------------------
+# -- trajectory optimisation: ``sizing.py``, ``lean_in.py`` ---------------------------------
 
 def _run_sizing(spec, quick: bool, progress) -> KindResult:
-    """Minimum I_g Omega against the swing-angle limit, each optimum checked against eq. (7)."""
-    import math
-    from pathlib import Path
+    from .sizing import run_sizing
+    return run_sizing(spec, quick, progress, KindResult({}))
 
-    from ..optimal.problems import load_problem, run_problem
 
-    s = spec.settings
-    base = Path(spec.path).parent if spec.path else Path(".")
-    path = (base / s["problem"]).resolve()
-    angles = s["swing_angles_deg"]
-    if quick and len(angles) > 2:   # the ends of the sweep; the mesh as the study says
-        angles = [angles[0], angles[-1]]
-    measurements, result = {}, KindResult({})
-    for variant in spec.variants:
-        rows = []
-        for angle in angles:
-            pf = load_problem(path, intervals=s["intervals"], vehicle=variant.vehicle,
-                              swing_angle=math.radians(angle))
-            if pf.kind != "min_angular_momentum":
-                raise ParameterError(f"{spec.path or spec.name}: settings.problem: the sizing "
-                                     f"kind needs a min_angular_momentum problem, not {pf.kind}")
-            r = run_problem(pf)
-            bound = r.checks.get("impulse_bound", {})
-            rows.append(dict(swing_angle_deg=angle, solved=r.success, message=r.message,
-                             angular_momentum=r.design.get("angular_momentum", math.nan),
-                             needed=bound.get("needed_N_m_s", math.nan),
-                             capacity=bound.get("capacity_N_m_s", math.nan),
-                             bound_holds=bool(bound.get("holds", False)),
-                             solve_time_s=r.solve_time_s))
-        measurements[variant.name] = rows
-        result.data[f"sizing_{_slug(variant.name)}.csv"] = csv_text(
-            {k: np.array([row[k] for row in rows], dtype=float)
-             for k in ("swing_angle_deg", "angular_momentum", "needed", "capacity",
-                       "solve_time_s")})
-        progress(variant.name)
-    result.measurements = measurements
-    fig, axes = plots.new_axes(1, 1, size=(5.5, 3.4))
-    ax = axes[0, 0]
-    for k, (name, rows) in enumerate(measurements.items()):
-        sig = np.array([row["swing_angle_deg"] for row in rows])
-        H = np.array([row["angular_momentum"] for row in rows])
-        need = np.array([row["needed"] for row in rows])
-        ax.plot(sig, H, "o-", color=f"C{k}", label=f"{name}: minimum I_g Omega (OCP)")
-        ax.plot(sig, need / np.sin(np.radians(sig)), "--", color=f"C{k}",
-                label=f"{name}: eq. (7) bound, needed impulse / sin(sigma_max)")
-    plots.label_axes(ax, "swing-angle limit sigma_max (deg)", "I_g Omega (N m s)")
-    result.figures["sizing.png"] = fig
-    return result
+def _run_lean_in(spec, quick: bool, progress) -> KindResult:
+    from .lean_in import run_lean_in
+    return run_lean_in(spec, quick, progress, KindResult({}))
 
 
 _RUNNERS = {"design_map": _run_design_map, "manoeuvre": _run_manoeuvre, "modes": _run_modes,
             "frequency_response": _run_frequency, "observer": _run_observer,
             "certificate": _run_certificate,
             "cornering": _run_cornering, "gyroscopic_torque": _run_gyroscopic_torque,
-            "sizing": _run_sizing}
+            "sizing": _run_sizing, "lean_in": _run_lean_in}
 
 
 def run_kind(spec, quick: bool = False, progress=lambda name: None) -> KindResult:

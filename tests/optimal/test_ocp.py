@@ -154,7 +154,7 @@ def test_kept_nlp_with_new_numbers_solves_like_a_fresh_one():
 
     tr = Collocation(20, 3)
     wide = load_problem(STANDSTILL).problem
-    narrow = load_problem(STANDSTILL, swing_angle=m.radians(30.0)).problem  # binds: 39 deg free
+    narrow = load_problem(STANDSTILL, limits={"swing_angle_deg": 30.0}).problem  # binds: 39 deg free
     transcription._CACHE.clear()
     first = transcription.solve(wide, tr, diagnose=False)
     kept = transcription.solve(narrow, tr, diagnose=False)

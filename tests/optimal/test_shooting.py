@@ -51,8 +51,8 @@ def test_interval_flow_converges_to_cvodes_at_fourth_order(moving):
     rows = np.ones(len(x0))
     errors, quad_errors = [], []
     for steps in (4, 8, 16):  # h |lambda| of the gimbal's root: 2, 1, 0.5
-        flow = MultipleShooting(1, steps, 2).flow(p, h, rows, 0)
-        end, squares = flow(x0, torque, ca.DM(0, 1))
+        flow = MultipleShooting(1, steps, 2).flow(p, rows)
+        end, squares = flow(x0, torque, ca.DM(0, 1), h)
         errors.append(np.abs(np.asarray(end - exact["xf"])).max())
         quad_errors.append(np.abs(np.asarray(squares - exact["qf"])).max())
     # halving the step divides the error by about 2^4 (order 4); 12 leaves room for the

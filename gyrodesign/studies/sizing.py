@@ -1,0 +1,149 @@
+"""The ``sizing`` study kind: trade-off curves of the gyroscope against its limits.
+
+One problem file is solved along a sweep of one quantity (``settings.sweep``):
+
+- a ``min_angular_momentum`` problem against the swing-angle limit (``swing_angle_deg``)
+  or the swing-torque limit (``swing_torque``, N m): the smallest I_g Omega that rights
+  the vehicle;
+- a ``largest_recoverable_roll`` problem against the rotor (``angular_momentum``, N m s,
+  scaled by the rotor law of ``optimal/sizing.py``): the largest roll it rights from.
+
+Each optimum is re-simulated and checked against eq. (7), and drawn with two bounds on
+the same axes: eq. (7) at the optimum (the impulse the recovery used over sin sigma_max:
+no rotor smaller than that could have delivered it) and the rigid-pendulum bound
+(``sizing.least_impulse``: no recovery of the pendulum needs less impulse, so no rotor
+below it, or no roll beyond it, can work).  With ``settings.lmi_problem`` (a
+``lmi_sizing`` problem file) and the swing-angle sweep, the robust LMI sizing of the same
+swing-angle limits is drawn too: the two answer different questions (module doc of
+``optimal/lmi_sizing.py``), and the study's discussion says how.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+
+from .. import plots
+from ..errors import ParameterError
+from ..files import csv_text
+
+__all__ = ["SWEEPS", "run_sizing"]
+
+# sweep -> (the problem kind it needs, axis label)
+SWEEPS = {"swing_angle_deg": ("min_angular_momentum", "swing-angle limit sigma_max (deg)"),
+          "swing_torque": ("min_angular_momentum", "swing-torque limit T_max (N m)"),
+          "angular_momentum": ("largest_recoverable_roll", "rotor I_g Omega (N m s)")}
+
+
+def run_sizing(spec, quick: bool, progress, result):
+    """Fill ``result`` (a ``KindResult``) with one row per swept value and variant."""
+    s = spec.settings
+    base = Path(spec.path).parent if spec.path else Path(".")
+    path = (base / s["problem"]).resolve()
+    values = s["values"]
+    if s["lmi_problem"] and s["sweep"] != "swing_angle_deg":
+        raise ParameterError(f"{spec.path or spec.name}: settings.lmi_problem: the LMI sizing is "
+                             "compared along a swing_angle_deg sweep only")
+    if quick and len(values) > 2:   # the ends of the sweep; the mesh as the study says
+        values = [values[0], values[-1]]
+    measurements = {}
+    for variant in spec.variants:
+        rows = [_solve_one(spec, path, s, variant.vehicle, value) for value in values]
+        if s["lmi_problem"]:
+            for row, lmi in zip(rows, _lmi_sizings(base / s["lmi_problem"], variant, values)):
+                row.update(lmi)
+        measurements[variant.name] = rows
+        columns = ["value", "angular_momentum", "initial_roll_deg", "needed", "capacity",
+                   "pendulum", "solve_time_s"] + (["lmi_angular_momentum"] if s["lmi_problem"]
+                                                  else [])
+        result.data[f"sizing_{variant.name.replace(' ', '_')}.csv"] = csv_text(
+            {k: np.array([row[k] for row in rows], dtype=float) for k in columns})
+        progress(variant.name)
+    result.measurements = measurements
+    result.figures["sizing.png"] = _figure(measurements, s["sweep"])
+    return result
+
+
+def _solve_one(spec, path, s, vehicle, value) -> dict:
+    from ..optimal import sizing
+    from ..optimal.lmi_sizing import vehicle_with_momentum
+    from ..optimal.problems import load_problem, pendulum, run_problem
+
+    sweep, kind = s["sweep"], SWEEPS[s["sweep"]][0]
+    limits = {sweep: value} if sweep != "angular_momentum" else None
+    if sweep == "angular_momentum":
+        vehicle = vehicle_with_momentum(vehicle, value)
+    pf = load_problem(path, intervals=s["intervals"], vehicle=vehicle, limits=limits)
+    if pf.kind != kind:
+        raise ParameterError(f"{spec.path or spec.name}: settings.problem: a sweep of {sweep} "
+                             f"needs a {kind} problem, not {pf.kind}")
+    r = run_problem(pf)
+    bound = r.checks.get("impulse_bound", {})
+    problem = pf.problem
+    H = r.design.get("angular_momentum", problem.plant.model.vehicle.gyroscope.angular_momentum)
+    roll = r.design.get("initial_roll", problem.initial.get("roll", math.nan))
+    if kind == "min_angular_momentum":
+        limit = sizing.pendulum_minimum_momentum(roll, pf.swing_limit, pf.swing_rate_limit,
+                                                 pendulum(problem))
+    else:
+        limit = math.degrees(sizing.pendulum_largest_roll(H, pf.swing_limit,
+                                                          pf.swing_rate_limit, pendulum(problem)))
+    return dict(value=value, kind=kind, solved=r.success, message=r.message,
+                angular_momentum=H if r.success else math.nan,
+                initial_roll_deg=math.degrees(roll) if r.success else math.nan,
+                needed=bound.get("needed_N_m_s", math.nan),
+                capacity=bound.get("capacity_N_m_s", math.nan),
+                swing_limit_deg=math.degrees(pf.swing_limit),
+                bound_holds=bool(bound.get("holds", False)),
+                replay_holds=bool(r.checks.get("replay", {}).get("holds", False)),
+                replay_defect=r.checks.get("replay", {}).get("slow_state_defect", math.nan),
+                pendulum=limit, solve_time_s=r.solve_time_s)
+
+
+def _lmi_sizings(path, variant, angles):
+    """The robust LMI minimum I_g Omega of ``path`` at each swing-angle limit (deg)."""
+    from ..optimal.lmi_sizing import minimum_momentum_lmi
+    from ..robust.problem import load_problem
+
+    spec = load_problem(path)
+    if spec.kind != "lmi_sizing":
+        raise ParameterError(f"{path}: settings.lmi_problem must be an lmi_sizing problem")
+    for angle in angles:
+        limits = dataclasses.replace(spec.limits, swing_angle=math.radians(angle))
+        r = minimum_momentum_lmi(spec.vehicle, spec.speeds, spec.accelerations, limits,
+                                 bounds=spec.momentum_bounds, tolerance=spec.tolerance,
+                                 nodes=spec.nodes, decay=spec.decay)
+        yield dict(lmi_angular_momentum=r.angular_momentum, lmi_found=r.found,
+                   lmi_infeasible_below=r.infeasible_below, lmi_title=spec.title)
+
+
+def _figure(measurements, sweep):
+    fig, axes = plots.new_axes(1, 1, size=(6.0, 3.8))
+    ax = axes[0, 0]
+    for k, (name, rows) in enumerate(measurements.items()):
+        x = np.array([row["value"] for row in rows])
+        pendulum = np.array([row["pendulum"] for row in rows])
+        if rows[0]["kind"] == "min_angular_momentum":
+            H = np.array([row["angular_momentum"] for row in rows])
+            eq7 = np.array([row["needed"] / math.sin(math.radians(row["swing_limit_deg"]))
+                            for row in rows])
+            ax.plot(x, H, "o-", color=f"C{k}", label=f"{name}: minimum I_g Omega (OCP)")
+            ax.plot(x, eq7, "--", color=f"C{k}",
+                    label="eq. (7) at the optimum: impulse used / sin(sigma_max)")
+            ax.plot(x, pendulum, ":", color=f"C{k}",
+                    label="rigid-pendulum bound (least impulse, swing-rate limit)")
+            if "lmi_angular_momentum" in rows[0]:
+                ax.plot(x, [row["lmi_angular_momentum"] for row in rows], "s-.",
+                        color=f"C{k + 3}", label="robust LMI gains (settings.lmi_problem)")
+            ylabel = "I_g Omega (N m s)"
+        else:
+            ax.plot(x, [row["initial_roll_deg"] for row in rows], "o-", color=f"C{k}",
+                    label=f"{name}: largest recoverable roll (OCP)")
+            ax.plot(x, pendulum, ":", color=f"C{k}",
+                    label="rigid-pendulum bound (eq. (7) with the least impulse)")
+            ylabel = "initial roll (deg)"
+    plots.label_axes(ax, SWEEPS[sweep][1], ylabel)
+    return fig
