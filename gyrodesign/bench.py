@@ -206,7 +206,7 @@ def _ocp_rows(intervals: int = 200) -> list[BenchRow]:
         if key not in cache:
             cache.clear()
             out = horizon(x0=x0, p=u[None, :])
-            cache[key] = np.asarray(out["xf"]), float(np.sum(out["qf"]))  # per interval
+            cache[key] = np.asarray(out["xf"]), float(np.asarray(out["qf"]).sum())  # per interval
         return cache[key]
 
     budget = 60.0  # s: the alternative is stopped there (it needs minutes, then falls)

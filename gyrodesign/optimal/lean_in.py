@@ -7,8 +7,8 @@
     [scenario]
     speed = 15.0                   # m/s, held by the longitudinal force
     target_roll_deg = 40.0         # the steady turn's roll
-    duration = 2.0                 # s, the guess of the (free) horizon
-    max_duration = 6.0             # s, its upper bound
+    duration = 1.0                 # s, the first horizon tried
+    max_duration = 6.0             # s, the longest
     [rider]
     lean = "locked"                # or "free"
     [limits]
@@ -17,11 +17,13 @@
     steer_torque = 1.0             # weight of (T_delta / T_max)^2, times 1e-3: a regulariser
     [transcription]                # as in problems.py
 
-From straight running upright, the rider's steer torque is decided; the horizon T is a
-decision variable whose value is minimised, and the end is a steady turn (the plant's
-equilibrium under the last steer torque) with the target roll.  The stabiliser keeps the
-vehicle file's spring and damper (passive): the study ``lean_in_cost`` solves it with and
-without the gyroscope, and the ratio of the two times is the stabiliser's handling cost.
+From straight running upright, the rider's steer torque is decided and the end is a steady
+turn (the plant's equilibrium under the last steer torque) at the target roll, reached in
+the least time T.  The problem states T as a design variable (``lean_in_problem``), but it is
+solved by bisection on fixed horizons (``minimum_time``: the free-horizon NLP has local
+optima here).  The stabiliser keeps the vehicle file's spring and damper (passive): the
+study ``lean_in_cost`` solves it with and without the gyroscope, and the ratio of the two
+times is the stabiliser's handling cost.
 """
 
 from __future__ import annotations
@@ -31,12 +33,11 @@ import math
 
 from ..errors import ParameterError
 from ..validate import number
-from .ocp import DesignVariable, Limit, OptimalControlProblem
+from .ocp import FALLEN, DesignVariable, Limit, OptimalControlProblem
 from .plant import plant
 
-__all__ = ["lean_in_problem", "KEYS"]
+__all__ = ["lean_in_problem", "minimum_time", "KEYS"]
 
-FALLEN = math.radians(60.0)
 OVERSHOOT = math.radians(10.0)  # the roll cap of the reach problems above the target
 KEYS = {"": {"kind", "title", "vehicle", "overrides", "stabiliser", "scenario", "rider", "limits",
              "objective", "transcription"},
@@ -86,8 +87,6 @@ def lean_in_problem(name: str, data: dict, vehicle, configured: bool = False
                       if vehicle.gyroscope is not None else "none", speed_m_s=speed,
                       target_roll_deg=math.degrees(roll), steer_torque_limit_N_m=torque,
                       max_duration_s=longest, rider_lean=lean))
-
-
 
 
 def minimum_time(problem: OptimalControlProblem, transcription, *, tolerance: float = 0.01,

@@ -26,7 +26,9 @@ import numpy as np
 from ..errors import ParameterError
 from .plant import Plant
 
-__all__ = ["Limit", "DesignVariable", "OptimalControlProblem", "default_scale"]
+__all__ = ["Limit", "DesignVariable", "OptimalControlProblem", "default_scale", "FALLEN"]
+
+FALLEN = math.radians(60.0)  # roll beyond which the vehicle lies on the ground: the model's range
 
 
 @dataclass(frozen=True)

@@ -1,6 +1,7 @@
 """Optimal-control problem files (``problems/*.toml``), validated, and their runs.
 
     kind = "standstill_recovery"     # or "min_angular_momentum", "largest_recoverable_roll"
+                                     # ("optimal_lean_in": its own format, lean_in.py)
     title = "..."
     vehicle = "reference"            # shipped name or TOML file
     overrides = { "gyroscope.layout" = "twin" }   # optional, dotted vehicle fields
@@ -49,7 +50,7 @@ from ..errors import ParameterError
 from ..files import read_toml
 from ..validate import check_keys, number, positive_interval
 from . import lean_in, sizing
-from .ocp import DesignVariable, Limit, OptimalControlProblem
+from .ocp import FALLEN, DesignVariable, Limit, OptimalControlProblem
 from .plant import SteerLaw, plant
 from .transcription import Collocation, MultipleShooting
 
@@ -58,7 +59,6 @@ __all__ = ["KINDS", "ProblemFile", "load_problem", "run_problem"]
 RECOVERIES = ("standstill_recovery", "min_angular_momentum", "largest_recoverable_roll")
 KINDS = RECOVERIES + ("optimal_lean_in",)
 METHODS = ("collocation", "multiple_shooting")
-FALLEN = math.radians(60.0)  # beyond, the vehicle lies on the ground: the model's range
 FINAL_AT_REST = ("roll", "roll_rate", "steer", "steer_rate", "swing_rate")
 
 _KEYS = {"": {"kind", "title", "vehicle", "overrides", "scenario", "rider", "gyroscope",
@@ -90,8 +90,9 @@ def load_problem(path: str | Path, *, method: str | None = None, intervals: int 
     """Read and validate an OCP problem file; one line on the first error.
 
     ``method`` and ``intervals`` override the file's [transcription], ``vehicle`` (a
-    ``Vehicle``, its stabiliser already set up) its vehicle and overrides, ``limits`` entries of its [limits] table (in the
-    file's units, e.g. ``{"swing_angle_deg": 45.0}``), validated like the file's.
+    ``Vehicle``, its stabiliser already set up) its vehicle and overrides, ``limits``
+    entries of its [limits] table (in the file's units, e.g. ``{"swing_angle_deg": 45.0}``),
+    validated like the file's.
     """
     path = Path(path)
     data = read_toml(path, "problem")
