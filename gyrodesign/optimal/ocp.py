@@ -10,7 +10,9 @@
 
 q are states or controls by name, s their scales (a limit's bound when there is one);
 the effort term is normalised by the horizon T so that its size does not depend on it.
-The horizon is a design variable too when ``design`` holds one named ``duration`` (s;
+Controls named in ``known`` are not decided: they follow a given ``Pulse`` (a disturbance
+such as the rider shifting his weight), averaged over each interval (controls are
+constant on each interval).  The horizon is a design variable too when ``design`` holds one named ``duration`` (s;
 ``duration`` is then its guess): minimum-time problems put a weight on it.  A
 ``steady_end`` asks the final state to be an equilibrium of the plant under the last
 control (for a cornering problem: a steady turn, not a roll reached in passing).
@@ -26,7 +28,8 @@ import numpy as np
 from ..errors import ParameterError
 from .plant import Plant
 
-__all__ = ["Limit", "DesignVariable", "OptimalControlProblem", "default_scale", "FALLEN"]
+__all__ = ["Limit", "Pulse", "DesignVariable", "OptimalControlProblem", "default_scale",
+           "FALLEN"]
 
 FALLEN = math.radians(60.0)  # roll beyond which the vehicle lies on the ground: the model's range
 
@@ -49,6 +52,22 @@ class Limit:
     @property
     def scale(self) -> float:
         return max(abs(self.lower), abs(self.upper))
+
+
+@dataclass(frozen=True)
+class Pulse:
+    """A known input: ``amplitude`` from ``start`` (s) for ``length`` s, zero elsewhere."""
+
+    amplitude: float
+    start: float
+    length: float
+
+    def averages(self, edges: np.ndarray) -> np.ndarray:
+        """Its mean over each interval between consecutive ``edges`` (s): exact."""
+        edges = np.asarray(edges, dtype=float)
+        overlap = np.clip(np.minimum(edges[1:], self.start + self.length)
+                          - np.maximum(edges[:-1], self.start), 0.0, None)
+        return self.amplitude * overlap / np.diff(edges)
 
 
 @dataclass(frozen=True)
@@ -82,6 +101,7 @@ class OptimalControlProblem:
     settings: dict = field(default_factory=dict)
     steady_end: bool = False
     final_objective: dict[str, float] = field(default_factory=dict)   # u_k, by state
+    known: dict[str, Pulse] = field(default_factory=dict)   # controls given, not decided
 
     def __post_init__(self):
         names = self.plant.state_names + self.plant.control_names
@@ -97,6 +117,12 @@ class OptimalControlProblem:
             if not lim.lower < lim.upper:
                 raise ParameterError(f"limits.{lim.label} = [{lim.lower}, {lim.upper}] {lim.unit}:"
                                      " lower must be below upper")
+        for key in self.known:
+            if key not in self.plant.control_names:
+                raise ParameterError(f"known: '{key}' is not a control of the plant; allowed: "
+                                     f"{', '.join(self.plant.control_names)}")
+        if self.known and self.free_duration is not None:
+            raise ParameterError("known: a known input needs a fixed horizon")
         if self.plant.design_names != tuple(d.name for d in self.design if d.name != "duration"):
             raise ParameterError("design variables of the problem and its plant differ")
         if not self.duration > 0:
@@ -111,6 +137,11 @@ class OptimalControlProblem:
     def free_duration(self) -> int | None:
         """Index of the horizon among the design variables, None when it is fixed."""
         return next((k for k, d in enumerate(self.design) if d.name == "duration"), None)
+
+    def known_controls(self, intervals: int) -> dict[str, np.ndarray]:
+        """Each known control's value on each of ``intervals`` equal intervals."""
+        edges = np.linspace(0.0, self.duration, intervals + 1)
+        return {k: pulse.averages(edges) for k, pulse in self.known.items()}
 
     def limit(self, quantity: str) -> Limit | None:
         return next((lim for lim in self.limits if lim.quantity == quantity), None)

@@ -6,7 +6,7 @@ relaxation) at its collocation points, so no symbolic mass-matrix inverse enters
 (the residual's Lagrangian Hessian has 2.3x fewer operations than the explicit f's).
 
 Of the four inputs w = (T_delta, T_sigma, T_theta, F_x) some are decided by the optimiser
-(``controls``) and the rest follow stated laws:
+or given as known profiles (``controls``) and the rest follow stated laws:
 
 - steer: decided, or held by the rider's arms, T_delta = -k_delta delta - c_delta delta';
 - longitudinal force: holds the initial speed (drag plus m k (u_0 - u)), as in ``simulate``;
@@ -32,9 +32,12 @@ from ..model import vehicle_model
 from ..model.vehicle_model import VehicleModel
 from . import sizing
 
-__all__ = ["Plant", "SteerLaw", "plant", "CYCLIC_STATES"]
+__all__ = ["Plant", "SteerLaw", "plant", "total_mass", "CYCLIC_STATES", "CONTROLS"]
 
 CYCLIC_STATES = ("X", "Y", "yaw")
+# inputs an OCP may decide (or fix to a known profile, ``OptimalControlProblem.known``);
+# the others follow the laws of the module doc
+CONTROLS = ("swing_torque", "steer_torque", "longitudinal_force", "lean_torque")
 SPEED_GAIN = 1.0  # 1/s, the speed-hold bandwidth of ``simulate``
 
 
@@ -70,9 +73,9 @@ def plant(vehicle, *, controls=("swing_torque",), steer: SteerLaw | None = None,
           speed: float = 0.0, design=()) -> Plant:
     """The OCP plant of ``vehicle`` at initial ``speed`` (m/s), held by the laws above."""
     for name in controls:
-        if name not in ("swing_torque", "steer_torque"):
-            raise ParameterError(f"controls: '{name}' is not a control; allowed: swing_torque, "
-                                 "steer_torque")
+        if name not in CONTROLS:
+            raise ParameterError(f"controls: '{name}' is not a control; allowed: "
+                                 f"{', '.join(CONTROLS)}")
     if "steer_torque" in controls and steer is not None:
         raise ParameterError("steer: the steer torque is a control, so no steer law applies")
     if "swing_torque" in controls and vehicle.gyroscope is None:
@@ -159,6 +162,11 @@ def _parameters(model: VehicleModel, design, d) -> ca.SX:
         for key, value in sizing.rotor_parameters(model.vehicle.gyroscope, momentum).items():
             p[names.index(f"gyroscope.{key}")] = value
     return p
+
+
+def total_mass(p: Plant, design=()) -> float:
+    """The vehicle's whole mass (kg) with the design values ``design``."""
+    return float(_total_mass(p.model, p.parameters(list(design))))
 
 
 def _total_mass(model: VehicleModel, p) -> ca.SX:

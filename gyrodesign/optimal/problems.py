@@ -1,15 +1,21 @@
 """Optimal-control problem files (``problems/*.toml``), validated, and their runs.
 
-    kind = "standstill_recovery"     # or "min_angular_momentum", "largest_recoverable_roll"
-                                     # ("optimal_lean_in": its own format, lean_in.py)
+    kind = "standstill_recovery"     # or "min_angular_momentum", "largest_recoverable_roll",
+                                     # "braking_to_stop" ("optimal_lean_in": its own
+                                     # format, lean_in.py)
     title = "..."
     vehicle = "reference"            # shipped name or TOML file
     overrides = { "gyroscope.layout" = "twin" }   # optional, dotted vehicle fields
     [scenario]
     speed = 0.0                      # m/s, held by the longitudinal force
     initial_roll_deg = 5.0           # deg (the upper bound of the search for
-                                     #      largest_recoverable_roll)
+                                     #      largest_recoverable_roll; braking: 0)
     duration = 3.0                   # s
+    max_deceleration = 8.0           # m/s^2, braking_to_stop only
+    [disturbance]                    # braking_to_stop only: a known rider lean push
+    lean_torque = 100.0              # N m (needs rider.lean = "free")
+    start = 1.0                      # s
+    length = 0.3                     # s
     [rider]
     lean = "locked"                  # or "free" (the vehicle file's lean spring and damper)
     steer_stiffness = 300.0          # N m/rad: the arms holding the bars
@@ -23,6 +29,7 @@
     [objective]                      # weights of (q / q_max)^2 in the effort
     swing_torque = 1.0
     swing_rate = 1.0
+    braking_force = 0.01             # braking_to_stop only
     [sizing]                         # min_angular_momentum only
     angular_momentum = [20.0, 400.0] # N m s, the search interval
     [transcription]
@@ -32,7 +39,9 @@
     steps = 3                        # multiple shooting: Gauss-Legendre steps per interval
     stages = 2                       #   and stages per step
 
-The recovery ends upright and at rest: roll, roll rate, steer, steer rate and swing rate
+The braking run decides the braking force (at most the whole mass times max_deceleration,
+never driving) beside the swing torque, and the rider's lean torque is the known pulse;
+it ends at a standstill.  Every run ends upright and at rest: roll, roll rate, steer, steer rate and swing rate
 zero at the end of the horizon (the swing angle is free: upright with the gimbal turned
 is an equilibrium, and where it ends says how much of eq. (7)'s impulse was used).
 """
@@ -50,24 +59,25 @@ from ..errors import ParameterError
 from ..files import read_toml
 from ..validate import check_keys, number, positive_interval
 from . import lean_in, sizing
-from .ocp import FALLEN, DesignVariable, Limit, OptimalControlProblem
-from .plant import SteerLaw, plant
+from .ocp import FALLEN, DesignVariable, Limit, OptimalControlProblem, Pulse
+from .plant import SteerLaw, plant, total_mass
 from .transcription import Collocation, MultipleShooting
 
 __all__ = ["KINDS", "ProblemFile", "load_problem", "run_problem"]
 
 RECOVERIES = ("standstill_recovery", "min_angular_momentum", "largest_recoverable_roll")
-KINDS = RECOVERIES + ("optimal_lean_in",)
+KINDS = RECOVERIES + ("braking_to_stop", "optimal_lean_in")
 METHODS = ("collocation", "multiple_shooting")
 FINAL_AT_REST = ("roll", "roll_rate", "steer", "steer_rate", "swing_rate")
 
 _KEYS = {"": {"kind", "title", "vehicle", "overrides", "scenario", "rider", "gyroscope",
-              "limits", "objective", "sizing", "transcription"},
-         "scenario": {"speed", "initial_roll_deg", "duration"},
+              "limits", "objective", "sizing", "transcription", "disturbance"},
+         "scenario": {"speed", "initial_roll_deg", "duration", "max_deceleration"},
+         "disturbance": {"lean_torque", "start", "length"},
          "rider": {"lean", "steer_stiffness", "steer_damping"},
          "gyroscope": {"swing_damping"},
          "limits": {"swing_angle_deg", "swing_torque", "swing_rate"},
-         "objective": {"swing_torque", "swing_rate"},
+         "objective": {"swing_torque", "swing_rate", "braking_force"},
          "sizing": {"angular_momentum"},
          "transcription": {"method", "intervals", "degree", "steps", "stages"}}
 
@@ -139,8 +149,10 @@ def _problem_file(path, kind, data, where, method, intervals, vehicle):
         vehicle = dataclasses.replace(vehicle, rider=dataclasses.replace(vehicle.rider, lean=lean))
     steer = SteerLaw(number(rider, "steer_stiffness", "rider.", 0.0, 1e5, "N m/rad", 300.0),
                      number(rider, "steer_damping", "rider.", 0.0, 1e4, "N m s/rad", 30.0))
-    speed = number(scenario, "speed", "scenario.", 0.0, 80.0, "m/s", 0.0)
-    roll = math.radians(number(scenario, "initial_roll_deg", "scenario.", 0.0, 45.0, "deg", 5.0))
+    braking = kind == "braking_to_stop"
+    speed = number(scenario, "speed", "scenario.", 0.0, 80.0, "m/s", 20.0 if braking else 0.0)
+    roll = math.radians(number(scenario, "initial_roll_deg", "scenario.", 0.0, 45.0, "deg",
+                               0.0 if braking else 5.0))
     duration = number(scenario, "duration", "scenario.", 0.1, 30.0, "s", 3.0)
     swing = math.radians(number(limits, "swing_angle_deg", "limits.", 1.0, 90.0, "deg", 60.0))
     torque = number(limits, "swing_torque", "limits.", 1e-3, 1e5, "N m", 150.0)
@@ -161,19 +173,40 @@ def _problem_file(path, kind, data, where, method, intervals, vehicle):
         initial = {}
     effort = {k: number(objective, k, "objective.", 0.0, 1e6, "", 1.0)
               for k in ("swing_torque", "swing_rate")}
+    if braking:  # a small weight makes the braking profile unique (else any would do)
+        effort["longitudinal_force"] = number(objective, "braking_force", "objective.", 0.0,
+                                              1e6, "", 0.01)
     if design:  # the effort then only regularises the design objective
         effort = {k: 1e-3 * v for k, v in effort.items()}
-    ocp_plant = plant(vehicle, steer=steer, speed=speed, design=tuple(d.name for d in design))
+    controls = ("swing_torque",) + (("longitudinal_force", "lean_torque") if braking else ())
+    ocp_plant = plant(vehicle, controls=controls, steer=steer, speed=speed,
+                      design=tuple(d.name for d in design))
+    final = {k: 0.0 for k in FINAL_AT_REST if k in ocp_plant.state_names}
+    extra, known, settings = (), {}, {}
+    if braking:  # to a standstill, braking at most so hard, under a known lean disturbance
+        deceleration = number(scenario, "max_deceleration", "scenario.", 0.1, 15.0, "m/s^2", 8.0)
+        if speed <= 0 or speed / deceleration > duration:
+            raise ParameterError(f"scenario.duration = {duration:g} s: too short to stop from "
+                                 f"{speed:g} m/s at {deceleration:g} m/s^2 (and speed > 0)")
+        force = deceleration * total_mass(ocp_plant)
+        extra = (Limit("longitudinal_force", -force, 0.0, "N", "braking_force"),
+                 Limit("speed", 0.0, 1.05 * speed, "m/s", "speed", relaxable=False))
+        final["speed"] = 0.0
+        pulse = _disturbance(data.get("disturbance", {}), duration)
+        if pulse.amplitude and lean == "locked":
+            raise ParameterError("rider.lean = 'locked': a lean-torque disturbance needs "
+                                 "lean = 'free'")
+        known = {"lean_torque": pulse}
+        settings = dict(max_deceleration_m_s2=deceleration, disturbance=dataclasses.asdict(pulse))
     problem = OptimalControlProblem(
-        name=path.stem, plant=ocp_plant, duration=duration, initial=initial,
-        final={k: 0.0 for k in FINAL_AT_REST if k in ocp_plant.state_names},
+        name=path.stem, plant=ocp_plant, duration=duration, initial=initial, final=final,
         limits=(Limit("roll", -FALLEN, FALLEN, "rad", "roll_angle", relaxable=False),
                 Limit("swing", -swing, swing, "rad", "swing_angle"),
                 Limit("swing_torque", -torque, torque, "N m", "swing_torque"),
-                Limit("swing_rate", -rate, rate, "rad/s", "swing_rate")),
+                Limit("swing_rate", -rate, rate, "rad/s", "swing_rate")) + extra,
         effort={k: v for k, v in effort.items() if v > 0},
-        design=design, design_objective=design_objective,
-        settings=dict(kind=kind, vehicle=vehicle.name, speed_m_s=speed,
+        design=design, design_objective=design_objective, known=known,
+        settings=dict(settings, kind=kind, vehicle=vehicle.name, speed_m_s=speed,
                       initial_roll_deg=math.degrees(roll), duration_s=duration,
                       swing_angle_limit_deg=math.degrees(swing), swing_torque_limit_N_m=torque,
                       swing_rate_limit_rad_s=rate, rider_lean=lean,
@@ -181,6 +214,13 @@ def _problem_file(path, kind, data, where, method, intervals, vehicle):
                       angular_momentum_N_m_s=H))
     return ProblemFile(path, kind, data.get("title", path.stem), problem,
                        _transcription(tr, method, intervals), swing, rate)
+
+
+def _disturbance(table, duration) -> Pulse:
+    """The [disturbance] table: a rider lean-torque pulse (N m from start, length s)."""
+    return Pulse(number(table, "lean_torque", "disturbance.", -1e3, 1e3, "N m", 0.0),
+                 number(table, "start", "disturbance.", 0.0, duration, "s", 0.0),
+                 number(table, "length", "disturbance.", 0.0, duration, "s", 0.0))
 
 
 def _lean_in_file(path, data, method, intervals, vehicle):
@@ -219,6 +259,8 @@ def run_problem(pf: ProblemFile, **options):
     result = solve(pf.problem, pf.transcription, **options)
     if not result.success:
         return result
+    if pf.kind not in RECOVERIES:  # eq. (7)'s balance is that of a vehicle at rest
+        return result.with_checks(replay=replay(pf.problem, result))
     H = result.design.get("angular_momentum",
                           pf.problem.plant.model.vehicle.gyroscope.angular_momentum)
     k_roll, _ = pendulum(pf.problem)(H)

@@ -122,9 +122,15 @@ class OCPResult:
             if name in self.states:
                 ax.plot(t, np.degrees(self.states[name]) if degrees else self.states[name])
             plots.label_axes(ax, "time (s)", label, legend=False)
-        for name, values in self.controls.items():
-            axes[1, 1].plot(step_t, np.repeat(values, 2), label=name)
-        plots.label_axes(axes[1, 1], "time (s)", "control (N m)", legend=len(self.controls) > 1)
+        forces = [n for n in self.controls if n == "longitudinal_force"]   # N, not N m
+        for name in self.controls:
+            if name not in forces:
+                axes[1, 1].plot(step_t, np.repeat(self.controls[name], 2), label=name)
+        plots.label_axes(axes[1, 1], "time (s)", "torque (N m)", legend=len(self.controls) > 1)
+        if forces:  # on its own axis, so that the torques stay readable
+            twin = axes[1, 1].twinx()
+            twin.plot(step_t, np.repeat(self.controls[forces[0]], 2) / 1e3, "k--", lw=0.8)
+            twin.set_ylabel("longitudinal force (kN, dashed)")
         if path is not None:
             plots.save_figure(fig, path, f"{self.problem}: {self.message}")
         return fig

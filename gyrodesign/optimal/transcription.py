@@ -99,7 +99,7 @@ def _structure(problem: OptimalControlProblem, transcription, relax: bool) -> tu
             tuple((lim.quantity, lim.label, lim.relaxable) for lim in problem.limits),
             tuple(problem.initial), tuple(problem.final), tuple(problem.effort),
             tuple(d.name for d in problem.design), tuple(sorted(problem.design_objective)),
-            tuple(sorted(problem.final_objective)), problem.steady_end)
+            tuple(sorted(problem.final_objective)), problem.steady_end, tuple(problem.known))
 
 
 def _transcribed(problem: OptimalControlProblem, transcription, relax: bool = False):
@@ -174,6 +174,11 @@ class _Transcribed:
     def _boundary(self):
         problem, opti, plant = self.problem, self.opti, self.problem.plant
         opti.subject_to((self.X[:, 0] - self._x0()) / ca.DM(self.sx) == 0)
+        N = self.transcription.intervals
+        for key in problem.known:  # given, not decided: bounds equal to the profile
+            j = plant.control_names.index(key)
+            profile = self._number(lambda pr, key=key: pr.known_controls(N)[key], N)
+            opti.subject_to(opti.bounded(profile.T, self.U[j, :], profile.T))
         if problem.steady_end:  # at rest in the plant's coordinates: x' = 0 at the end
             opti.subject_to(self.rows * plant.residual(self.X[:, -1], 0, self.U[:, -1],
                                                        self.plant_design) == 0)

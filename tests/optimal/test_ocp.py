@@ -135,6 +135,10 @@ def test_too_small_torque_limit_names_the_binding_limit(tmp_path):
     ('kind = "sizing"\n', "kind = 'sizing': must be one of"),
     ('kind = "min_angular_momentum"\n[sizing]\nangular_momentum = [50, 10]\n',
      "sizing.angular_momentum = [50, 10] N m s: must be [LOW, HIGH]"),
+    ('kind = "braking_to_stop"\n[scenario]\nduration = 1.0\n',
+     "scenario.duration = 1 s: too short to stop from 20 m/s at 8 m/s^2"),
+    ('kind = "braking_to_stop"\n[disturbance]\nlean_torque = 50.0\n',
+     "rider.lean = 'locked': a lean-torque disturbance needs lean = 'free'"),
 ])
 def test_malformed_problem_fails_before_solving_with_one_line(tmp_path, text, message):
     path = tmp_path / "bad.toml"
