@@ -169,3 +169,18 @@ def test_kept_nlp_with_new_numbers_solves_like_a_fresh_one():
     assert kept.objective == pytest.approx(fresh.objective, rel=1e-5)
     assert np.abs(kept.states["swing"] - fresh.states["swing"]).max() < 1e-4
     assert kept.peak("swing") <= m.radians(30.0) * (1 + 1e-6) < first.peak("swing")
+
+
+def test_recovery_at_walking_pace(tmp_path):
+    # the "0 (and 0.5) m/s": the same file with the speed held at 0.5 m/s
+    text = STANDSTILL.read_text().replace("speed = 0.0 ", "speed = 0.5 ")
+    assert "speed = 0.5 " in text
+    path = tmp_path / "walking_pace.toml"
+    path.write_text(text)
+    r = _run(path, Collocation(30, 3))
+    assert r.success, r.message
+    # held by a proportional law of 1/s bandwidth: measured within 0.4 %; 1 % stated
+    assert r.states["speed"] == pytest.approx(0.5, abs=0.005)
+    for name in ("roll", "roll_rate", "steer", "swing_rate"):
+        assert abs(r.states[name][-1]) < 1e-8
+    assert r.checks["replay"]["holds"] and r.checks["impulse_bound"]["holds"]

@@ -9,6 +9,7 @@ import pytest
 from gyrodesign.errors import ParameterError
 from gyrodesign.model import linearise
 from gyrodesign.optimal import Limit, OptimalControlProblem, SteerLaw, plant
+from gyrodesign.optimal.ocp import Pulse
 from gyrodesign.optimal.guess import linear_plant
 from gyrodesign.stabilisers.active import active_vehicle
 
@@ -70,15 +71,27 @@ def test_design_momentum_enters_through_the_sizing_law(vehicle):
 
 
 def test_bad_plant_settings_fail_with_one_line(vehicle):
-    with pytest.raises(ParameterError, match="controls: 'lean_torque' is not a control"):
-        plant(vehicle, controls=("lean_torque",))
+    with pytest.raises(ParameterError, match="controls: 'pitch_torque' is not a control"):
+        plant(vehicle, controls=("pitch_torque",))
     with pytest.raises(ParameterError, match="design: 'mass' is not a design variable"):
         plant(vehicle, design=("mass",))
     with pytest.raises(ParameterError, match="the steer torque is a control"):
         plant(vehicle, controls=("swing_torque", "steer_torque"), steer=HOLD)
     p = plant(vehicle, steer=HOLD)
+    with pytest.raises(ParameterError, match="known: 'lean_torque' is not a control"):
+        OptimalControlProblem("t", p, 1.0, {}, {}, (), {}, known={"lean_torque": Pulse(1, 0, 1)})
     with pytest.raises(ParameterError, match="final: 'pitch' is not a state or control"):
         OptimalControlProblem("t", p, 1.0, {}, {"pitch": 0.0}, (), {})
     with pytest.raises(ParameterError, match=r"limits.swing_torque = \[5, -5\] N m"):
         OptimalControlProblem("t", p, 1.0, {}, {}, (Limit("swing_torque", 5, -5, "N m",
                                                           "swing_torque"),), {})
+
+
+def test_pulse_averages_are_exact():
+    from gyrodesign.optimal.ocp import Pulse
+
+    pulse = Pulse(10.0, 0.25, 0.5)   # on over [0.25, 0.75) s
+    np.testing.assert_allclose(pulse.averages([0.0, 0.5, 1.0]), [5.0, 5.0])
+    np.testing.assert_allclose(pulse.averages([0.0, 0.25, 0.75, 1.0]), [0.0, 10.0, 0.0])
+    edges = np.linspace(0.0, 1.0, 7)
+    assert np.sum(pulse.averages(edges) * np.diff(edges)) == pytest.approx(10.0 * 0.5)
