@@ -104,7 +104,7 @@ def initial_guess(problem, intervals: int, saturate: bool = True,
                      solve_time_s=0.0, objective=float("nan"), time=grid,
                      states={n: X[i] for i, n in enumerate(plant.state_names)},
                      controls={n: C[j] for j, n in enumerate(plant.control_names)},
-                     design={d.name: d.guess for d in problem.design},  # duration included
+                     design={d.name: d.guess for d in problem.design},  # the horizon's too
                      max_violation=float("nan"), violations={})
 
 

@@ -12,10 +12,11 @@ q are states or controls by name, s their scales (a limit's bound when there is 
 the effort term is normalised by the horizon T so that its size does not depend on it.
 Controls named in ``known`` are not decided: they follow a given ``Pulse`` (a disturbance
 such as the rider shifting his weight), averaged over each interval (controls are
-constant on each interval).  The horizon is a design variable too when ``design`` holds one named ``duration`` (s;
-``duration`` is then its guess): minimum-time problems put a weight on it.  A
-``steady_end`` asks the final state to be an equilibrium of the plant under the last
-control (for a cornering problem: a steady turn, not a roll reached in passing).
+constant on each interval).  The horizon is a design variable too when ``design`` holds
+one named ``duration`` (s; ``duration`` is then its guess): minimum-time problems put a
+weight on it.  A ``steady_end`` asks the final state to be an equilibrium of the plant
+under the last control (for a cornering problem: a steady turn, not a roll reached in
+passing).
 """
 
 from __future__ import annotations

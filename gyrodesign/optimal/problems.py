@@ -41,8 +41,8 @@
 
 The braking run decides the braking force (at most the whole mass times max_deceleration,
 never driving) beside the swing torque, and the rider's lean torque is the known pulse;
-it ends at a standstill.  Every run ends upright and at rest: roll, roll rate, steer, steer rate and swing rate
-zero at the end of the horizon (the swing angle is free: upright with the gimbal turned
+it ends at a standstill.  Every run ends upright and at rest: roll, roll rate, steer,
+steer rate and swing rate zero at the end of the horizon (the swing angle is free: upright with the gimbal turned
 is an equilibrium, and where it ends says how much of eq. (7)'s impulse was used).
 """
 

@@ -14,11 +14,10 @@ integrator's exact sensitivities.  Gauss-Legendre rather than Radau so that this
 transcription shares no discretisation with ``Collocation``: when the two agree, neither
 is an artefact of its scheme.  (An explicit Runge-Kutta method needs the mass-matrix
 inverse in the graph and steps below the 2.8/|lambda| of the gimbal's fast root; an
-adaptive integrator (CVODES) inside the NLP took minutes per iteration.)
+adaptive integrator (CVODES) inside the NLP took over 14 minutes for 30 intervals.)
 
 Limits are imposed at the mesh states only (between them the trajectory is the
-integrator's), so a coarse mesh can overshoot a limit between mesh points; the
-replay check reports by how much.
+integrator's), so a coarse mesh can overshoot a limit between mesh points.
 """
 
 from __future__ import annotations

@@ -137,7 +137,8 @@ def _figure(measurements, sweep):
                     label="rigid-pendulum bound (least impulse, swing-rate limit)")
             if "lmi_angular_momentum" in rows[0]:
                 ax.plot(x, [row["lmi_angular_momentum"] for row in rows], "s-.",
-                        color=f"C{k + 3}", label="robust LMI gains (settings.lmi_problem)")
+                        color=f"C{k + 3}",
+                        label="robust LMI sizing (one linear law over a speed range)")
             ylabel = "I_g Omega (N m s)"
         else:
             ax.plot(x, [row["initial_roll_deg"] for row in rows], "o-", color=f"C{k}",
