@@ -31,9 +31,10 @@ class Collocation:
         return f"Radau collocation, degree {self.degree}, {self.intervals} intervals"
 
     def impose(self, nlp):
-        """Add the collocation states and defect rows to ``nlp``; return the collocation
-        states (limits are imposed there too), how to guess them from mesh values, and
-        the integral of each state squared over the horizon."""
+        """Add the collocation states and defect rows to ``nlp``; return each interval's
+        end state (the polynomial at 1), the collocation states (limits are imposed there
+        too), how to guess them from mesh values, and the integral of each state squared
+        over the horizon."""
         plant, opti, N, deg = nlp.problem.plant, nlp.opti, self.intervals, self.degree
         nx = len(plant.state_names)
         tau = np.asarray(ca.collocation_points(deg, "radau"), dtype=float)
@@ -53,10 +54,9 @@ class Collocation:
                                                  ca.repmat(nlp.plant_design, 1, N),
                                                  ca.repmat(nlp.h, 1, N))
         opti.subject_to(ca.vec(defects) == 0)
-        opti.subject_to(ca.vec((ends - nlp.X[:, 1:]) / ca.repmat(ca.DM(nlp.sx), 1, N)) == 0)
 
         def guess(x):  # collocation points interpolated between the mesh values
             t = (np.arange(N)[:, None] + tau[None, :]).ravel()
             opti.set_initial(XC, np.stack([np.interp(t, np.arange(x.shape[1]), row)
                                            for row in x]))
-        return XC, guess, ca.sum2(squares)
+        return ends, XC, guess, ca.sum2(squares)

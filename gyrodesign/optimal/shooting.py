@@ -47,16 +47,15 @@ class MultipleShooting:
                 f"steps ({self.stages} stages)")
 
     def impose(self, nlp):
-        """Add the matching conditions x_{k+1} = Phi(x_k, c_k, d) to ``nlp``; return no
-        states between the mesh points, and the integral of each state squared over the
-        horizon (the integrator's quadrature)."""
+        """Return each interval's end Phi(x_k, c_k, d) (the transcription matches it to the
+        next mesh state), no states between the mesh points, and the integral of each
+        state squared over the horizon (the integrator's quadrature)."""
         N = self.intervals
         flow = self.flow(nlp.problem.plant, nlp.rows)
         ends, squares = flow.map(N, "thread", 2)(nlp.X[:, :N], nlp.U,
                                                  ca.repmat(nlp.plant_design, 1, N),
                                                  ca.repmat(nlp.h, 1, N))
-        nlp.opti.subject_to(ca.vec((ends - nlp.X[:, 1:]) / ca.repmat(ca.DM(nlp.sx), 1, N)) == 0)
-        return ca.MX(len(nlp.sx), 0), lambda x: None, ca.sum2(squares)
+        return ends, ca.MX(len(nlp.sx), 0), lambda x: None, ca.sum2(squares)
 
     def flow(self, plant, rows) -> ca.Function:
         """Phi(x, c, d, h): the state one interval of length h later, controls held, and

@@ -143,7 +143,9 @@ class _Transcribed:
                              if problem.plant_design else ca.MX(0, 1))
         self.rows = _residual_scale(problem, self.sx)
         # the states between mesh points that are NLP variables (limits hold there too)
-        self.inner, self._guess_inner, self.squares = transcription.impose(self)
+        ends, self.inner, self._guess_inner, self.squares = transcription.impose(self)
+        # each interval's end meets the next mesh state, in units of the state scales
+        opti.subject_to(ca.vec((ends - self.X[:, 1:]) / ca.repmat(ca.DM(self.sx), 1, N)) == 0)
         self.slacks: dict[str, ca.MX] = {}
         self._boundary()
         self._limits()

@@ -29,6 +29,7 @@ import numpy as np
 from .. import plots
 from ..errors import ParameterError
 from ..files import csv_text
+from .kinds import _slug
 
 __all__ = ["SWEEPS", "run_sizing"]
 
@@ -59,7 +60,7 @@ def run_sizing(spec, quick: bool, progress, result):
         columns = ["value", "angular_momentum", "initial_roll_deg", "needed", "capacity",
                    "pendulum", "solve_time_s"] + (["lmi_angular_momentum"] if s["lmi_problem"]
                                                   else [])
-        result.data[f"sizing_{variant.name.replace(' ', '_')}.csv"] = csv_text(
+        result.data[f"sizing_{_slug(variant.name)}.csv"] = csv_text(
             {k: np.array([row[k] for row in rows], dtype=float) for k in columns})
         progress(variant.name)
     result.measurements = measurements
