@@ -39,10 +39,16 @@ class BenchRow:
     alternative: str
     alternative_s: float
     alternative_failed: bool = False   # no ratio: the alternative did not do the work
+    alternative_stopped: bool = False  # stopped unfinished: its time, the ratio are lower bounds
 
     @property
     def ratio(self) -> float:
         return self.alternative_s / self.ours_s
+
+    def ratio_text(self) -> str:
+        if self.alternative_failed:
+            return "no ratio"
+        return f"{'> ' if self.alternative_stopped else ''}{self.ratio:.1f}x"
 
 
 def _best(fn, repeats: int) -> float:
@@ -230,20 +236,23 @@ def _ocp_rows(intervals: int = 200) -> list[BenchRow]:
             constraints=[{"type": "eq", "fun": lambda u: trajectory(u)[0][final, -1]},
                          {"type": "ineq", "fun": inequalities}],
             options={"maxiter": 200})
-        failed = not alt.success
+        failed, stopped = not alt.success, False
         verdict = f"failed: {alt.message}" if failed else f"objective {alt.fun:.4g}"
     except RuntimeError:  # CVODES gives up: open loop, the guess's controls let it fall over
-        failed, verdict = True, "fails: the vehicle falls over in the open-loop simulation"
-    except TimeoutError:
-        failed, verdict = True, f"stopped after {budget:g} s, not converged"
+        failed, stopped = True, False
+        verdict = "fails: the vehicle falls over in the open-loop simulation"
+    except TimeoutError:  # still iterating: its time to converge is at least the budget
+        failed, stopped = False, True
+        verdict = f"stopped after {budget:g} s, not converged"
     alt_s = time.perf_counter() - start
     task = f"standstill recovery OCP, {intervals} intervals (3 s, 5 deg)"
     alternative = f"SLSQP single shooting, FD gradients ({verdict})"
-    return [BenchRow(task, f"Radau collocation, IPOPT, NLP built (objective {ours.objective:.4g})",
-                     ours_s, alternative, alt_s, failed),
+    return [BenchRow(task, f"Radau collocation, IPOPT, NLP built and solved ({ours.iterations} "
+                     f"iterations, objective {ours.objective:.4g})", ours_s, alternative, alt_s,
+                     failed, stopped),
             BenchRow(task.replace("5 deg", "4 deg"), "the same NLP kept, new initial roll "
-                     f"({'solved' if warm.success else 'failed'})", warm_s, alternative, alt_s,
-                     failed)]
+                     f"({'solved' if warm.success else 'failed'}, {warm.iterations} iterations)",
+                     warm_s, alternative, alt_s, failed, stopped)]
 
 
 def _simulation_times(vehicle, repeats: int) -> tuple[float, float, float, float]:

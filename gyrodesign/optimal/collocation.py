@@ -35,12 +35,11 @@ class Collocation:
         end state (the polynomial at 1), the collocation states (limits are imposed there
         too), how to guess them from mesh values, and the integral of each state squared
         over the horizon."""
-        plant, opti, N, deg = nlp.problem.plant, nlp.opti, self.intervals, self.degree
+        plant, program, N, deg = nlp.problem.plant, nlp.program, self.intervals, self.degree
         nx = len(plant.state_names)
         tau = np.asarray(ca.collocation_points(deg, "radau"), dtype=float)
         C, D_end, B = ca.collocation_coeff(list(tau))
-        XC = opti.variable(nx, deg * N)
-        opti.set_linear_scale(XC, ca.repmat(ca.DM(nlp.sx), 1, deg * N))
+        XC = program.variable(nx, deg * N, nlp.sx[:, None])
         xk, xc = ca.SX.sym("xk", nx), ca.SX.sym("xc", nx, deg)
         ck = ca.SX.sym("c", len(plant.control_names))
         d, h = ca.SX.sym("d", len(plant.design_names)), ca.SX.sym("h")
@@ -50,13 +49,14 @@ class Collocation:
                                for j in range(deg)])
         squares = h * (xc ** 2 @ B)   # the Radau quadrature of x_i^2 over the interval
         interval = ca.Function("interval", [xk, xc, ck, d, h], [defects, Z @ D_end, squares])
-        defects, ends, squares = interval.map(N)(nlp.X[:, :N], XC, nlp.U,
-                                                 ca.repmat(nlp.plant_design, 1, N),
-                                                 ca.repmat(nlp.h, 1, N))
-        opti.subject_to(ca.vec(defects) == 0)
+        # one column per interval: its collocation states stacked
+        defects, ends, squares = program.mapped(interval, [
+            nlp.X[:, :N], ca.reshape(XC, nx * deg, N), nlp.U,
+            ca.repmat(nlp.plant_design, 1, N), ca.repmat(nlp.h, 1, N)])
+        program.subject_to(defects)
 
         def guess(x):  # collocation points interpolated between the mesh values
             t = (np.arange(N)[:, None] + tau[None, :]).ravel()
-            opti.set_initial(XC, np.stack([np.interp(t, np.arange(x.shape[1]), row)
+            program.set_initial(XC, np.stack([np.interp(t, np.arange(x.shape[1]), row)
                                            for row in x]))
         return ends, XC, guess, ca.sum2(squares)

@@ -52,9 +52,9 @@ class MultipleShooting:
         state squared over the horizon (the integrator's quadrature)."""
         N = self.intervals
         flow = self.flow(nlp.problem.plant, nlp.rows)
-        ends, squares = flow.map(N, "thread", 2)(nlp.X[:, :N], nlp.U,
-                                                 ca.repmat(nlp.plant_design, 1, N),
-                                                 ca.repmat(nlp.h, 1, N))
+        ends, squares = nlp.program.mapped(flow, [nlp.X[:, :N], nlp.U,
+                                                  ca.repmat(nlp.plant_design, 1, N),
+                                                  ca.repmat(nlp.h, 1, N)])
         return ends, ca.MX(len(nlp.sx), 0), lambda x: None, ca.sum2(squares)
 
     def flow(self, plant, rows) -> ca.Function:

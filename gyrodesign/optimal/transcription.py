@@ -1,4 +1,4 @@
-"""Transcription of an ``OptimalControlProblem`` into an NLP (CasADi Opti, IPOPT with MUMPS).
+"""Transcription of an ``OptimalControlProblem`` into an NLP (``nlp.SparseNLP``, IPOPT, MUMPS).
 
 The transcription is chosen by the caller (the problem does not know it) and imposes the
 dynamics; everything else (boundary conditions, limits, objective, scaling, solving,
@@ -12,12 +12,12 @@ diagnosis) is shared here:
 
 Controls are constant on each interval in both, so the two solve the same
 finite-dimensional control problem with different integrators: their agreement is a
-check on each.  Variables are scaled by ``Opti.set_linear_scale`` with the problem's
-scales, residual rows by the size of their x' coefficients times the state scales, so
-that every row and column is O(1); limits go to IPOPT as simple bounds
-(``detect_simple_bounds``).  The collocation NLP is expanded to one SX graph
-(``expand``), whose derivatives evaluate ten times faster than the MX graph's; the
-shooting NLP cannot be (its integrator is a Newton solve) and stays MX.
+check on each.  Variables are scaled by the problem's scales, residual rows by the
+size of their x' coefficients times the state scales, so that every row and column is
+O(1); limits on states and controls go to IPOPT as simple bounds.  Each transcription
+maps one interval function over the mesh, and the NLP's derivatives are assembled from
+that function's own (``nlp.py``): the NLP is ready in a fraction of a second at any mesh
+size, where CasADi's differentiation of the expanded NLP took 29 s at 200 intervals.
 
 A failed solve is diagnosed: the problem is solved again, from the LQR recovery without
 its saturation (it meets the dynamics and the end conditions), with each relaxable limit
@@ -36,6 +36,7 @@ import casadi as ca
 import numpy as np
 
 from .collocation import Collocation
+from .nlp import SparseNLP
 from .ocp import OptimalControlProblem
 from .result import OCPResult
 from .shooting import MultipleShooting
@@ -44,6 +45,12 @@ __all__ = ["Collocation", "MultipleShooting", "solve", "fastest_rate"]
 
 SLACK_TOLERANCE = 1e-5   # a relaxed limit is binding when its slack exceeds this (scaled)
 IPOPT_TOLERANCE = 1e-6  # on the scaled NLP (objective, rows and variables O(1))
+IPOPT_OPTIONS = {
+    "sb": "yes", "linear_solver": "mumps", "tol": IPOPT_TOLERANCE,
+    # METIS ordering for MUMPS and the adaptive barrier update: measured on the standstill
+    # recovery at 200 intervals, 12 iterations and 2.3 s against 32 and 7.5 s with the
+    # defaults (``gyrodesign bench``)
+    "mumps_pivot_order": 5, "mu_strategy": "adaptive"}
 
 
 def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=None,
@@ -59,8 +66,9 @@ def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=
     nlp = _transcribed(problem, transcription)
     nlp.set_guess(guess if guess is not None else initial_guess(
         problem, transcription.intervals, held=transcription.held_guess))
+    nlp.prepare(max_iter, print_level)
     build_time = time.perf_counter() - start
-    stats, values = nlp.solve(max_iter, print_level)
+    stats, values = nlp.solve()
     rate = fastest_rate(problem)
     result = nlp.result(values, stats, build_time)
     h = float(result.time[1] - result.time[0])
@@ -73,7 +81,8 @@ def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=
         # and its excess over each limit is a feasible starting slack
         relaxed.set_guess(initial_guess(problem, transcription.intervals, saturate=False,
                                         held=transcription.held_guess))
-        r_stats, r_values = relaxed.solve(max_iter, print_level)
+        relaxed.prepare(max_iter, print_level)
+        r_stats, r_values = relaxed.solve()
         result = result.with_binding(relaxed.binding(r_values), r_stats["return_status"])
     return result
 
@@ -92,7 +101,7 @@ CACHE_SIZE = 8
 
 def _structure(problem: OptimalControlProblem, transcription, relax: bool) -> tuple:
     """What fixes the NLP's graph; the numbers (limits, initial state, final targets, design
-    bounds, objective weights) are Opti parameters and may differ between solves."""
+    bounds, objective weights) are NLP parameters and may differ between solves."""
     plant = problem.plant
     return (plant.model.vehicle, plant.steer, plant.speed, plant.control_names,
             plant.design_names, problem.free_duration is None, transcription, relax,
@@ -103,8 +112,8 @@ def _structure(problem: OptimalControlProblem, transcription, relax: bool) -> tu
 
 
 def _transcribed(problem: OptimalControlProblem, transcription, relax: bool = False):
-    """The NLP of this problem's structure, built once and kept (the SX expansion and its
-    derivatives are most of a solve's time), with this problem's numbers bound."""
+    """The NLP of this problem's structure, built once and kept (its solver and derivative
+    functions are generated once), with this problem's numbers bound."""
     key = _structure(problem, transcription, relax)
     nlp = _CACHE.pop(key, None) or _Transcribed(problem, transcription, relax)
     _CACHE[key] = nlp
@@ -115,7 +124,7 @@ def _transcribed(problem: OptimalControlProblem, transcription, relax: bool = Fa
 
 
 class _Transcribed:
-    """One transcription of one problem structure as an Opti instance (optionally L1-relaxed)."""
+    """One transcription of one problem structure as a sparse NLP (optionally L1-relaxed)."""
 
     def __init__(self, problem: OptimalControlProblem, transcription, relax: bool = False):
         self.problem, self.transcription, self.relax = problem, transcription, relax
@@ -124,15 +133,13 @@ class _Transcribed:
         plant = problem.plant
         N = transcription.intervals
         nx, nc, nd = len(plant.state_names), len(plant.control_names), len(problem.design)
-        opti = self.opti = ca.Opti()
+        program = self.program = SparseNLP()
         self.sx = np.array([problem.scale(s) for s in plant.state_names])
         self.sc = np.array([problem.scale(c) for c in plant.control_names])
-        self.X, self.U = opti.variable(nx, N + 1), opti.variable(nc, N)
-        self.D = opti.variable(nd) if nd else ca.MX(0, 1)
-        opti.set_linear_scale(self.X, ca.repmat(ca.DM(self.sx), 1, N + 1))
-        opti.set_linear_scale(self.U, ca.repmat(ca.DM(self.sc), 1, N))
-        if nd:
-            opti.set_linear_scale(self.D, ca.DM([d.scale for d in problem.design]))
+        self.X = program.variable(nx, N + 1, self.sx[:, None])
+        self.U = program.variable(nc, N, self.sc[:, None])
+        self.D = (program.variable(nd, 1, np.array([d.scale for d in problem.design])[:, None])
+                  if nd else ca.MX(0, 1))
         # the horizon T and the interval h = T / N: numbers, or the designed horizon
         k_T = problem.free_duration
         # a fixed horizon is a parameter too: sweeps over it keep the NLP
@@ -145,7 +152,7 @@ class _Transcribed:
         # the states between mesh points that are NLP variables (limits hold there too)
         ends, self.inner, self._guess_inner, self.squares = transcription.impose(self)
         # each interval's end meets the next mesh state, in units of the state scales
-        opti.subject_to(ca.vec((ends - self.X[:, 1:]) / ca.repmat(ca.DM(self.sx), 1, N)) == 0)
+        program.subject_to((ends - self.X[:, 1:]) / ca.repmat(ca.DM(self.sx), 1, N))
         self.slacks: dict[str, ca.MX] = {}
         self._boundary()
         self._limits()
@@ -153,8 +160,8 @@ class _Transcribed:
 
     # -- boundary conditions, limits, objective --------------------------------------------
     def _number(self, value_of, size: int = 1) -> ca.MX:
-        """An Opti parameter whose value ``value_of(problem)`` is bound before each solve."""
-        par = self.opti.parameter(size)
+        """An NLP parameter whose value ``value_of(problem)`` is bound before each solve."""
+        par = self.program.parameter(size)
         self.numbers.append((par, value_of))
         return par
 
@@ -162,7 +169,7 @@ class _Transcribed:
         """Set every parameter from ``problem`` (of this NLP's structure)."""
         self.problem = problem
         for par, value_of in self.numbers:
-            self.opti.set_value(par, value_of(problem))
+            self.program.set_value(par, value_of(problem))
 
     def _x0(self):
         problem = self.problem
@@ -174,24 +181,24 @@ class _Transcribed:
         return x0
 
     def _boundary(self):
-        problem, opti, plant = self.problem, self.opti, self.problem.plant
-        opti.subject_to((self.X[:, 0] - self._x0()) / ca.DM(self.sx) == 0)
+        problem, program, plant = self.problem, self.program, self.problem.plant
+        program.subject_to((self.X[:, 0] - self._x0()) / ca.DM(self.sx))
         N = self.transcription.intervals
         for key in problem.known:  # given, not decided: bounds equal to the profile
             j = plant.control_names.index(key)
             profile = self._number(lambda pr, key=key: pr.known_controls(N)[key], N)
-            opti.subject_to(opti.bounded(profile.T, self.U[j, :], profile.T))
+            program.bound(self.U[j, :], profile, profile)
         if problem.steady_end:  # at rest in the plant's coordinates: x' = 0 at the end
-            opti.subject_to(self.rows * plant.residual(self.X[:, -1], 0, self.U[:, -1],
-                                                       self.plant_design) == 0)
+            program.subject_to(self.rows * plant.residual(self.X[:, -1], 0, self.U[:, -1],
+                                                          self.plant_design))
         for key in problem.final:
             i = plant.index(key)
             target = self._number(lambda pr, key=key: pr.final[key])
-            opti.subject_to((self.X[i, -1] - target) / self.sx[i] == 0)
+            program.subject_to((self.X[i, -1] - target) / self.sx[i])
         for k in range(len(problem.design)):
             lower = self._number(lambda pr, k=k: pr.design[k].lower)
             upper = self._number(lambda pr, k=k: pr.design[k].upper)
-            opti.subject_to(opti.bounded(lower, self.D[k], upper))
+            program.bound(self.D[k], lower, upper)
 
     def _trajectory(self, quantity):
         plant = self.problem.plant
@@ -201,7 +208,7 @@ class _Transcribed:
         return ca.horzcat(self.X[i, :], self.inner[i, :])
 
     def _limits(self):
-        opti = self.opti
+        program = self.program
         self.slack_scale = {}
         for k, lim in enumerate(self.problem.limits):
             q = self._trajectory(lim.quantity)
@@ -210,14 +217,14 @@ class _Transcribed:
             if self.relax and lim.relaxable:
                 self.slack_scale[lim.label] = lim.scale   # the slack's unit, fixed at build
                 e = self._slack(lim.label) * lim.scale
-                opti.subject_to(opti.bounded(-np.inf, q - upper - e, 0))
-                opti.subject_to(opti.bounded(0, q - lower + e, np.inf))
+                program.subject_to(q - upper - e, -np.inf, 0)
+                program.subject_to(q - lower + e, 0, np.inf)
             else:
-                opti.subject_to(opti.bounded(lower, q, upper))
+                program.bound(q, lower, upper)
 
     def _slack(self, name: str) -> ca.MX:
-        e = self.opti.variable()
-        self.opti.subject_to(e >= 0)
+        e = self.program.variable(1)
+        self.program.bound(e, 0, np.inf)
         self.slacks[name] = e
         return e
 
@@ -241,13 +248,13 @@ class _Transcribed:
             J += weight * self.X[i, -1]
         self.objective = J
         if self.relax:  # the L1 penalty first; the objective only breaks ties
-            self.opti.minimize(sum(self.slacks.values()) + 1e-3 * J)
+            self.program.minimize(sum(self.slacks.values()) + 1e-3 * J)
         else:
-            self.opti.minimize(J)
+            self.program.minimize(J)
 
     # -- solving ---------------------------------------------------------------------------------
     def set_guess(self, guess):
-        opti = self.opti
+        opti = self.program
         opti.set_initial(self.X, guess.state_matrix(self.problem.plant.state_names))
         opti.set_initial(self.U, guess.control_matrix(self.problem.plant.control_names))
         if self.problem.design:
@@ -259,31 +266,24 @@ class _Transcribed:
                 opti.set_initial(self.slacks[lim.label], excess / lim.scale + 1e-3)
         self._guess_inner(guess.state_matrix(self.problem.plant.state_names))
 
-    def solve(self, max_iter: int, print_level: int = 0):
+    def prepare(self, max_iter: int, print_level: int = 0) -> None:
+        """Generate the solver (and the NLP's derivatives) unless these options have it."""
         options = (max_iter, print_level)
-        if self.solver_ready != options:  # a new solver means a new expansion: only on change
-            # expanded to one SX graph where it can be (see the module doc)
-            expand = isinstance(self.transcription, Collocation)
-            self.opti.solver("ipopt", {"print_time": False, "expand": expand,
-                                       "detect_simple_bounds": True},
-                             {"print_level": print_level, "sb": "yes", "max_iter": max_iter,
-                              "linear_solver": "mumps", "tol": IPOPT_TOLERANCE})
+        if self.solver_ready != options:
+            self.solver = self.program.solver(
+                dict(IPOPT_OPTIONS, print_level=print_level, max_iter=max_iter))
             self.solver_ready = options
+
+    def solve(self):
         start = time.perf_counter()
-        try:
-            sol = self.opti.solve()
-            stats, value = sol.stats(), sol.value
-        except RuntimeError:
-            stats, value = self.opti.stats(), self.opti.debug.value
-        # wall time of the whole solve, the NLP's expansion and derivatives included
-        return dict(stats, solve_time_s=time.perf_counter() - start), value
+        stats, solution = self.solver()
+        return dict(stats, solve_time_s=time.perf_counter() - start), solution
 
     def result(self, value, stats, build_time) -> OCPResult:
         problem, plant = self.problem, self.problem.plant
         X, U = np.atleast_2d(value(self.X)), np.atleast_2d(value(self.U))
-        D = np.atleast_1d(value(self.D)) if problem.design else np.zeros(0)
-        g, lbg, ubg = (np.asarray(value(v), dtype=float).ravel()
-                       for v in (self.opti.g, self.opti.lbg, self.opti.ubg))
+        D = value(self.D).ravel() if problem.design else np.zeros(0)
+        g, lbg, ubg = value.g, value.lbg, value.ubg
         violations = {}
         for lim in problem.limits:
             q = np.asarray(value(self._trajectory(lim.quantity)), dtype=float).ravel()
@@ -295,8 +295,8 @@ class _Transcribed:
             status=stats["return_status"], success=bool(stats["success"]),
             iterations=int(stats["iter_count"]), build_time_s=build_time,
             solve_time_s=float(stats["solve_time_s"]),
-            objective=float(value(self.objective)),
-            time=np.linspace(0.0, float(value(self.T)), self.transcription.intervals + 1),
+            objective=float(value(self.objective).item()),
+            time=np.linspace(0.0, float(value(self.T).item()), self.transcription.intervals + 1),
             states={n: X[i] for i, n in enumerate(plant.state_names)},
             controls={n: U[j] for j, n in enumerate(plant.control_names)},
             design={d.name: float(D[k]) for k, d in enumerate(problem.design)},
@@ -306,8 +306,8 @@ class _Transcribed:
 
     def binding(self, value) -> dict[str, float]:
         """Relaxed limits with slack, in their own units (the L1 diagnosis)."""
-        return {name: float(value(e)) * self.slack_scale[name] for name, e in self.slacks.items()
-                if float(value(e)) > SLACK_TOLERANCE}
+        return {name: float(value(e).item()) * self.slack_scale[name] for name, e in self.slacks.items()
+                if float(value(e).item()) > SLACK_TOLERANCE}
 
 
 def _residual_scale(problem, state_scale) -> np.ndarray:

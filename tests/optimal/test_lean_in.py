@@ -4,9 +4,12 @@ What is asserted and why:
 - the optimum ends in a steady turn at the target roll: the plant's residual with x' = 0
   vanishes at the last mesh point under the last steer torque (evaluated here, not taken
   from IPOPT), and the re-simulation follows the plan;
-- the horizon is minimal: the bisection brackets it to 1 %, the largest roll reached grows
-  with the horizon (riding upright first is always possible), and the lean-in with the
-  target roll imposed and the horizon fixed 5 % below the bracket cannot be solved.
+- the horizon is minimal: the bisection brackets it to 1 %, every trial horizon at or
+  above the bracket reached the target and none below it, and the lean-in with the target
+  roll imposed and the horizon fixed 5 % below the bracket cannot be solved.  (The largest
+  roll reachable grows with the horizon, riding upright first being always possible, but
+  below the bracket the reach problems stop in local optima near upright whose rolls
+  need not grow: that is not asserted.)
 
 The 40 deg lean-in of ``problems/optimal_lean_in.toml`` has several local optima (README,
 "Known limits"); 10 deg on 20 intervals is the part that is tested.
@@ -58,10 +61,10 @@ def test_lean_in_horizon_is_minimal(bare):
     bracket = r.checks["minimum_time"]
     lo, hi = bracket["lower_s"], bracket["upper_s"]
     assert 0.3 < lo < hi <= 1.01 * lo and r.time[-1] == pytest.approx(hi)
-    reached = sorted((t["duration_s"], t["roll_reached_deg"]) for t in bracket["trials"]
-                     if np.isfinite(t["roll_reached_deg"]))
-    rolls = [roll for _, roll in reached]
-    assert all(b >= a - 1e-3 for a, b in zip(rolls, rolls[1:])), reached
+    target = math.degrees(TARGET)
+    for t in bracket["trials"]:
+        reached = np.isfinite(t["roll_reached_deg"]) and t["roll_reached_deg"] >= target
+        assert reached == (t["duration_s"] >= hi), bracket["trials"]
     shorter = dataclasses.replace(pf.problem, design=(), design_objective={},
                                   duration=0.95 * lo)
     assert not solve(shorter, pf.transcription, diagnose=False, max_iter=300).success
