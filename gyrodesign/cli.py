@@ -574,13 +574,17 @@ def _solve_lmi_sizing(problem: str, out, json_out: bool, quiet: bool) -> None:
                 status.update(f"I_g Omega = {H:.2f} N m s: {'feasible' if ok else 'infeasible'}")
         result = minimum_momentum_lmi(spec.vehicle, spec.speeds, spec.accelerations, spec.limits,
                                       bounds=spec.momentum_bounds, tolerance=spec.tolerance,
-                                      nodes=spec.nodes, decay=spec.decay, progress=progress)
+                                      nodes=spec.nodes, decay=spec.decay, passive=spec.passive,
+                                      progress=progress)
     elapsed = time.perf_counter() - start
     H, sigma = result.angular_momentum, spec.limits.swing_angle
     summary = {
         "status": "solved" if result.found else "infeasible in the interval",
         "success": result.found, "objective": H, "angular_momentum": H,
         "infeasible_below": result.infeasible_below, "tolerance": result.tolerance,
+        "not_feasible_above": list(result.not_feasible_above),
+        **({"swing_stiffness": result.spring[0], "swing_damping": result.spring[1]}
+           if result.spring else {}),
         "max_violation": None, "verified": result.found,
         "solve_time_s": elapsed,
         "trials": [{"angular_momentum": h, "feasible": ok, "solver": st}
@@ -598,9 +602,15 @@ def _solve_lmi_sizing(problem: str, out, json_out: bool, quiet: bool) -> None:
     if json_out:
         print(json.dumps(summary, indent=1))
     elif result.found:
-        console.print(f"{spec.title}: minimum I_g Omega {H:.2f} N m s (verified; "
+        spring = (f" with k_s = {result.spring[0]:.4g} N m/rad, c_s = {result.spring[1]:.4g} "
+                  "N m s/rad" if result.spring else "")
+        console.print(f"{spec.title}: minimum I_g Omega {H:.2f} N m s{spring} (verified; "
                       f"{result.infeasible_below:.2f} N m s is not), {len(result.trials)} "
-                      f"syntheses, {elapsed:.1f} s; files in {folder}/", highlight=False)
+                      f"trials, {elapsed:.1f} s; files in {folder}/", highlight=False)
+        if result.not_feasible_above:
+            console.print("  but no verified gains at the larger "
+                          + ", ".join(f"{h:.4g}" for h in result.not_feasible_above)
+                          + " N m s (feasibility is not monotone here)", highlight=False)
     else:
         console.print(f"{spec.title}: no feasible I_g Omega up to "
                       f"{spec.momentum_bounds[1]:g} N m s", highlight=False)
@@ -626,7 +636,7 @@ def bench(
     for r in rows:
         table.add_row(r.task, r.ours, f"{r.ours_s * 1e3:.2f} ms", r.alternative,
                       f"{r.alternative_s * 1e3:.2f} ms",
-                      "no ratio" if r.alternative_failed else f"{r.ratio:.1f}x")
+                      r.ratio_text())
     console.print(table)
 
 

@@ -14,3 +14,33 @@ def without_aligning_moment(vehicle):
 def with_gyroscope(vehicle, **changes):
     """``vehicle`` with fields of its gyroscope replaced (SI units, angles in radians)."""
     return dataclasses.replace(vehicle, gyroscope=dataclasses.replace(vehicle.gyroscope, **changes))
+
+
+def peak_swing_and_torque(vehicle, schedule, speeds, initial_roll, duration=20.0):
+    """Largest |sigma| (rad) and |T_sigma| (N m) of the synthesis design model (active unit,
+    rider lean locked) at each frozen speed, closed by ``schedule`` and started from
+    ``initial_roll`` (rad) with zero rates: exact steps of the linear loop (matrix exponential)."""
+    import numpy as np
+    import scipy.linalg
+
+    from gyrodesign.model import linearise, vehicle_model
+    from gyrodesign.stabilisers.active import active_vehicle, closed_loop
+
+    design = active_vehicle(dataclasses.replace(
+        vehicle, rider=dataclasses.replace(vehicle.rider, lean="locked")))
+    lin = closed_loop(linearise(vehicle_model(design), list(speeds)), schedule)
+    a, _ = lin.standard_form()
+    names = lin.state_names
+    x0 = np.zeros(len(names))
+    x0[names.index("roll")] = initial_roll
+    times = np.linspace(0.0, duration, 2001)
+    peaks = []
+    for k, u in enumerate(speeds):
+        step = scipy.linalg.expm(a[k] * (times[1] - times[0]))
+        x, swing, torque = x0.copy(), 0.0, 0.0
+        K = schedule.at(u)
+        for _ in times:
+            swing, torque = max(swing, abs(x[names.index("swing")])), max(torque, abs(K @ x))
+            x = step @ x
+        peaks.append((swing, torque))
+    return peaks

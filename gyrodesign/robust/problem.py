@@ -6,6 +6,10 @@ which it is feasible (``optimal/lmi_sizing.py``, run by ``gyrodesign solve``):
     [sizing]
     angular_momentum = [5.0, 400.0]             # N m s, the bisection's interval
     tolerance = 0.02                            # relative
+    [passive]                                   # optional: a passive unit, springs searched
+    stiffness = [10.0, 2000.0]                  # N m/rad, log-spaced
+    points = 8
+    damping_ratio = 1.0                         # of critical, 2 sqrt(k_s I_d)
 
     kind = "synthesis"
     vehicle = "reference"                       # shipped name or TOML file
@@ -37,8 +41,10 @@ from .synthesis import Limits
 
 __all__ = ["SynthesisProblem", "load_problem"]
 
-_KEYS = {"": {"kind", "vehicle", "overrides", "region", "limits", "design", "title", "sizing"},
+_KEYS = {"": {"kind", "vehicle", "overrides", "region", "limits", "design", "title", "sizing",
+             "passive"},
          "sizing": {"angular_momentum", "tolerance"},
+         "passive": {"stiffness", "points", "damping_ratio"},
          "region": {"speeds", "accelerations"},
          "limits": {"swing_angle_deg", "swing_torque", "initial_roll_deg"},
          "design": {"nodes", "decay", "pieces"}}
@@ -58,6 +64,7 @@ class SynthesisProblem:
     kind: str = "synthesis"
     momentum_bounds: tuple[float, float] = (5.0, 400.0)   # N m s, lmi_sizing only
     tolerance: float = 0.02                                # relative, lmi_sizing only
+    passive: object = None        # lmi_sizing of a passive unit: ``lmi_sizing.PassiveSearch``
 
 
 def load_problem(path: str | Path) -> SynthesisProblem:
@@ -72,8 +79,9 @@ def load_problem(path: str | Path) -> SynthesisProblem:
     kind = data.get("kind")
     if kind not in ("synthesis", "lmi_sizing"):
         raise ParameterError(f"{where}kind = {kind!r}: must be 'synthesis' or 'lmi_sizing'")
-    if "sizing" in data and kind != "lmi_sizing":
-        raise ParameterError(f"{where}[sizing]: only for kind = 'lmi_sizing'")
+    for table in ("sizing", "passive"):
+        if table in data and kind != "lmi_sizing":
+            raise ParameterError(f"{where}[{table}]: only for kind = 'lmi_sizing'")
     sizing = data.get("sizing", {})
     bounds = positive_interval(sizing, "angular_momentum", f"{where}sizing.", "N m s", [5.0, 400.0])
     tolerance = number(sizing, "tolerance", f"{where}sizing.", 1e-4, 0.5, "", 0.02)
@@ -99,4 +107,19 @@ def load_problem(path: str | Path) -> SynthesisProblem:
                             int(number(design, "nodes", f"{where}design.", 2, 65, "nodes", 5)),
                             number(design, "decay", f"{where}design.", 0.0, 100.0, "1/s", 0.0),
                             int(number(design, "pieces", f"{where}design.", 1, 16, "cells", 2)),
-                            kind, bounds, tolerance)
+                            kind, bounds, tolerance, _passive(data.get("passive"), where))
+
+
+def _passive(table, where):
+    """The springs a passive unit's sizing tries, or None (active gains synthesised)."""
+    from ..optimal.lmi_sizing import PassiveSearch
+
+    if table is None:
+        return None
+    try:
+        return PassiveSearch(
+            positive_interval(table, "stiffness", f"{where}passive.", "N m/rad", [10.0, 2000.0]),
+            int(number(table, "points", f"{where}passive.", 1, 64, "springs", 8)),
+            number(table, "damping_ratio", f"{where}passive.", 0.0, 10.0, "", 1.0))
+    except ParameterError as exc:
+        raise ParameterError(f"{where}{exc}") from None

@@ -16,7 +16,11 @@ trajectory, and on it (Schur complements; Boyd et al. 1994, sec. 7.2.3)
     swing torque |T_sigma| <= T_max     if  [[T_max^2, Y(u)], [Y(u)^T, Q(u)]] >= 0,
     initial states x0 lie in E(u)       if  [[1, x0^T], [x0, Q(u)]] >= 0,
 
-all affine in speed on a cell, so their values at the speed nodes suffice.  The initial set
+all affine in speed on a cell, so their values at the speed nodes suffice.  For a passive
+unit (``passive = (k_s, c_s)``) the feedback is not designed but given, T_sigma =
+-k_s sigma - c_s sigma' (a swing spring and damper are that state feedback), so Y(u) =
+K Q(u) is fixed by Q and the same inequalities are a feasibility problem in Q alone: an
+analysis of the passive loop with the swing-angle and spring-torque limits.  The initial set
 is an initial roll of +-phi_0 with every rate zero.  The design model is the reduced one
 (rider lean locked, as for the LQR: the lean is not measured); the gains K(u) = Y Q^-1 at
 the nodes, in the paper's coordinates, form a ``GainSchedule`` that is then certified on the
@@ -37,7 +41,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..stabilisers.active import CONTROLLED_STATES, GainSchedule, active_vehicle
 from .bernstein import elevate
-from .lpv import closed_loop_cells, lpv_form
+from .lpv import closed_loop_cells, closed_loop_matrix, lpv_form
 from .lyapunov import Cell, lmi_blocks
 
 __all__ = ["Limits", "Synthesis", "synthesise"]
@@ -87,8 +91,11 @@ class Synthesis:
 
 def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: int = 5,
                decay: float = 0.0, limits: Limits = Limits(), margin: float = 1e-3,
-               solver: str = "CLARABEL") -> Synthesis:
-    """Gains K(u) for ``vehicle``'s active gyroscope over the region (see the module text)."""
+               solver: str = "CLARABEL", passive: tuple[float, float] | None = None,
+               feasibility: bool = False) -> Synthesis:
+    """Gains K(u) for ``vehicle``'s active gyroscope over the region (the smallest, or with
+    ``feasibility`` any), or with ``passive = (k_s, c_s)`` (N m/rad, N m s/rad) the check of
+    that spring and damper (module text)."""
     import cvxpy as cp
 
     if not 2 <= nodes <= 65:
@@ -100,12 +107,17 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
     if lpv.state_names != CONTROLLED_STATES:
         raise ParameterError(f"synthesis needs the states {', '.join(CONTROLLED_STATES)}")
     edges = np.linspace(*speeds, nodes)
-    cells, scale = closed_loop_cells(lpv, None, tuple(speeds), tuple(accelerations), edges=edges)
-    n = len(lpv.state_names)
     j = lpv.input_names.index("swing_torque")
+    cells, scale = closed_loop_cells(lpv, None, tuple(speeds), tuple(accelerations), edges=edges,
+                                     scale=_balancing(lpv, speeds, accelerations, j))
+    n = len(lpv.state_names)
     b = (lpv.B[:, j] / scale)[:, None]                         # balanced: z = D^-1 x
     Q = [cp.Variable((n, n), symmetric=True) for _ in edges]
-    Y = [cp.Variable((1, n)) for _ in edges]
+    if passive is None:
+        Y = [cp.Variable((1, n)) for _ in edges]
+    else:  # T = -K x with K = (k_s, c_s) on (sigma, sigma'); in balanced coordinates K D
+        k_balanced = _passive_gain(lpv, passive, edges, accelerations) * scale
+        Y = [k_balanced[None, :] @ q for q in Q]
     eye = np.eye(n)
     def stability_blocks(Qs, Ys):
         """Every Bernstein block of the decrease condition (numpy or cvxpy)."""
@@ -165,7 +177,10 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
                     (y @ np.linalg.solve(q, y.T)).item() > limits.swing_torque ** 2 * (1 + 1e-6):
                 notes.append(f"{u:g} m/s: the torque bound fails")
         return notes
-    problem = cp.Problem(cp.Minimize(sum(cp.norm(y) for y in Y)), constraints)
+    # the smallest gains that meet the limits, or any (sizing asks only whether they exist:
+    # without the objective's pull to the boundary Clarabel ends accurate more often)
+    small = passive is None and not feasibility
+    problem = cp.Problem(cp.Minimize(sum(cp.norm(y) for y in Y) if small else 0), constraints)
     start = time.perf_counter()
     try:
         with warnings.catch_warnings():
@@ -199,3 +214,41 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
                                    f"{accelerations[0]:g}..{accelerations[1]:g} m/s^2",
                                    tuple(accels))
     return result
+
+
+def _passive_gain(lpv, passive, edges, accelerations) -> np.ndarray:
+    """K in the model's coordinates for T_sigma = -k_s sigma - c_s sigma' (the paper's gains
+    mapped by its coordinate change, which must leave the swing states alone: checked)."""
+    k_s, c_s = passive
+    if not (k_s >= 0 and c_s >= 0):
+        raise ParameterError(f"passive = ({k_s!r}, {c_s!r}): swing stiffness (N m/rad) and "
+                             "damping (N m s/rad) must be >= 0")
+    k_paper = np.zeros(len(lpv.state_names))
+    k_paper[lpv.state_names.index("swing")] = k_s
+    k_paper[lpv.state_names.index("swing_rate")] = c_s
+    gains = []
+    for u in edges:
+        for a_x in sorted(set(accelerations)):
+            piece = "driving" if float(lpv.matrix(lpv.force, u, a_x)[0]) >= 0 else "braking"
+            gains.append(k_paper @ lpv.matrix(lpv.pieces[piece][1], u, a_x)[0])
+    if np.ptp(gains, axis=0).max() > 1e-9 * max(1.0, k_s, c_s):
+        raise ParameterError("passive gains: the model's coordinates mix the swing states "
+                             "with speed-dependent ones")
+    return gains[0]
+
+
+def _balancing(lpv, speeds, accelerations, j) -> np.ndarray:
+    """The diagonal balancing of the design model closed by an LQR (Q = I, R = 1) at the
+    region's middle.  Not the open loop's: there the swing angle is an integrator the
+    dynamics hardly feel (its column is zero or nearly), and the open-loop balancing gave it
+    any scale from 1 to 1e6 as the rotor changed, and the solver's verdicts jumped with it
+    (measured: verified 26 and 50 N m s, "infeasible" 45 N m s)."""
+    import scipy.linalg
+
+    u, a = 0.5 * (speeds[0] + speeds[1]), 0.5 * (accelerations[0] + accelerations[1])
+    piece = "driving" if float(lpv.matrix(lpv.force, u, a)[0]) >= 0 else "braking"
+    A = closed_loop_matrix(lpv, None, u, a, piece)[0]
+    b = lpv.B[:, [j]]
+    P = scipy.linalg.solve_continuous_are(A, b, np.eye(len(A)), np.eye(1))
+    _, (scale, _) = scipy.linalg.matrix_balance(A - b @ (b.T @ P), permute=False, separate=True)
+    return np.asarray(scale, dtype=float)

@@ -3,19 +3,15 @@ design model started from the initial roll keeps within the swing-angle and torq
 (the invariant-ellipsoid guarantee, checked by simulating the linear loop); an impossible
 torque limit is refused; bad problem files fail with one line."""
 
-import dataclasses
 import math
 
-import numpy as np
 import pytest
-import scipy.linalg
 
 from gyrodesign.errors import ParameterError
-from gyrodesign.model import linearise, vehicle_model
 from gyrodesign.robust.certificate import certify_schedule
 from gyrodesign.robust.problem import load_problem
 from gyrodesign.robust.synthesis import Limits, synthesise
-from gyrodesign.stabilisers.active import active_vehicle, closed_loop
+from tests.helpers import peak_swing_and_torque
 
 LIMITS = Limits(math.radians(20.0), 100.0, math.radians(2.0))
 
@@ -30,24 +26,10 @@ def test_synthesised_gains_respect_the_limits_and_are_certified(paper_like, synt
     cert = certify_schedule(paper_like, synthesis.schedule, (5.0, 60.0), (0.0, 0.0), pieces=2,
                             refine=1)
     assert cert.proved, cert.statement()
-    design = active_vehicle(dataclasses.replace(
-        paper_like, rider=dataclasses.replace(paper_like.rider, lean="locked")))
-    lin = closed_loop(linearise(vehicle_model(design), list(synthesis.nodes)), synthesis.schedule)
-    a, _ = lin.standard_form()
-    names = lin.state_names
-    x0 = np.zeros(len(names))
-    x0[names.index("roll")] = LIMITS.initial_roll
-    times = np.linspace(0.0, 20.0, 2001)
-    for k, u in enumerate(synthesis.nodes):
-        step = scipy.linalg.expm(a[k] * (times[1] - times[0]))
-        x, swing, torque = x0.copy(), [], []
-        K = synthesis.schedule.at(u)
-        for _ in times:
-            swing.append(abs(x[names.index("swing")]))
-            torque.append(abs(K @ x))
-            x = step @ x
-        assert max(swing) <= LIMITS.swing_angle * (1 + 1e-6), u
-        assert max(torque) <= LIMITS.swing_torque * (1 + 1e-6), u
+    for u, (swing, torque) in zip(synthesis.nodes, peak_swing_and_torque(
+            paper_like, synthesis.schedule, synthesis.nodes, LIMITS.initial_roll)):
+        assert swing <= LIMITS.swing_angle * (1 + 1e-6), u
+        assert torque <= LIMITS.swing_torque * (1 + 1e-6), u
 
 
 def test_an_impossible_torque_limit_is_refused(paper_like):
