@@ -445,7 +445,7 @@ def synthesise(
     folder = Path(out)
     with console.status("synthesising (LMIs on the design model)") as status:
         syn = run(spec.vehicle, spec.speeds, spec.accelerations, nodes=spec.nodes,
-                  decay=spec.decay, limits=spec.limits)
+                  decay=spec.decay, limits=spec.limits, feasibility=not spec.smallest_gains)
         cert = None
         if syn.feasible:
             syn.schedule.save(folder / "schedule.json")
@@ -463,7 +463,9 @@ def synthesise(
                "limits": {"swing_angle_deg": None if lim.swing_angle is None
                           else math.degrees(lim.swing_angle),
                           "swing_torque_N_m": lim.swing_torque,
-                          "initial_roll_deg": math.degrees(lim.initial_roll)}}
+                          "initial_roll_deg": math.degrees(lim.initial_roll),
+                          "disturbance": lim.disturbance,
+                          "disturbance_to_swing_rad_per_N_m_s05": lim.disturbance_to_swing}}
     if json_out:
         print(json.dumps(summary, indent=1))
     else:

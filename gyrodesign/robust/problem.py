@@ -21,8 +21,11 @@ which it is feasible (``optimal/lmi_sizing.py``, run by ``gyrodesign solve``):
     swing_angle_deg = 20.0
     swing_torque = 100.0                        # N m
     initial_roll_deg = 2.0
+    disturbance = "steer_torque"                # optional, with its bound on the swing:
+    disturbance_to_swing = 0.05                 # |sigma| <= this x ||w||_2, rad/(N m s^0.5)
     [design]                                    # optional
     nodes = 5                                   # speeds of Q(u), Y(u)
+    gains = "smallest"                          # or "any" (a feasibility problem)
     decay = 0.0                                 # 1/s
     pieces = 2                                  # certificate cells per node interval
 """
@@ -46,8 +49,9 @@ _KEYS = {"": {"kind", "vehicle", "overrides", "region", "limits", "design", "tit
          "sizing": {"angular_momentum", "tolerance"},
          "passive": {"stiffness", "points", "damping_ratio"},
          "region": {"speeds", "accelerations"},
-         "limits": {"swing_angle_deg", "swing_torque", "initial_roll_deg"},
-         "design": {"nodes", "decay", "pieces"}}
+         "limits": {"swing_angle_deg", "swing_torque", "initial_roll_deg", "disturbance",
+                    "disturbance_to_swing"},
+         "design": {"nodes", "decay", "pieces", "gains"}}
 
 
 @dataclass(frozen=True)
@@ -65,6 +69,7 @@ class SynthesisProblem:
     momentum_bounds: tuple[float, float] = (5.0, 400.0)   # N m s, lmi_sizing only
     tolerance: float = 0.02                                # relative, lmi_sizing only
     passive: object = None        # lmi_sizing of a passive unit: ``lmi_sizing.PassiveSearch``
+    smallest_gains: bool = True   # minimise the gains' size (False: any gains, feasibility)
 
 
 def load_problem(path: str | Path) -> SynthesisProblem:
@@ -96,9 +101,15 @@ def load_problem(path: str | Path) -> SynthesisProblem:
     angle = number(limits, "swing_angle_deg", f"{where}limits.", 0.1, 90.0, "deg")
     roll = number(limits, "initial_roll_deg", f"{where}limits.", 0.0, 60.0, "deg", 0.0)
     try:
+        disturbance = limits.get("disturbance")
+        if disturbance is not None and not isinstance(disturbance, str):
+            raise ParameterError(f"limits.disturbance = {disturbance!r}: must be an input name "
+                                 "such as 'steer_torque'")
         lim = Limits(None if angle is None else math.radians(angle),
                      number(limits, "swing_torque", f"{where}limits.", 1e-3, 1e5, "N m"),
-                     math.radians(roll))
+                     math.radians(roll), disturbance,
+                     number(limits, "disturbance_to_swing", f"{where}limits.", 1e-6, 10.0,
+                            "rad/(N m s^0.5)"))
         vehicle = apply_overrides(load_vehicle(data.get("vehicle", "reference")),
                                   data.get("overrides", {}))
     except ParameterError as exc:
@@ -107,7 +118,15 @@ def load_problem(path: str | Path) -> SynthesisProblem:
                             int(number(design, "nodes", f"{where}design.", 2, 65, "nodes", 5)),
                             number(design, "decay", f"{where}design.", 0.0, 100.0, "1/s", 0.0),
                             int(number(design, "pieces", f"{where}design.", 1, 16, "cells", 2)),
-                            kind, bounds, tolerance, _passive(data.get("passive"), where))
+                            kind, bounds, tolerance, _passive(data.get("passive"), where),
+                            _gains(design, where))
+
+
+def _gains(design, where) -> bool:
+    gains = design.get("gains", "smallest")
+    if gains not in ("smallest", "any"):
+        raise ParameterError(f"{where}design.gains = {gains!r}: must be 'smallest' or 'any'")
+    return gains == "smallest"
 
 
 def _passive(table, where):

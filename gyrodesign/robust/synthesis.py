@@ -16,7 +16,18 @@ trajectory, and on it (Schur complements; Boyd et al. 1994, sec. 7.2.3)
     swing torque |T_sigma| <= T_max     if  [[T_max^2, Y(u)], [Y(u)^T, Q(u)]] >= 0,
     initial states x0 lie in E(u)       if  [[1, x0^T], [x0, Q(u)]] >= 0,
 
-all affine in speed on a cell, so their values at the speed nodes suffice.  For a passive
+all affine in speed on a cell, so their values at the speed nodes suffice.  A disturbance
+w entering through b_w (``Limits.disturbance``, an input of the model such as the rider's
+steer torque) is bounded in its effect on the swing angle by augmenting the decrease
+condition (Boyd et al. 1994, sec. 6.3.2, energy-to-peak gain)
+
+    [[A Q + Q A^T - b Y - Y^T b^T - a_x Q' + 2 alpha Q, b_w], [b_w^T, -1]]  <=  -eps I,
+    c_sigma^T Q c_sigma <= gamma^2:
+
+then V = x^T Q^-1 x grows by at most the energy int w^2 dt, so from rest |sigma(t)| <=
+gamma ||w||_2 for every disturbance and every speed history of the region (gamma in rad per
+N m s^0.5 for a torque).  b_w is constant, so the augmented Bernstein coefficients are the
+decrease condition's with b_w beside them.  For a passive
 unit (``passive = (k_s, c_s)``) the feedback is not designed but given, T_sigma =
 -k_s sigma - c_s sigma' (a swing spring and damper are that state feedback), so Y(u) =
 K Q(u) is fixed by Q and the same inequalities are a feasibility problem in Q alone: an
@@ -54,6 +65,8 @@ class Limits:
     swing_angle: float | None = None        # sigma_max, rad
     swing_torque: float | None = None       # T_max, N m
     initial_roll: float = 0.0               # phi_0, rad
+    disturbance: str | None = None          # an input of the model, e.g. "steer_torque"
+    disturbance_to_swing: float | None = None   # gamma: |sigma| <= gamma ||w||_2, rad/(N m s^0.5)
 
     def __post_init__(self):
         for name, value, unit in (("swing_angle", self.swing_angle, "rad"),
@@ -66,6 +79,12 @@ class Limits:
         if (self.swing_angle or self.swing_torque) and self.initial_roll == 0:
             raise ParameterError("limits: a swing-angle or torque limit needs initial_roll > 0 "
                                  "(the initial set it holds for)")
+        if (self.disturbance is None) != (self.disturbance_to_swing is None):
+            raise ParameterError("limits: disturbance and disturbance_to_swing go together "
+                                 "(the input and the bound on its gain to the swing angle)")
+        if self.disturbance_to_swing is not None and not self.disturbance_to_swing > 0:
+            raise ParameterError(f"limits.disturbance_to_swing = {self.disturbance_to_swing!r} "
+                                 "rad/(N m s^0.5): must be > 0")
 
 
 @dataclass
@@ -137,7 +156,21 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
                 out += [blocks[m * (da + 1) + k] - BY - BY.T for k in range(da + 1)]
         return out
 
+    if limits.disturbance is not None:
+        if limits.disturbance not in lpv.input_names or limits.disturbance == "swing_torque":
+            raise ParameterError(f"limits.disturbance = {limits.disturbance!r}: must be one of "
+                                 + ", ".join(k for k in lpv.input_names if k != "swing_torque"))
+        b_w = (lpv.B[:, lpv.input_names.index(limits.disturbance)] / scale)[:, None]
+        if not np.any(b_w):
+            raise ParameterError(f"limits.disturbance = {limits.disturbance!r}: it does not act "
+                                 "on the design model (the rider's lean is locked there)")
+        decrease = stability_blocks
+
+        def stability_blocks(Qs, Ys):  # noqa: F811 - the decrease blocks, b_w beside them
+            return [_bmat([[blk, b_w], [b_w.T, -np.ones((1, 1))]]) for blk in decrease(Qs, Ys)]
+        eye = np.eye(n + 1)
     constraints = [blk << -margin * eye for blk in stability_blocks(Q, Y)]
+    eye = np.eye(n)
     index = {s: k for k, s in enumerate(lpv.state_names)}
     x0 = np.zeros(n)
     x0[index["roll"]] = limits.initial_roll / scale[index["roll"]]
@@ -146,10 +179,14 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
     for q, y in zip(Q, Y):
         if limits.initial_roll > 0:
             constraints.append(cp.bmat([[np.ones((1, 1)), x0[None, :]], [x0[:, None], q]]) >> 0)
-        else:
+        elif limits.disturbance is not None:  # Q's scale is the disturbance's: no normalising
+            constraints.append(q >> margin * eye)
+        else:  # the conditions are homogeneous in (Q, Y): Q >= I only fixes the scale
             constraints.append(q >> eye)
         if limits.swing_angle is not None:
             constraints.append(c_sigma @ q @ c_sigma <= limits.swing_angle ** 2)
+        if limits.disturbance_to_swing is not None:
+            constraints.append(c_sigma @ q @ c_sigma <= limits.disturbance_to_swing ** 2)
         if limits.swing_torque is not None:
             constraints.append(cp.bmat([[np.array([[limits.swing_torque ** 2]]), y],
                                         [y.T, q]]) >> 0)
@@ -168,11 +205,14 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
                 if low <= 0 or inside > 1 + 1e-6:
                     notes.append(f"{u:g} m/s: the initial roll is outside the ellipsoid "
                                  f"({inside:.6g} > 1)")
-            elif low < 1 - 1e-6:
-                notes.append(f"{u:g} m/s: Q >= I fails ({low:.6g})")
+            elif low < (margin if limits.disturbance is not None else 1) * (1 - 1e-6):
+                notes.append(f"{u:g} m/s: Q is not positive definite enough ({low:.6g})")
             if limits.swing_angle is not None and c_sigma @ q @ c_sigma > \
                     limits.swing_angle ** 2 * (1 + 1e-6):
                 notes.append(f"{u:g} m/s: the swing-angle bound fails")
+            if limits.disturbance_to_swing is not None and c_sigma @ q @ c_sigma > \
+                    limits.disturbance_to_swing ** 2 * (1 + 1e-6):
+                notes.append(f"{u:g} m/s: the disturbance-to-swing bound fails")
             if limits.swing_torque is not None and \
                     (y @ np.linalg.solve(q, y.T)).item() > limits.swing_torque ** 2 * (1 + 1e-6):
                 notes.append(f"{u:g} m/s: the torque bound fails")
@@ -252,3 +292,12 @@ def _balancing(lpv, speeds, accelerations, j) -> np.ndarray:
     P = scipy.linalg.solve_continuous_are(A, b, np.eye(len(A)), np.eye(1))
     _, (scale, _) = scipy.linalg.matrix_balance(A - b @ (b.T @ P), permute=False, separate=True)
     return np.asarray(scale, dtype=float)
+
+
+def _bmat(rows):
+    """A block matrix of numpy arrays, or of cvxpy expressions when any block is one."""
+    if all(isinstance(b, np.ndarray) for row in rows for b in row):
+        return np.block(rows)
+    import cvxpy as cp
+
+    return cp.bmat(rows)
