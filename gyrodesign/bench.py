@@ -141,8 +141,8 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
 
 def _certificate_rows(vehicle) -> list[BenchRow]:
     """Certify Table 2 (paper-like capsize: aligning moment removed) with Clarabel and with
-    SCS on the same LMIs: 20-60 m/s braking at up to 0.5 m/s^2 (the full 0.5-80 m/s problem
-    takes SCS minutes; the closing note of the robust issue gives those numbers)."""
+    SCS on the same LMIs: 20-60 m/s braking at up to 0.5 m/s^2, and the robust issue's
+    benchmark, 0.5-80 m/s braking at 4 m/s^2 (SCS stopped after SCS_BUDGET seconds)."""
 
     from .robust.lpv import closed_loop_cells, lpv_form
     from .robust.lyapunov import certify
@@ -151,18 +151,29 @@ def _certificate_rows(vehicle) -> list[BenchRow]:
     tyres = {k: dataclasses.replace(getattr(vehicle, k), aligning_coefficient=0.0)
              for k in ("front_tyre", "rear_tyre")}
     active = active_vehicle(dataclasses.replace(vehicle, **tyres))
-    schedule = table2_schedule(active)
-    start = time.perf_counter()
-    cells, _ = closed_loop_cells(lpv_form(active), schedule, (20.0, 60.0), (-0.5, 0.0), 2)
-    build = time.perf_counter() - start
-    times = {}
-    for solver in ("CLARABEL", "SCS"):
-        cert = certify(cells, solver=solver)
-        times[solver] = (build + cert.solve_time_s, cert.proved, cert.variables, cert.blocks)
-    (c_s, c_ok, nvar, nblk), (s_s, s_ok, _, _) = times["CLARABEL"], times["SCS"]
-    task = f"certify Table 2, 20-60 m/s, a_x -0.5..0 ({nvar} variables, {nblk} LMI blocks)"
-    return [BenchRow(task, f"LPV + Bernstein LMIs, Clarabel ({'proved' if c_ok else 'not proved'})",
-                     c_s, f"the same LMIs with SCS ({'proved' if s_ok else 'not proved'})", s_s)]
+    schedule, lpv = table2_schedule(active), lpv_form(active)
+    rows = []
+    for speeds, accelerations, label in (((20.0, 60.0), (-0.5, 0.0), "a_x -0.5..0"),
+                                         ((0.5, 80.0), (-4.0, -4.0), "a_x = -4 m/s^2")):
+        start = time.perf_counter()
+        cells, _ = closed_loop_cells(lpv, schedule, speeds, accelerations, 2)
+        build = time.perf_counter() - start
+        ours = certify(cells, solver="CLARABEL")
+        alt = certify(cells, solver="SCS", solver_options={"time_limit_secs": SCS_BUDGET})
+        stopped = build + alt.solve_time_s >= SCS_BUDGET
+        verdict = "proved" if alt.proved else (
+            f"stopped at {SCS_BUDGET:g} s, " if stopped else "") + f"not proved: {alt.status}"
+        rows.append(BenchRow(
+            f"certify Table 2, {speeds[0]:g}-{speeds[1]:g} m/s, {label} ({ours.variables} "
+            f"variables, {ours.blocks} LMI blocks)",
+            f"LPV + Bernstein LMIs, Clarabel ({'proved' if ours.proved else 'not proved'})",
+            build + ours.solve_time_s, f"the same LMIs with SCS ({verdict})",
+            build + alt.solve_time_s, alternative_failed=not alt.proved and not stopped,
+            alternative_stopped=stopped and not alt.proved))
+    return rows
+
+
+SCS_BUDGET = 120.0   # s
 
 
 def _ocp_rows(intervals: int = 200) -> list[BenchRow]:

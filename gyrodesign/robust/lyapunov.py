@@ -113,7 +113,8 @@ def lmi_blocks(cell: Cell, Pa, Pb, decay: float, quadratic: bool):
 
 
 def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
-            margin: float = 1e-3, solver: str = "CLARABEL") -> Certificate:
+            margin: float = 1e-3, solver: str = "CLARABEL",
+            solver_options: dict | None = None) -> Certificate:
     """Solve the LMIs for a Lyapunov function over ``cells`` and verify the answer."""
     import cvxpy as cp
 
@@ -136,7 +137,7 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
     try:
         with warnings.catch_warnings():   # "may be inaccurate": the status says so, verify decides
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=solver)
+            problem.solve(solver=solver, **(solver_options or {}))
         cert.status = problem.status
     except cp.error.SolverError as exc:
         cert.status = f"unknown (solver error: {str(exc).splitlines()[0]})"
