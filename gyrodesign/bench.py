@@ -139,6 +139,9 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
     ]
 
 
+SCS_BUDGET = 120.0   # s: the certificate's SCS alternative is stopped there
+
+
 def _certificate_rows(vehicle) -> list[BenchRow]:
     """Certify Table 2 (paper-like capsize: aligning moment removed) with Clarabel and with
     SCS on the same LMIs: 20-60 m/s braking at up to 0.5 m/s^2, and the robust issue's
@@ -173,13 +176,11 @@ def _certificate_rows(vehicle) -> list[BenchRow]:
     return rows
 
 
-SCS_BUDGET = 120.0   # s
-
-
 def _ocp_rows(intervals: int = 200) -> list[BenchRow]:
     """The shipped standstill recovery at ``intervals``: our collocation (build + solve, and
-    a second solve with the NLP kept) against scipy's SLSQP single shooting on the same plant, controls, objective and limits
-    (CVODES over the horizon in one call, finite-difference gradients, the same LQR guess)."""
+    a second solve with the NLP kept) against scipy's SLSQP single shooting on the same
+    plant, controls, objective and limits (CVODES over the horizon in one call,
+    finite-difference gradients, the same LQR guess)."""
     from pathlib import Path
 
     import scipy.optimize
@@ -236,7 +237,8 @@ def _ocp_rows(intervals: int = 200) -> list[BenchRow]:
 
     def inequalities(u):  # >= 0
         X = trajectory(u)[0]
-        return np.concatenate([lim[q].upper - np.abs(X[idx[q]]) for q in ("swing", "swing_rate", "roll")])
+        return np.concatenate([lim[q].upper - np.abs(X[idx[q]])
+                               for q in ("swing", "swing_rate", "roll")])
 
     guess = initial_guess(problem, intervals).controls["swing_torque"]
     start = time.perf_counter()

@@ -47,9 +47,9 @@ SLACK_TOLERANCE = 1e-5   # a relaxed limit is binding when its slack exceeds thi
 IPOPT_TOLERANCE = 1e-6  # on the scaled NLP (objective, rows and variables O(1))
 IPOPT_OPTIONS = {
     "sb": "yes", "linear_solver": "mumps", "tol": IPOPT_TOLERANCE,
-    # METIS ordering for MUMPS and the adaptive barrier update: measured on the standstill
-    # recovery at 200 intervals, 12 iterations and 2.3 s against 32 and 7.5 s with the
-    # defaults (``gyrodesign bench``)
+    # METIS ordering for MUMPS and the adaptive barrier update: on the standstill recovery
+    # at 200 intervals 12 iterations and 1.9 s (``gyrodesign bench``), against 17-32
+    # iterations and up to 7.5 s with the defaults
     "mumps_pivot_order": 5, "mu_strategy": "adaptive"}
 
 
@@ -254,16 +254,16 @@ class _Transcribed:
 
     # -- solving ---------------------------------------------------------------------------------
     def set_guess(self, guess):
-        opti = self.program
-        opti.set_initial(self.X, guess.state_matrix(self.problem.plant.state_names))
-        opti.set_initial(self.U, guess.control_matrix(self.problem.plant.control_names))
+        program = self.program
+        program.set_initial(self.X, guess.state_matrix(self.problem.plant.state_names))
+        program.set_initial(self.U, guess.control_matrix(self.problem.plant.control_names))
         if self.problem.design:
-            opti.set_initial(self.D, [guess.design[d.name] for d in self.problem.design])
+            program.set_initial(self.D, [guess.design[d.name] for d in self.problem.design])
         for lim in self.problem.limits:
             if lim.label in self.slacks:
                 q = guess.states.get(lim.quantity, guess.controls.get(lim.quantity))
                 excess = max(0.0, float(np.max(q)) - lim.upper, lim.lower - float(np.min(q)))
-                opti.set_initial(self.slacks[lim.label], excess / lim.scale + 1e-3)
+                program.set_initial(self.slacks[lim.label], excess / lim.scale + 1e-3)
         self._guess_inner(guess.state_matrix(self.problem.plant.state_names))
 
     def prepare(self, max_iter: int, print_level: int = 0) -> None:

@@ -34,8 +34,9 @@ def _assembled_against_casadi(problem, transcription, at):
     g_all = ca.vertcat(*[rows for rows, _, _ in program._g])
     f, g = program.evaluator([program.f, g_all])(x, p)
     sigma, lam = ca.MX.sym("sigma"), ca.MX.sym("lambda", g.numel())
+    lagrangian = sigma * f + ca.dot(lam, g)
     reference = ca.Function("reference", [x, p, sigma, lam], [
-        ca.gradient(f, x), ca.jacobian(g, x), ca.triu(ca.hessian(sigma * f + ca.dot(lam, g), x)[0])])
+        ca.gradient(f, x), ca.jacobian(g, x), ca.triu(ca.hessian(lagrangian, x)[0])])
     rng = np.random.default_rng(1)
     x0 = at(nlp) + 0.05 * rng.normal(size=x.numel())
     p0 = np.concatenate(program._p_value)
