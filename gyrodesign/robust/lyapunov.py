@@ -24,6 +24,13 @@ requiring each coefficient <= -eps I proves the inequality at every point of the
 Every block is built symmetric (M + M^T) and the solved blocks are checked to be so.
 A solver error means "unknown", never "infeasible" or "proved"; a solution is reported
 valid only after ``verify`` has re-checked every inequality with numpy.
+
+A first-order solver (SCS) ends about 1e-4 (relative) from the boundary, and this
+certificate's margin is smaller than that relative to P (4e-5 of P's largest eigenvalue on
+Table 2 over 20-60 m/s), so its answers failed the re-check.  It is therefore asked for a
+decay rate ``BACKOFF`` above the one to prove, and its P is then scaled up until P >= I
+holds (every inequality but P >= I is homogeneous in P, so scaling keeps the others, only
+stricter); what counts is still the re-check at the asked decay rate.
 """
 
 from __future__ import annotations
@@ -37,6 +44,8 @@ import numpy as np
 from . import bernstein
 
 __all__ = ["Cell", "Certificate", "certify", "lmi_blocks", "verify"]
+
+BACKOFF = {"SCS": 0.01}   # 1/s of decay asked above the one to prove (module doc)
 
 
 @dataclass(frozen=True)
@@ -127,9 +136,10 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
     bound = cp.Variable()
     eye = np.eye(n)
     constraints = [p >> eye for p in P] + [p << bound * eye for p in P]
+    asked = decay + BACKOFF.get(solver.upper(), 0.0)
     for cell, (ia, ib) in zip(cells, _node_indices(cells, nodes)):
         Pa, Pb = (P[0], P[0]) if quadratic else (P[ia], P[ib])
-        constraints += [b << -margin * eye for b in lmi_blocks(cell, Pa, Pb, decay, quadratic)]
+        constraints += [b << -margin * eye for b in lmi_blocks(cell, Pa, Pb, asked, quadratic)]
     cert.variables = count * n * (n + 1) // 2 + 1
     cert.blocks = len(constraints)
     problem = cp.Problem(cp.Minimize(bound), constraints)
@@ -145,8 +155,19 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
     if problem.status in ("optimal", "optimal_inaccurate"):
         values = [p.value for p in P]
         cert.P = np.array(values if not quadratic else values * nodes.size)
-        verify(cert)
+        if not verify(cert) and solver.upper() in BACKOFF:
+            _scale_to_identity(cert)
     return cert
+
+
+def _scale_to_identity(cert: Certificate) -> None:
+    """P scaled by 1 / its smallest eigenvalue (when positive and below 1), re-verified."""
+    P = 0.5 * (cert.P + np.transpose(cert.P, (0, 2, 1)))
+    low = min(np.linalg.eigvalsh(p).min() for p in P)
+    if 0 < low < 1:
+        cert.P = P / low
+        if verify(cert):
+            cert.notes = [f"P scaled by {1 / low:.6g} to P >= I (module doc)"]
 
 
 def verify(cert: Certificate, grid: int = 25) -> bool:
