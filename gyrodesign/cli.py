@@ -328,6 +328,10 @@ def certify(
     pieces: int = typer.Option(4, help="Cells per interval between set-points."),
     refine: int = typer.Option(0, help="Rounds of splitting failed cells and trying again."),
     decay: float = typer.Option(0.0, help="Guaranteed decay rate to prove, 1/s."),
+    jerk: float = typer.Option(None, help="Jerk bound |a_x'| <= JERK, m/s^3: P may then "
+                                           "depend on a_x (needs an --accel interval)."),
+    accel_pieces: int = typer.Option(1, min=1, max=16, help="Cells across the --accel "
+                                                            "interval (with --jerk)."),
     solver: str = typer.Option("CLARABEL", help="CLARABEL | SCS."),
     out: str = typer.Option(None, help="Write the certificate here (JSON)."),
     json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
@@ -366,6 +370,7 @@ def certify(
         with console.status("solving the Lyapunov LMIs") as status:
             cert = certify_schedule(base, gains, u_range, a_range, form=form, pieces=pieces,
                                     decay=decay, solver=solver.upper(), refine=refine,
+                                    jerk=jerk, accel_pieces=accel_pieces,
                                     progress=lambda text: status.update(text))
     except ParameterError as exc:
         _fail_input(exc)

@@ -5,7 +5,9 @@ closed loop with the schedule on cells of the region, solves the Lyapunov LMIs
 (``lyapunov.py``) and verifies the answer with numpy.  When the whole region is not
 proved, every cell is tried alone (its own P at its two ends) so the result names the
 cells that fail by themselves; if each passes alone, what fails is joining them with one
-continuous P(u), and the result says so.
+continuous P(u), and the result says so.  With a jerk bound (``jerk``) P may depend on
+a_x as well (``lyapunov.jerk_blocks``), on ``accel_pieces`` cells across the acceleration
+interval.
 
 The JSON certificate holds everything a re-check needs without CasADi or a solver: the
 LPV matrices, the schedule, the scaling, the cells, the P matrices, the margins and what
@@ -45,6 +47,7 @@ class ScheduleCertificate:
     scaling: np.ndarray
     result: Certificate
     failing_alone: list[tuple[float, float, float, float]] = field(default_factory=list)
+    accel_pieces: int = 1         # cells across the acceleration interval
 
     @property
     def proved(self) -> bool:
@@ -57,9 +60,13 @@ class ScheduleCertificate:
         if self.proved:
             rate = (f"exponentially with rate {self.result.decay:g} 1/s" if self.result.decay
                     else "asymptotically")
-            kind = ("one quadratic Lyapunov function (any rate of change)"
-                    if self.result.form == "quadratic" else
-                    "a Lyapunov function P(u) continuous and piecewise affine in speed")
+            if self.result.form == "quadratic":
+                kind = "one quadratic Lyapunov function (any rate of change)"
+            elif self.result.form == "jerk-bounded":
+                kind = (f"a Lyapunov function P(u, a_x) continuous and piecewise bilinear, "
+                        f"with |a_x'| <= {self.result.jerk:g} m/s^3")
+            else:
+                kind = "a Lyapunov function P(u) continuous and piecewise affine in speed"
             return (f"proved: the closed loop is stable {rate} for {region}, by {kind}, "
                     f"checked by numpy on {len(self.result.cells)} cells")
         why = self.result.status
@@ -69,7 +76,9 @@ class ScheduleCertificate:
                               for c in unique[:6]) + (" ..." if len(unique) > 6 else "")
             why += f"; cells that fail on their own: {cells}"
         elif self.result.P is None and "unknown" not in why:
-            why += "; every cell passes on its own, but no continuous P(u) joins them"
+            why += ("; every cell passes on its own, but no continuous P joins them"
+                    + ("" if self.result.jerk is not None else
+                       " (with a_x varying, a jerk bound lets P depend on it: --jerk)"))
         return f"not proved for {region} ({why})"
 
     def segments(self) -> list[dict]:
@@ -94,10 +103,13 @@ class ScheduleCertificate:
             "region": {"speeds_m_s": list(self.speeds),
                        "accelerations_m_s2": list(self.accelerations)},
             "form": r.form, "decay_rate_1_s": r.decay, "margin": r.margin,
-            "pieces": self.pieces, "solver": r.solver, "solver_status": r.status,
+            "pieces": self.pieces, "acceleration_pieces": self.accel_pieces,
+            "solver": r.solver, "solver_status": r.status,
             "solve_time_s": r.solve_time_s, "variables": r.variables, "lmi_blocks": r.blocks,
             "scaling": self.scaling.tolist(),
             "nodes_m_s": r.nodes.tolist(),
+            "jerk_m_s3": r.jerk,
+            "acceleration_nodes_m_s2": None if r.accel_nodes is None else r.accel_nodes.tolist(),
             "P": None if r.P is None else np.asarray(r.P).tolist(),
             "cells": [{"speeds": list(c.speeds), "accelerations": list(c.accelerations),
                        "piece": c.piece} for c in r.cells],
@@ -113,6 +125,7 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
                      accelerations=(0.0, 0.0), *, form: str = "parameter-dependent",
                      pieces: int = 4, decay: float = 0.0, margin: float = 1e-3,
                      solver: str = "CLARABEL", diagnose: bool = True, refine: int = 0,
+                     jerk: float | None = None, accel_pieces: int = 1,
                      progress=lambda text: None) -> ScheduleCertificate:
     """Try to prove ``schedule`` stabilises ``vehicle`` (active) over the region.
 
@@ -128,22 +141,25 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
         raise ParameterError(f"decay = {decay:g} 1/s must be >= 0, margin = {margin:g} > 0")
     if not 0 <= refine <= 6:
         raise ParameterError(f"refine = {refine}: must be from 0 to 6 rounds")
+    if not 1 <= accel_pieces <= 16:
+        raise ParameterError(f"accel_pieces = {accel_pieces}: must be from 1 to 16 cells")
     lpv = lpv_form(active_vehicle(vehicle))
     quadratic = form == "quadratic"
     edges = speed_edges(schedule, tuple(speeds), pieces)
     for round_ in range(refine + 1):
         progress(f"{len(edges) - 1} speed cells: solving")
         cells, scaling = closed_loop_cells(lpv, schedule, tuple(speeds), tuple(accelerations),
-                                           edges=edges)
-        result = certify(cells, quadratic=quadratic, decay=decay, margin=margin, solver=solver)
+                                           edges=edges, accel_pieces=accel_pieces)
+        result = certify(cells, quadratic=quadratic, decay=decay, margin=margin, solver=solver,
+                         jerk=jerk)
         cert = ScheduleCertificate(vehicle.name, schedule, tuple(speeds), tuple(accelerations),
-                                   pieces, lpv, scaling, result)
+                                   pieces, lpv, scaling, result, accel_pieces=accel_pieces)
         if result.proved or not (diagnose or round_ < refine):
             return cert
         progress(f"{len(edges) - 1} speed cells: not proved, trying each cell alone")
         for cell in cells:
             alone = certify([cell], quadratic=quadratic, decay=decay, margin=margin,
-                            solver=solver)
+                            solver=solver, jerk=jerk)
             if not alone.proved:
                 cert.failing_alone.append(cell.speeds + cell.accelerations)
         split = {c[:2] for c in cert.failing_alone} or set(zip(edges[:-1], edges[1:]))
@@ -171,12 +187,16 @@ def verify_file(path: str | Path) -> tuple[bool, list[str]]:
     region = data["region"]
     cells, _ = closed_loop_cells(lpv, schedule, tuple(region["speeds_m_s"]),
                                  tuple(region["accelerations_m_s2"]),
-                                 edges=np.array(data["nodes_m_s"]), scale=data["scaling"])
+                                 edges=np.array(data["nodes_m_s"]), scale=data["scaling"],
+                                 accel_pieces=int(data.get("acceleration_pieces", 1)))
     listed = [(tuple(c["speeds"]), tuple(c["accelerations"]), c["piece"]) for c in data["cells"]]
     if [(c.speeds, c.accelerations, c.piece) for c in cells] != listed:
         return False, ["the cells listed do not cover the region as the schedule requires"]
+    accel_nodes = data.get("acceleration_nodes_m_s2")
     cert = Certificate(data["form"], data["decay_rate_1_s"], data["margin"],
-                       np.array(data["nodes_m_s"]), cells, P=np.array(data["P"]))
+                       np.array(data["nodes_m_s"]), cells, P=np.array(data["P"]),
+                       jerk=data.get("jerk_m_s3"),
+                       accel_nodes=None if accel_nodes is None else np.array(accel_nodes))
     ok = verify(cert)
     notes = list(cert.notes)
     if ok and not data["proved"]:

@@ -194,7 +194,7 @@ def speed_edges(schedule, speeds: tuple[float, float], pieces: int = 1) -> np.nd
 
 def closed_loop_cells(lpv: LPVModel, schedule, speeds: tuple[float, float],
                       accelerations: tuple[float, float], pieces: int = 1, edges=None,
-                      scale=None) -> tuple[list[Cell], np.ndarray]:
+                      scale=None, accel_pieces: int = 1) -> tuple[list[Cell], np.ndarray]:
     """Cells of the region (at ``edges`` in speed, by default ``speed_edges``) with the
     Bernstein coefficients of the balanced closed loop, one cell per polynomial piece that
     governs part of it, and the balancing D = diag(``scale``) (coordinates z = D^-1 x;
@@ -212,6 +212,8 @@ def closed_loop_cells(lpv: LPVModel, schedule, speeds: tuple[float, float],
     scheduled_a = schedule is not None and len(schedule.accelerations) > 1
     a_knots = [x for x in schedule.accelerations if a_lo < x < a_hi] if scheduled_a else []
     a_edges = np.array([a_lo, *a_knots, a_hi])
+    a_edges = np.unique(np.concatenate([np.linspace(lo, hi, accel_pieces + 1)
+                                        for lo, hi in zip(a_edges[:-1], a_edges[1:])]))
     A_terms, T_terms = lpv.pieces["driving"]
     # K(u) affine times T(u) (nothing without a schedule).
     du = A_terms.shape[0] - 1 if schedule is None else max(A_terms.shape[0] - 1, T_terms.shape[0])

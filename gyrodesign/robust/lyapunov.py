@@ -15,7 +15,12 @@ Control Theory", SIAM 1994, ch. 5):
   piecewise form of Gahinet, Apkarian and Chilali, "Affine parameter-dependent Lyapunov
   functions and real parametric uncertainty", IEEE TAC 41(3), 1996, with the rate bound
   entering through a_x P'(u); Wu and Packard's gridded LPV analysis checks the same
-  inequality on grid points only).
+  inequality on grid points only);
+- with a jerk bound |a_x'| <= J, P(u, a_x) continuous and bilinear on each cell: then
+  V' = x^T (A^T P + P A + a_x dP/du + a_x' dP/da + 2 alpha P) x, affine in a_x', so the
+  inequality at a_x' = -J and +J suffices (the same Gahinet-Apkarian-Chilali argument with
+  a_x a parameter of bounded rate).  Without a jerk bound a_x may switch arbitrarily fast
+  and P cannot depend on it.
 
 A grid would not be a proof.  Here, on each cell [u_a, u_b] x [a_lo, a_hi] the matrix A is
 a polynomial (``robust/lpv.py``), so the left side is a matrix polynomial in the cell's
@@ -41,6 +46,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import ParameterError
 from . import bernstein
 
 __all__ = ["Cell", "Certificate", "certify", "lmi_blocks", "verify"]
@@ -76,6 +82,8 @@ class Certificate:
     verified: bool = False
     worst: list[float] = field(default_factory=list)     # per cell: largest coefficient eig
     notes: list[str] = field(default_factory=list)
+    jerk: float | None = None                  # J, m/s^3: P(u, a_x) (form "jerk-bounded")
+    accel_nodes: np.ndarray | None = None      # acceleration nodes of P(u, a_x)
 
     @property
     def proved(self) -> bool:
@@ -121,25 +129,78 @@ def lmi_blocks(cell: Cell, Pa, Pb, decay: float, quadratic: bool):
     return blocks
 
 
+def jerk_blocks(cell: Cell, P, decay: float, jerk: float):
+    """Bernstein coefficients of A^T P + P A + a_x dP/du + j dP/da + 2 alpha P on ``cell``
+    for P bilinear from its corners P[i][k] (i: u_a, u_b; k: a_lo, a_hi), at j = -jerk and
+    j = +jerk; numpy arrays or cvxpy expressions."""
+    C = cell.coefficients
+    du, da = C.shape[0] - 1, C.shape[1] - 1
+    DU, DS = du + 1, max(da + 1, 2)
+    (u_a, u_b), (a_lo, a_hi) = cell.speeds, cell.accelerations
+    wu, ws, w11 = bernstein.product_weights(du, 1), bernstein.product_weights(da, 1), \
+        bernstein.product_weights(1, 1)
+    Ru1, Rs = bernstein.elevate(1, DU), {q: bernstein.elevate(q, DS) for q in (0, 1, 2, da + 1)}
+    # A^T P + P A: degree (du + 1, da + 1)
+    AP = [[0] * (da + 2) for _ in range(du + 2)]
+    for k in range(du + 1):
+        for i in range(2):
+            for l in range(da + 1):
+                for j in range(2):
+                    M = P[i][j] @ C[k, l]
+                    AP[k + i][l + j] = AP[k + i][l + j] + wu[k, i] * ws[l, j] * (M + M.T)
+    # a_x dP/du: degree (0, 2); dP/da: degree (1, 0); 2 alpha P: degree (1, 1)
+    dPu = [(P[1][j] - P[0][j]) / (u_b - u_a) for j in range(2)]
+    rate = [sum(w11[l, j] * (a_lo, a_hi)[l] * dPu[j] for l in range(2) for j in range(2)
+                if l + j == q) for q in range(3)]
+    dPa = [(P[i][1] - P[i][0]) / (a_hi - a_lo) for i in range(2)]
+    blocks = []
+    for m in range(DU + 1):
+        for n in range(DS + 1):
+            terms = [Rs[da + 1][n, q] * AP[m][q] for q in range(da + 2) if Rs[da + 1][n, q]]
+            terms += [Rs[2][n, q] * rate[q] for q in range(3) if Rs[2][n, q]]
+            if decay:
+                terms += [Ru1[m, i] * Rs[1][n, j] * 2 * decay * P[i][j]
+                          for i in range(2) for j in range(2) if Ru1[m, i] * Rs[1][n, j]]
+            base = sum(terms[1:], terms[0])
+            slope = sum(Ru1[m, i] * dPa[i] for i in range(2))
+            blocks += [base - jerk * slope, base + jerk * slope]
+    return blocks
+
+
 def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
             margin: float = 1e-3, solver: str = "CLARABEL",
-            solver_options: dict | None = None) -> Certificate:
-    """Solve the LMIs for a Lyapunov function over ``cells`` and verify the answer."""
+            solver_options: dict | None = None, jerk: float | None = None) -> Certificate:
+    """Solve the LMIs for a Lyapunov function over ``cells`` and verify the answer (with
+    ``jerk``, P(u, a_x) under |a_x'| <= jerk m/s^3)."""
     import cvxpy as cp
 
     nodes = np.unique(np.concatenate([c.speeds for c in cells]))
     n = cells[0].coefficients.shape[-1]
-    cert = Certificate("quadratic" if quadratic else "parameter-dependent", decay, margin,
-                       nodes, list(cells), solver=solver)
-    count = 1 if quadratic else nodes.size
-    P = [cp.Variable((n, n), symmetric=True) for _ in range(count)]
-    bound = cp.Variable()
+    form = "quadratic" if quadratic else "parameter-dependent" if jerk is None else "jerk-bounded"
+    cert = Certificate(form, decay, margin, nodes, list(cells), solver=solver, jerk=jerk)
     eye = np.eye(n)
-    constraints = [p >> eye for p in P] + [p << bound * eye for p in P]
     asked = decay + BACKOFF.get(solver.upper(), 0.0)
-    for cell, (ia, ib) in zip(cells, _node_indices(cells, nodes)):
-        Pa, Pb = (P[0], P[0]) if quadratic else (P[ia], P[ib])
-        constraints += [b << -margin * eye for b in lmi_blocks(cell, Pa, Pb, asked, quadratic)]
+    if jerk is not None:
+        if jerk < 0 or any(c.accelerations[0] == c.accelerations[1] for c in cells):
+            raise ParameterError(f"jerk = {jerk:g} m/s^3: needs jerk >= 0 and an acceleration "
+                                 "interval (a_min < a_max)")
+        cert.accel_nodes = np.unique(np.concatenate([c.accelerations for c in cells]))
+        grid = [[cp.Variable((n, n), symmetric=True) for _ in cert.accel_nodes] for _ in nodes]
+        P = [p for row in grid for p in row]
+        constraints = []
+        for cell in cells:
+            constraints += [b << -margin * eye for b in jerk_blocks(
+                cell, _corners(grid, cell, nodes, cert.accel_nodes), asked, jerk)]
+    else:
+        P = [cp.Variable((n, n), symmetric=True) for _ in range(1 if quadratic else nodes.size)]
+        constraints = []
+        for cell, (ia, ib) in zip(cells, _node_indices(cells, nodes)):
+            Pa, Pb = (P[0], P[0]) if quadratic else (P[ia], P[ib])
+            constraints += [b << -margin * eye
+                            for b in lmi_blocks(cell, Pa, Pb, asked, quadratic)]
+    bound = cp.Variable()
+    constraints += [p >> eye for p in P] + [p << bound * eye for p in P]
+    count = len(P)
     cert.variables = count * n * (n + 1) // 2 + 1
     cert.blocks = len(constraints)
     problem = cp.Problem(cp.Minimize(bound), constraints)
@@ -154,16 +215,29 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
     cert.solve_time_s = time.perf_counter() - start
     if problem.status in ("optimal", "optimal_inaccurate"):
         values = [p.value for p in P]
-        cert.P = np.array(values if not quadratic else values * nodes.size)
+        cert.P = (np.array(values).reshape(nodes.size, len(cert.accel_nodes), n, n)
+                  if jerk is not None else np.array(values if not quadratic
+                                                    else values * nodes.size))
         if not verify(cert) and solver.upper() in BACKOFF:
             _scale_to_identity(cert)
     return cert
 
 
+def _corners(grid, cell: Cell, nodes, accel_nodes):
+    """P at the cell's four corners, [i][k] for u_a/u_b and a_lo/a_hi."""
+    iu = [int(np.searchsorted(nodes, u)) for u in cell.speeds]
+    ia = [int(np.searchsorted(accel_nodes, a)) for a in cell.accelerations]
+    return [[grid[i][k] for k in ia] for i in iu]
+
+
+def _symmetric(P: np.ndarray) -> np.ndarray:
+    return 0.5 * (P + np.swapaxes(P, -1, -2))
+
+
 def _scale_to_identity(cert: Certificate) -> None:
     """P scaled by 1 / its smallest eigenvalue (when positive and below 1), re-verified."""
-    P = 0.5 * (cert.P + np.transpose(cert.P, (0, 2, 1)))
-    low = min(np.linalg.eigvalsh(p).min() for p in P)
+    P = _symmetric(cert.P)
+    low = np.linalg.eigvalsh(P).min()
     if 0 < low < 1:
         cert.P = P / low
         if verify(cert):
@@ -180,18 +254,24 @@ def verify(cert: Certificate, grid: int = 25) -> bool:
         return False
     P = np.asarray(cert.P)
     ok = True
-    asym = max(np.abs(p - p.T).max() for p in P)
+    asym = np.abs(P - np.swapaxes(P, -1, -2)).max()
     if asym > 1e-9 * max(np.abs(P).max(), 1.0):
         cert.notes.append(f"P is not symmetric (by {asym:.1e})")
         ok = False
-    Ps = 0.5 * (P + P.transpose(0, 2, 1))
-    low = min(np.linalg.eigvalsh(p).min() for p in Ps)
+    Ps = _symmetric(P)
+    low = np.linalg.eigvalsh(Ps).min()
     if low < 1 - 1e-6:
         cert.notes.append(f"P(u) >= I fails: smallest eigenvalue {low:.6g}")
         ok = False
     quadratic = cert.form == "quadratic"
     for cell, (ia, ib) in zip(cert.cells, _node_indices(cert.cells, cert.nodes)):
-        blocks = lmi_blocks(cell, Ps[ia], Ps[ib], cert.decay, quadratic)
+        if cert.jerk is None:
+            blocks = lmi_blocks(cell, Ps[ia], Ps[ib], cert.decay, quadratic)
+            sides = _affine_sides(cell, Ps[ia], Ps[ib], cert.decay, quadratic)
+        else:
+            corners = _corners(Ps, cell, cert.nodes, cert.accel_nodes)
+            blocks = jerk_blocks(cell, corners, cert.decay, cert.jerk)
+            sides = _bilinear_sides(cell, corners, cert.decay, cert.jerk)
         worst = max(np.linalg.eigvalsh(0.5 * (b + b.T)).max() for b in blocks)
         cert.worst.append(float(worst))
         if worst > -0.5 * cert.margin:
@@ -204,14 +284,36 @@ def verify(cert: Certificate, grid: int = 25) -> bool:
         t = np.repeat(np.linspace(0, 1, grid), 3)
         s = np.tile([0.0, 0.5, 1.0], grid)
         A = bernstein.evaluate(cell.coefficients, t, s)
-        (u_a, u_b), (a_lo, a_hi) = cell.speeds, cell.accelerations
+        u_a, u_b = cell.speeds
         for tk, sk, Ak in zip(t, s, A):
-            Pk = (1 - tk) * Ps[ia] + tk * Ps[ib]
-            dP = 0 if quadratic else (Ps[ib] - Ps[ia]) / (u_b - u_a)
-            L = Ak.T @ Pk + Pk @ Ak + (a_lo + sk * (a_hi - a_lo)) * dP + 2 * cert.decay * Pk
-            if np.linalg.eigvalsh(0.5 * (L + L.T)).max() >= 0:
+            if any(np.linalg.eigvalsh(0.5 * (L + L.T)).max() >= 0 for L in sides(tk, sk, Ak)):
                 ok = False
                 cert.notes.append(f"sampled inequality fails at u = {u_a + tk * (u_b - u_a):.4g}")
                 break
     cert.verified = ok
     return ok
+
+
+def _affine_sides(cell: Cell, Pa, Pb, decay: float, quadratic: bool):
+    """(t, s, A) -> the left side A^T P + P A + a_x P' + 2 alpha P there (P affine in u)."""
+    (u_a, u_b), (a_lo, a_hi) = cell.speeds, cell.accelerations
+    dP = 0 if quadratic else (Pb - Pa) / (u_b - u_a)
+
+    def sides(t, s, A):
+        P = (1 - t) * Pa + t * Pb
+        return [A.T @ P + P @ A + (a_lo + s * (a_hi - a_lo)) * dP + 2 * decay * P]
+    return sides
+
+
+def _bilinear_sides(cell: Cell, corners, decay: float, jerk: float):
+    """(t, s, A) -> the left sides at a_x' = -jerk and +jerk there (P bilinear)."""
+    (u_a, u_b), (a_lo, a_hi) = cell.speeds, cell.accelerations
+    (P00, P01), (P10, P11) = corners
+
+    def sides(t, s, A):
+        P = (1 - t) * ((1 - s) * P00 + s * P01) + t * ((1 - s) * P10 + s * P11)
+        dPu = ((1 - s) * (P10 - P00) + s * (P11 - P01)) / (u_b - u_a)
+        dPa = ((1 - t) * (P01 - P00) + t * (P11 - P10)) / (a_hi - a_lo)
+        base = A.T @ P + P @ A + (a_lo + s * (a_hi - a_lo)) * dPu + 2 * decay * P
+        return [base - jerk * dPa, base + jerk * dPa]
+    return sides

@@ -95,3 +95,21 @@ def test_adaptive_splitting_finds_a_proof_the_coarse_cells_miss(paper_like, setu
                                refine=2)
     assert not coarse.proved and refined.proved
     assert sorted({c.speeds for c in refined.result.cells}) == [(20.0, 40.0), (40.0, 60.0)]
+
+
+def test_a_jerk_bound_proves_braking_where_p_of_speed_alone_cannot(paper_like, setup, tmp_path):
+    # at about 40 m/s the loops at a_x = 0 and -4 m/s^2 share no quadratic Lyapunov function,
+    # so with a_x free to switch nothing is provable; with |a_x'| <= 1 m/s^3 P(u, a_x) exists
+    _, schedule, _ = setup
+    region = ((36.0, 44.0), (-4.0, 0.0))
+    assert not certify_schedule(paper_like, schedule, *region, pieces=1, diagnose=False).proved
+    cert = certify_schedule(paper_like, schedule, *region, pieces=1, diagnose=False, jerk=1.0,
+                            accel_pieces=2)
+    assert cert.proved and "|a_x'| <= 1 m/s^3" in cert.statement()
+    path = cert.save(tmp_path / "jerk.json")
+    assert verify_file(path) == (True, [])
+    data = json.loads(path.read_text())
+    data["P"][0][1][0][0] *= 1e-3                    # one entry of P at (u_a, a_x = -2)
+    (tmp_path / "bad.json").write_text(json.dumps(data))
+    ok, notes = verify_file(tmp_path / "bad.json")
+    assert not ok and notes

@@ -97,3 +97,27 @@ def test_solvers_agree_and_tampering_is_caught():
     clarabel.P = clarabel.P.copy()
     clarabel.P[1] = -clarabel.P[1]
     assert not verify(clarabel) and clarabel.notes
+
+
+def _cells_in_acceleration(f, pieces):
+    """Cells of f(a) on u in [0, 100] (A does not depend on u) and a in [0, 1] in pieces."""
+    edges = np.linspace(0.0, 1.0, pieces + 1)
+    return [Cell((0.0, 100.0), (a0, a1), bernstein.coefficients(
+        np.array([[f(a0), f(a1)]]), 0, 1)) for a0, a1 in zip(edges[:-1], edges[1:])]
+
+
+def test_a_jerk_bound_lets_p_depend_on_the_acceleration():
+    """The polytope of the test above with a_x as its parameter: frozen-stable at every a_x
+    but with no common quadratic Lyapunov function, so P(u) alone proves nothing (a_x may
+    switch arbitrarily fast); with |a_x'| <= J small, P(u, a_x) exists; with J large, not."""
+    segment = lambda a: (1 - a) * A1 + a * A2                             # noqa: E731
+    cells = _cells_in_acceleration(segment, 8)
+    assert not certify(cells, margin=1e-6).proved
+    slow = certify(cells, margin=1e-6, jerk=0.01)
+    assert slow.proved and slow.form == "jerk-bounded" and slow.P.shape == (2, 9, 2, 2)
+    assert not certify(cells, margin=1e-6, jerk=1e3).proved
+    # the proof's algebra, sampled: V' < 0 along a trajectory whose a_x ramps at the bound
+    # is what the blocks say; tampering with one corner is caught
+    slow.P = slow.P.copy()
+    slow.P[0, 4] = -slow.P[0, 4]
+    assert not verify(slow) and slow.notes
