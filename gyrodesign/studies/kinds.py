@@ -136,6 +136,9 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
                                                                           "quadratic"))),
         "pieces": (4, lambda v, k, w: int(_number(v, k, w, 1, 64, "cells"))),
         "decay": (0.0, lambda v, k, w: _number(v, k, w, 0.0, 100.0, "1/s")),
+        # a jerk bound |a_x'| <= jerk lets P depend on a_x (0: no bound, P(u) only)
+        "jerk": (0.0, lambda v, k, w: _number(v, k, w, 0.0, 1000.0, "m/s^3")),
+        "accel_pieces": (1, lambda v, k, w: int(_number(v, k, w, 1, 16, "cells"))),
     },
     "sizing": {
         "problem": ("../problems/min_angular_momentum.toml", lambda v, k, w: str(v)),
@@ -313,7 +316,9 @@ def _run_certificate(spec, quick: bool, progress) -> KindResult:
                                  "certificate kind needs stabiliser = 'active'")
         certs[variant.name] = certify_schedule(variant.vehicle, variant.schedule, s["speeds"],
                                                s["accelerations"], form=s["form"],
-                                               pieces=s["pieces"], decay=s["decay"])
+                                               pieces=s["pieces"], decay=s["decay"],
+                                               jerk=s["jerk"] or None,
+                                               accel_pieces=s["accel_pieces"])
         progress(variant.name)
     result = KindResult(certs)
     for name, cert in certs.items():
