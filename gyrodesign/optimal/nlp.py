@@ -236,8 +236,6 @@ class _Solver:
                    "jac_g": ca.Function("jac_g", [x, p], [g_, jac]),
                    "hess_lag": ca.Function("hess_lag", [x, p, sigma, lam], [H])}
         self.solver = ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": f_, "g": g_}, options)
-        self.size = dict(variables=x.numel(), constraints=g.numel(),
-                         jacobian_nonzeros=jac.nnz(), hessian_nonzeros=H.nnz())
 
     def __call__(self):
         """Solve from the NLP's initial values and parameter values."""
