@@ -16,19 +16,25 @@ def with_gyroscope(vehicle, **changes):
     return dataclasses.replace(vehicle, gyroscope=dataclasses.replace(vehicle.gyroscope, **changes))
 
 
-def peak_swing_and_torque(vehicle, schedule, speeds, initial_roll, duration=20.0):
-    """Largest |sigma| (rad) and |T_sigma| (N m) of the synthesis design model (active unit,
-    rider lean locked) at each frozen speed, closed by ``schedule`` and started from
-    ``initial_roll`` (rad) with zero rates: exact steps of the linear loop (matrix exponential)."""
-    import numpy as np
-    import scipy.linalg
-
+def design_loop(vehicle, schedule, speeds):
+    """The synthesis design model (active unit, rider lean locked) at ``speeds`` closed by
+    ``schedule``: a linear model whose standard form is (A - b K, B)."""
     from gyrodesign.model import linearise, vehicle_model
     from gyrodesign.stabilisers.active import active_vehicle, closed_loop
 
     design = active_vehicle(dataclasses.replace(
         vehicle, rider=dataclasses.replace(vehicle.rider, lean="locked")))
-    lin = closed_loop(linearise(vehicle_model(design), list(speeds)), schedule)
+    return closed_loop(linearise(vehicle_model(design), list(speeds)), schedule)
+
+
+def peak_swing_and_torque(vehicle, schedule, speeds, initial_roll, duration=20.0):
+    """Largest |sigma| (rad) and |T_sigma| (N m) of the design loop (``design_loop``) at each
+    frozen speed, started from ``initial_roll`` (rad) with zero rates: exact steps of the
+    linear loop (matrix exponential)."""
+    import numpy as np
+    import scipy.linalg
+
+    lin = design_loop(vehicle, schedule, speeds)
     a, _ = lin.standard_form()
     names = lin.state_names
     x0 = np.zeros(len(names))

@@ -25,6 +25,7 @@ simple bound; everything else is a constraint row.  Numbers that change between 
 
 from __future__ import annotations
 
+import functools
 import os
 from dataclasses import dataclass
 
@@ -53,8 +54,12 @@ class _Block:
         of a solve's time, and IPOPT itself is single-threaded)."""
         return fn.map(self.N, "thread", THREADS)
 
+    @functools.cached_property
+    def mapped_flat(self) -> ca.Function:  # built once: every read of a solution uses it
+        return self.map(self.flat)
+
     def value(self):  # y_k for every k, as a column
-        return ca.vec(self.map(self.flat)(self.W))
+        return ca.vec(self.mapped_flat(self.W))
 
     def input_jacobian(self, x: ca.MX, p: ca.MX) -> ca.DM:
         """dW/dx, constant: the mapped inputs must be affine in the variables."""

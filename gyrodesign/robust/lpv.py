@@ -71,6 +71,14 @@ class LPVModel:
         pa = a[:, None] ** np.arange(terms.shape[1])[None, :]
         return np.einsum("mi,mj,ij...->m...", pu, pa, terms)
 
+    def piece_at(self, u: float, a: float) -> str:
+        """The piece that governs the point (u, a): "driving" where X >= 0."""
+        return "driving" if float(self.matrix(self.force, u, a)[0]) >= 0 else "braking"
+
+    def coordinates(self, u: float, a: float) -> np.ndarray:
+        """T(u, a) of the governing piece (x_paper = T x)."""
+        return self.matrix(self.pieces[self.piece_at(u, a)][1], u, a)[0]
+
     def basis(self, piece: str = "driving") -> list[str]:
         """Monomials with a non-zero coefficient in A of ``piece``."""
         A = self.pieces[piece][0]

@@ -137,9 +137,12 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
     else:  # T = -K x with K = (k_s, c_s) on (sigma, sigma'); in balanced coordinates K D
         k_balanced = _passive_gain(lpv, passive, edges, accelerations) * scale
         Y = [k_balanced[None, :] @ q for q in Q]
+    b_w = _disturbance_column(lpv, limits, scale)
     eye = np.eye(n)
+
     def stability_blocks(Qs, Ys):
-        """Every Bernstein block of the decrease condition (numpy or cvxpy)."""
+        """Every Bernstein block of the decrease condition (numpy or cvxpy), with the
+        disturbance's column beside it when there is one (module text)."""
         out = []
         for cell in cells:
             ia = int(np.searchsorted(edges, cell.speeds[0]))
@@ -154,23 +157,12 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
                 # ... minus b Y + Y^T b^T, affine in speed, constant in a_x.
                 BY = sum(Rt[m, i] * (b @ (Ys[ia], Ys[ib])[i]) for i in range(2))
                 out += [blocks[m * (da + 1) + k] - BY - BY.T for k in range(da + 1)]
-        return out
+        if b_w is None:
+            return out
+        return [_bmat([[blk, b_w], [b_w.T, -np.ones((1, 1))]]) for blk in out]
 
-    if limits.disturbance is not None:
-        if limits.disturbance not in lpv.input_names or limits.disturbance == "swing_torque":
-            raise ParameterError(f"limits.disturbance = {limits.disturbance!r}: must be one of "
-                                 + ", ".join(k for k in lpv.input_names if k != "swing_torque"))
-        b_w = (lpv.B[:, lpv.input_names.index(limits.disturbance)] / scale)[:, None]
-        if not np.any(b_w):
-            raise ParameterError(f"limits.disturbance = {limits.disturbance!r}: it does not act "
-                                 "on the design model (the rider's lean is locked there)")
-        decrease = stability_blocks
-
-        def stability_blocks(Qs, Ys):  # noqa: F811 - the decrease blocks, b_w beside them
-            return [_bmat([[blk, b_w], [b_w.T, -np.ones((1, 1))]]) for blk in decrease(Qs, Ys)]
-        eye = np.eye(n + 1)
-    constraints = [blk << -margin * eye for blk in stability_blocks(Q, Y)]
-    eye = np.eye(n)
+    strict = np.eye(n if b_w is None else n + 1)
+    constraints = [blk << -margin * strict for blk in stability_blocks(Q, Y)]
     index = {s: k for k, s in enumerate(lpv.state_names)}
     x0 = np.zeros(n)
     x0[index["roll"]] = limits.initial_roll / scale[index["roll"]]
@@ -244,9 +236,7 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
         row = []
         for u, q, y in zip(edges, Q, Y):
             k_model = (y.value @ np.linalg.inv(q.value)).ravel() / scale
-            piece = "driving" if float(lpv.matrix(lpv.force, u, a_x)[0]) >= 0 else "braking"
-            T = lpv.matrix(lpv.pieces[piece][1], u, a_x)[0]
-            row.append(k_model @ np.linalg.inv(T))
+            row.append(k_model @ np.linalg.inv(lpv.coordinates(u, a_x)))
         table.append(row)
     gains = np.array(table[0]) if len(accels) == 1 else np.array(table)
     result.schedule = GainSchedule(tuple(float(u) for u in edges), gains, (),
@@ -269,8 +259,7 @@ def _passive_gain(lpv, passive, edges, accelerations) -> np.ndarray:
     gains = []
     for u in edges:
         for a_x in sorted(set(accelerations)):
-            piece = "driving" if float(lpv.matrix(lpv.force, u, a_x)[0]) >= 0 else "braking"
-            gains.append(k_paper @ lpv.matrix(lpv.pieces[piece][1], u, a_x)[0])
+            gains.append(k_paper @ lpv.coordinates(u, a_x))
     if np.ptp(gains, axis=0).max() > 1e-9 * max(1.0, k_s, c_s):
         raise ParameterError("passive gains: the model's coordinates mix the swing states "
                              "with speed-dependent ones")
@@ -286,12 +275,25 @@ def _balancing(lpv, speeds, accelerations, j) -> np.ndarray:
     import scipy.linalg
 
     u, a = 0.5 * (speeds[0] + speeds[1]), 0.5 * (accelerations[0] + accelerations[1])
-    piece = "driving" if float(lpv.matrix(lpv.force, u, a)[0]) >= 0 else "braking"
-    A = closed_loop_matrix(lpv, None, u, a, piece)[0]
+    A = closed_loop_matrix(lpv, None, u, a, lpv.piece_at(u, a))[0]
     b = lpv.B[:, [j]]
     P = scipy.linalg.solve_continuous_are(A, b, np.eye(len(A)), np.eye(1))
     _, (scale, _) = scipy.linalg.matrix_balance(A - b @ (b.T @ P), permute=False, separate=True)
     return np.asarray(scale, dtype=float)
+
+
+def _disturbance_column(lpv, limits: Limits, scale) -> np.ndarray | None:
+    """b_w of ``limits.disturbance`` in balanced coordinates (None without one)."""
+    if limits.disturbance is None:
+        return None
+    if limits.disturbance not in lpv.input_names or limits.disturbance == "swing_torque":
+        raise ParameterError(f"limits.disturbance = {limits.disturbance!r}: must be one of "
+                             + ", ".join(k for k in lpv.input_names if k != "swing_torque"))
+    b_w = (lpv.B[:, lpv.input_names.index(limits.disturbance)] / scale)[:, None]
+    if not np.any(b_w):
+        raise ParameterError(f"limits.disturbance = {limits.disturbance!r}: it does not act "
+                             "on the design model (the rider's lean is locked there)")
+    return b_w
 
 
 def _bmat(rows):

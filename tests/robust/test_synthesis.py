@@ -18,10 +18,8 @@ import scipy.linalg
 from gyrodesign.errors import ParameterError
 from gyrodesign.robust.certificate import certify_schedule
 from gyrodesign.robust.problem import load_problem
-from gyrodesign.model import linearise, vehicle_model
 from gyrodesign.robust.synthesis import Limits, synthesise
-from gyrodesign.stabilisers.active import active_vehicle, closed_loop
-from tests.helpers import peak_swing_and_torque
+from tests.helpers import design_loop, peak_swing_and_torque
 
 LIMITS = Limits(math.radians(20.0), 100.0, math.radians(2.0))
 
@@ -49,9 +47,7 @@ def test_an_impossible_torque_limit_is_refused(paper_like):
 
 
 def _energy_to_peak(vehicle, schedule, speeds, disturbance="steer_torque"):
-    design = active_vehicle(dataclasses.replace(
-        vehicle, rider=dataclasses.replace(vehicle.rider, lean="locked")))
-    lin = closed_loop(linearise(vehicle_model(design), list(speeds)), schedule)
+    lin = design_loop(vehicle, schedule, speeds)
     a, b = lin.standard_form()
     i, j = lin.state_names.index("swing"), lin.input_names.index(disturbance)
     gains = []
