@@ -127,6 +127,8 @@ def study_run(
     out: str = typer.Option(None, help="Output folder (default results/<study name>)."),
     quick: bool = typer.Option(False, help="Reduced resolution (for CI); same methods."),
     quiet: bool = typer.Option(False, help="No progress bar."),
+    set_: list[str] = typer.Option(None, "--set", help="KEY=VALUE: a setting in place of the "
+                                   "file's (repeatable), e.g. --set solver=SCS."),
 ) -> None:
     """Run a study: data (CSV/JSON), figures (PNG) and summary.md with each claim met or not.
 
@@ -138,9 +140,10 @@ def study_run(
 
     from .studies import load_study, run_study
     from .studies.kinds import progress_steps
+    from .studies.spec import parse_setting
 
     try:
-        spec = load_study(file)
+        spec = load_study(file, dict(parse_setting(text) for text in set_ or []))
     except ParameterError as exc:
         _fail_input(exc)
     out_dir = Path(out) if out else Path("results") / spec.name

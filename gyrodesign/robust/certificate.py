@@ -9,6 +9,12 @@ continuous P(u), and the result says so.  With a jerk bound (``jerk``) P may dep
 a_x as well (``lyapunov.jerk_blocks``), on ``accel_pieces`` cells across the acceleration
 interval.
 
+At constant speed (u' = a_x = 0 throughout) each speed is a time-invariant system of its
+own, so P(u) need not be continuous: every speed cell is then certified alone, in
+coordinates balanced at its own middle (form "frozen-speed").  One balancing for 0.5-80
+m/s left the low-speed cells needing P with eigenvalues from 1 to 1.8e5, beyond what a
+first-order solver resolves; balanced per cell they need 1 to 2.5e3.
+
 The JSON certificate holds everything a re-check needs without CasADi or a solver: the
 LPV matrices, the schedule, the scaling, the cells, the P matrices, the margins and what
 was proved.  ``verify_file`` rebuilds every cell's coefficients from the LPV matrices and
@@ -56,7 +62,8 @@ class ScheduleCertificate:
     def statement(self) -> str:
         """What was proved, in one sentence."""
         (u0, u1), (a0, a1) = self.speeds, self.accelerations
-        region = f"every speed in {u0:g}-{u1:g} m/s with u' = a_x in [{a0:g}, {a1:g}] m/s^2"
+        region = (f"every constant speed in {u0:g}-{u1:g} m/s (u' = 0)" if a0 == a1 == 0 else
+                  f"every speed in {u0:g}-{u1:g} m/s with u' = a_x in [{a0:g}, {a1:g}] m/s^2")
         if self.proved:
             rate = (f"exponentially with rate {self.result.decay:g} 1/s" if self.result.decay
                     else "asymptotically")
@@ -65,6 +72,10 @@ class ScheduleCertificate:
             elif self.result.form == "jerk-bounded":
                 kind = (f"a Lyapunov function P(u, a_x) continuous and piecewise bilinear, "
                         f"with |a_x'| <= {self.result.jerk:g} m/s^3")
+            elif self.result.form == "frozen-speed":
+                kind = ("a Lyapunov function P(u) affine on each speed cell, each cell in its "
+                        "own balanced coordinates (u' = 0: every speed is a time-invariant "
+                        "system, so P need not be continuous)")
             else:
                 kind = "a Lyapunov function P(u) continuous and piecewise affine in speed"
             return (f"proved: the closed loop is stable {rate} for {region}, by {kind}, "
@@ -145,17 +156,29 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
         raise ParameterError(f"accel_pieces = {accel_pieces}: must be from 1 to 16 cells")
     lpv = lpv_form(active_vehicle(vehicle))
     quadratic = form == "quadratic"
+    frozen = not quadratic and jerk is None and tuple(accelerations) == (0.0, 0.0)
     edges = speed_edges(schedule, tuple(speeds), pieces)
     for round_ in range(refine + 1):
-        progress(f"{len(edges) - 1} speed cells: solving")
-        cells, scaling = closed_loop_cells(lpv, schedule, tuple(speeds), tuple(accelerations),
-                                           edges=edges, accel_pieces=accel_pieces)
-        result = certify(cells, quadratic=quadratic, decay=decay, margin=margin, solver=solver,
-                         jerk=jerk)
+        if frozen:
+            result, scaling, failing = _certify_frozen(lpv, schedule, edges, decay, margin,
+                                                       solver, progress)
+        else:
+            progress(f"{len(edges) - 1} speed cells: solving")
+            cells, scaling = closed_loop_cells(lpv, schedule, tuple(speeds),
+                                               tuple(accelerations), edges=edges,
+                                               accel_pieces=accel_pieces)
+            result = certify(cells, quadratic=quadratic, decay=decay, margin=margin,
+                             solver=solver, jerk=jerk)
         cert = ScheduleCertificate(vehicle.name, schedule, tuple(speeds), tuple(accelerations),
                                    pieces, lpv, scaling, result, accel_pieces=accel_pieces)
+        if frozen:
+            cert.failing_alone = failing
         if result.proved or not (diagnose or round_ < refine):
             return cert
+        if frozen:      # every cell was already tried alone
+            split = {c[:2] for c in failing}
+            edges = np.unique(np.concatenate([edges, [0.5 * (a + b) for a, b in split]]))
+            continue
         progress(f"{len(edges) - 1} speed cells: not proved, trying each cell alone")
         for cell in cells:
             alone = certify([cell], quadratic=quadratic, decay=decay, margin=margin,
@@ -165,6 +188,51 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
         split = {c[:2] for c in cert.failing_alone} or set(zip(edges[:-1], edges[1:]))
         edges = np.unique(np.concatenate([edges, [0.5 * (a + b) for a, b in split]]))
     return cert
+
+
+def _certify_frozen(lpv, schedule, edges, decay, margin, solver, progress):
+    """Every speed cell alone in its own balanced coordinates (u' = 0, module doc): one
+    Certificate of form "frozen-speed" with P per cell (cells, 2, n, n) and the balancings
+    per cell, and the cells not proved."""
+    parts, count = [], len(edges) - 1
+    for k, (ua, ub) in enumerate(zip(edges[:-1], edges[1:])):
+        progress(f"speed cell {k + 1}/{count}: {ua:g}-{ub:g} m/s")
+        cells, scale = closed_loop_cells(lpv, schedule, (ua, ub), (0.0, 0.0),
+                                         edges=np.array([ua, ub]))
+        parts.append((certify(cells, decay=decay, margin=margin, solver=solver), scale))
+    cert = Certificate("frozen-speed", decay, margin, np.asarray(edges, float),
+                       [c for p, _ in parts for c in p.cells], solver=solver)
+    cert.status = "; ".join(dict.fromkeys(p.status for p, _ in parts))
+    cert.solve_time_s = sum(p.solve_time_s for p, _ in parts)
+    cert.variables = sum(p.variables for p, _ in parts)
+    cert.blocks = sum(p.blocks for p, _ in parts)
+    cert.worst = [w for p, _ in parts for w in (p.worst or [np.inf] * len(p.cells))]
+    cert.notes = [note for p, _ in parts for note in p.notes]
+    if all(p.P is not None for p, _ in parts):
+        cert.P = np.array([p.P for p, _ in parts for _ in p.cells])
+    cert.verified = all(p.proved for p, _ in parts)
+    scaling = np.array([s for p, s in parts for _ in p.cells])
+    failing = [c.speeds + c.accelerations for p, _ in parts if not p.proved for c in p.cells]
+    return cert, scaling, failing
+
+
+def _frozen_cells(lpv, schedule, data) -> list | None:
+    """The cells of a "frozen-speed" certificate rebuilt from its file, each in its own
+    balancing; None unless they tile the region (contiguous, u' = 0)."""
+    region = data["region"]
+    listed = data["cells"]
+    intervals = list(dict.fromkeys(tuple(c["speeds"]) for c in listed))
+    ends = [u for iv in intervals for u in iv]
+    if (tuple(region["accelerations_m_s2"]) != (0.0, 0.0) or not intervals
+            or ends[0] != region["speeds_m_s"][0] or ends[-1] != region["speeds_m_s"][1]
+            or any(ends[i] != ends[i + 1] for i in range(1, len(ends) - 1, 2))):
+        return None
+    cells = []
+    for c, scale in zip(listed, data["scaling"]):
+        rebuilt, _ = closed_loop_cells(lpv, schedule, tuple(c["speeds"]), (0.0, 0.0),
+                                       edges=np.array(c["speeds"]), scale=scale)
+        cells += [r for r in rebuilt if r.piece == c["piece"]]
+    return cells
 
 
 def load_certificate(path: str | Path) -> dict:
@@ -185,10 +253,13 @@ def verify_file(path: str | Path) -> tuple[bool, list[str]]:
     schedule = GainSchedule(tuple(s["speeds"]), np.array(s["gains"]), (), s.get("source", ""),
                             tuple(s.get("accelerations", (0.0,))))
     region = data["region"]
-    cells, _ = closed_loop_cells(lpv, schedule, tuple(region["speeds_m_s"]),
-                                 tuple(region["accelerations_m_s2"]),
-                                 edges=np.array(data["nodes_m_s"]), scale=data["scaling"],
-                                 accel_pieces=int(data.get("acceleration_pieces", 1)))
+    if data["form"] == "frozen-speed":
+        cells = _frozen_cells(lpv, schedule, data) or []
+    else:
+        cells, _ = closed_loop_cells(lpv, schedule, tuple(region["speeds_m_s"]),
+                                     tuple(region["accelerations_m_s2"]),
+                                     edges=np.array(data["nodes_m_s"]), scale=data["scaling"],
+                                     accel_pieces=int(data.get("acceleration_pieces", 1)))
     listed = [(tuple(c["speeds"]), tuple(c["accelerations"]), c["piece"]) for c in data["cells"]]
     if [(c.speeds, c.accelerations, c.piece) for c in cells] != listed:
         return False, ["the cells listed do not cover the region as the schedule requires"]

@@ -30,12 +30,16 @@ Every block is built symmetric (M + M^T) and the solved blocks are checked to be
 A solver error means "unknown", never "infeasible" or "proved"; a solution is reported
 valid only after ``verify`` has re-checked every inequality with numpy.
 
-A first-order solver (SCS) ends about 1e-4 (relative) from the boundary, and this
-certificate's margin is smaller than that relative to P (4e-5 of P's largest eigenvalue on
-Table 2 over 20-60 m/s), so its answers failed the re-check.  It is therefore asked for a
-decay rate ``BACKOFF`` above the one to prove, and its P is then scaled up until P >= I
-holds (every inequality but P >= I is homogeneous in P, so scaling keeps the others, only
-stricter); what counts is still the re-check at the asked decay rate.
+A first-order solver (SCS) ends about 1e-4 (relative) from the boundary, and the
+least-conditioned certificate (the objective below) sits on it: its margin is 4e-5 of P's
+largest eigenvalue on Table 2 over 20-60 m/s, so SCS's answers to that problem failed the
+re-check.  SCS is therefore given the same LMIs as a maximum-margin problem: maximise t
+with every block <= -t I, I <= P <= kappa I, for kappa = 1e2, 1e3, ... in turn (a larger
+spread of P is allowed only when the smaller one leaves no margin).  Every inequality but
+P >= I is homogeneous in P, so the answer is then scaled by a constant until its blocks
+are <= -margin I and P >= I; what counts is the re-check.  Clarabel (interior point,
+accurate) solves the least-conditioned problem: minimise kappa with the blocks <= -margin I,
+which also decides infeasibility exactly.
 """
 
 from __future__ import annotations
@@ -51,7 +55,8 @@ from . import bernstein
 
 __all__ = ["Cell", "Certificate", "certify", "lmi_blocks", "verify"]
 
-BACKOFF = {"SCS": 0.01}   # 1/s of decay asked above the one to prove (module doc)
+FIRST_ORDER = {"SCS": {"eps_abs": 1e-3, "eps_rel": 1e-3}}   # solver: its default options
+SPREADS = (1e2, 1e3, 1e4, 1e5)   # kappa tried in turn by a first-order solver (module doc)
 
 
 @dataclass(frozen=True)
@@ -68,7 +73,7 @@ class Cell:
 class Certificate:
     """What was tried, what the solver said, and what the independent check found."""
 
-    form: str                                  # "quadratic" or "parameter-dependent"
+    form: str                    # "quadratic", "parameter-dependent", "jerk-bounded", "frozen-speed"
     decay: float
     margin: float
     nodes: np.ndarray                          # speed nodes of P(u)
@@ -179,7 +184,6 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
     form = "quadratic" if quadratic else "parameter-dependent" if jerk is None else "jerk-bounded"
     cert = Certificate(form, decay, margin, nodes, list(cells), solver=solver, jerk=jerk)
     eye = np.eye(n)
-    asked = decay + BACKOFF.get(solver.upper(), 0.0)
     if jerk is not None:
         if jerk < 0 or any(c.accelerations[0] == c.accelerations[1] for c in cells):
             raise ParameterError(f"jerk = {jerk:g} m/s^3: needs jerk >= 0 and an acceleration "
@@ -187,39 +191,58 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
         cert.accel_nodes = np.unique(np.concatenate([c.accelerations for c in cells]))
         grid = [[cp.Variable((n, n), symmetric=True) for _ in cert.accel_nodes] for _ in nodes]
         P = [p for row in grid for p in row]
-        constraints = []
-        for cell in cells:
-            constraints += [b << -margin * eye for b in jerk_blocks(
-                cell, _corners(grid, cell, nodes, cert.accel_nodes), asked, jerk)]
+        blocks = [b for cell in cells for b in jerk_blocks(
+            cell, _corners(grid, cell, nodes, cert.accel_nodes), decay, jerk)]
     else:
         P = [cp.Variable((n, n), symmetric=True) for _ in range(1 if quadratic else nodes.size)]
-        constraints = []
+        blocks = []
         for cell, (ia, ib) in zip(cells, _node_indices(cells, nodes)):
             Pa, Pb = (P[0], P[0]) if quadratic else (P[ia], P[ib])
-            constraints += [b << -margin * eye
-                            for b in lmi_blocks(cell, Pa, Pb, asked, quadratic)]
-    bound = cp.Variable()
-    constraints += [p >> eye for p in P] + [p << bound * eye for p in P]
-    count = len(P)
-    cert.variables = count * n * (n + 1) // 2 + 1
-    cert.blocks = len(constraints)
-    problem = cp.Problem(cp.Minimize(bound), constraints)
-    start = time.perf_counter()
-    try:
-        with warnings.catch_warnings():   # "may be inaccurate": the status says so, verify decides
-            warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=solver, **(solver_options or {}))
-        cert.status = problem.status
-    except cp.error.SolverError as exc:
-        cert.status = f"unknown (solver error: {str(exc).splitlines()[0]})"
-    cert.solve_time_s = time.perf_counter() - start
-    if problem.status in ("optimal", "optimal_inaccurate"):
+            blocks += lmi_blocks(cell, Pa, Pb, decay, quadratic)
+    first_order = solver.upper() in FIRST_ORDER
+    if first_order:        # the maximum-margin problem at each kappa of SPREADS in turn
+        t, kappa = cp.Variable(), cp.Parameter(nonneg=True)
+        constraints = [b << -t * eye for b in blocks] + [p << kappa * eye for p in P]
+        objective, spreads = cp.Maximize(t), SPREADS
+        options = {**FIRST_ORDER[solver.upper()], **(solver_options or {})}
+    else:                  # the least-conditioned problem
+        spread = cp.Variable()
+        constraints = [b << -margin * eye for b in blocks] + [p << spread * eye for p in P]
+        objective, spreads, options = cp.Minimize(spread), (None,), dict(solver_options or {})
+    constraints += [p >> eye for p in P]
+    cert.variables = len(P) * n * (n + 1) // 2 + 1
+    cert.blocks = len(blocks) + 2 * len(P)
+    problem = cp.Problem(objective, constraints)
+    budget = options.pop("time_limit_secs", None)     # SCS: one budget for all the kappas
+    tried = []
+    for value in spreads:
+        if budget is not None:
+            if cert.solve_time_s >= budget:
+                break
+            options["time_limit_secs"] = budget - cert.solve_time_s
+        if first_order:
+            kappa.value = value
+            tried.append(value)
+        start = time.perf_counter()
+        try:
+            with warnings.catch_warnings():   # "may be inaccurate": verify decides
+                warnings.simplefilter("ignore", UserWarning)
+                problem.solve(solver=solver, **options)
+            cert.status = problem.status
+        except cp.error.SolverError as exc:
+            cert.status = f"unknown (solver error: {str(exc).splitlines()[0]})"
+        cert.solve_time_s += time.perf_counter() - start
+        if problem.status not in ("optimal", "optimal_inaccurate"):
+            continue
         values = [p.value for p in P]
         cert.P = (np.array(values).reshape(nodes.size, len(cert.accel_nodes), n, n)
                   if jerk is not None else np.array(values if not quadratic
                                                     else values * nodes.size))
-        if not verify(cert) and solver.upper() in BACKOFF:
-            _scale_to_identity(cert)
+        if verify(cert) or (first_order and _rescale(cert)):
+            break
+    if tried:
+        margin_found = "" if cert.proved or t.value is None else f", best margin {t.value:.3g}"
+        cert.status += f" (kappa = {tried[-1]:g}{margin_found})"
     return cert
 
 
@@ -234,14 +257,18 @@ def _symmetric(P: np.ndarray) -> np.ndarray:
     return 0.5 * (P + np.swapaxes(P, -1, -2))
 
 
-def _scale_to_identity(cert: Certificate) -> None:
-    """P scaled by 1 / its smallest eigenvalue (when positive and below 1), re-verified."""
+def _rescale(cert: Certificate) -> bool:
+    """Scale P by the constant that brings it to P >= I and its blocks to <= -margin I (every
+    inequality but P >= I is homogeneous in P), then re-verify; False if no scale can."""
     P = _symmetric(cert.P)
-    low = np.linalg.eigvalsh(P).min()
-    if 0 < low < 1:
-        cert.P = P / low
-        if verify(cert):
-            cert.notes = [f"P scaled by {1 / low:.6g} to P >= I (module doc)"]
+    low, worst = np.linalg.eigvalsh(P).min(), max(cert.worst, default=0.0)
+    if low <= 0 or worst >= 0:
+        return False
+    scale = max(1 / low, cert.margin / -worst, 1.0)
+    cert.P = P * scale
+    ok = verify(cert)
+    cert.notes.append(f"P scaled by {scale:.6g} (homogeneous inequalities, module doc)")
+    return ok
 
 
 def verify(cert: Certificate, grid: int = 25) -> bool:
@@ -264,10 +291,12 @@ def verify(cert: Certificate, grid: int = 25) -> bool:
         cert.notes.append(f"P(u) >= I fails: smallest eigenvalue {low:.6g}")
         ok = False
     quadratic = cert.form == "quadratic"
-    for cell, (ia, ib) in zip(cert.cells, _node_indices(cert.cells, cert.nodes)):
+    ends = (Ps if cert.form == "frozen-speed"          # P per cell: (cells, 2, n, n)
+            else [(Ps[ia], Ps[ib]) for ia, ib in _node_indices(cert.cells, cert.nodes)])
+    for cell, (Pa, Pb) in zip(cert.cells, ends):
         if cert.jerk is None:
-            blocks = lmi_blocks(cell, Ps[ia], Ps[ib], cert.decay, quadratic)
-            sides = _affine_sides(cell, Ps[ia], Ps[ib], cert.decay, quadratic)
+            blocks = lmi_blocks(cell, Pa, Pb, cert.decay, quadratic)
+            sides = _affine_sides(cell, Pa, Pb, cert.decay, quadratic)
         else:
             corners = _corners(Ps, cell, cert.nodes, cert.accel_nodes)
             blocks = jerk_blocks(cell, corners, cert.decay, cert.jerk)

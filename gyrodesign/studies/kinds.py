@@ -139,6 +139,7 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         # a jerk bound |a_x'| <= jerk lets P depend on a_x (0: no bound, P(u) only)
         "jerk": (0.0, lambda v, k, w: _number(v, k, w, 0.0, 1000.0, "m/s^3")),
         "accel_pieces": (1, lambda v, k, w: int(_number(v, k, w, 1, 16, "cells"))),
+        "solver": ("CLARABEL", lambda v, k, w: _choice(str(v).upper(), k, w, ("CLARABEL", "SCS"))),
     },
     "sizing": {
         "problem": ("../problems/min_angular_momentum.toml", lambda v, k, w: str(v)),
@@ -318,7 +319,8 @@ def _run_certificate(spec, quick: bool, progress) -> KindResult:
                                                s["accelerations"], form=s["form"],
                                                pieces=s["pieces"], decay=s["decay"],
                                                jerk=s["jerk"] or None,
-                                               accel_pieces=s["accel_pieces"])
+                                               accel_pieces=s["accel_pieces"],
+                                               solver=s["solver"])
         progress(variant.name)
     result = KindResult(certs)
     for name, cert in certs.items():

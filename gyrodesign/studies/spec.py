@@ -96,8 +96,8 @@ class StudySpec:
         raise KeyError(name)
 
 
-def load_study(path: str | Path) -> StudySpec:
-    """Read and validate a study file."""
+def load_study(path: str | Path, settings: dict[str, Any] | None = None) -> StudySpec:
+    """Read and validate a study file, with ``settings`` in place of the file's own."""
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f"study '{path}': no such file")
@@ -105,7 +105,21 @@ def load_study(path: str | Path) -> StudySpec:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise ParameterError(f"{path}: not valid TOML: {exc}") from None
+    if settings:
+        data["settings"] = {**data.get("settings", {}), **settings}
     return parse_study(data, name=path.stem, base_dir=path.parent, path=str(path))
+
+
+def parse_setting(text: str) -> tuple[str, Any]:
+    """``KEY=VALUE`` from the command line, VALUE read as a TOML value (a bare word is a
+    string): ``pieces=8``, ``speeds="5:20"``, ``solver=SCS``."""
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise ParameterError(f"--set {text!r}: must be KEY=VALUE, e.g. --set solver=SCS")
+    try:
+        return key.strip(), tomllib.loads(f"v = {value.strip()}")["v"]
+    except tomllib.TOMLDecodeError:
+        return key.strip(), value.strip()
 
 
 def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,

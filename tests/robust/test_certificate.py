@@ -113,3 +113,37 @@ def test_a_jerk_bound_proves_braking_where_p_of_speed_alone_cannot(paper_like, s
     (tmp_path / "bad.json").write_text(json.dumps(data))
     ok, notes = verify_file(tmp_path / "bad.json")
     assert not ok and notes
+
+
+def test_constant_speed_cells_are_certified_alone_by_either_solver(paper_like, setup, tmp_path):
+    """u' = 0: each speed cell alone, in its own balancing (form "frozen-speed"); Clarabel and
+    SCS give the same verdict, the file re-checks, and a tampered P, a tampered balancing or a
+    missing cell is caught."""
+    _, schedule, _ = setup
+    certs = {solver: certify_schedule(paper_like, schedule, (3.0, 13.0), (0.0, 0.0), pieces=1,
+                                      solver=solver) for solver in ("CLARABEL", "SCS")}
+    for solver, cert in certs.items():
+        assert cert.proved and cert.result.form == "frozen-speed", (solver, cert.statement())
+        assert "every constant speed in 3-13 m/s" in cert.statement()
+        assert [c.speeds for c in cert.result.cells] == [(3.0, 4.0), (4.0, 13.0)]  # set-point 4
+    path = certs["SCS"].save(tmp_path / "frozen.json")
+    assert verify_file(path) == (True, [])
+    data = json.loads(path.read_text())
+
+    def smaller_p(d):
+        d["P"][1][1][0][0] *= 1e-3                  # one entry of P at the second cell's end
+
+    def other_balancing(d):
+        d["scaling"][0][3] *= 1e3
+
+    def missing_cell(d):
+        for key in ("cells", "P", "scaling"):
+            d[key].pop(1)
+
+    for tamper in (smaller_p, other_balancing, missing_cell):
+        name = tamper.__name__
+        bad = json.loads(json.dumps(data))
+        tamper(bad)
+        (tmp_path / f"bad_{name}.json").write_text(json.dumps(bad))
+        ok, notes = verify_file(tmp_path / f"bad_{name}.json")
+        assert not ok and notes, name

@@ -89,6 +89,20 @@ def test_shipped_study_runs_quick(path, tmp_path):
             assert verify_file(tmp_path / name)[0] == claimed, name
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["certificate_table2", "certificate_table2_constant_speed"])
+def test_shipped_certificates_get_clarabels_verdicts_from_scs(name, tmp_path):
+    """Solver independence: with SCS in place of Clarabel every claim of the study (proved, or
+    for the reference as read not proved) is met again.  The jerk-bounded study takes SCS about
+    two minutes and is measured by `gyrodesign study run
+    studies/certificate_table2_braking_jerk.toml --set solver=SCS` (README), not here."""
+    spec = load_study(ROOT / "studies" / f"{name}.toml", {"solver": "SCS"})
+    result = run_study(spec, tmp_path)
+    assert result.all_met, [(c.claim, c.ours) for c in result.checks if not c.met]
+    assert all(json.loads((tmp_path / f).read_text())["solver"] == "SCS"
+               for f in result.files if f.startswith("certificate_"))
+
+
 def test_study_cli_bad_input_exit_2(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('title = "t"\nkind = "eigenstuff"\nvehicle = "reference"\n')
