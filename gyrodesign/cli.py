@@ -23,6 +23,8 @@ vehicle_app = typer.Typer(no_args_is_help=True, help="Check, show and list vehic
 app.add_typer(vehicle_app, name="vehicle")
 study_app = typer.Typer(no_args_is_help=True, help="Run and list design studies (studies/*.toml).")
 app.add_typer(study_app, name="study")
+report_app = typer.Typer(no_args_is_help=True, help="Reproduce the paper into one report.")
+app.add_typer(report_app, name="report")
 
 console = Console()
 errors = Console(stderr=True, soft_wrap=True)  # one line per error, however long
@@ -185,6 +187,48 @@ def study_list(
             console.print(f"[bold]{path.name}[/]: {spec.title}", highlight=False)
         except ParameterError as exc:
             console.print(f"[bold]{path.name}[/]: [red]invalid[/]: {exc}", highlight=False)
+
+
+@report_app.command("paper")
+def report_paper(
+    out: str = typer.Option("results/report", help="Output folder: index.html, report.md, "
+                            "studies/<name>/."),
+    quick: bool = typer.Option(False, help="Reduced resolution (for CI); same methods."),
+    quiet: bool = typer.Option(False, help="No progress bar."),
+    json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+    workers: int = typer.Option(2, min=1, max=16, help="Studies run at once (processes)."),
+    only: list[str] = typer.Option(None, "--only", help="Run only this study (repeatable)."),
+    studies: str = typer.Option(None, help="Folder of studies (default: ./studies)."),
+) -> None:
+    """Run every shipped study (the paper's figures and beyond) into one report:
+    index.html and report.md with each figure, its settings and its claims table.
+
+    Exit 0 when every study ran and the report is written: a claim not met is a finding the
+    report lists, not a failure of the run.  Exit 2 on bad input.
+
+    Example: gyrodesign report paper --out results/report --quick
+    """
+    import json
+
+    from .report import run_report, study_paths
+
+    try:
+        paths = study_paths(studies, only)
+    except ParameterError as exc:
+        _fail_input(exc)
+    with _progress(len(paths), quiet, "report") as tick:
+        outcomes, total = run_report(out, paths, quick=quick, workers=workers, progress=tick)
+    met = sum(o.met for o in outcomes)
+    claims = sum(len(o.checks) for o in outcomes)
+    if json_out:
+        print(json.dumps({"out": out, "studies": len(outcomes), "claims": claims, "met": met,
+                          "seconds": round(total, 1), "quick": quick,
+                          "not_met": [{"study": o.name, "claim": c["claim"], "ours": c["ours"]}
+                                      for o in outcomes for c in o.checks if not c["met"]]},
+                         indent=1))
+        return
+    console.print(f"report: {len(outcomes)} studies, {met} of {claims} claims met, "
+                  f"{total:.0f} s; open {out}/index.html", highlight=False)
 
 
 @app.command()

@@ -123,13 +123,20 @@ def label_axes(ax, xlabel: str, ylabel: str, legend: bool = True):
     return ax
 
 
-def save_figure(fig, path, title: str | None = None) -> None:
-    """Write a figure as PNG (and SVG when the path says so) atomically, then close it."""
+def save_figure(fig, path, title: str | None = None, svg: bool = False) -> None:
+    """Write a figure as PNG (or SVG when the path says so; with ``svg`` both, the SVG
+    beside) atomically, then close it.  No date in the metadata and fixed SVG ids, so the
+    same figure gives the same bytes."""
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    buf = io.BytesIO()
-    fmt = "svg" if str(path).endswith(".svg") else "png"
-    fig.savefig(buf, format=fmt, dpi=120)
+    path = str(path)
+    targets = [path] + ([path[:-4] + ".svg"] if svg and path.endswith(".png") else [])
+    for target in targets:
+        buf = io.BytesIO()
+        fmt = "svg" if target.endswith(".svg") else "png"
+        with matplotlib.rc_context({"svg.hashsalt": "gyrodesign"}):
+            fig.savefig(buf, format=fmt, dpi=120,
+                        metadata={"Date": None} if fmt == "svg" else None)
+        atomic_write_bytes(target, buf.getvalue())
     plt.close(fig)
-    atomic_write_bytes(path, buf.getvalue())

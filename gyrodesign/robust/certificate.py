@@ -32,7 +32,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..files import atomic_write_text, read_json
 from ..stabilisers.active import GainSchedule, active_vehicle
-from .lpv import LPVModel, closed_loop_cells, lpv_form, speed_edges
+from .lpv import LPVModel, balancing, closed_loop_cells, lpv_form, speed_edges
 from .lyapunov import Certificate, certify, verify
 
 __all__ = ["ScheduleCertificate", "certify_schedule", "load_certificate", "verify_file"]
@@ -62,8 +62,11 @@ class ScheduleCertificate:
     def statement(self) -> str:
         """What was proved, in one sentence."""
         (u0, u1), (a0, a1) = self.speeds, self.accelerations
-        region = (f"every constant speed in {u0:g}-{u1:g} m/s (u' = 0)" if a0 == a1 == 0 else
-                  f"every speed in {u0:g}-{u1:g} m/s with u' = a_x in [{a0:g}, {a1:g}] m/s^2")
+        if a0 == a1:
+            region = (f"every constant speed in {u0:g}-{u1:g} m/s (u' = 0)" if a0 == 0 else
+                      f"every speed in {u0:g}-{u1:g} m/s with u' = a_x = {a0:g} m/s^2 throughout")
+        else:
+            region = f"every speed in {u0:g}-{u1:g} m/s with u' = a_x in [{a0:g}, {a1:g}] m/s^2"
         if self.proved:
             rate = (f"exponentially with rate {self.result.decay:g} 1/s" if self.result.decay
                     else "asymptotically")
@@ -106,7 +109,9 @@ class ScheduleCertificate:
                 entry["margin"] = -w if entry["margin"] is None else min(entry["margin"], -w)
         return list(out.values())
 
-    def to_dict(self) -> dict:
+    def to_dict(self, timing: bool = True) -> dict:
+        """The certificate file's content (``timing`` False: no solve time, for study data
+        that must be the same on every run)."""
         r = self.result
         return {
             "format": "gyrodesign certificate 1",
@@ -116,7 +121,7 @@ class ScheduleCertificate:
             "form": r.form, "decay_rate_1_s": r.decay, "margin": r.margin,
             "pieces": self.pieces, "acceleration_pieces": self.accel_pieces,
             "solver": r.solver, "solver_status": r.status,
-            "solve_time_s": r.solve_time_s, "variables": r.variables, "lmi_blocks": r.blocks,
+            "solve_time_s": r.solve_time_s if timing else None, "variables": r.variables, "lmi_blocks": r.blocks,
             "scaling": self.scaling.tolist(),
             "nodes_m_s": r.nodes.tolist(),
             "jerk_m_s3": r.jerk,
@@ -164,9 +169,12 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
                                                        solver, progress)
         else:
             progress(f"{len(edges) - 1} speed cells: solving")
-            cells, scaling = closed_loop_cells(lpv, schedule, tuple(speeds),
-                                               tuple(accelerations), edges=edges,
-                                               accel_pieces=accel_pieces)
+            # one P needs one balancing; P(u) is carried across differently balanced cells
+            one = balancing(lpv, schedule, np.mean(speeds), np.mean(accelerations))
+            cells, _ = closed_loop_cells(lpv, schedule, tuple(speeds), tuple(accelerations),
+                                         edges=edges, accel_pieces=accel_pieces,
+                                         scale=one if quadratic else None)
+            scaling = np.array([c.scale for c in cells])
             result = certify(cells, quadratic=quadratic, decay=decay, margin=margin,
                              solver=solver, jerk=jerk)
         cert = ScheduleCertificate(vehicle.name, schedule, tuple(speeds), tuple(accelerations),
@@ -197,23 +205,21 @@ def _certify_frozen(lpv, schedule, edges, decay, margin, solver, progress):
     parts, count = [], len(edges) - 1
     for k, (ua, ub) in enumerate(zip(edges[:-1], edges[1:])):
         progress(f"speed cell {k + 1}/{count}: {ua:g}-{ub:g} m/s")
-        cells, scale = closed_loop_cells(lpv, schedule, (ua, ub), (0.0, 0.0),
-                                         edges=np.array([ua, ub]))
-        parts.append((certify(cells, decay=decay, margin=margin, solver=solver), scale))
+        cells, _ = closed_loop_cells(lpv, schedule, (ua, ub), (0.0, 0.0), edges=np.array([ua, ub]))
+        parts.append(certify(cells, decay=decay, margin=margin, solver=solver))
     cert = Certificate("frozen-speed", decay, margin, np.asarray(edges, float),
-                       [c for p, _ in parts for c in p.cells], solver=solver)
-    cert.status = "; ".join(dict.fromkeys(p.status for p, _ in parts))
-    cert.solve_time_s = sum(p.solve_time_s for p, _ in parts)
-    cert.variables = sum(p.variables for p, _ in parts)
-    cert.blocks = sum(p.blocks for p, _ in parts)
-    cert.worst = [w for p, _ in parts for w in (p.worst or [np.inf] * len(p.cells))]
-    cert.notes = [note for p, _ in parts for note in p.notes]
-    if all(p.P is not None for p, _ in parts):
-        cert.P = np.array([p.P for p, _ in parts for _ in p.cells])
-    cert.verified = all(p.proved for p, _ in parts)
-    scaling = np.array([s for p, s in parts for _ in p.cells])
-    failing = [c.speeds + c.accelerations for p, _ in parts if not p.proved for c in p.cells]
-    return cert, scaling, failing
+                       [c for p in parts for c in p.cells], solver=solver)
+    cert.status = "; ".join(dict.fromkeys(p.status for p in parts))
+    cert.solve_time_s = sum(p.solve_time_s for p in parts)
+    cert.variables = sum(p.variables for p in parts)
+    cert.blocks = sum(p.blocks for p in parts)
+    cert.worst = [w for p in parts for w in (p.worst or [np.inf] * len(p.cells))]
+    cert.notes = [note for p in parts for note in p.notes]
+    if all(p.P is not None for p in parts):
+        cert.P = np.array([p.P for p in parts for _ in p.cells])
+    cert.verified = all(p.proved for p in parts)
+    failing = [c.speeds + c.accelerations for p in parts if not p.proved for c in p.cells]
+    return cert, np.array([c.scale for c in cert.cells]), failing
 
 
 def _frozen_cells(lpv, schedule, data) -> list | None:
@@ -256,9 +262,15 @@ def verify_file(path: str | Path) -> tuple[bool, list[str]]:
     if data["form"] == "frozen-speed":
         cells = _frozen_cells(lpv, schedule, data) or []
     else:
+        scaling = np.array(data["scaling"], dtype=float)
+        if scaling.ndim == 2:   # per cell: the rows of each speed interval's first cell
+            first = {}
+            for c, row in zip(data["cells"], scaling):
+                first.setdefault(tuple(c["speeds"]), row)
+            scaling = np.array(list(first.values()))
         cells, _ = closed_loop_cells(lpv, schedule, tuple(region["speeds_m_s"]),
                                      tuple(region["accelerations_m_s2"]),
-                                     edges=np.array(data["nodes_m_s"]), scale=data["scaling"],
+                                     edges=np.array(data["nodes_m_s"]), scale=scaling,
                                      accel_pieces=int(data.get("acceleration_pieces", 1)))
     listed = [(tuple(c["speeds"]), tuple(c["accelerations"]), c["piece"]) for c in data["cells"]]
     if [(c.speeds, c.accelerations, c.piece) for c in cells] != listed:

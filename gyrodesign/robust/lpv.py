@@ -41,7 +41,7 @@ from ..stabilisers.active import CONTROLLED_STATES
 from . import bernstein
 from .lyapunov import Cell
 
-__all__ = ["LPVModel", "lpv_form", "closed_loop_cells"]
+__all__ = ["LPVModel", "balancing", "lpv_form", "closed_loop_cells"]
 
 # Nodes and probes on each side of the kink: X > 0 for a_x >= 0 at any speed > 0, and X < 0
 # for a_x <= -8 m/s^2 up to 80 m/s on any road vehicle whose drag deceleration there is
@@ -205,8 +205,12 @@ def closed_loop_cells(lpv: LPVModel, schedule, speeds: tuple[float, float],
                       scale=None, accel_pieces: int = 1) -> tuple[list[Cell], np.ndarray]:
     """Cells of the region (at ``edges`` in speed, by default ``speed_edges``) with the
     Bernstein coefficients of the balanced closed loop, one cell per polynomial piece that
-    governs part of it, and the balancing D = diag(``scale``) (coordinates z = D^-1 x;
-    computed at the region's middle unless given)."""
+    governs part of it, each with its balancing D = diag(scale) (coordinates z = D^-1 x).
+    ``scale``: one vector for every cell, one per speed interval (rows), or None: each speed
+    interval balanced at its own middle (a closed loop whose fast and slow states trade
+    places over 0.5-80 m/s is poorly balanced anywhere by one D; the Lyapunov function is
+    carried from cell to cell by ``lyapunov.in_cell``).  Returns the cells and the scales
+    (one row per speed interval)."""
     u_lo, u_hi = speeds
     a_lo, a_hi = accelerations
     if not (0 < u_lo < u_hi) or a_lo > a_hi:
@@ -226,15 +230,16 @@ def closed_loop_cells(lpv: LPVModel, schedule, speeds: tuple[float, float],
     # K(u) affine times T(u) (nothing without a schedule).
     du = A_terms.shape[0] - 1 if schedule is None else max(A_terms.shape[0] - 1, T_terms.shape[0])
     da = 0 if a_lo == a_hi else max(A_terms.shape[1] - 1, T_terms.shape[1] - 1 + scheduled_a)
-    if scale is None:  # one diagonal balancing for the whole region (at its middle)
-        mid = closed_loop_matrix(lpv, schedule, 0.5 * (u_lo + u_hi), 0.5 * (a_lo + a_hi),
-                                 "driving")[0]
-        _, (scale, _) = scipy.linalg.matrix_balance(mid, permute=False, separate=True)
-    scale = np.asarray(scale, dtype=float)
-    D, D_inv = np.diag(scale), np.diag(1 / scale)
+    intervals = list(zip(edges[:-1], edges[1:]))
+    if scale is None:
+        scales = np.array([balancing(lpv, schedule, 0.5 * (ua + ub), 0.5 * (a_lo + a_hi))
+                           for ua, ub in intervals])
+    else:
+        scales = np.broadcast_to(np.asarray(scale, dtype=float), (len(intervals), len(lpv.state_names)))
     rng = np.random.default_rng(0)
     cells = []
-    for ua, ub in zip(edges[:-1], edges[1:]):
+    for (ua, ub), row in zip(intervals, scales):
+        D, D_inv = np.diag(row), np.diag(1 / row)
         for aa, ab in zip(a_edges[:-1], a_edges[1:]) if a_lo < a_hi else [(a_lo, a_hi)]:
             # X grows with u (drag) and a_x: its extremes are at opposite corners.
             x_min = float(lpv.matrix(lpv.force, ua, aa)[0])
@@ -250,5 +255,13 @@ def closed_loop_cells(lpv: LPVModel, schedule, speeds: tuple[float, float],
                 bernstein.check_degree(coeffs, closed, rng.uniform(0.05, 0.95, 4),
                                        rng.uniform(0.05, 0.95, 4) if da else np.zeros(4),
                                        f"closed loop ({piece}) on {ua:g}-{ub:g} m/s", rtol=1e-7)
-                cells.append(Cell((float(ua), float(ub)), (float(aa), float(ab)), coeffs, piece))
-    return cells, scale
+                cells.append(Cell((float(ua), float(ub)), (float(aa), float(ab)), coeffs, piece,
+                                  row.copy()))
+    return cells, np.array(scales)
+
+
+def balancing(lpv: LPVModel, schedule, u: float, a: float) -> np.ndarray:
+    """The diagonal balancing of the closed loop at (u, a) (scipy's matrix_balance)."""
+    A = closed_loop_matrix(lpv, schedule, u, a, "driving")[0]
+    _, (scale, _) = scipy.linalg.matrix_balance(A, permute=False, separate=True)
+    return scale

@@ -67,6 +67,7 @@ class Cell:
     accelerations: tuple[float, float]
     coefficients: np.ndarray
     piece: str = ""                   # which polynomial piece of the model (robust/lpv.py)
+    scale: np.ndarray | None = None   # its coordinates z = D^-1 x, D = diag(scale); None: I
 
 
 @dataclass
@@ -93,6 +94,27 @@ class Certificate:
     @property
     def proved(self) -> bool:
         return self.P is not None and self.verified
+
+
+def node_scales(cells, nodes) -> list:
+    """The coordinates each speed node's P is stored in: those of the first cell starting
+    there (of the last cell, for the region's end); None where the cells have none."""
+    out = [None] * len(nodes)
+    for cell in reversed(cells):
+        out[int(np.searchsorted(nodes, cell.speeds[1]))] = cell.scale
+    for cell in reversed(cells):
+        out[int(np.searchsorted(nodes, cell.speeds[0]))] = cell.scale
+    return out
+
+
+def in_cell(P, node_scale, cell: Cell):
+    """A node's P in ``cell``'s coordinates: V = x^T D_n^-1 P D_n^-1 x = z^T S P S z with
+    S = D_c / D_n (diagonal), so the Lyapunov function is the same across cells balanced
+    differently; numpy arrays or cvxpy expressions."""
+    if cell.scale is None or node_scale is None or np.array_equal(cell.scale, node_scale):
+        return P
+    S = np.diag(cell.scale / node_scale)
+    return S @ P @ S
 
 
 def _node_indices(cells, nodes):
@@ -192,12 +214,14 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
         grid = [[cp.Variable((n, n), symmetric=True) for _ in cert.accel_nodes] for _ in nodes]
         P = [p for row in grid for p in row]
         blocks = [b for cell in cells for b in jerk_blocks(
-            cell, _corners(grid, cell, nodes, cert.accel_nodes), decay, jerk)]
+            cell, _corners(grid, cell, nodes, cert.accel_nodes, cells), decay, jerk)]
     else:
+        if quadratic and len({None if c.scale is None else c.scale.tobytes() for c in cells}) > 1:
+            raise ParameterError("quadratic stability: one P needs one balancing for all cells")
         P = [cp.Variable((n, n), symmetric=True) for _ in range(1 if quadratic else nodes.size)]
         blocks = []
-        for cell, (ia, ib) in zip(cells, _node_indices(cells, nodes)):
-            Pa, Pb = (P[0], P[0]) if quadratic else (P[ia], P[ib])
+        for cell, (Pa, Pb) in zip(cells, _ends(P * nodes.size if quadratic else P, cells,
+                                               nodes)):
             blocks += lmi_blocks(cell, Pa, Pb, decay, quadratic)
     first_order = solver.upper() in FIRST_ORDER
     if first_order:        # the maximum-margin problem at each kappa of SPREADS in turn
@@ -246,11 +270,19 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
     return cert
 
 
-def _corners(grid, cell: Cell, nodes, accel_nodes):
-    """P at the cell's four corners, [i][k] for u_a/u_b and a_lo/a_hi."""
+def _ends(P, cells, nodes):
+    """Per cell, P at its two speed ends in the cell's own coordinates (``in_cell``)."""
+    scales = node_scales(cells, nodes)
+    return [tuple(in_cell(P[i], scales[i], cell) for i in ends)
+            for cell, ends in zip(cells, _node_indices(cells, nodes))]
+
+
+def _corners(grid, cell: Cell, nodes, accel_nodes, cells):
+    """P at the cell's four corners, [i][k] for u_a/u_b and a_lo/a_hi, in its coordinates."""
+    scales = node_scales(cells, nodes)
     iu = [int(np.searchsorted(nodes, u)) for u in cell.speeds]
     ia = [int(np.searchsorted(accel_nodes, a)) for a in cell.accelerations]
-    return [[grid[i][k] for k in ia] for i in iu]
+    return [[in_cell(grid[i][k], scales[i], cell) for k in ia] for i in iu]
 
 
 def _symmetric(P: np.ndarray) -> np.ndarray:
@@ -292,13 +324,13 @@ def verify(cert: Certificate, grid: int = 25) -> bool:
         ok = False
     quadratic = cert.form == "quadratic"
     ends = (Ps if cert.form == "frozen-speed"          # P per cell: (cells, 2, n, n)
-            else [(Ps[ia], Ps[ib]) for ia, ib in _node_indices(cert.cells, cert.nodes)])
+            else _ends(Ps, cert.cells, cert.nodes))
     for cell, (Pa, Pb) in zip(cert.cells, ends):
         if cert.jerk is None:
             blocks = lmi_blocks(cell, Pa, Pb, cert.decay, quadratic)
             sides = _affine_sides(cell, Pa, Pb, cert.decay, quadratic)
         else:
-            corners = _corners(Ps, cell, cert.nodes, cert.accel_nodes)
+            corners = _corners(Ps, cell, cert.nodes, cert.accel_nodes, cert.cells)
             blocks = jerk_blocks(cell, corners, cert.decay, cert.jerk)
             sides = _bilinear_sides(cell, corners, cert.decay, cert.jerk)
         worst = max(np.linalg.eigvalsh(0.5 * (b + b.T)).max() for b in blocks)

@@ -127,8 +127,9 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
         raise ParameterError(f"synthesis needs the states {', '.join(CONTROLLED_STATES)}")
     edges = np.linspace(*speeds, nodes)
     j = lpv.input_names.index("swing_torque")
-    cells, scale = closed_loop_cells(lpv, None, tuple(speeds), tuple(accelerations), edges=edges,
-                                     scale=_balancing(lpv, speeds, accelerations, j))
+    scale = _balancing(lpv, speeds, accelerations, j)      # one for the region: Q(u) and Y(u)
+    cells, _ = closed_loop_cells(lpv, None, tuple(speeds), tuple(accelerations), edges=edges,
+                                 scale=scale)
     n = len(lpv.state_names)
     b = (lpv.B[:, j] / scale)[:, None]                         # balanced: z = D^-1 x
     Q = [cp.Variable((n, n), symmetric=True) for _ in edges]

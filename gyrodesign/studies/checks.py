@@ -478,7 +478,7 @@ def certified(ctx, claim, *, variant: str, expect: bool = True, paper: str = "st
     cert = ctx.measurements[variant]
     r = cert.result
     ours = ("proved" if cert.proved else "not proved") + \
-        f" ({r.variables} variables, {r.blocks} LMI blocks, {r.solver} {r.solve_time_s:.1f} s)"
+        f" ({r.variables} variables, {r.blocks} LMI blocks, {r.solver})"   # no timing: data
     return CheckResult(claim, paper, ours, cert.proved == expect, cert.statement())
 
 

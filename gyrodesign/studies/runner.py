@@ -40,8 +40,9 @@ def shipped_studies_dir() -> Path:
 
 
 def run_study(spec: StudySpec, out_dir: str | Path, quick: bool = False,
-              progress=lambda name: None) -> StudyResult:
-    """Run ``spec``, write its files under ``out_dir`` and return the verdicts."""
+              progress=lambda name: None, svg: bool = False) -> StudyResult:
+    """Run ``spec``, write its files under ``out_dir`` and return the verdicts (``svg``:
+    every figure as SVG too)."""
     out = Path(out_dir)
     result = run_kind(spec, quick=quick, progress=progress)
     checks = tuple(evaluate(spec, result.measurements))
@@ -50,8 +51,8 @@ def run_study(spec: StudySpec, out_dir: str | Path, quick: bool = False,
         atomic_write_text(out / name, text)
         written.append(name)
     for name, fig in result.figures.items():
-        save_figure(fig, out / name, spec.title)
-        written.append(name)
+        save_figure(fig, out / name, spec.title, svg=svg)
+        written += [name] + ([name[:-4] + ".svg"] if svg and name.endswith(".png") else [])
     atomic_write_text(out / "checks.json", json.dumps(
         [c.__dict__ for c in checks], indent=1) + "\n")
     written.append("checks.json")

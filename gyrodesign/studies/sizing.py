@@ -54,12 +54,12 @@ def run_sizing(spec, quick: bool, progress, result):
     for variant in spec.variants:
         rows = [_solve_one(spec, path, s, variant.vehicle, value) for value in values]
         if s["lmi_problem"]:
-            for row, lmi in zip(rows, _lmi_sizings(base / s["lmi_problem"], variant, values)):
+            for row, lmi in zip(rows, _lmi_sizings(base / s["lmi_problem"], variant, values,
+                                                   quick)):
                 row.update(lmi)
         measurements[variant.name] = rows
         columns = ["value", "angular_momentum", "initial_roll_deg", "needed", "capacity",
-                   "pendulum", "solve_time_s"] + (["lmi_angular_momentum"] if s["lmi_problem"]
-                                                  else [])
+                   "pendulum"] + (["lmi_angular_momentum"] if s["lmi_problem"] else [])
         result.data[f"sizing_{_slug(variant.name)}.csv"] = csv_text(
             {k: np.array([row[k] for row in rows], dtype=float) for k in columns})
         progress(variant.name)
@@ -101,11 +101,12 @@ def _solve_one(spec, path, s, vehicle, value) -> dict:
                 bound_holds=bool(bound.get("holds", False)),
                 replay_holds=bool(r.checks.get("replay", {}).get("holds", False)),
                 replay_defect=r.checks.get("replay", {}).get("slow_state_defect", math.nan),
-                pendulum=limit, solve_time_s=r.solve_time_s)
+                pendulum=limit)
 
 
-def _lmi_sizings(path, variant, angles):
-    """The robust LMI minimum I_g Omega of ``path`` at each swing-angle limit (deg)."""
+def _lmi_sizings(path, variant, angles, quick: bool = False):
+    """The robust LMI minimum I_g Omega of ``path`` at each swing-angle limit (deg); quick:
+    bisected to a tolerance four times looser."""
     from ..optimal.lmi_sizing import minimum_momentum_lmi
     from ..robust.problem import load_problem
 
@@ -115,7 +116,8 @@ def _lmi_sizings(path, variant, angles):
     for angle in angles:
         limits = dataclasses.replace(spec.limits, swing_angle=math.radians(angle))
         r = minimum_momentum_lmi(spec.vehicle, spec.speeds, spec.accelerations, limits,
-                                 bounds=spec.momentum_bounds, tolerance=spec.tolerance,
+                                 bounds=spec.momentum_bounds,
+                                 tolerance=min(4 * spec.tolerance, 0.5) if quick else spec.tolerance,
                                  nodes=spec.nodes, decay=spec.decay)
         yield dict(lmi_angular_momentum=r.angular_momentum, lmi_found=r.found,
                    lmi_infeasible_below=r.infeasible_below, lmi_title=spec.title)

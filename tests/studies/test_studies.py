@@ -68,16 +68,28 @@ def test_checks_judge_against_the_published_benchmark(tmp_path):
     assert json.loads((tmp_path / "checks.json").read_text())[1]["met"] is False
 
 
+@pytest.fixture(scope="module")
+def quick_report(tmp_path_factory):
+    """Every shipped study run quick, once, as `gyrodesign report paper --quick` runs them
+    (two workers); the tests below read each study's files from it."""
+    from gyrodesign.report import run_report, study_paths
+
+    out = tmp_path_factory.mktemp("quick_report")
+    outcomes, _ = run_report(out, study_paths(ROOT / "studies"), quick=True, workers=2)
+    return out, {o.name: o for o in outcomes}
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
-def test_shipped_study_runs_quick(path, tmp_path):
+def test_shipped_study_runs_quick(path, quick_report):
     spec = load_study(path)
-    result = run_study(spec, tmp_path, quick=True)
+    out, outcomes = quick_report
+    result, folder = outcomes[spec.name], out / "studies" / spec.name
     assert len(result.checks) == len(spec.checks) > 0
     for name in result.files:
-        assert (tmp_path / name).stat().st_size > 0
+        assert (folder / name).stat().st_size > 0
     assert any(name.endswith(".png") for name in result.files)
-    summary = (tmp_path / "summary.md").read_text()
+    summary = (folder / "summary.md").read_text()
     for check in spec.checks:
         assert check.claim in summary
     # Every certificate a study writes re-checks from its file, and says what it claims.
@@ -85,8 +97,8 @@ def test_shipped_study_runs_quick(path, tmp_path):
 
     for name in result.files:
         if name.startswith("certificate_"):
-            claimed = json.loads((tmp_path / name).read_text())["proved"]
-            assert verify_file(tmp_path / name)[0] == claimed, name
+            claimed = json.loads((folder / name).read_text())["proved"]
+            assert verify_file(folder / name)[0] == claimed, name
 
 
 @pytest.mark.slow
