@@ -42,13 +42,16 @@ def _configure(vehicle: str, stabiliser: str, schedule: str):
 
 
 def _fail_input(exc: Exception) -> None:
-    errors.print(f"[bold red]error:[/] {exc}", highlight=False)
+    from rich.markup import escape  # a message's "[gyroscope]" is text, not a Rich style
+
+    errors.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
     raise typer.Exit(2)
 
 
 @vehicle_app.command("check")
 def vehicle_check(
     file: str = typer.Argument(..., help="A vehicle TOML file or a shipped set name."),
+    json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
 ) -> None:
     """Validate a vehicle file and print its masses, centre of mass, trail and static loads.
 
@@ -62,6 +65,12 @@ def vehicle_check(
     except ParameterError as exc:
         _fail_input(exc)
     summary = summarise(vehicle)
+    if json_out:
+        import json
+
+        print(json.dumps({"valid": True, "vehicle": vehicle.name,
+                          "summary": dict(summary.rows())}, indent=1))
+        return
     table = Table(title=f"{vehicle.name}: {vehicle.description}", show_header=True)
     table.add_column("quantity")
     table.add_column("value", justify="right")
@@ -131,6 +140,9 @@ def study_run(
     quiet: bool = typer.Option(False, help="No progress bar."),
     set_: list[str] = typer.Option(None, "--set", help="KEY=VALUE: a setting in place of the "
                                    "file's (repeatable), e.g. --set solver=SCS."),
+    vehicle: str = typer.Option(None, help="Shipped set name or vehicle TOML file in place of "
+                                "the study's base vehicle."),
+    json_out: bool = typer.Option(False, "--json", help="Print the claims as JSON."),
 ) -> None:
     """Run a study: data (CSV/JSON), figures (PNG) and summary.md with each claim met or not.
 
@@ -145,12 +157,20 @@ def study_run(
     from .studies.spec import parse_setting
 
     try:
-        spec = load_study(file, dict(parse_setting(text) for text in set_ or []))
+        spec = load_study(file, dict(parse_setting(text) for text in set_ or []), vehicle)
     except ParameterError as exc:
         _fail_input(exc)
     out_dir = Path(out) if out else Path("results") / spec.name
     with _progress(progress_steps(spec), quiet, spec.name) as tick:
         result = run_study(spec, out_dir, quick=quick, progress=tick)
+    if json_out:
+        import json
+
+        print(json.dumps({"study": spec.name, "out": str(out_dir), "all_met": result.all_met,
+                          "checks": [c.__dict__ for c in result.checks]}, indent=1))
+        if not result.all_met:
+            raise typer.Exit(1)
+        return
     table = Table(title=spec.title)
     for col in ("claim", "paper", "ours", "met"):
         table.add_column(col)
@@ -199,6 +219,8 @@ def report_paper(
     workers: int = typer.Option(2, min=1, max=16, help="Studies run at once (processes)."),
     only: list[str] = typer.Option(None, "--only", help="Run only this study (repeatable)."),
     studies: str = typer.Option(None, help="Folder of studies (default: ./studies)."),
+    vehicle: str = typer.Option(None, help="Shipped set name or vehicle TOML file in place of "
+                                "every study's base vehicle (default: each study's own)."),
 ) -> None:
     """Run every shipped study (the paper's figures and beyond) into one report:
     index.html and report.md with each figure, its settings and its claims table.
@@ -213,11 +235,12 @@ def report_paper(
     from .report import run_report, study_paths
 
     try:
-        paths = study_paths(studies, only)
+        paths = study_paths(studies, only, vehicle)
     except ParameterError as exc:
         _fail_input(exc)
     with _progress(len(paths), quiet, "report") as tick:
-        outcomes, total = run_report(out, paths, quick=quick, workers=workers, progress=tick)
+        outcomes, total = run_report(out, paths, quick=quick, workers=workers, progress=tick,
+                                     vehicle=vehicle)
     met = sum(o.met for o in outcomes)
     claims = sum(len(o.checks) for o in outcomes)
     if json_out:
@@ -449,6 +472,7 @@ def certify(
 @app.command()
 def verify(
     certificate: str = typer.Argument(..., help="A certificate JSON file from gyrodesign certify."),
+    json_out: bool = typer.Option(False, "--json", help="Print the verdict as JSON."),
 ) -> None:
     """Re-check a certificate with numpy alone (no solver): exit 0 only if every inequality holds.
 
@@ -460,8 +484,13 @@ def verify(
         ok, notes = verify_file(certificate)
     except ParameterError as exc:
         _fail_input(exc)
-    console.print(("valid: every inequality re-checks" if ok else "INVALID: ") +
-                  "; ".join(notes), highlight=False)
+    if json_out:
+        import json
+
+        print(json.dumps({"certificate": certificate, "valid": ok, "notes": notes}, indent=1))
+    else:
+        console.print(("valid: every inequality re-checks" if ok else "INVALID: ") +
+                      "; ".join(notes), highlight=False)
     if not ok:
         raise typer.Exit(1)
 

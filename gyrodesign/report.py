@@ -94,13 +94,13 @@ class StudyOutcome:
         return sum(c["met"] for c in self.checks)
 
 
-def _run_one(path: str, out_dir: str, quick: bool) -> StudyOutcome:
+def _run_one(path: str, out_dir: str, quick: bool, vehicle: str | None) -> StudyOutcome:
     """Run one study file into ``out_dir`` (in a worker process)."""
     from .studies import load_study, run_study
     from .studies.runner import _setting
 
     start = time.perf_counter()
-    spec = load_study(path)
+    spec = load_study(path, vehicle=vehicle)
     result = run_study(spec, out_dir, quick=quick, svg=True)
     return StudyOutcome(
         spec.name, spec.title, spec.figure, spec.kind, spec.description.strip(),
@@ -128,9 +128,11 @@ def _order(paths: list[Path], out: Path) -> list[Path]:
     return sorted(paths, key=lambda p: (-weight(p), p.stem))
 
 
-def study_paths(studies_dir: str | Path | None = None, only: list[str] | None = None) -> list:
+def study_paths(studies_dir: str | Path | None = None, only: list[str] | None = None,
+                vehicle: str | None = None) -> list:
     """The study files of ``studies_dir`` (default ``./studies``), or those named in
-    ``only``, each validated (so a bad file stops the report before anything runs)."""
+    ``only``, each validated (on ``vehicle`` if given: a bad file stops the report before
+    anything runs)."""
     from .studies import load_study
 
     base = Path(studies_dir) if studies_dir else Path.cwd() / "studies"
@@ -146,20 +148,22 @@ def study_paths(studies_dir: str | Path | None = None, only: list[str] | None = 
     if not paths:
         raise ParameterError(f"studies = '{base}': no study files (*.toml)")
     for path in paths:
-        load_study(path)
+        load_study(path, vehicle=vehicle)
     return paths
 
 
 def run_report(out_dir: str | Path, paths: list[Path], *, quick: bool = False,
-               workers: int = 2, progress=lambda name: None) -> tuple[list, float]:
-    """Run the studies at ``paths`` on ``workers`` processes and write the report; returns
-    the outcomes (in file order) and the wall time."""
+               workers: int = 2, vehicle: str | None = None,
+               progress=lambda name: None) -> tuple[list, float]:
+    """Run the studies at ``paths`` on ``workers`` processes (on ``vehicle`` in place of each
+    study's own, if given) and write the report; returns the outcomes (in file order) and
+    the wall time."""
     if not 1 <= workers <= 16:
         raise ParameterError(f"workers = {workers}: must be from 1 to 16 processes")
     out = Path(out_dir)
     start = time.perf_counter()
     outcomes = {}
-    jobs = [(str(p), str(out / "studies" / p.stem), quick) for p in _order(paths, out)]
+    jobs = [(str(p), str(out / "studies" / p.stem), quick, vehicle) for p in _order(paths, out)]
     if workers == 1:
         for job in jobs:
             outcome = _run_one(*job)
@@ -181,7 +185,7 @@ def run_report(out_dir: str | Path, paths: list[Path], *, quick: bool = False,
     atomic_write_text(out / "timings.json", json.dumps(
         {"total_s": round(total, 1), "quick": quick, "workers": workers,
          "studies": {o.name: round(o.seconds, 1) for o in ordered}}, indent=1) + "\n")
-    context = _context(quick, total, workers)
+    context = _context(quick, total, workers, vehicle)
     atomic_write_text(out / "report.md", _markdown(ordered, context))
     atomic_write_text(out / "index.html", _html(ordered, context))
     return ordered, total
@@ -200,7 +204,7 @@ def _interrupt(pool, futures) -> None:
 
 # -- what the report says about its run --------------------------------------------------------
 
-def _context(quick: bool, total: float, workers: int) -> dict:
+def _context(quick: bool, total: float, workers: int, vehicle: str | None) -> dict:
     import importlib.metadata as md
 
     from .bench import hardware_line
@@ -215,10 +219,11 @@ def _context(quick: bool, total: float, workers: int) -> dict:
             versions[package] = md.version(package)
         except md.PackageNotFoundError:
             versions[package] = "not installed"
-    reference = load_vehicle("reference")
+    reference = load_vehicle(vehicle or "reference")
     return {"date": datetime.date.today().isoformat(), "hardware": hardware_line(),
             "versions": versions, "quick": quick, "total": total, "workers": workers,
-            "vehicle_rows": summarise(reference).rows(), "vehicle_toml": dump_vehicle(reference)}
+            "vehicle_name": reference.name, "vehicle_rows": summarise(reference).rows(),
+            "vehicle_toml": dump_vehicle(reference)}
 
 
 def _paper_claims(outcomes: list[StudyOutcome]) -> list[dict]:
@@ -292,7 +297,8 @@ def _markdown(outcomes: list[StudyOutcome], ctx: dict) -> str:
                       for c in o.checks]
             if o.discussion:
                 lines += ["", o.discussion]
-    lines += ["", "## The reference vehicle", "", "| quantity | value |", "|---|---|"]
+    lines += ["", f"## The vehicle: {ctx['vehicle_name']}", "", "| quantity | value |",
+              "|---|---|"]
     lines += [f"| {_md_cell(k)} | {_md_cell(v)} |" for k, v in ctx["vehicle_rows"]]
     lines += ["", "```toml", ctx["vehicle_toml"].rstrip(), "```", "", "## Versions", ""]
     lines += [f"- {k} {v}" for k, v in ctx["versions"].items()] + [""]
@@ -385,7 +391,7 @@ def _html(outcomes: list[StudyOutcome], ctx: dict) -> str:
             if o.discussion:
                 parts.append(f"<p>{_e(o.discussion)}</p>")
             parts.append("</section>")
-    parts.append("<h2>The reference vehicle</h2><table>"
+    parts.append(f"<h2>The vehicle: {_e(ctx['vehicle_name'])}</h2><table>"
                  + "".join(f"<tr><td>{_e(k)}</td><td>{_e(v)}</td></tr>"
                            for k, v in ctx["vehicle_rows"])
                  + f"</table><pre>{_e(ctx['vehicle_toml'])}</pre>")

@@ -96,8 +96,11 @@ class StudySpec:
         raise KeyError(name)
 
 
-def load_study(path: str | Path, settings: dict[str, Any] | None = None) -> StudySpec:
-    """Read and validate a study file, with ``settings`` in place of the file's own."""
+def load_study(path: str | Path, settings: dict[str, Any] | None = None,
+               vehicle: str | None = None) -> StudySpec:
+    """Read and validate a study file, with ``settings`` in place of the file's own and
+    ``vehicle`` (a shipped set or a file, relative to the working folder) in place of its
+    base vehicle."""
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f"study '{path}': no such file")
@@ -107,6 +110,8 @@ def load_study(path: str | Path, settings: dict[str, Any] | None = None) -> Stud
         raise ParameterError(f"{path}: not valid TOML: {exc}") from None
     if settings:
         data["settings"] = {**data.get("settings", {}), **settings}
+    if vehicle:
+        data["vehicle"] = str(Path(vehicle).resolve()) if Path(vehicle).is_file() else vehicle
     return parse_study(data, name=path.stem, base_dir=path.parent, path=str(path))
 
 

@@ -78,6 +78,7 @@ def test_certify_and_verify_cli(paper_like, tmp_path):
     assert ok.returncode == 0, ok.stdout + ok.stderr
     assert json.loads(ok.stdout)["proved"] is True
     assert run("verify", str(cert)).returncode == 0
+    assert json.loads(run("verify", str(cert), "--json").stdout)["valid"] is True
     assert run("verify", str(tmp_path / "none.json")).returncode == 2
     bad = run("certify", "--accel", "fast")
     assert bad.returncode == 2 and "accel = 'fast': must be LOW:HIGH" in bad.stderr

@@ -115,6 +115,28 @@ def test_shipped_certificates_get_clarabels_verdicts_from_scs(name, tmp_path):
                for f in result.files if f.startswith("certificate_"))
 
 
+def test_study_cli_json_vehicle_and_set(tmp_path):
+    """--json prints the claims, --vehicle runs the study on another vehicle file, --set
+    replaces a setting (validated like the file's own), and the error keeps its [table]."""
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "gyrodesign", "study", "run", *args],
+                              capture_output=True, text=True, timeout=300, cwd=ROOT)
+
+    study = str(ROOT / "studies" / "fig06c_swing_axis.toml")
+    bike = tmp_path / "bike.toml"
+    bike.write_text((ROOT / "gyrodesign" / "vehicle" / "vehicles" / "reference.toml").read_text()
+                    .replace('name = "reference"', 'name = "my bike"'))
+    ok = run(study, "--quick", "--json", "--vehicle", str(bike), "--out", str(tmp_path / "o"))
+    data = json.loads(ok.stdout)
+    assert ok.returncode == 0 and data["all_met"] and len(data["checks"]) == 4
+    assert "vehicle: `" in (tmp_path / "o" / "summary.md").read_text()
+    assert str(bike) in (tmp_path / "o" / "summary.md").read_text()
+    bad = run(study, "--vehicle", "benchmark_bicycle")
+    assert bad.returncode == 2 and "has no [gyroscope] table" in bad.stderr
+    bad = run(study, "--set", "speeds=fast")
+    assert bad.returncode == 2 and "settings.speeds" in bad.stderr
+
+
 def test_study_cli_bad_input_exit_2(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('title = "t"\nkind = "eigenstuff"\nvehicle = "reference"\n')

@@ -1,5 +1,6 @@
 """Vehicle files: shipped sets load, round-trip, and bad input fails with one clear line."""
 
+import json
 import math
 import re
 import subprocess
@@ -150,6 +151,8 @@ def test_cli_check_and_show(tmp_path):
     result = run_cli("vehicle", "check", "reference")
     assert result.returncode == 0, result.stderr
     assert "static normal load" in result.stdout and "valid" in result.stdout
+    summary = json.loads(run_cli("vehicle", "check", "reference", "--json").stdout)
+    assert summary["valid"] and summary["summary"]["mass: rear frame"] == "216.200 kg"  # Table 1
     shown = run_cli("vehicle", "show", "reference")
     assert shown.returncode == 0
     assert parse_vehicle(shown.stdout) == load_vehicle("reference")
