@@ -97,14 +97,14 @@ class StudyOutcome:
 def _run_one(path: str, out_dir: str, quick: bool, vehicle: str | None) -> StudyOutcome:
     """Run one study file into ``out_dir`` (in a worker process)."""
     from .studies import load_study, run_study
-    from .studies.runner import _setting
+    from .studies.runner import setting_text
 
     start = time.perf_counter()
     spec = load_study(path, vehicle=vehicle)
     result = run_study(spec, out_dir, quick=quick, svg=True)
     return StudyOutcome(
         spec.name, spec.title, spec.figure, spec.kind, spec.description.strip(),
-        spec.discussion.strip(), {k: _setting(v) for k, v in spec.settings.items()},
+        spec.discussion.strip(), {k: setting_text(v) for k, v in spec.settings.items()},
         [{"name": v.name, "stabiliser": v.stabiliser + (f" ({v.schedule_source})"
                                                         if v.schedule_source else ""),
           "overrides": ", ".join(f"{k} = {val}" for k, val in v.overrides.items()) or "-"}

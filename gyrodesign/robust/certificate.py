@@ -121,7 +121,8 @@ class ScheduleCertificate:
             "form": r.form, "decay_rate_1_s": r.decay, "margin": r.margin,
             "pieces": self.pieces, "acceleration_pieces": self.accel_pieces,
             "solver": r.solver, "solver_status": r.status,
-            "solve_time_s": r.solve_time_s if timing else None, "variables": r.variables, "lmi_blocks": r.blocks,
+            "solve_time_s": r.solve_time_s if timing else None,
+            "variables": r.variables, "lmi_blocks": r.blocks,
             "scaling": self.scaling.tolist(),
             "nodes_m_s": r.nodes.tolist(),
             "jerk_m_s3": r.jerk,
@@ -170,20 +171,20 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
         else:
             progress(f"{len(edges) - 1} speed cells: solving")
             # one P needs one balancing; P(u) is carried across differently balanced cells
-            one = balancing(lpv, schedule, np.mean(speeds), np.mean(accelerations))
+            one = balancing(lpv, schedule, np.mean(speeds), np.mean(accelerations)) \
+                if quadratic else None
             cells, _ = closed_loop_cells(lpv, schedule, tuple(speeds), tuple(accelerations),
-                                         edges=edges, accel_pieces=accel_pieces,
-                                         scale=one if quadratic else None)
+                                         edges=edges, accel_pieces=accel_pieces, scale=one)
             scaling = np.array([c.scale for c in cells])
             result = certify(cells, quadratic=quadratic, decay=decay, margin=margin,
                              solver=solver, jerk=jerk)
         cert = ScheduleCertificate(vehicle.name, schedule, tuple(speeds), tuple(accelerations),
                                    pieces, lpv, scaling, result, accel_pieces=accel_pieces)
-        if frozen:
+        if frozen:      # every cell was tried alone already
             cert.failing_alone = failing
         if result.proved or not (diagnose or round_ < refine):
             return cert
-        if frozen:      # every cell was already tried alone
+        if frozen:
             split = {c[:2] for c in failing}
             edges = np.unique(np.concatenate([edges, [0.5 * (a + b) for a, b in split]]))
             continue

@@ -235,7 +235,8 @@ def closed_loop_cells(lpv: LPVModel, schedule, speeds: tuple[float, float],
         scales = np.array([balancing(lpv, schedule, 0.5 * (ua + ub), 0.5 * (a_lo + a_hi))
                            for ua, ub in intervals])
     else:
-        scales = np.broadcast_to(np.asarray(scale, dtype=float), (len(intervals), len(lpv.state_names)))
+        scales = np.broadcast_to(np.asarray(scale, dtype=float),
+                                 (len(intervals), len(lpv.state_names)))
     rng = np.random.default_rng(0)
     cells = []
     for (ua, ub), row in zip(intervals, scales):

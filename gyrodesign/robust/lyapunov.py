@@ -30,6 +30,12 @@ Every block is built symmetric (M + M^T) and the solved blocks are checked to be
 A solver error means "unknown", never "infeasible" or "proved"; a solution is reported
 valid only after ``verify`` has re-checked every inequality with numpy.
 
+Coordinates: each cell carries its diagonal balancing D (z = D^-1 x, ``Cell.scale``; the
+closed loop's fast and slow states trade places over 0.5-80 m/s, so no one D suits every
+speed).  A node's P is stored in the coordinates of the cell that starts there and enters a
+neighbour balanced differently as S P S, S = D_cell / D_node (``in_cell``): the Lyapunov
+function x^T D^-1 P D^-1 x is then one continuous function of the physical state.
+
 A first-order solver (SCS) ends about 1e-4 (relative) from the boundary, and the
 least-conditioned certificate (the objective below) sits on it: its margin is 4e-5 of P's
 largest eigenvalue on Table 2 over 20-60 m/s, so SCS's answers to that problem failed the
@@ -323,8 +329,12 @@ def verify(cert: Certificate, grid: int = 25) -> bool:
         cert.notes.append(f"P(u) >= I fails: smallest eigenvalue {low:.6g}")
         ok = False
     quadratic = cert.form == "quadratic"
-    ends = (Ps if cert.form == "frozen-speed"          # P per cell: (cells, 2, n, n)
-            else _ends(Ps, cert.cells, cert.nodes))
+    if cert.form == "frozen-speed":                  # P per cell: (cells, 2, n, n)
+        ends = Ps
+    elif cert.jerk is None:
+        ends = _ends(Ps, cert.cells, cert.nodes)
+    else:                                            # P(u, a_x): the corners, below
+        ends = [(None, None)] * len(cert.cells)
     for cell, (Pa, Pb) in zip(cert.cells, ends):
         if cert.jerk is None:
             blocks = lmi_blocks(cell, Pa, Pb, cert.decay, quadratic)

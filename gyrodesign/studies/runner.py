@@ -70,7 +70,7 @@ def summary_markdown(spec: StudySpec, checks, files, quick: bool) -> str:
     lines += [
         f"- study: `{spec.name}`" + (f" (paper Figure {spec.figure})" if spec.figure else ""),
         f"- analysis: `{spec.kind}`, settings: "
-        + ", ".join(f"{k} = {_setting(v)}" for k, v in spec.settings.items()),
+        + ", ".join(f"{k} = {setting_text(v)}" for k, v in spec.settings.items()),
         f"- resolution: {'quick (reduced, for CI)' if quick else 'full'}",
         f"- vehicle: `{spec.vehicle_source}`; gyrodesign {__version__}",
         "",
@@ -93,7 +93,8 @@ def summary_markdown(spec: StudySpec, checks, files, quick: bool) -> str:
     return "\n".join(lines)
 
 
-def _setting(value) -> str:
+def setting_text(value) -> str:
+    """A setting as the summaries print it (a parsed grid by the text it came from)."""
     if isinstance(value, tuple):  # (text, parsed grid)
         return f"`{value[0]}`"
     return f"`{value}`"
