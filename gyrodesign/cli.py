@@ -327,6 +327,7 @@ def simulate(
                                             "at the initial speed) | none (hands off)."),
     out: str = typer.Option("results/simulation", help="Output folder."),
     quiet: bool = typer.Option(False, help="Print only the result line."),
+    json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
 ) -> None:
     """Simulate a manoeuvre on the non-linear model and write its results.
 
@@ -376,12 +377,25 @@ def simulate(
     if "swing" in result.states:
         peaks += [f"peak swing {math.degrees(result.peak('swing')):.1f} deg",
                   f"peak swing torque {result.peak('swing_torque'):.1f} N m"]
-    if not quiet:
+    if json_out:
+        import json
+
+        peak = {"roll_deg": math.degrees(result.peak("roll")),
+                "steer_torque_N_m": result.peak("steer_torque")}
+        if "swing" in result.states:
+            peak.update(swing_deg=math.degrees(result.peak("swing")),
+                        swing_torque_N_m=result.peak("swing_torque"))
+        print(json.dumps({"manoeuvre": man.name, "stopped_by": result.stopped_by,
+                          "end_time_s": float(result.time[-1]), "peaks": peak,
+                          "rider": {"k_p": steer.proportional, "k_d": steer.derivative},
+                          "out": str(folder)}, indent=1))
+    elif not quiet:
         console.print(f"{man.name}: rider k_p = {steer.proportional:.0f} N m/rad, "
                       f"k_d = {steer.derivative:.0f} N m s/rad"
                       + (" (tuned on the linear model)" if rider == "tuned" else " (hands off)"))
-    console.print(f"{result.stopped_by} at {result.time[-1]:.2f} s; " + "; ".join(peaks)
-                  + f"; results in {folder}/", highlight=False)
+    if not json_out:
+        console.print(f"{result.stopped_by} at {result.time[-1]:.2f} s; " + "; ".join(peaks)
+                      + f"; results in {folder}/", highlight=False)
     if result.stopped_by != "completed":
         raise typer.Exit(1)
 
@@ -405,6 +419,7 @@ def certify(
     solver: str = typer.Option("CLARABEL", help="CLARABEL | SCS."),
     out: str = typer.Option(None, help="Write the certificate here (JSON)."),
     json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+    quiet: bool = typer.Option(False, help="No progress display and no table: the result line."),
 ) -> None:
     """Prove (or fail to prove) that a gain schedule stabilises the active motorcycle over a
     speed/acceleration region, with a Lyapunov certificate re-checked by numpy.
@@ -437,11 +452,12 @@ def certify(
         a_range = parse_interval(accel, "accel", "m/s^2", -20.0, 20.0)
         if solver.upper() not in ("CLARABEL", "SCS"):
             raise ParameterError(f"solver = {solver!r}: must be CLARABEL or SCS")
-        with console.status("solving the Lyapunov LMIs") as status:
+        with (contextlib.nullcontext() if quiet else
+              console.status("solving the Lyapunov LMIs")) as status:
             cert = certify_schedule(base, gains, u_range, a_range, form=form, pieces=pieces,
                                     decay=decay, solver=solver.upper(), refine=refine,
                                     jerk=jerk, accel_pieces=accel_pieces,
-                                    progress=lambda text: status.update(text))
+                                    progress=status.update if status else lambda text: None)
     except ParameterError as exc:
         _fail_input(exc)
     if out:
@@ -461,7 +477,8 @@ def certify(
                                                       else "not proved")
             margin = "" if seg["margin"] is None else f"{seg['margin']:.3g}"
             table.add_row(f"{seg['speeds'][0]:g}-{seg['speeds'][1]:g}", verdict, margin)
-        console.print(table)
+        if not quiet:
+            console.print(table)
         console.print(f"{cert.statement()}; {r.variables} variables, {r.blocks} LMI blocks, "
                       f"{r.solver} {r.solve_time_s:.1f} s" + (f"; written to {out}" if out else ""),
                       highlight=False)

@@ -79,6 +79,10 @@ def test_certify_and_verify_cli(paper_like, tmp_path):
     assert json.loads(ok.stdout)["proved"] is True
     assert run("verify", str(cert)).returncode == 0
     assert json.loads(run("verify", str(cert), "--json").stdout)["valid"] is True
+    quiet = run("certify", "--vehicle", str(vehicle), "--speeds", "20:40", "--pieces", "1",
+                "--quiet")
+    assert quiet.returncode == 0 and quiet.stdout.startswith("proved: ")
+    assert "speeds (m/s)" not in quiet.stdout                  # no table
     assert run("verify", str(tmp_path / "none.json")).returncode == 2
     bad = run("certify", "--accel", "fast")
     assert bad.returncode == 2 and "accel = 'fast': must be LOW:HIGH" in bad.stderr

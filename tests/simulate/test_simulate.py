@@ -104,11 +104,15 @@ def test_simulate_cli_writes_results_and_rejects_bad_input(tmp_path):
     import subprocess
     import sys
 
+    import json
+
     ok = subprocess.run([sys.executable, "-m", "gyrodesign", "simulate", "--roll", "5",
-                         "--duration", "1.5", "--out", str(tmp_path)],
+                         "--duration", "1.5", "--out", str(tmp_path), "--json"],
                         capture_output=True, text=True, timeout=300)
     assert ok.returncode == 0, ok.stderr
-    assert "completed" in ok.stdout
+    result = json.loads(ok.stdout)
+    assert result["stopped_by"] == "completed" and result["end_time_s"] == 1.5
+    assert 4.0 < result["peaks"]["roll_deg"] < 7.0          # the rider tracks the 5 deg target
     assert (tmp_path / "simulation.csv").stat().st_size > 0
     assert (tmp_path / "simulation.png").stat().st_size > 0
     def fails(*args):
