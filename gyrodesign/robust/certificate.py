@@ -188,8 +188,9 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
             split = {c[:2] for c in failing}
             edges = np.unique(np.concatenate([edges, [0.5 * (a + b) for a, b in split]]))
             continue
-        progress(f"{len(edges) - 1} speed cells: not proved, trying each cell alone")
-        for cell in cells:
+        for k, cell in enumerate(cells):
+            progress(f"not proved jointly; cell {k + 1}/{len(cells)} alone: "
+                     f"{cell.speeds[0]:g}-{cell.speeds[1]:g} m/s")
             alone = certify([cell], quadratic=quadratic, decay=decay, margin=margin,
                             solver=solver, jerk=jerk)
             if not alone.proved:
