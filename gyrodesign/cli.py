@@ -722,14 +722,23 @@ def _solve_lmi_sizing(problem: str, out, json_out: bool, quiet: bool) -> None:
 def bench(
     speeds: int = typer.Option(1000, min=1, max=100000, help="Number of speeds to linearise at."),
     repeats: int = typer.Option(5, min=1, max=100, help="Best of this many runs."),
+    json_out: bool = typer.Option(False, "--json", help="Print the rows as JSON."),
 ) -> None:
     """Time our paths against the obvious alternatives, side by side, with the ratio.
 
     Example: gyrodesign bench --speeds 1000
     """
+    import dataclasses
+    import json
+
     from .bench import hardware_line, run_benchmarks
 
     rows = run_benchmarks(speeds=speeds, repeats=repeats)
+    if json_out:
+        print(json.dumps({"hardware": hardware_line(),
+                          "rows": [{**dataclasses.asdict(r), "ratio": r.ratio_text()}
+                                   for r in rows]}, indent=1))
+        return
     table = Table(title="gyrodesign bench", caption=hardware_line())
     for col in ("task", "ours", "time", "alternative", "time", "alternative / ours"):
         table.add_column(col, justify="right" if col in ("time", "alternative / ours") else "left")
