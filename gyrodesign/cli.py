@@ -517,6 +517,8 @@ def synthesise(
     problem: str = typer.Argument(..., help="A synthesis problem file (problems/*.toml)."),
     out: str = typer.Option("results/synthesis", help="Output folder."),
     json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+    vehicle: str = typer.Option(None, help="Shipped set name or vehicle TOML file in place of "
+                                "the problem's vehicle (its overrides still applied)."),
 ) -> None:
     """Synthesise scheduled swing-torque gains by LMIs (region, limits from the problem file),
     then certify them on the full model; writes schedule.json and certificate.json.
@@ -534,7 +536,7 @@ def synthesise(
     from .robust.synthesis import synthesise as run
 
     try:
-        spec = load_problem(problem)
+        spec = load_problem(problem, vehicle)
     except ParameterError as exc:
         _fail_input(exc)
     if spec.kind != "synthesis":
@@ -585,6 +587,8 @@ def solve(
     intervals: int = typer.Option(None, help="Mesh intervals (overrides the file)."),
     json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress display."),
+    vehicle: str = typer.Option(None, help="Shipped set name or vehicle TOML file in place of "
+                                "the problem's vehicle (its overrides still applied)."),
 ) -> None:
     """Solve a trajectory-optimisation or sizing problem on the non-linear model (IPOPT), then
     re-simulate the optimum and check the eq. (7) impulse bound; writes result.json,
@@ -604,8 +608,8 @@ def solve(
 
     try:
         if read_toml(problem, "problem").get("kind") == "lmi_sizing":
-            return _solve_lmi_sizing(problem, out, json_out, quiet)
-        spec = load_problem(problem, method=method, intervals=intervals)
+            return _solve_lmi_sizing(problem, out, json_out, quiet, vehicle)
+        spec = load_problem(problem, method=method, intervals=intervals, base_vehicle=vehicle)
     except ParameterError as exc:
         _fail_input(exc)
     folder = Path(out or f"results/{spec.path.stem}")
@@ -654,7 +658,7 @@ def solve(
         raise typer.Exit(1)
 
 
-def _solve_lmi_sizing(problem: str, out, json_out: bool, quiet: bool) -> None:
+def _solve_lmi_sizing(problem: str, out, json_out: bool, quiet: bool, vehicle=None) -> None:
     """``gyrodesign solve`` for kind = "lmi_sizing": bisection over robust syntheses."""
     import json
     from pathlib import Path
@@ -664,7 +668,7 @@ def _solve_lmi_sizing(problem: str, out, json_out: bool, quiet: bool) -> None:
     from .optimal.sizing import impulse_capacity
     from .robust.problem import load_problem
 
-    spec = load_problem(problem)
+    spec = load_problem(problem, vehicle)
     folder = Path(out or f"results/{spec.path.stem}")
     start = time.perf_counter()
     with console.status("bisecting I_g Omega (one LMI synthesis per trial)") if not quiet \

@@ -104,7 +104,7 @@ def _run_one(path: str, out_dir: str, quick: bool, vehicle: str | None) -> Study
     result = run_study(spec, out_dir, quick=quick, svg=True)
     return StudyOutcome(
         spec.name, spec.title, spec.figure, spec.kind, spec.description.strip(),
-        spec.discussion.strip(), {k: setting_text(v) for k, v in spec.settings.items()},
+        spec.discussion.strip(), {k: setting_text(v).strip("`") for k, v in spec.settings.items()},
         [{"name": v.name, "stabiliser": v.stabiliser + (f" ({v.schedule_source})"
                                                         if v.schedule_source else ""),
           "overrides": ", ".join(f"{k} = {val}" for k, val in v.overrides.items()) or "-"}
@@ -233,7 +233,7 @@ def _paper_claims(outcomes: list[StudyOutcome]) -> list[dict]:
     for claim, refs in PAPER_CLAIMS:
         checks = [(name, c) for name, prefix in refs if name in by_name
                   for c in by_name[name].checks if c["claim"].startswith(prefix)]
-        rows.append({"claim": claim, "studies": [name for name, _ in refs],
+        rows.append({"claim": claim, "studies": list(dict.fromkeys(name for name, _ in refs)),
                      "checks": len(checks), "met": sum(c["met"] for _, c in checks)})
     return rows
 
@@ -332,6 +332,11 @@ def _e(text) -> str:
     return html.escape(str(text))
 
 
+def _count(met: int, total: int) -> str:
+    """A "k of n" cell, green when every one is met."""
+    return f'<td class="{"met" if met == total else "notmet"}">{met} of {total}</td>'
+
+
 def _verdict(met: bool) -> str:
     return '<td class="met">met</td>' if met else '<td class="notmet">not met</td>'
 
@@ -353,14 +358,14 @@ def _html(outcomes: list[StudyOutcome], ctx: dict) -> str:
     for title, group in _sections(outcomes):
         for o in group:
             parts.append(f'<tr><td><a href="#{o.name}">{_e(o.title)}</a></td>'
-                         f"<td>{_e(o.figure or '-')}</td><td>{o.met} of {len(o.checks)}</td>"
+                         f"<td>{_e(o.figure or '-')}</td>{_count(o.met, len(o.checks))}"
                          f"<td>{o.seconds:.0f} s</td></tr>")
     parts.append("</table><h2>The paper's claims (paper-notes) and where they are checked</h2>"
                  "<table><tr><th>claim</th><th>studies</th><th>checks met</th></tr>")
     for row in _paper_claims(outcomes):
         links = ", ".join(f'<a href="#{n}">{_e(n)}</a>' for n in row["studies"])
         parts.append(f"<tr><td>{_e(row['claim'])}</td><td>{links}</td>"
-                     f"<td>{row['met']} of {row['checks']}</td></tr>")
+                     f"{_count(row['met'], row['checks'])}</tr>")
     parts.append("</table>")
     for title, group in _sections(outcomes):
         parts.append(f"<h2>{_e(title)}</h2>")

@@ -96,16 +96,22 @@ class ProblemFile:
 
 
 def load_problem(path: str | Path, *, method: str | None = None, intervals: int | None = None,
-                 vehicle=None, limits: dict | None = None) -> ProblemFile:
+                 vehicle=None, limits: dict | None = None,
+                 base_vehicle: str | None = None) -> ProblemFile:
     """Read and validate an OCP problem file; one line on the first error.
 
     ``method`` and ``intervals`` override the file's [transcription], ``vehicle`` (a
-    ``Vehicle``, its stabiliser already set up) its vehicle and overrides, ``limits``
+    ``Vehicle``, its stabiliser already set up) its vehicle and overrides, ``base_vehicle``
+    (a shipped set or file) only its vehicle (its overrides still applied), ``limits``
     entries of its [limits] table (in the file's units, e.g. ``{"swing_angle_deg": 45.0}``),
     validated like the file's.
     """
+    from ..vehicle.io import vehicle_source
+
     path = Path(path)
     data = read_toml(path, "problem")
+    if base_vehicle:
+        data["vehicle"] = vehicle_source(base_vehicle)
     where = f"{path}: "
     kind = data.get("kind")
     if kind not in KINDS:

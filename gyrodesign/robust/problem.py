@@ -72,13 +72,17 @@ class SynthesisProblem:
     smallest_gains: bool = True   # minimise the gains' size (False: any gains, feasibility)
 
 
-def load_problem(path: str | Path) -> SynthesisProblem:
-    """Read and validate a synthesis problem; one line on the first error."""
+def load_problem(path: str | Path, base_vehicle: str | None = None) -> SynthesisProblem:
+    """Read and validate a synthesis problem, with ``base_vehicle`` (a shipped set or file)
+    in place of its ``vehicle`` (its overrides still applied); one line on the first error."""
     from ..studies.spec import apply_overrides
     from ..vehicle import load_vehicle
+    from ..vehicle.io import vehicle_source
 
     path = Path(path)
     data = read_toml(path, "problem")
+    if base_vehicle:
+        data["vehicle"] = vehicle_source(base_vehicle)
     where = f"{path}: "
     check_keys(data, _KEYS, where)
     kind = data.get("kind")

@@ -42,7 +42,7 @@ from typing import Any
 from ..errors import ParameterError
 from ..stabilisers import STABILISERS, with_stabiliser
 from ..vehicle import load_vehicle
-from ..vehicle.io import vehicle_from_dict, vehicle_to_dict
+from ..vehicle.io import vehicle_from_dict, vehicle_source, vehicle_to_dict
 from ..vehicle.parameters import Vehicle
 
 __all__ = ["Variant", "CheckSpec", "StudySpec", "load_study", "parse_study", "apply_overrides"]
@@ -111,7 +111,7 @@ def load_study(path: str | Path, settings: dict[str, Any] | None = None,
     if settings:
         data["settings"] = {**data.get("settings", {}), **settings}
     if vehicle:
-        data["vehicle"] = str(Path(vehicle).resolve()) if Path(vehicle).is_file() else vehicle
+        data["vehicle"] = vehicle_source(vehicle)
     return parse_study(data, name=path.stem, base_dir=path.parent, path=str(path))
 
 

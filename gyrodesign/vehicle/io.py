@@ -34,6 +34,7 @@ __all__ = [
     "vehicle_from_dict",
     "vehicle_to_dict",
     "field_unit",
+    "vehicle_source",
 ]
 
 _TRAIL_TOLERANCE = 1e-3  # m: stated and derived trail must agree to a millimetre
@@ -56,6 +57,13 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
             f"vehicle '{name_or_path}': no such file and not a shipped set "
             f"(shipped: {', '.join(shipped_vehicles())})")
     return parse_vehicle(text_path.read_text(encoding="utf-8"), source=str(text_path))
+
+
+def vehicle_source(name_or_path: str) -> str:
+    """A ``--vehicle`` as a file names it: a shipped set's name, or an existing file's
+    absolute path (so that it means the same from a study's or problem's own folder)."""
+    path = Path(name_or_path)
+    return str(path.resolve()) if path.is_file() else str(name_or_path)
 
 
 def parse_vehicle(text: str, source: str = "<string>") -> Vehicle:

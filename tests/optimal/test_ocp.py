@@ -150,6 +150,24 @@ def test_malformed_problem_fails_before_solving_with_one_line(tmp_path, text, me
     assert message in err and len(err.splitlines()) == 1, err
 
 
+def test_vehicle_option_replaces_the_problems_vehicle(tmp_path):
+    """--vehicle puts another vehicle under the problem (its overrides still applied): a file
+    that is the reference under another name gives the same NLP; a vehicle without a
+    gyroscope is refused before solving."""
+    bike = tmp_path / "bike.toml"
+    bike.write_text((ROOT / "gyrodesign" / "vehicle" / "vehicles" / "reference.toml")
+                    .read_text().replace('name = "reference"', 'name = "my bike"'))
+    mine = load_problem(STANDSTILL, intervals=20, base_vehicle=str(bike))
+    theirs = load_problem(STANDSTILL, intervals=20)
+    mine, theirs = mine.problem.plant.model.vehicle, theirs.problem.plant.model.vehicle
+    assert mine.name == "my bike" and mine != theirs
+    assert dataclasses.replace(mine, name="reference", source=theirs.source) == theirs
+    cli = subprocess.run([sys.executable, "-m", "gyrodesign", "solve", str(STANDSTILL),
+                          "--vehicle", "benchmark_bicycle", "--quiet"],
+                         capture_output=True, text=True)
+    assert cli.returncode == 2 and "has no [gyroscope]" in cli.stderr
+
+
 def test_kept_nlp_with_new_numbers_solves_like_a_fresh_one():
     """The NLP is built once per structure; limits and initial state are parameters."""
     import math as m
