@@ -30,7 +30,7 @@ from . import __version__
 from .errors import ParameterError
 from .files import atomic_write_text
 
-__all__ = ["PAPER_CLAIMS", "StudyOutcome", "run_report"]
+__all__ = ["PAPER_CLAIMS", "StudyOutcome", "run_report", "study_paths"]
 
 # The quantitative claims of the paper (``paper-notes.md``), each with the study checks that
 # test it: (study, text the check's claim starts with).
