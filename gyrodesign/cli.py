@@ -83,10 +83,11 @@ def vehicle_check(
 @vehicle_app.command("show")
 def vehicle_show(
     name: str = typer.Argument("reference", help="A shipped set name or a TOML file."),
+    out: str = typer.Option(None, help="Write the TOML to this file (atomically) instead."),
 ) -> None:
     """Print a vehicle parameter set as TOML (validated, SI units; angles in degrees, spin in rpm).
 
-    Example: gyrodesign vehicle show reference > my_bike.toml
+    Example: gyrodesign vehicle show reference --out my_bike.toml
     """
     from .vehicle import dump_vehicle, load_vehicle
 
@@ -94,19 +95,35 @@ def vehicle_show(
         vehicle = load_vehicle(name)
     except ParameterError as exc:
         _fail_input(exc)
-    sys.stdout.write(dump_vehicle(vehicle))
+    if out:
+        from .files import atomic_write_text
+
+        atomic_write_text(out, dump_vehicle(vehicle))
+        console.print(f"{vehicle.name} written to {out}", highlight=False)
+    else:
+        sys.stdout.write(dump_vehicle(vehicle))
 
 
 @vehicle_app.command("list")
-def vehicle_list() -> None:
+def vehicle_list(
+    json_out: bool = typer.Option(False, "--json", help="Print the list as JSON."),
+) -> None:
     """List the shipped vehicle parameter sets.
 
     Example: gyrodesign vehicle list
     """
+    import json
+
+    from rich.markup import escape
+
     from .vehicle import load_vehicle, shipped_vehicles
 
-    for name in shipped_vehicles():
-        console.print(f"[bold]{name}[/]: {load_vehicle(name).description}", highlight=False)
+    sets = {name: load_vehicle(name).description for name in shipped_vehicles()}
+    if json_out:
+        print(json.dumps(sets, indent=1))
+        return
+    for name, description in sets.items():
+        console.print(f"[bold]{name}[/]: {escape(description)}", highlight=False)
 
 
 def _progress(total: int, quiet: bool, description: str):
@@ -188,12 +205,16 @@ def study_run(
 @study_app.command("list")
 def study_list(
     folder: str = typer.Option(None, help="Folder of studies (default: ./studies)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the list as JSON."),
 ) -> None:
     """List the studies with one line each.
 
     Example: gyrodesign study list
     """
+    import json
     from pathlib import Path
+
+    from rich.markup import escape
 
     from .studies import load_study, shipped_studies_dir
 
@@ -201,12 +222,21 @@ def study_list(
     if not base.is_dir():
         _fail_input(ParameterError(f"folder = '{base}': no such folder of studies (run from the "
                                    "repository root, or give --folder)"))
+    listed = []
     for path in sorted(base.glob("*.toml")):
         try:
             spec = load_study(path)
-            console.print(f"[bold]{path.name}[/]: {spec.title}", highlight=False)
+            listed.append({"file": path.name, "title": spec.title, "figure": spec.figure,
+                           "kind": spec.kind, "claims": len(spec.checks), "error": None})
         except ParameterError as exc:
-            console.print(f"[bold]{path.name}[/]: [red]invalid[/]: {exc}", highlight=False)
+            listed.append({"file": path.name, "title": None, "error": str(exc)})
+    if json_out:
+        print(json.dumps(listed, indent=1))
+        return
+    for item in listed:
+        text = (escape(item["title"]) if item["error"] is None
+                else f"[red]invalid[/]: {escape(item['error'])}")
+        console.print(f"[bold]{item['file']}[/]: {text}", highlight=False)
 
 
 @report_app.command("paper")
@@ -218,7 +248,7 @@ def report_paper(
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     workers: int = typer.Option(2, min=1, max=16, help="Studies run at once (processes)."),
     only: list[str] = typer.Option(None, "--only", help="Run only this study (repeatable)."),
-    studies: str = typer.Option(None, help="Folder of studies (default: ./studies)."),
+    folder: str = typer.Option(None, help="Folder of studies (default: ./studies)."),
     vehicle: str = typer.Option(None, help="Shipped set name or vehicle TOML file in place of "
                                 "every study's base vehicle (default: each study's own)."),
 ) -> None:
@@ -235,7 +265,7 @@ def report_paper(
     from .report import run_report, study_paths
 
     try:
-        paths = study_paths(studies, only, vehicle)
+        paths = study_paths(folder, only, vehicle)
     except ParameterError as exc:
         _fail_input(exc)
     with _progress(len(paths), quiet, "report") as tick:
@@ -263,6 +293,8 @@ def modes(
     accel: float = typer.Option(0.0, help="Longitudinal acceleration a_x in m/s^2 (braking < 0)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
     plot: str = typer.Option(None, help="Write a root locus and mode properties to this PNG."),
+    out: str = typer.Option(None, help="Write modes.csv, modes.json and modes.png here."),
+    quiet: bool = typer.Option(False, help="No table: the result line only."),
 ) -> None:
     """Eigenvalues over speed: tracked, labelled modes and their critical speeds.
 
@@ -281,8 +313,17 @@ def modes(
     except ParameterError as exc:
         _fail_input(exc)
     sweep = vehicle_modes(configured, grid, accel, schedule=gains)
+    title = f"{configured.name}, stabiliser {stabiliser}, a_x = {accel:g} m/s^2"
     if plot:
-        _plot_modes(sweep, plot, f"{configured.name}, stabiliser {stabiliser}, a_x = {accel:g} m/s^2")
+        _plot_modes(sweep, plot, title)
+    if out:
+        from pathlib import Path
+
+        from .files import atomic_write_text
+
+        atomic_write_text(Path(out) / "modes.csv", sweep.to_csv())
+        atomic_write_text(Path(out) / "modes.json", sweep.to_json() + "\n")
+        _plot_modes(sweep, str(Path(out) / "modes.png"), title)
     if json_out:
         sys.stdout.write(sweep.to_json() + "\n")
         return
@@ -294,10 +335,11 @@ def modes(
         crit = ", ".join(f"{c:.4f}" for c in mode.critical_speeds) or "none"
         table.add_row(mode.label, f"{hz.min():.2f} - {hz.max():.2f}",
                       f"{mode.eigenvalues.real.max():+.3f}", crit)
-    console.print(table)
+    if not quiet:
+        console.print(table)
     stable = sweep.is_stable()
     console.print(f"stable at {stable.sum()} of {stable.size} speeds "
-                  f"({grid[0]:g} to {grid[-1]:g} m/s)")
+                  f"({grid[0]:g} to {grid[-1]:g} m/s)" + (f"; results in {out}/" if out else ""))
 
 
 def _plot_modes(sweep, path: str, title: str) -> None:
@@ -519,6 +561,7 @@ def synthesise(
     json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
     vehicle: str = typer.Option(None, help="Shipped set name or vehicle TOML file in place of "
                                 "the problem's vehicle (its overrides still applied)."),
+    quiet: bool = typer.Option(False, help="No progress display."),
 ) -> None:
     """Synthesise scheduled swing-torque gains by LMIs (region, limits from the problem file),
     then certify them on the full model; writes schedule.json and certificate.json.
@@ -543,13 +586,15 @@ def synthesise(
         _fail_input(ParameterError(f"{problem}: kind = {spec.kind!r}: synthesise runs "
                                    "kind = 'synthesis' (an lmi_sizing runs with gyrodesign solve)"))
     folder = Path(out)
-    with console.status("synthesising (LMIs on the design model)") as status:
+    with (contextlib.nullcontext() if quiet else
+          console.status("synthesising (LMIs on the design model)")) as status:
         syn = run(spec.vehicle, spec.speeds, spec.accelerations, nodes=spec.nodes,
                   decay=spec.decay, limits=spec.limits, feasibility=not spec.smallest_gains)
         cert = None
         if syn.feasible:
             syn.schedule.save(folder / "schedule.json")
-            status.update("certifying the gains on the full model")
+            if status:
+                status.update("certifying the gains on the full model")
             cert = certify_schedule(spec.vehicle, syn.schedule, spec.speeds, spec.accelerations,
                                     pieces=spec.pieces, decay=spec.decay, refine=1)
             cert.save(folder / "certificate.json")

@@ -137,8 +137,8 @@ def study_paths(studies_dir: str | Path | None = None, only: list[str] | None = 
 
     base = Path(studies_dir) if studies_dir else Path.cwd() / "studies"
     if not base.is_dir():
-        raise ParameterError(f"studies = '{base}': no such folder (run from the repository "
-                             "root, or give --studies)")
+        raise ParameterError(f"folder = '{base}': no such folder of studies (run from the "
+                             "repository root, or give --folder)")
     paths = sorted(base.glob("*.toml"))
     if only:
         unknown = sorted(set(only) - {p.stem for p in paths})
@@ -146,7 +146,7 @@ def study_paths(studies_dir: str | Path | None = None, only: list[str] | None = 
             raise ParameterError(f"only = {unknown[0]!r}: no such study in {base}")
         paths = [p for p in paths if p.stem in only]
     if not paths:
-        raise ParameterError(f"studies = '{base}': no study files (*.toml)")
+        raise ParameterError(f"folder = '{base}': no study files (*.toml)")
     for path in paths:
         load_study(path, vehicle=vehicle)
     return paths

@@ -49,12 +49,16 @@ def test_tracks_are_continuous_through_the_weave_lean_veering(original):
     assert 6.0 < wobble_hz.min() and wobble_hz.max() < 10.0
 
 
-def test_modes_cli_json_contract():
+def test_modes_cli_json_contract(tmp_path):
     result = subprocess.run([sys.executable, "-m", "gyrodesign", "modes", "--json",
-                             "--speeds", "2:60:30", "--stabiliser", "passive"],
+                             "--speeds", "2:60:30", "--stabiliser", "passive",
+                             "--out", str(tmp_path)],
                             capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr
     data = json.loads(result.stdout)
+    assert json.loads((tmp_path / "modes.json").read_text()) == data       # --out: the same
+    assert len((tmp_path / "modes.csv").read_text().splitlines()) == 1 + 30
+    assert (tmp_path / "modes.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert len(data["speeds"]) == 30
     for label, mode in data["modes"].items():
         assert len(mode["real"]) == len(mode["imag"]) == 30

@@ -152,3 +152,8 @@ def test_study_list_names_every_shipped_study():
     assert result.returncode == 0
     for path in SHIPPED:
         assert path.name in result.stdout
+    listed = json.loads(subprocess.run([sys.executable, "-m", "gyrodesign", "study", "list",
+                                        "--json"], cwd=ROOT, capture_output=True, text=True,
+                                       timeout=120).stdout)
+    assert [item["file"] for item in listed] == [p.name for p in SHIPPED]
+    assert all(item["error"] is None and item["claims"] > 0 for item in listed)
