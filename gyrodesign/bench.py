@@ -159,7 +159,7 @@ def _certificate_rows(vehicle) -> list[BenchRow]:
     for speeds, accelerations, label in (((20.0, 60.0), (-0.5, 0.0), "a_x -0.5..0"),
                                          ((0.5, 80.0), (-4.0, -4.0), "a_x = -4 m/s^2")):
         start = time.perf_counter()
-        cells, _ = closed_loop_cells(lpv, schedule, speeds, accelerations, 2)
+        cells = closed_loop_cells(lpv, schedule, speeds, accelerations, 2)
         build = time.perf_counter() - start
         ours = certify(cells, solver="CLARABEL")
         alt = certify(cells, solver="SCS", solver_options={"time_limit_secs": SCS_BUDGET})

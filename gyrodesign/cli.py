@@ -7,6 +7,7 @@ Exit codes: 0 success, 1 a failed check or an infeasible/unsolved problem,
 from __future__ import annotations
 
 import contextlib
+import json
 import time
 
 import sys
@@ -41,6 +42,24 @@ def _configure(vehicle: str, stabiliser: str, schedule: str):
     return configured, gains
 
 
+class _Silent:
+    """What ``_status`` yields with --quiet: progress updates go nowhere."""
+
+    def update(self, text: str) -> None:
+        pass
+
+
+def _status(quiet: bool, text: str):
+    """A Rich spinner showing ``text`` (``.update(text)`` shows progress), or with --quiet
+    nothing."""
+    return contextlib.nullcontext(_Silent()) if quiet else console.status(text)
+
+
+def _print_json(data) -> None:
+    """The --json output: one JSON document on stdout."""
+    print(json.dumps(data, indent=1))
+
+
 def _fail_input(exc: Exception) -> None:
     from rich.markup import escape  # a message's "[gyroscope]" is text, not a Rich style
 
@@ -66,10 +85,8 @@ def vehicle_check(
         _fail_input(exc)
     summary = summarise(vehicle)
     if json_out:
-        import json
-
-        print(json.dumps({"valid": True, "vehicle": vehicle.name,
-                          "summary": dict(summary.rows())}, indent=1))
+        _print_json({"valid": True, "vehicle": vehicle.name,
+                     "summary": dict(summary.rows())})
         return
     table = Table(title=f"{vehicle.name}: {vehicle.description}", show_header=True)
     table.add_column("quantity")
@@ -112,15 +129,13 @@ def vehicle_list(
 
     Example: gyrodesign vehicle list
     """
-    import json
-
     from rich.markup import escape
 
     from .vehicle import load_vehicle, shipped_vehicles
 
     sets = {name: load_vehicle(name).description for name in shipped_vehicles()}
     if json_out:
-        print(json.dumps(sets, indent=1))
+        _print_json(sets)
         return
     for name, description in sets.items():
         console.print(f"[bold]{name}[/]: {escape(description)}", highlight=False)
@@ -181,10 +196,8 @@ def study_run(
     with _progress(progress_steps(spec), quiet, spec.name) as tick:
         result = run_study(spec, out_dir, quick=quick, progress=tick)
     if json_out:
-        import json
-
-        print(json.dumps({"study": spec.name, "out": str(out_dir), "all_met": result.all_met,
-                          "checks": [c.__dict__ for c in result.checks]}, indent=1))
+        _print_json({"study": spec.name, "out": str(out_dir), "all_met": result.all_met,
+                     "checks": [c.__dict__ for c in result.checks]})
         if not result.all_met:
             raise typer.Exit(1)
         return
@@ -211,7 +224,6 @@ def study_list(
 
     Example: gyrodesign study list
     """
-    import json
     from pathlib import Path
 
     from rich.markup import escape
@@ -231,7 +243,7 @@ def study_list(
         except ParameterError as exc:
             listed.append({"file": path.name, "title": None, "error": str(exc)})
     if json_out:
-        print(json.dumps(listed, indent=1))
+        _print_json(listed)
         return
     for item in listed:
         text = (escape(item["title"]) if item["error"] is None
@@ -260,8 +272,6 @@ def report_paper(
 
     Example: gyrodesign report paper --out results/report --quick
     """
-    import json
-
     from .report import run_report, study_paths
 
     try:
@@ -274,11 +284,10 @@ def report_paper(
     met = sum(o.met for o in outcomes)
     claims = sum(len(o.checks) for o in outcomes)
     if json_out:
-        print(json.dumps({"out": out, "studies": len(outcomes), "claims": claims, "met": met,
-                          "seconds": round(total, 1), "quick": quick,
-                          "not_met": [{"study": o.name, "claim": c["claim"], "ours": c["ours"]}
-                                      for o in outcomes for c in o.checks if not c["met"]]},
-                         indent=1))
+        _print_json({"out": out, "studies": len(outcomes), "claims": claims, "met": met,
+                     "seconds": round(total, 1), "quick": quick,
+                     "not_met": [{"study": o.name, "claim": c["claim"], "ours": c["ours"]}
+                                 for o in outcomes for c in o.checks if not c["met"]]})
         return
     console.print(f"report: {len(outcomes)} studies, {met} of {claims} claims met, "
                   f"{total:.0f} s; open {out}/index.html", highlight=False)
@@ -420,17 +429,15 @@ def simulate(
         peaks += [f"peak swing {math.degrees(result.peak('swing')):.1f} deg",
                   f"peak swing torque {result.peak('swing_torque'):.1f} N m"]
     if json_out:
-        import json
-
         peak = {"roll_deg": math.degrees(result.peak("roll")),
                 "steer_torque_N_m": result.peak("steer_torque")}
         if "swing" in result.states:
             peak.update(swing_deg=math.degrees(result.peak("swing")),
                         swing_torque_N_m=result.peak("swing_torque"))
-        print(json.dumps({"manoeuvre": man.name, "stopped_by": result.stopped_by,
-                          "end_time_s": float(result.time[-1]), "peaks": peak,
-                          "rider": {"k_p": steer.proportional, "k_d": steer.derivative},
-                          "out": str(folder)}, indent=1))
+        _print_json({"manoeuvre": man.name, "stopped_by": result.stopped_by,
+                     "end_time_s": float(result.time[-1]), "peaks": peak,
+                     "rider": {"k_p": steer.proportional, "k_d": steer.derivative},
+                     "out": str(folder)})
     elif not quiet:
         console.print(f"{man.name}: rider k_p = {steer.proportional:.0f} N m/rad, "
                       f"k_d = {steer.derivative:.0f} N m s/rad"
@@ -471,8 +478,6 @@ def certify(
     Example: gyrodesign certify --schedule table2 --speeds 20:60 --accel -0.5:0 --out cert.json
     """
     import dataclasses
-    import json
-
     from .ranges import parse_interval
     from .robust.certificate import certify_schedule
     from .stabilisers.active import active_vehicle, resolve_schedule
@@ -494,22 +499,21 @@ def certify(
         a_range = parse_interval(accel, "accel", "m/s^2", -20.0, 20.0)
         if solver.upper() not in ("CLARABEL", "SCS"):
             raise ParameterError(f"solver = {solver!r}: must be CLARABEL or SCS")
-        with (contextlib.nullcontext() if quiet else
-              console.status("solving the Lyapunov LMIs")) as status:
+        with _status(quiet, "solving the Lyapunov LMIs") as status:
             cert = certify_schedule(base, gains, u_range, a_range, form=form, pieces=pieces,
                                     decay=decay, solver=solver.upper(), refine=refine,
                                     jerk=jerk, accel_pieces=accel_pieces,
-                                    progress=status.update if status else lambda text: None)
+                                    progress=status.update)
     except ParameterError as exc:
         _fail_input(exc)
     if out:
         cert.save(out)
     r = cert.result
     if json_out:
-        print(json.dumps({"proved": cert.proved, "statement": cert.statement(),
-                          "segments": cert.segments(), "solver_status": r.status,
-                          "solve_time_s": r.solve_time_s, "variables": r.variables,
-                          "lmi_blocks": r.blocks}, indent=1))
+        _print_json({"proved": cert.proved, "statement": cert.statement(),
+                     "segments": cert.segments(), "solver_status": r.status,
+                     "solve_time_s": r.solve_time_s, "variables": r.variables,
+                     "lmi_blocks": r.blocks})
     else:
         table = Table(title=f"{base.name}: {gains.source}")
         for col in ("speeds (m/s)", "verdict", "margin"):
@@ -544,9 +548,7 @@ def verify(
     except ParameterError as exc:
         _fail_input(exc)
     if json_out:
-        import json
-
-        print(json.dumps({"certificate": certificate, "valid": ok, "notes": notes}, indent=1))
+        _print_json({"certificate": certificate, "valid": ok, "notes": notes})
     else:
         console.print(("valid: every inequality re-checks" if ok else "INVALID: ") +
                       "; ".join(notes), highlight=False)
@@ -570,7 +572,6 @@ def synthesise(
 
     Example: gyrodesign synthesise problems/synthesis_limits.toml --out results/synthesis
     """
-    import json
     import math
     from pathlib import Path
 
@@ -586,15 +587,13 @@ def synthesise(
         _fail_input(ParameterError(f"{problem}: kind = {spec.kind!r}: synthesise runs "
                                    "kind = 'synthesis' (an lmi_sizing runs with gyrodesign solve)"))
     folder = Path(out)
-    with (contextlib.nullcontext() if quiet else
-          console.status("synthesising (LMIs on the design model)")) as status:
+    with _status(quiet, "synthesising (LMIs on the design model)") as status:
         syn = run(spec.vehicle, spec.speeds, spec.accelerations, nodes=spec.nodes,
                   decay=spec.decay, limits=spec.limits, feasibility=not spec.smallest_gains)
         cert = None
         if syn.feasible:
             syn.schedule.save(folder / "schedule.json")
-            if status:
-                status.update("certifying the gains on the full model")
+            status.update("certifying the gains on the full model")
             cert = certify_schedule(spec.vehicle, syn.schedule, spec.speeds, spec.accelerations,
                                     pieces=spec.pieces, decay=spec.decay, refine=1)
             cert.save(folder / "certificate.json")
@@ -612,7 +611,7 @@ def synthesise(
                           "disturbance": lim.disturbance,
                           "disturbance_to_swing_rad_per_N_m_s05": lim.disturbance_to_swing}}
     if json_out:
-        print(json.dumps(summary, indent=1))
+        _print_json(summary)
     else:
         console.print(f"{spec.title}: synthesis {syn.status} ({syn.variables} variables, "
                       f"{syn.blocks} LMI blocks, {syn.solve_time_s:.1f} s)"
@@ -644,7 +643,6 @@ def solve(
 
     Example: gyrodesign solve problems/standstill_recovery.toml --json
     """
-    import json
     import math
     from pathlib import Path
 
@@ -658,8 +656,7 @@ def solve(
     except ParameterError as exc:
         _fail_input(exc)
     folder = Path(out or f"results/{spec.path.stem}")
-    with console.status(f"solving {spec.path.name} ({spec.transcription.name})") if not quiet \
-            else contextlib.nullcontext():
+    with _status(quiet, f"solving {spec.path.name} ({spec.transcription.name})"):
         result = run_problem(spec)
     result.save(folder)
     if json_out:
@@ -673,7 +670,7 @@ def solve(
         for key in ("impulse_bound", "minimum_time"):
             if key in result.checks:
                 summary[key] = result.checks[key]
-        print(json.dumps(summary, indent=1))
+        _print_json(summary)
     else:
         console.print(f"{spec.title}: {result.message}; objective {result.objective:.6g}, "
                       f"{result.solve_time_s:.1f} s; files in {folder}/", highlight=False)
@@ -705,7 +702,6 @@ def solve(
 
 def _solve_lmi_sizing(problem: str, out, json_out: bool, quiet: bool, vehicle=None) -> None:
     """``gyrodesign solve`` for kind = "lmi_sizing": bisection over robust syntheses."""
-    import json
     from pathlib import Path
 
     from .files import atomic_write_text
@@ -716,11 +712,9 @@ def _solve_lmi_sizing(problem: str, out, json_out: bool, quiet: bool, vehicle=No
     spec = load_problem(problem, vehicle)
     folder = Path(out or f"results/{spec.path.stem}")
     start = time.perf_counter()
-    with console.status("bisecting I_g Omega (one LMI synthesis per trial)") if not quiet \
-            else contextlib.nullcontext() as status:
+    with _status(quiet, "bisecting I_g Omega (one LMI synthesis per trial)") as status:
         def progress(H, ok):
-            if status is not None:
-                status.update(f"I_g Omega = {H:.2f} N m s: {'feasible' if ok else 'infeasible'}")
+            status.update(f"I_g Omega = {H:.2f} N m s: {'feasible' if ok else 'infeasible'}")
         result = minimum_momentum_lmi(spec.vehicle, spec.speeds, spec.accelerations, spec.limits,
                                       bounds=spec.momentum_bounds, tolerance=spec.tolerance,
                                       nodes=spec.nodes, decay=spec.decay, passive=spec.passive,
@@ -749,7 +743,7 @@ def _solve_lmi_sizing(problem: str, out, json_out: bool, quiet: bool, vehicle=No
     if result.found:
         result.synthesis.schedule.save(folder / "schedule.json")
     if json_out:
-        print(json.dumps(summary, indent=1))
+        _print_json(summary)
     elif result.found:
         spring = (f" with k_s = {result.spring[0]:.4g} N m/rad, c_s = {result.spring[1]:.4g} "
                   "N m s/rad" if result.spring else "")
@@ -778,15 +772,13 @@ def bench(
     Example: gyrodesign bench --speeds 1000
     """
     import dataclasses
-    import json
-
     from .bench import hardware_line, run_benchmarks
 
     rows = run_benchmarks(speeds=speeds, repeats=repeats)
     if json_out:
-        print(json.dumps({"hardware": hardware_line(),
-                          "rows": [{**dataclasses.asdict(r), "ratio": r.ratio_text()}
-                                   for r in rows]}, indent=1))
+        _print_json({"hardware": hardware_line(),
+                     "rows": [{**dataclasses.asdict(r), "ratio": r.ratio_text()}
+                              for r in rows]})
         return
     table = Table(title="gyrodesign bench", caption=hardware_line())
     for col in ("task", "ours", "time", "alternative", "time", "alternative / ours"):

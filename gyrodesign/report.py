@@ -97,7 +97,7 @@ class StudyOutcome:
 def _run_one(path: str, out_dir: str, quick: bool, vehicle: str | None) -> StudyOutcome:
     """Run one study file into ``out_dir`` (in a worker process)."""
     from .studies import load_study, run_study
-    from .studies.runner import setting_text
+    from .studies.runner import setting_text, variant_row
 
     start = time.perf_counter()
     spec = load_study(path, vehicle=vehicle)
@@ -105,16 +105,15 @@ def _run_one(path: str, out_dir: str, quick: bool, vehicle: str | None) -> Study
     return StudyOutcome(
         spec.name, spec.title, spec.figure, spec.kind, spec.description.strip(),
         spec.discussion.strip(), {k: setting_text(v).strip("`") for k, v in spec.settings.items()},
-        [{"name": v.name, "stabiliser": v.stabiliser + (f" ({v.schedule_source})"
-                                                        if v.schedule_source else ""),
-          "overrides": ", ".join(f"{k} = {val}" for k, val in v.overrides.items()) or "-"}
-         for v in spec.variants],
+        [variant_row(v) for v in spec.variants],
         [dict(c.__dict__) for c in result.checks], list(result.files),
         time.perf_counter() - start)
 
 
 def _order(paths: list[Path], out: Path) -> list[Path]:
     """Longest first: the previous run's timings if any, else the slow kinds first."""
+    from .studies import load_study
+
     try:
         previous = json.loads((out / "timings.json").read_text())["studies"]
     except (OSError, ValueError, KeyError):
@@ -123,8 +122,7 @@ def _order(paths: list[Path], out: Path) -> list[Path]:
     def weight(path: Path) -> float:
         if path.stem in previous:
             return float(previous[path.stem])
-        text = path.read_text(encoding="utf-8")
-        return 100.0 if any(f'kind = "{k}"' in text for k in _SLOW_KINDS) else 1.0
+        return 100.0 if load_study(path).kind in _SLOW_KINDS else 1.0
     return sorted(paths, key=lambda p: (-weight(p), p.stem))
 
 

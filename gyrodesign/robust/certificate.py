@@ -173,7 +173,7 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
             # one P needs one balancing; P(u) is carried across differently balanced cells
             one = balancing(lpv, schedule, np.mean(speeds), np.mean(accelerations)) \
                 if quadratic else None
-            cells, _ = closed_loop_cells(lpv, schedule, tuple(speeds), tuple(accelerations),
+            cells = closed_loop_cells(lpv, schedule, tuple(speeds), tuple(accelerations),
                                          edges=edges, accel_pieces=accel_pieces, scale=one)
             scaling = np.array([c.scale for c in cells])
             result = certify(cells, quadratic=quadratic, decay=decay, margin=margin,
@@ -207,7 +207,7 @@ def _certify_frozen(lpv, schedule, edges, decay, margin, solver, progress):
     parts, count = [], len(edges) - 1
     for k, (ua, ub) in enumerate(zip(edges[:-1], edges[1:])):
         progress(f"speed cell {k + 1}/{count}: {ua:g}-{ub:g} m/s")
-        cells, _ = closed_loop_cells(lpv, schedule, (ua, ub), (0.0, 0.0), edges=np.array([ua, ub]))
+        cells = closed_loop_cells(lpv, schedule, (ua, ub), (0.0, 0.0), edges=np.array([ua, ub]))
         parts.append(certify(cells, decay=decay, margin=margin, solver=solver))
     cert = Certificate("frozen-speed", decay, margin, np.asarray(edges, float),
                        [c for p in parts for c in p.cells], solver=solver)
@@ -235,12 +235,17 @@ def _frozen_cells(lpv, schedule, data) -> list | None:
             or ends[0] != region["speeds_m_s"][0] or ends[-1] != region["speeds_m_s"][1]
             or any(ends[i] != ends[i + 1] for i in range(1, len(ends) - 1, 2))):
         return None
-    cells = []
-    for c, scale in zip(listed, data["scaling"]):
-        rebuilt, _ = closed_loop_cells(lpv, schedule, tuple(c["speeds"]), (0.0, 0.0),
-                                       edges=np.array(c["speeds"]), scale=scale)
-        cells += [r for r in rebuilt if r.piece == c["piece"]]
-    return cells
+    return [cell for interval, scale in _interval_scales(data).items()
+            for cell in closed_loop_cells(lpv, schedule, interval, (0.0, 0.0),
+                                          edges=np.array(interval), scale=scale)]
+
+
+def _interval_scales(data) -> dict:
+    """Each speed interval's balancing in a certificate file: that of its first cell."""
+    scales = {}
+    for c, scale in zip(data["cells"], data["scaling"]):
+        scales.setdefault(tuple(c["speeds"]), scale)
+    return scales
 
 
 def load_certificate(path: str | Path) -> dict:
@@ -265,12 +270,9 @@ def verify_file(path: str | Path) -> tuple[bool, list[str]]:
         cells = _frozen_cells(lpv, schedule, data) or []
     else:
         scaling = np.array(data["scaling"], dtype=float)
-        if scaling.ndim == 2:   # per cell: the rows of each speed interval's first cell
-            first = {}
-            for c, row in zip(data["cells"], scaling):
-                first.setdefault(tuple(c["speeds"]), row)
-            scaling = np.array(list(first.values()))
-        cells, _ = closed_loop_cells(lpv, schedule, tuple(region["speeds_m_s"]),
+        if scaling.ndim == 2:   # per cell (one vector in older files)
+            scaling = np.array(list(_interval_scales(data).values()))
+        cells = closed_loop_cells(lpv, schedule, tuple(region["speeds_m_s"]),
                                      tuple(region["accelerations_m_s2"]),
                                      edges=np.array(data["nodes_m_s"]), scale=scaling,
                                      accel_pieces=int(data.get("acceleration_pieces", 1)))

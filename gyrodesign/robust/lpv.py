@@ -202,15 +202,14 @@ def speed_edges(schedule, speeds: tuple[float, float], pieces: int = 1) -> np.nd
 
 def closed_loop_cells(lpv: LPVModel, schedule, speeds: tuple[float, float],
                       accelerations: tuple[float, float], pieces: int = 1, edges=None,
-                      scale=None, accel_pieces: int = 1) -> tuple[list[Cell], np.ndarray]:
+                      scale=None, accel_pieces: int = 1) -> list[Cell]:
     """Cells of the region (at ``edges`` in speed, by default ``speed_edges``) with the
     Bernstein coefficients of the balanced closed loop, one cell per polynomial piece that
     governs part of it, each with its balancing D = diag(scale) (coordinates z = D^-1 x).
     ``scale``: one vector for every cell, one per speed interval (rows), or None: each speed
     interval balanced at its own middle (a closed loop whose fast and slow states trade
     places over 0.5-80 m/s is poorly balanced anywhere by one D; the Lyapunov function is
-    carried from cell to cell by ``lyapunov.in_cell``).  Returns the cells and the scales
-    (one row per speed interval)."""
+    carried from cell to cell by ``lyapunov.in_cell``)."""
     u_lo, u_hi = speeds
     a_lo, a_hi = accelerations
     if not (0 < u_lo < u_hi) or a_lo > a_hi:
@@ -258,7 +257,7 @@ def closed_loop_cells(lpv: LPVModel, schedule, speeds: tuple[float, float],
                                        f"closed loop ({piece}) on {ua:g}-{ub:g} m/s", rtol=1e-7)
                 cells.append(Cell((float(ua), float(ub)), (float(aa), float(ab)), coeffs, piece,
                                   row.copy()))
-    return cells, np.array(scales)
+    return cells
 
 
 def balancing(lpv: LPVModel, schedule, u: float, a: float) -> np.ndarray:

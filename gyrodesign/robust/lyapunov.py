@@ -80,7 +80,7 @@ class Cell:
 class Certificate:
     """What was tried, what the solver said, and what the independent check found."""
 
-    form: str                    # "quadratic", "parameter-dependent", "jerk-bounded", "frozen-speed"
+    form: str            # "quadratic", "parameter-dependent", "jerk-bounded" or "frozen-speed"
     decay: float
     margin: float
     nodes: np.ndarray                          # speed nodes of P(u)
@@ -219,8 +219,8 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
         cert.accel_nodes = np.unique(np.concatenate([c.accelerations for c in cells]))
         grid = [[cp.Variable((n, n), symmetric=True) for _ in cert.accel_nodes] for _ in nodes]
         P = [p for row in grid for p in row]
-        blocks = [b for cell in cells for b in jerk_blocks(
-            cell, _corners(grid, cell, nodes, cert.accel_nodes, cells), decay, jerk)]
+        blocks = [b for cell, corners in zip(cells, _corners(grid, cells, nodes, cert.accel_nodes))
+                  for b in jerk_blocks(cell, corners, decay, jerk)]
     else:
         if quadratic and len({None if c.scale is None else c.scale.tobytes() for c in cells}) > 1:
             raise ParameterError("quadratic stability: one P needs one balancing for all cells")
@@ -283,12 +283,15 @@ def _ends(P, cells, nodes):
             for cell, ends in zip(cells, _node_indices(cells, nodes))]
 
 
-def _corners(grid, cell: Cell, nodes, accel_nodes, cells):
-    """P at the cell's four corners, [i][k] for u_a/u_b and a_lo/a_hi, in its coordinates."""
+def _corners(grid, cells, nodes, accel_nodes):
+    """Per cell, P at its four corners, [i][k] for u_a/u_b and a_lo/a_hi, in its coordinates."""
     scales = node_scales(cells, nodes)
-    iu = [int(np.searchsorted(nodes, u)) for u in cell.speeds]
-    ia = [int(np.searchsorted(accel_nodes, a)) for a in cell.accelerations]
-    return [[in_cell(grid[i][k], scales[i], cell) for k in ia] for i in iu]
+    out = []
+    for cell in cells:
+        iu = [int(np.searchsorted(nodes, u)) for u in cell.speeds]
+        ia = [int(np.searchsorted(accel_nodes, a)) for a in cell.accelerations]
+        out.append([[in_cell(grid[i][k], scales[i], cell) for k in ia] for i in iu])
+    return out
 
 
 def _symmetric(P: np.ndarray) -> np.ndarray:
@@ -329,18 +332,19 @@ def verify(cert: Certificate, grid: int = 25) -> bool:
         cert.notes.append(f"P(u) >= I fails: smallest eigenvalue {low:.6g}")
         ok = False
     quadratic = cert.form == "quadratic"
-    if cert.form == "frozen-speed":                  # P per cell: (cells, 2, n, n)
+    if cert.jerk is not None:                        # P(u, a_x) at each cell's corners
+        ends = _corners(Ps, cert.cells, cert.nodes, cert.accel_nodes)
+    elif cert.form == "frozen-speed":                # P per cell: (cells, 2, n, n)
         ends = Ps
-    elif cert.jerk is None:
+    else:
         ends = _ends(Ps, cert.cells, cert.nodes)
-    else:                                            # P(u, a_x): the corners, below
-        ends = [(None, None)] * len(cert.cells)
-    for cell, (Pa, Pb) in zip(cert.cells, ends):
+    for cell, at in zip(cert.cells, ends):
         if cert.jerk is None:
+            Pa, Pb = at
             blocks = lmi_blocks(cell, Pa, Pb, cert.decay, quadratic)
             sides = _affine_sides(cell, Pa, Pb, cert.decay, quadratic)
         else:
-            corners = _corners(Ps, cell, cert.nodes, cert.accel_nodes, cert.cells)
+            corners = at
             blocks = jerk_blocks(cell, corners, cert.decay, cert.jerk)
             sides = _bilinear_sides(cell, corners, cert.decay, cert.jerk)
         worst = max(np.linalg.eigvalsh(0.5 * (b + b.T)).max() for b in blocks)

@@ -128,7 +128,7 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
     edges = np.linspace(*speeds, nodes)
     j = lpv.input_names.index("swing_torque")
     scale = _balancing(lpv, speeds, accelerations, j)      # one for the region: Q(u) and Y(u)
-    cells, _ = closed_loop_cells(lpv, None, tuple(speeds), tuple(accelerations), edges=edges,
+    cells = closed_loop_cells(lpv, None, tuple(speeds), tuple(accelerations), edges=edges,
                                  scale=scale)
     n = len(lpv.state_names)
     b = (lpv.B[:, j] / scale)[:, None]                         # balanced: z = D^-1 x

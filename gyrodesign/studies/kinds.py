@@ -324,7 +324,8 @@ def _run_certificate(spec, quick: bool, progress) -> KindResult:
         progress(variant.name)
     result = KindResult(certs)
     for name, cert in certs.items():
-        result.data[f"certificate_{_slug(name)}.json"] = json.dumps(cert.to_dict(timing=False), indent=1)
+        result.data[f"certificate_{_slug(name)}.json"] = json.dumps(cert.to_dict(timing=False),
+                                                                  indent=1)
     fig, axes = plots.new_axes(1, 1, size=(7.0, 3.2))
     ax = axes[0, 0]
     for k, (name, cert) in enumerate(certs.items()):

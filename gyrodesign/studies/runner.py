@@ -78,9 +78,7 @@ def summary_markdown(spec: StudySpec, checks, files, quick: bool) -> str:
         "|---|---|---|",
     ]
     for v in spec.variants:
-        ov = ", ".join(f"`{k} = {val}`" for k, val in v.overrides.items()) or "-"
-        stab = v.stabiliser + (f" ({v.schedule_source})" if v.schedule_source else "")
-        lines.append(f"| {v.name} | {stab} | {ov} |")
+        lines.append("| {name} | {stabiliser} | {overrides} |".format(**variant_row(v, "`")))
     lines += ["", f"## Claims: {met} of {len(checks)} met", ""]
     if checks:
         lines += ["| claim | paper | ours | met | note |", "|---|---|---|---|---|"]
@@ -91,6 +89,15 @@ def summary_markdown(spec: StudySpec, checks, files, quick: bool) -> str:
         lines += ["", "## Discussion", "", spec.discussion.strip()]
     lines += ["", "## Files", ""] + [f"- `{f}`" for f in files] + [""]
     return "\n".join(lines)
+
+
+def variant_row(variant, quote: str = "") -> dict:
+    """A variant as the summaries show it: name, stabiliser (with its schedule), overrides
+    (each wrapped in ``quote``)."""
+    stabiliser = variant.stabiliser + (f" ({variant.schedule_source})"
+                                       if variant.schedule_source else "")
+    overrides = ", ".join(f"{quote}{k} = {val}{quote}" for k, val in variant.overrides.items())
+    return {"name": variant.name, "stabiliser": stabiliser, "overrides": overrides or "-"}
 
 
 def setting_text(value) -> str:

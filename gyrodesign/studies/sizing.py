@@ -113,11 +113,11 @@ def _lmi_sizings(path, variant, angles, quick: bool = False):
     spec = load_problem(path)
     if spec.kind != "lmi_sizing":
         raise ParameterError(f"{path}: settings.lmi_problem must be an lmi_sizing problem")
+    tolerance = min(4 * spec.tolerance, 0.5) if quick else spec.tolerance
     for angle in angles:
         limits = dataclasses.replace(spec.limits, swing_angle=math.radians(angle))
         r = minimum_momentum_lmi(spec.vehicle, spec.speeds, spec.accelerations, limits,
-                                 bounds=spec.momentum_bounds,
-                                 tolerance=min(4 * spec.tolerance, 0.5) if quick else spec.tolerance,
+                                 bounds=spec.momentum_bounds, tolerance=tolerance,
                                  nodes=spec.nodes, decay=spec.decay)
         yield dict(lmi_angular_momentum=r.angular_momentum, lmi_found=r.found,
                    lmi_infeasible_below=r.infeasible_below, lmi_title=spec.title)
