@@ -237,7 +237,7 @@ def study_list(
     listed = []
     for path in sorted(base.glob("*.toml")):
         try:
-            spec = load_study(path)
+            spec = load_study(path, design=False)
             listed.append({"file": path.name, "title": spec.title, "figure": spec.figure,
                            "kind": spec.kind, "claims": len(spec.checks), "error": None})
         except ParameterError as exc:

@@ -122,7 +122,7 @@ def _order(paths: list[Path], out: Path) -> list[Path]:
     def weight(path: Path) -> float:
         if path.stem in previous:
             return float(previous[path.stem])
-        return 100.0 if load_study(path).kind in _SLOW_KINDS else 1.0
+        return 100.0 if load_study(path, design=False).kind in _SLOW_KINDS else 1.0
     return sorted(paths, key=lambda p: (-weight(p), p.stem))
 
 
@@ -146,7 +146,7 @@ def study_paths(studies_dir: str | Path | None = None, only: list[str] | None = 
     if not paths:
         raise ParameterError(f"folder = '{base}': no study files (*.toml)")
     for path in paths:
-        load_study(path, vehicle=vehicle)
+        load_study(path, vehicle=vehicle, design=False)
     return paths
 
 

@@ -39,6 +39,10 @@ from .plant import plant
 __all__ = ["lean_in_problem", "minimum_time", "KEYS"]
 
 OVERSHOOT = math.radians(10.0)  # the roll cap of the reach problems above the target
+# A solution is a warm start for horizons within this ratio of its own (stretched onto the
+# new horizon it is then near the answer); further away the LQR guess is the better start
+# (quick study: the original's 1 -> 0.55 s step 240 iterations warm, 12 cold)
+WARM_RATIO = 1.5
 KEYS = {"": {"kind", "title", "vehicle", "overrides", "stabiliser", "scenario", "rider", "limits",
              "objective", "transcription"},
         "scenario": {"speed", "target_roll_deg", "duration", "max_duration"},
@@ -97,8 +101,9 @@ def minimum_time(problem: OptimalControlProblem, transcription, *, tolerance: fl
     with the steer torque off its limit is one), so the horizon is bisected instead on
     the largest steady roll reachable in a fixed time T, a problem that starts feasible
     (straight running upright is a steady state) and whose answer grows with T (riding
-    upright first and leaning in later is always possible).  Every solve is warm-started
-    from the last one, the NLP kept (T is a parameter).  IPOPT failing counts as "not
+    upright first and leaning in later is always possible).  Each solve is warm-started
+    from the last one when their horizons are within ``WARM_RATIO``, the NLP kept (T is a
+    parameter).  IPOPT failing counts as "not
     reached", so the bracket errs on the long side.  Returns (result, bracket, trials):
     the lean-in with the horizon fixed at the bracket's upper end and the target roll,
     minimising the steer effort; bracket = (longest T found too short, shortest found
@@ -123,8 +128,9 @@ def minimum_time(problem: OptimalControlProblem, transcription, *, tolerance: fl
 
     def reaches(T):
         nonlocal guess, reached
-        r = solve(dataclasses.replace(reach, duration=T), transcription, guess=guess,
-                  diagnose=False)
+        near = guess is not None and max(T, guess.time[-1]) <= WARM_RATIO * min(T, guess.time[-1])
+        r = solve(dataclasses.replace(reach, duration=T), transcription,
+                  guess=guess if near else None, diagnose=False)
         roll = float(r.states["roll"][-1]) if r.success else math.nan
         trials.append((T, roll))
         progress(T, roll)

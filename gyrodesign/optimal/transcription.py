@@ -51,6 +51,11 @@ IPOPT_OPTIONS = {
     # at 200 intervals 12 iterations and 1.9 s (``gyrodesign bench``), against 17-32
     # iterations and up to 7.5 s with the defaults
     "mumps_pivot_order": 5, "mu_strategy": "adaptive"}
+# A solve warm-started from an earlier solution (the lean-in's bisection) starts near the
+# answer: a fixed barrier from 1e-2 converges from there, where the adaptive rule first
+# drifts away (passive lean-in: the final fixed-roll solve 182 -> 21 iterations, once failing
+# after 168; quick study 18 -> 8 s of IPOPT, the same brackets)
+IPOPT_WARM_START = {"mu_strategy": "monotone", "mu_init": 1e-2}
 
 
 def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=None,
@@ -66,7 +71,7 @@ def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=
     nlp = _transcribed(problem, transcription)
     nlp.set_guess(guess if guess is not None else initial_guess(
         problem, transcription.intervals, held=transcription.held_guess))
-    nlp.prepare(max_iter, print_level)
+    nlp.prepare(max_iter, print_level, warm=guess is not None)
     build_time = time.perf_counter() - start
     stats, values = nlp.solve()
     rate = fastest_rate(problem)
@@ -266,12 +271,14 @@ class _Transcribed:
                 program.set_initial(self.slacks[lim.label], excess / lim.scale + 1e-3)
         self._guess_inner(guess.state_matrix(self.problem.plant.state_names))
 
-    def prepare(self, max_iter: int, print_level: int = 0) -> None:
-        """Generate the solver (and the NLP's derivatives) unless these options have it."""
-        options = (max_iter, print_level)
+    def prepare(self, max_iter: int, print_level: int = 0, warm: bool = False) -> None:
+        """Generate the solver (and the NLP's derivatives) unless these options have it;
+        ``warm``: the options for a start from an earlier solution."""
+        options = (max_iter, print_level, warm)
         if self.solver_ready != options:
             self.solver = self.program.solver(
-                dict(IPOPT_OPTIONS, print_level=print_level, max_iter=max_iter))
+                dict(IPOPT_OPTIONS, **(IPOPT_WARM_START if warm else {}),
+                     print_level=print_level, max_iter=max_iter))
             self.solver_ready = options
 
     def solve(self):

@@ -7,14 +7,17 @@ T_sigma = -K(u, a_ref) x_c with the gains interpolated linearly in speed (and in
 commanded acceleration for a schedule that has that axis), clamped, and x_c the paper's ten controlled states read
 off the non-linear state (tyre forces from the magic formula).  The expression is
 expanded to one SX graph and CVODES (BDF, the tyre relaxation makes the system stiff at
-low speed) integrates it in one call over the output grid, with its step bounded by a
-tenth of the roll ramp so that it cannot stride over the target; the measured
+low speed) integrates it over the output grid a quarter second at a time (``_integrate``),
+with its step bounded by a tenth of the roll ramp so that it cannot stride over the
+target; the measured
 alternative, scipy's ``solve_ivp`` on the same right-hand side, is in ``gyrodesign bench``.
 
 Events stop a run and say so: the vehicle falls (|roll| beyond ``fall_limit``), the swing
 reaches its stop (|sigma| beyond ``swing_stop``), a tyre saturates (|Y| beyond
 ``saturation`` of its peak N D).  They are detected on the output grid; the result ends at
-the first grid point past the event.
+the first grid point past the event.  The integration itself stops after the quarter
+second in which the vehicle fell or the swing reached its stop (beyond them the model is
+singular, and nothing after the first event is kept).
 """
 
 from __future__ import annotations
@@ -203,16 +206,23 @@ def closed_loop_expressions(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, sc
     return x, t, w, loop.rhs(x, t, theta), phi_ref
 
 
+# CVODES's step budget per output interval: 20 000 steps per simulated second, at least 500;
+# a run that completes takes at most 1 300 per second (every shipped manoeuvre, 50 and 200
+# samples per second), so only a run past its stop or fall meets the budget
+STEPS_PER_SECOND, MIN_STEPS = 20000.0, 500
+CHUNK_S = 0.25   # s: a run is integrated this much at a time, its events checked in between
+
+
 @functools.lru_cache(maxsize=16)
 def _integrator(rhs: ca.Function, times: tuple[float, ...], opts_key: tuple, compiled: bool):
-    """CVODES over the output grid with theta as its parameter (cached: the same grid and
-    options serve every run of a configuration)."""
+    """CVODES from 0 over ``times`` with (t0, theta) as its parameter, t0 the start's time
+    (cached: one chunk's integrator serves every chunk of every run of a configuration)."""
     xs = ca.SX.sym("x", rhs.size1_in(0))
-    ts, theta = ca.SX.sym("t"), ca.SX.sym("theta", rhs.size1_in(2))
+    ts, t0, theta = ca.SX.sym("t"), ca.SX.sym("t0"), ca.SX.sym("theta", rhs.size1_in(2))
     opts = dict(opts_key)
     if compiled:
         opts.update(jit=True, compiler="shell", jit_options={"flags": ["-O1"]})
-    dae = {"x": xs, "t": ts, "p": theta, "ode": rhs(xs, ts, theta)}
+    dae = {"x": xs, "t": ts, "p": ca.vertcat(t0, theta), "ode": rhs(xs, ts + t0, theta)}
     return ca.integrator("closed_loop", "cvodes", dae, 0.0, list(times), opts)
 
 
@@ -244,15 +254,15 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
     else:
         x0 = np.asarray(initial_state, dtype=float)
     # A bounded step: where the vehicle sits at rest CVODES would otherwise grow its step
-    # until it strides over the whole roll target and never sees it.
-    opts = (("abstol", atol), ("reltol", rtol), ("max_num_steps", 20000),
+    # until it strides over the whole roll target and never sees it.  The step budget
+    # (STEPS_PER_SECOND): where the model turns singular CVODES spends all of it before it
+    # gives up, and a budget of 20 000 per output interval cost 5-15 s a failed run.
+    steps = max(MIN_STEPS, math.ceil(STEPS_PER_SECOND * float(grid[1] - grid[0])))
+    opts = (("abstol", atol), ("reltol", rtol), ("max_num_steps", steps),
             ("max_step_size", manoeuvre.ramp / 10.0))
-    integrator = _integrator(loop.rhs, tuple(grid[1:]), opts, compiled)
-    try:
-        traj = np.column_stack([x0, np.asarray(integrator(x0=x0, p=theta)["xf"])])
-        failure = ""
-    except RuntimeError as exc:  # e.g. the vehicle fell and the solver could not continue
-        traj, grid, failure = _chunked(loop.rhs, theta, grid, x0, dict(opts), exc)
+    fallen = [(idx["roll"], fall_limit)] + ([(idx["swing"], swing_stop)] if "swing" in idx
+                                            else [])
+    traj, grid, failure = _integrate(loop.rhs, theta, grid, x0, opts, compiled, fallen)
 
     # Inputs, outputs and the roll target along the grid: one expanded (SX) function mapped over
     # the samples, 3x faster than the MX graph.
@@ -285,27 +295,40 @@ def _total_mass(vehicle) -> float:
     return float(sum(masses))
 
 
-def _chunked(rhs, theta, grid, x0, opts, exc):
-    """Integrate grid interval by grid interval up to the point where the solver fails.
+def _integrate(rhs, theta, grid, x0, opts, compiled, limits):
+    """The states on ``grid`` from ``x0``, integrated ``CHUNK_S`` at a time, up to the chunk
+    in which a state first leaves its limit ((index, bound) of ``limits``: the fall, the
+    swing stop) or the solver fails; returns (states, their grid, failure text or "").
 
-    One integrator over a single interval, in time shifted by a parameter, serves every
-    interval.
+    Past a stop the model is singular (the gimbal turns over) and CVODES only gives up
+    after its whole step budget, twice: the study "synthesis_cornering" spent 6 s of a
+    0.7 s run integrating 2 s beyond its swing stop.  A chunk that fails is integrated
+    again one output interval at a time, up to the interval that fails.
     """
-    xs, ts = ca.SX.sym("x", len(x0)), ca.SX.sym("t")
-    offset, th = ca.SX.sym("offset"), ca.SX.sym("theta", theta.size)
-    step = float(grid[1] - grid[0])
-    one = ca.integrator("interval", "cvodes",
-                        {"x": xs, "p": ca.vertcat(offset, th), "t": ts,
-                         "ode": rhs(xs, ts + offset, th)}, 0.0, step, opts)
-    states = [np.asarray(x0, dtype=float)]
-    for k in range(1, grid.size):
+    step, N = float(grid[1] - grid[0]), grid.size - 1
+    per = max(1, int(round(CHUNK_S / step)))
+    states, k = [np.asarray(x0, dtype=float)], 0
+    while k < N:
+        m = min(per, N - k)
+        chunk = _integrator(rhs, tuple(step * np.arange(1, m + 1)), opts, compiled)
         try:
-            p = np.concatenate([[grid[k - 1]], theta])
-            states.append(np.asarray(one(x0=states[-1], p=p)["xf"]).ravel())
-        except RuntimeError:
-            return (np.column_stack(states), grid[:k],
-                    f"integrator failed at t = {grid[k - 1]:.3f} s ({str(exc).splitlines()[0]})")
-    return np.column_stack(states), grid, ""
+            xs = np.asarray(chunk(x0=states[-1], p=np.concatenate([[grid[k]], theta]))["xf"])
+        except RuntimeError as exc:
+            one, xs = _integrator(rhs, (step,), opts, False), []
+            for j in range(k, k + m):
+                try:
+                    p = np.concatenate([[grid[j]], theta])
+                    xs.append(np.asarray(one(x0=(xs or states)[-1], p=p)["xf"]).ravel())
+                except RuntimeError:
+                    return (np.column_stack(states + xs), grid[:j + 1],
+                            f"integrator failed at t = {grid[j]:.3f} s "
+                            f"({str(exc).splitlines()[0]})")
+            xs = np.column_stack(xs)
+        states.extend(xs.T)
+        k += m
+        if any(np.abs(xs[i]).max() > bound for i, bound in limits):
+            break
+    return np.column_stack(states), grid[:k + 1], ""
 
 
 def _first_event(traj, idx, outputs, vehicle, fall_limit, swing_stop, saturation):

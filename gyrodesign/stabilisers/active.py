@@ -37,7 +37,7 @@ from ..model import linearise, vehicle_model
 from ..model.linearise import LinearModel
 from ..vehicle.parameters import Vehicle
 
-__all__ = ["GainSchedule", "interpolate_schedule", "TABLE2", "DENSE", "BRAKING_ACCELERATIONS", "NAMED_SETPOINTS", "design_schedule",
+__all__ = ["GainSchedule", "interpolate_schedule", "TABLE2", "DENSE", "BRAKING_ACCELERATIONS", "NAMED_SETPOINTS", "design_schedule", "validated_setpoints",
            "table2_schedule", "named_schedule", "resolve_schedule", "closed_loop", "active_vehicle", "load_schedule"]
 
 # Paper Table 2: set-point speed (m/s), swing-angle weight q, swing-torque weight r.
@@ -179,18 +179,24 @@ def active_vehicle(vehicle: Vehicle) -> Vehicle:
     return dataclasses.replace(vehicle, gyroscope=gyro)
 
 
-def design_schedule(vehicle: Vehicle, setpoints, acceleration=0.0,
-                    source: str = "") -> GainSchedule:
-    """LQR gains at each (speed, q, r) set-point for the active vehicle (eq. 22), designed at
-    the longitudinal ``acceleration`` (m/s^2), or at each of several accelerations."""
+def validated_setpoints(setpoints, acceleration=0.0):
+    """The (speed, q, r) set-points sorted by speed and the design accelerations, checked."""
     setpoints = sorted((float(u), float(q), float(r)) for u, q, r in setpoints)
     for u, q, r in setpoints:
         if q < 0 or r <= 0:
             raise ParameterError(f"set-point at {u:g} m/s: q = {q:g} must be >= 0 and r = {r:g} > 0")
     accelerations = tuple(float(a) for a in np.atleast_1d(acceleration))
-    speeds = tuple(u for u, _, _ in setpoints)
-    _check_axis("schedule.speeds", speeds, "m/s")
+    _check_axis("schedule.speeds", tuple(u for u, _, _ in setpoints), "m/s")
     _check_axis("schedule.accelerations", accelerations, "m/s^2")
+    return setpoints, accelerations
+
+
+def design_schedule(vehicle: Vehicle, setpoints, acceleration=0.0,
+                    source: str = "") -> GainSchedule:
+    """LQR gains at each (speed, q, r) set-point for the active vehicle (eq. 22), designed at
+    the longitudinal ``acceleration`` (m/s^2), or at each of several accelerations."""
+    setpoints, accelerations = validated_setpoints(setpoints, acceleration)
+    speeds = tuple(u for u, _, _ in setpoints)
     model = vehicle_model(active_vehicle(vehicle))
     i_roll, i_swing = CONTROLLED_STATES.index("roll"), CONTROLLED_STATES.index("swing")
     table = []

@@ -97,10 +97,12 @@ class StudySpec:
 
 
 def load_study(path: str | Path, settings: dict[str, Any] | None = None,
-               vehicle: str | None = None) -> StudySpec:
+               vehicle: str | None = None, design: bool = True) -> StudySpec:
     """Read and validate a study file, with ``settings`` in place of the file's own and
     ``vehicle`` (a shipped set or a file, relative to the working folder) in place of its
-    base vehicle."""
+    base vehicle.  ``design=False`` validates an active variant's schedule without
+    designing it (its ``schedule`` is None): the report checks every file so, in 0.5 s
+    rather than 5 s, before any study runs."""
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f"study '{path}': no such file")
@@ -112,7 +114,8 @@ def load_study(path: str | Path, settings: dict[str, Any] | None = None,
         data["settings"] = {**data.get("settings", {}), **settings}
     if vehicle:
         data["vehicle"] = vehicle_source(vehicle)
-    return parse_study(data, name=path.stem, base_dir=path.parent, path=str(path))
+    return parse_study(data, name=path.stem, base_dir=path.parent, path=str(path),
+                       design=design)
 
 
 def parse_setting(text: str) -> tuple[str, Any]:
@@ -128,8 +131,8 @@ def parse_setting(text: str) -> tuple[str, Any]:
 
 
 def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
-                path: str | None = None) -> StudySpec:
-    """Validate a study given as a dict (as read from TOML)."""
+                path: str | None = None, design: bool = True) -> StudySpec:
+    """Validate a study given as a dict (as read from TOML); ``design``: as ``load_study``."""
     from .checks import validate_check
     from .kinds import KINDS, validate_settings
 
@@ -147,7 +150,8 @@ def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
     base = _base_vehicle(data["vehicle"], base_dir, where)
     raw_variants = data.get("variants") or [{"name": base.name, "stabiliser": "passive"
                                              if base.gyroscope else "none"}]
-    variants = tuple(_variant(v, i, base, where, base_dir) for i, v in enumerate(raw_variants))
+    variants = tuple(_variant(v, i, base, where, base_dir, design)
+                     for i, v in enumerate(raw_variants))
     names = [v.name for v in variants]
     if len(set(names)) != len(names):
         raise ParameterError(f"{where}: variants: names must be unique (got {', '.join(names)})")
@@ -202,7 +206,8 @@ def apply_overrides(vehicle: Vehicle, overrides: dict[str, Any]) -> Vehicle:
     return vehicle_from_dict(data)
 
 
-def _variant(raw: Any, index: int, base: Vehicle, where: str, base_dir: Path | None) -> Variant:
+def _variant(raw: Any, index: int, base: Vehicle, where: str, base_dir: Path | None,
+             design: bool = True) -> Variant:
     label = f"{where}: variants[{index}]"
     if not isinstance(raw, dict):
         raise ParameterError(f"{label}: must be a table")
@@ -228,18 +233,23 @@ def _variant(raw: Any, index: int, base: Vehicle, where: str, base_dir: Path | N
     schedule, source = None, ""
     if stabiliser == "active":
         try:
-            schedule, source = _schedule(raw.get("schedule", "table2"), vehicle, base_dir)
+            schedule, source = _schedule(raw.get("schedule", "table2"), vehicle, base_dir,
+                                         design)
         except ParameterError as exc:
             raise ParameterError(f"{label} '{name}': schedule: {exc}") from None
     return Variant(name, stabiliser, dict(overrides), vehicle, schedule, source)
 
 
-def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None):
+def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None, design: bool = True):
     """A schedule name (``"table2"``, ``"dense"``, ``"braking"``), a JSON file, or
-    ``{ setpoints = [[u, q, r], ...], design_acceleration = a or [a, ...] }``."""
-    from ..stabilisers.active import NAMED_SETPOINTS, design_schedule, resolve_schedule
+    ``{ setpoints = [[u, q, r], ...], design_acceleration = a or [a, ...] }``; ``design``
+    False: the input validated (the synthesis problem read, not solved), (None, "")."""
+    from ..stabilisers.active import (NAMED_SETPOINTS, design_schedule, resolve_schedule,
+                                      validated_setpoints)
 
     if isinstance(value, str):
+        if not design and value in NAMED_SETPOINTS:
+            return None, ""
         sched = resolve_schedule(vehicle, value, base_dir)
         return sched, sched.source if value in NAMED_SETPOINTS else f"file {value}"
     if isinstance(value, dict) and set(value) == {"synthesis"}:
@@ -250,6 +260,8 @@ def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None):
 
         path = Path(value["synthesis"])
         problem = load_problem(path if base_dir is None else Path(base_dir) / path)
+        if not design:
+            return None, ""
         result = synthesise(vehicle, problem.speeds, problem.accelerations, nodes=problem.nodes,
                             decay=problem.decay, limits=problem.limits)
         if not result.feasible:
@@ -273,6 +285,9 @@ def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None):
         accel = accel if isinstance(accel, list) else [accel]
         if not accel or not all(isinstance(a, (int, float)) for a in accel):
             raise ParameterError("design_acceleration: must be a number or a list of numbers (m/s^2)")
+        if not design:
+            validated_setpoints(points, accel)
+            return None, ""
         text = ", ".join(f"{u:g}" for u in sorted(speeds))
         return (design_schedule(vehicle, points, acceleration=accel),
                 f"LQR at set-points {text} m/s (design a_x = "

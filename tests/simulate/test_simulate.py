@@ -8,6 +8,7 @@ with the amplitude; the same run at two integrator tolerances; the power balance
 import dataclasses
 import math
 
+import casadi as ca
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
@@ -15,6 +16,7 @@ from scipy.integrate import solve_ivp
 from gyrodesign.errors import ParameterError
 from gyrodesign.model import linearise, vehicle_model
 from gyrodesign.simulate import Manoeuvre, RiderGains, braking, load_manoeuvre, simulate
+from gyrodesign.simulate.integrate import CHUNK_S, _integrate
 from gyrodesign.simulate.rider import close_rider_loop
 from gyrodesign.stabilisers import with_stabiliser
 
@@ -86,6 +88,36 @@ def test_events_stop_a_run_and_say_why(passive):
     run = simulate(original, man, RiderGains(0.0, 0.0, 0.0), initial_state=x0)
     assert "fell" in run.stopped_by and run.time[-1] < 5.0
     assert abs(run.states["roll"][-1]) > math.radians(70.0)
+
+
+def _scalar_rhs(expression):
+    """x' = expression(x) as the closed loop's (x, t, theta) right-hand side."""
+    x, t, theta = ca.SX.sym("x"), ca.SX.sym("t"), ca.SX.sym("theta")
+    return ca.Function("rhs", [x, t, theta], [expression(x) + 0 * t + 0 * theta])
+
+
+def test_integration_ends_with_the_chunk_of_the_first_event():
+    """x' = 1 from 0 crosses its limit 1 just after t = 1: the integration stops with the
+    chunk that holds the crossing and the states are x = t."""
+    grid = np.linspace(0.0, 5.0, 501)
+    opts = (("abstol", 1e-10), ("reltol", 1e-10))
+    traj, times, failure = _integrate(_scalar_rhs(lambda x: 1 + 0 * x), [0.0], grid, [0.0],
+                                      opts, False, [(0, 1.0)])
+    assert failure == ""
+    assert times[-1] == pytest.approx(math.ceil(1.01 / CHUNK_S) * CHUNK_S)
+    np.testing.assert_allclose(traj[0], times, atol=1e-8)
+
+
+def test_integration_reports_where_the_solver_failed():
+    """x' = x^2 from 1 blows up at t = 1 (x = 1 / (1 - t)): the states up to there are kept
+    and the failure names the output interval it happened in."""
+    grid = np.linspace(0.0, 2.0, 201)
+    opts = (("abstol", 1e-10), ("reltol", 1e-10), ("max_num_steps", 500))
+    traj, times, failure = _integrate(_scalar_rhs(lambda x: x ** 2), [0.0], grid, [1.0],
+                                      opts, False, [])
+    assert "integrator failed at t = 0.99" in failure
+    assert times[-1] == pytest.approx(0.99)
+    np.testing.assert_allclose(traj[0], 1 / (1 - times), rtol=1e-5)
 
 
 @pytest.mark.parametrize("field, value, message", [

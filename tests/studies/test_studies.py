@@ -46,6 +46,35 @@ def test_bad_study_fails_with_one_line(data, message):
     assert message in str(info.value) and "\n" not in str(info.value)
 
 
+def _active(schedule):
+    return minimal(vehicle="reference", variants=[
+        {"name": "a", "stabiliser": "active", "schedule": schedule}])
+
+
+@pytest.mark.parametrize("design", [True, False])
+@pytest.mark.parametrize("schedule, message", [
+    ("tabel2", "schedule '" + str(ROOT / "studies" / "tabel2") + "': no such file"),
+    ({"setpoints": [[10.0, -1.0, 1.0]]}, "set-point at 10 m/s: q = -1 must be >= 0"),
+    ({"setpoints": [[10.0, 1.0]]}, "setpoints: must be a list of [speed m/s, q, r] triples"),
+    ({"synthesis": "no_such_problem.toml"}, "no_such_problem.toml"),
+])
+def test_bad_schedule_is_refused_with_or_without_its_design(schedule, message, design):
+    """The report validates every study without designing its schedules (design=False):
+    the same inputs are refused either way."""
+    with pytest.raises(ParameterError) as info:
+        parse_study(_active(schedule), name="s", base_dir=ROOT / "studies", design=design)
+    assert message in str(info.value)
+
+
+def test_validation_without_design_leaves_the_schedule_undesigned():
+    spec = parse_study(_active({"setpoints": [[10.0, 1.0, 1.0], [20.0, 1.0, 1.0]]}), name="s",
+                       design=False)
+    designed = parse_study(_active({"setpoints": [[10.0, 1.0, 1.0], [20.0, 1.0, 1.0]]}),
+                           name="s")
+    assert spec.variants[0].schedule is None
+    assert designed.variants[0].schedule.speeds == (10.0, 20.0)
+
+
 def test_checks_judge_against_the_published_benchmark(tmp_path):
     """critical_speed is met within its tolerance and not met outside it (Meijaard 2007: 4.2924)."""
     spec = parse_study(minimal(checks=[
