@@ -3,7 +3,7 @@
 Each study runs as it would under ``gyrodesign study run`` (its data, figures and
 ``summary.md`` under ``DIR/studies/<name>/``), on two worker processes, longest first; then
 ``DIR/index.html`` and ``DIR/report.md`` gather, per study, its figures (PNG, with SVG
-beside), its settings and its claims table (claim, the paper's value, ours, met / not met,
+beside except in a quick report), its settings and its claims table (claim, the paper's value, ours, met / not met,
 note), under a summary table, the paper-notes claims and where each is checked, the
 reference vehicle's parameters, versions and the date.
 
@@ -15,6 +15,7 @@ depends on the run (the date, the machine, how long each study took) is only in
 
 from __future__ import annotations
 
+import contextlib
 import datetime
 import html
 import json
@@ -101,7 +102,8 @@ def _run_one(path: str, out_dir: str, quick: bool, vehicle: str | None) -> Study
 
     start = time.perf_counter()
     spec = load_study(path, vehicle=vehicle)
-    result = run_study(spec, out_dir, quick=quick, svg=True)
+    # quick: PNG only (the SVG copies were a third of the quick report's figure time)
+    result = run_study(spec, out_dir, quick=quick, svg=not quick)
     return StudyOutcome(
         spec.name, spec.title, spec.figure, spec.kind, spec.description.strip(),
         spec.discussion.strip(), {k: setting_text(v).strip("`") for k, v in spec.settings.items()},
@@ -168,7 +170,8 @@ def run_report(out_dir: str | Path, paths: list[Path], *, quick: bool = False,
             outcomes[outcome.name] = outcome
             progress(outcome.name)
     else:
-        with ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
+        with _one_thread_each(), \
+                ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
             futures = [pool.submit(_run_one, *job) for job in jobs]
             try:
                 for future in as_completed(futures):
@@ -187,6 +190,28 @@ def run_report(out_dir: str | Path, paths: list[Path], *, quick: bool = False,
     atomic_write_text(out / "report.md", _markdown(ordered, context))
     atomic_write_text(out / "index.html", _html(ordered, context))
     return ordered, total
+
+
+# Each worker keeps to one core: OpenBLAS would start a thread per core in every worker
+# (two workers, four threads on two cores; the quick report 137 -> 130 s of work with one)
+_THREAD_LIMITS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def _one_thread_each():
+    """The workers spawned inside start with one BLAS thread each (unless the caller set
+    a limit); the parent's environment is restored after."""
+    saved = {k: os.environ.get(k) for k in _THREAD_LIMITS}
+    for k in _THREAD_LIMITS:
+        os.environ.setdefault(k, "1")
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _interrupt(pool, futures) -> None:
@@ -264,7 +289,7 @@ def _markdown(outcomes: list[StudyOutcome], ctx: dict) -> str:
     lines = ["# gyrodesign: Lot & Fleming, \"Gyroscopic stabilisers for powered two-wheeled "
              "vehicles\", reproduced", "",
              f"{len(outcomes)} studies, {met} of {claims} claims met; "
-             f"{'quick (reduced resolution)' if ctx['quick'] else 'full resolution'}; "
+             f"{'quick (reduced resolution, PNG figures only)' if ctx['quick'] else 'full resolution'}; "
              f"{ctx['date']}; {ctx['total']:.0f} s on {ctx['workers']} workers "
              f"({ctx['hardware']}).", "",
              "## Summary", "", "| study | figure | claims met | time |", "|---|---|---|---|"]
@@ -348,7 +373,7 @@ def _html(outcomes: list[StudyOutcome], ctx: dict) -> str:
              "<h1>Lot &amp; Fleming, &ldquo;Gyroscopic stabilisers for powered two-wheeled "
              "vehicles&rdquo;, reproduced by gyrodesign</h1>",
              f"<p>{len(outcomes)} studies, <b>{met} of {claims} claims met</b>; "
-             f"{'quick (reduced resolution)' if ctx['quick'] else 'full resolution'}; "
+             f"{'quick (reduced resolution, PNG figures only)' if ctx['quick'] else 'full resolution'}; "
              f"{_e(ctx['date'])}; {ctx['total']:.0f} s on {ctx['workers']} workers "
              f"({_e(ctx['hardware'])}).</p>",
              "<h2>Summary</h2><table><tr><th>study</th><th>figure</th><th>claims met</th>"
@@ -381,10 +406,10 @@ def _html(outcomes: list[StudyOutcome], ctx: dict) -> str:
                          + "</table>")
             for f in _images(o):
                 src = f"studies/{o.name}/{f}"
-                svg = src[:-4] + ".svg"
+                svg = f[:-4] + ".svg"
+                link = f' (<a href="{_e(src[:-4])}.svg">SVG</a>)' if svg in o.files else ""
                 parts.append(f'<figure><img src="{_e(src)}" alt="{_e(o.name)}: {_e(f)}" '
-                             f'{_IMG_STATUS}><figcaption>{_e(f)} (<a href="{_e(svg)}">SVG</a>)'
-                             "</figcaption></figure>")
+                             f'{_IMG_STATUS}><figcaption>{_e(f)}{link}</figcaption></figure>')
             parts.append("<table><tr><th>claim</th><th>paper</th><th>ours</th><th>met</th>"
                          "<th>note</th></tr>")
             parts += [f"<tr><td>{_e(c['claim'])}</td><td>{_e(c['paper'])}</td>"

@@ -77,10 +77,10 @@ def test_bad_input_is_refused_before_anything_runs(tmp_path):
 
 @pytest.fixture(scope="module")
 def small_reports(tmp_path_factory):
-    """The same small report run twice (two workers)."""
+    """The same small report run twice at full resolution (two workers: PNG and SVG)."""
     paths = study_paths(ROOT / "studies", SMALL)
     outs = [tmp_path_factory.mktemp(f"report{k}") for k in range(2)]
-    results = [run_report(out, paths, quick=True, workers=2) for out in outs]
+    results = [run_report(out, paths, quick=False, workers=2) for out in outs]
     return outs, results
 
 
@@ -95,6 +95,7 @@ def test_report_pages_carry_every_figure_and_claim(small_reports):
     for src in parser.images:
         width, height = png_size(out / src)
         assert width > 100 and height > 100
+    assert sorted(href[:-4] for href in parser.links) == sorted(f[:-4] for f in figures)
     for href in parser.links:                      # the SVG beside every PNG
         assert href.endswith(".svg") and ET.parse(out / href).getroot().tag.endswith("svg")
     markdown = (out / "report.md").read_text()

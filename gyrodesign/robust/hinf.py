@@ -19,6 +19,8 @@ from __future__ import annotations
 import numpy as np
 import scipy.linalg
 
+from .lyapunov import solver_defaults
+
 __all__ = ["hinf_state_feedback", "riccati_gamma"]
 
 
@@ -44,7 +46,7 @@ def hinf_state_feedback(A, B, Bw, C, D, backoff: float = 0.05, solver: str = "CL
                      [CQ, np.zeros((nz, nw)), -gamma * np.eye(nz)]])
         constraints = [Q >> 1e-6 * np.eye(n), M << -1e-9 * np.eye(n + nw + nz)]
         objective = cp.Minimize(gamma) if level is None else cp.Minimize(cp.norm(Y))
-        cp.Problem(objective, constraints).solve(solver=solver)
+        cp.Problem(objective, constraints).solve(solver=solver, **solver_defaults(solver))
         return gamma, Q, Y
 
     gamma, _, _ = problem(None)

@@ -45,7 +45,9 @@ spread of P is allowed only when the smaller one leaves no margin).  Every inequ
 P >= I is homogeneous in P, so the answer is then scaled by a constant until its blocks
 are <= -margin I and P >= I; what counts is the re-check.  Clarabel (interior point,
 accurate) solves the least-conditioned problem: minimise kappa with the blocks <= -margin I,
-which also decides infeasibility exactly.
+which also decides infeasibility exactly; the same scaling rescues its answers that end
+"inaccurate" just outside P >= I (Table 2 braking at 4 m/s^2 over 0.5-80 m/s: smallest
+eigenvalue 0.999991 with Clarabel on one thread).
 """
 
 from __future__ import annotations
@@ -58,10 +60,21 @@ import numpy as np
 
 from ..errors import ParameterError
 from . import bernstein
+from .unknowns import Unknowns
 
 __all__ = ["Cell", "Certificate", "certify", "lmi_blocks", "verify"]
 
 FIRST_ORDER = {"SCS": {"eps_abs": 1e-3, "eps_rel": 1e-3}}   # solver: its default options
+# Clarabel's factorisation on one thread: faster here even alone (the jerk-bounded study
+# 17.8 s against 22.0 s on two threads, a synthesis trial 0.41 against 0.56 s), and the
+# report runs two solves side by side on two cores
+CLARABEL = {"max_threads": 1}
+
+
+def solver_defaults(solver: str) -> dict:
+    """Our default options of ``solver`` (the caller's own go on top)."""
+    return dict(FIRST_ORDER.get(solver.upper()) or (CLARABEL if solver.upper() == "CLARABEL"
+                                                     else {}))
 SPREADS = (1e2, 1e3, 1e4, 1e5)   # kappa tried in turn by a first-order solver (module doc)
 
 
@@ -128,9 +141,15 @@ def _node_indices(cells, nodes):
             for c in cells]
 
 
+def _t(M):
+    """The transpose of each matrix of a stack (numpy arrays batched over leading axes)."""
+    return np.swapaxes(M, -1, -2)
+
+
 def lmi_blocks(cell: Cell, Pa, Pb, decay: float, quadratic: bool):
     """Bernstein coefficients of A^T P + P A + a_x P' + 2 alpha P on ``cell`` for P affine
-    from Pa (at u_a) to Pb (at u_b); works on numpy arrays and on cvxpy expressions."""
+    from Pa (at u_a) to Pb (at u_b); numpy arrays, batched over leading axes (the solver
+    sees the affine map this is: ``unknowns.py``)."""
     C = cell.coefficients
     du, da = C.shape[0] - 1, C.shape[1] - 1
     DU, DA = du + 1, max(da, 1)
@@ -151,7 +170,7 @@ def lmi_blocks(cell: Cell, Pa, Pb, decay: float, quadratic: bool):
                 for l in range(da + 1):
                     if Rs[n, l] != 0:
                         M = P[i] @ C[k, l]
-                        terms.append((w[k, i] * Rs[n, l]) * (M + M.T))
+                        terms.append((w[k, i] * Rs[n, l]) * (M + _t(M)))
             # a_x P': degree (0, 1) in (t, s), elevated (constant in t).
             a_n = sum(Rs1[n, j] * (a_lo, a_hi)[j] for j in range(2))
             if not quadratic:
@@ -165,7 +184,7 @@ def lmi_blocks(cell: Cell, Pa, Pb, decay: float, quadratic: bool):
 def jerk_blocks(cell: Cell, P, decay: float, jerk: float):
     """Bernstein coefficients of A^T P + P A + a_x dP/du + j dP/da + 2 alpha P on ``cell``
     for P bilinear from its corners P[i][k] (i: u_a, u_b; k: a_lo, a_hi), at j = -jerk and
-    j = +jerk; numpy arrays or cvxpy expressions."""
+    j = +jerk; numpy arrays, batched over leading axes."""
     C = cell.coefficients
     du, da = C.shape[0] - 1, C.shape[1] - 1
     DU, DS = du + 1, max(da + 1, 2)
@@ -180,7 +199,7 @@ def jerk_blocks(cell: Cell, P, decay: float, jerk: float):
             for l in range(da + 1):
                 for j in range(2):
                     M = P[i][j] @ C[k, l]
-                    AP[k + i][l + j] = AP[k + i][l + j] + wu[k, i] * ws[l, j] * (M + M.T)
+                    AP[k + i][l + j] = AP[k + i][l + j] + wu[k, i] * ws[l, j] * (M + _t(M))
     # a_x dP/du: degree (0, 2); dP/da: degree (1, 0); 2 alpha P: degree (1, 1)
     dPu = [(P[1][j] - P[0][j]) / (u_b - u_a) for j in range(2)]
     rate = [sum(w11[l, j] * (a_lo, a_hi)[l] * dPu[j] for l in range(2) for j in range(2)
@@ -217,31 +236,37 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
             raise ParameterError(f"jerk = {jerk:g} m/s^3: needs jerk >= 0 and an acceleration "
                                  "interval (a_min < a_max)")
         cert.accel_nodes = np.unique(np.concatenate([c.accelerations for c in cells]))
-        grid = [[cp.Variable((n, n), symmetric=True) for _ in cert.accel_nodes] for _ in nodes]
-        P = [p for row in grid for p in row]
-        blocks = [b for cell, corners in zip(cells, _corners(grid, cells, nodes, cert.accel_nodes))
-                  for b in jerk_blocks(cell, corners, decay, jerk)]
+        count, width = nodes.size * cert.accel_nodes.size, cert.accel_nodes.size
+
+        def all_blocks(*Ps):
+            grid = [Ps[i * width:(i + 1) * width] for i in range(nodes.size)]
+            return [b for cell, corners in zip(cells, _corners(grid, cells, nodes,
+                                                                cert.accel_nodes))
+                    for b in jerk_blocks(cell, corners, decay, jerk)]
     else:
         if quadratic and len({None if c.scale is None else c.scale.tobytes() for c in cells}) > 1:
             raise ParameterError("quadratic stability: one P needs one balancing for all cells")
-        P = [cp.Variable((n, n), symmetric=True) for _ in range(1 if quadratic else nodes.size)]
-        blocks = []
-        for cell, (Pa, Pb) in zip(cells, _ends(P * nodes.size if quadratic else P, cells,
-                                               nodes)):
-            blocks += lmi_blocks(cell, Pa, Pb, decay, quadratic)
+        count = 1 if quadratic else nodes.size
+
+        def all_blocks(*Ps):
+            return [b for cell, (Pa, Pb) in zip(cells, _ends(
+                list(Ps) * nodes.size if quadratic else Ps, cells, nodes))
+                for b in lmi_blocks(cell, Pa, Pb, decay, quadratic)]
+    unknowns = Unknowns([(n, n, True)] * count)
+    P, blocks = unknowns.matrices, unknowns.affine(all_blocks, stacked=True)
     first_order = solver.upper() in FIRST_ORDER
+    options = {**solver_defaults(solver), **(solver_options or {})}
     if first_order:        # the maximum-margin problem at each kappa of SPREADS in turn
         t, kappa = cp.Variable(), cp.Parameter(nonneg=True)
-        constraints = [b << -t * eye for b in blocks] + [p << kappa * eye for p in P]
+        constraints = [blocks << -t * eye] + [p << kappa * eye for p in P]
         objective, spreads = cp.Maximize(t), SPREADS
-        options = {**FIRST_ORDER[solver.upper()], **(solver_options or {})}
     else:                  # the least-conditioned problem
         spread = cp.Variable()
-        constraints = [b << -margin * eye for b in blocks] + [p << spread * eye for p in P]
-        objective, spreads, options = cp.Minimize(spread), (None,), dict(solver_options or {})
+        constraints = [blocks << -margin * eye] + [p << spread * eye for p in P]
+        objective, spreads = cp.Minimize(spread), (None,)
     constraints += [p >> eye for p in P]
-    cert.variables = len(P) * n * (n + 1) // 2 + 1
-    cert.blocks = len(blocks) + 2 * len(P)
+    cert.variables = unknowns.size + 1
+    cert.blocks = blocks.shape[0] + 2 * len(P)
     problem = cp.Problem(objective, constraints)
     budget = options.pop("time_limit_secs", None)     # SCS: one budget for all the kappas
     tried = []
@@ -264,11 +289,11 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
         cert.solve_time_s += time.perf_counter() - start
         if problem.status not in ("optimal", "optimal_inaccurate"):
             continue
-        values = [p.value for p in P]
+        values = unknowns.values()
         cert.P = (np.array(values).reshape(nodes.size, len(cert.accel_nodes), n, n)
                   if jerk is not None else np.array(values if not quadratic
                                                     else values * nodes.size))
-        if verify(cert) or (first_order and _rescale(cert)):
+        if verify(cert) or _rescale(cert):
             break
     if tried:
         margin_found = "" if cert.proved or t.value is None else f", best margin {t.value:.3g}"

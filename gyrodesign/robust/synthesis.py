@@ -53,7 +53,8 @@ from ..errors import ParameterError
 from ..stabilisers.active import CONTROLLED_STATES, GainSchedule, active_vehicle
 from .bernstein import elevate
 from .lpv import closed_loop_cells, closed_loop_matrix, lpv_form
-from .lyapunov import Cell, lmi_blocks
+from .lyapunov import Cell, lmi_blocks, solver_defaults
+from .unknowns import Unknowns
 
 __all__ = ["Limits", "Synthesis", "synthesise"]
 
@@ -132,18 +133,24 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
                                  scale=scale)
     n = len(lpv.state_names)
     b = (lpv.B[:, j] / scale)[:, None]                         # balanced: z = D^-1 x
-    Q = [cp.Variable((n, n), symmetric=True) for _ in edges]
-    if passive is None:
-        Y = [cp.Variable((1, n)) for _ in edges]
-    else:  # T = -K x with K = (k_s, c_s) on (sigma, sigma'); in balanced coordinates K D
+    # Q(u) and Y(u) at the nodes, one vector of unknowns (``unknowns.py``)
+    unknowns = Unknowns([(n, n, True)] * len(edges)
+                        + ([(1, n, False)] * len(edges) if passive is None else []))
+    if passive is not None:  # T = -K x, K = (k_s, c_s) on (sigma, sigma'); balanced: K D
         k_balanced = _passive_gain(lpv, passive, edges, accelerations) * scale
-        Y = [k_balanced[None, :] @ q for q in Q]
+
+    def split(*M):
+        """(Q's, Y's) of the unknowns (numpy, batched, or cvxpy)."""
+        Qs = list(M[:len(edges)])
+        return Qs, (list(M[len(edges):]) if passive is None
+                    else [k_balanced[None, :] @ q for q in Qs])
+    Q, Y = split(*unknowns.matrices)
     b_w = _disturbance_column(lpv, limits, scale)
     eye = np.eye(n)
 
     def stability_blocks(Qs, Ys):
-        """Every Bernstein block of the decrease condition (numpy or cvxpy), with the
-        disturbance's column beside it when there is one (module text)."""
+        """Every Bernstein block of the decrease condition (numpy, batched over leading
+        axes), with the disturbance's column beside it when there is one (module text)."""
         out = []
         for cell in cells:
             ia = int(np.searchsorted(edges, cell.speeds[0]))
@@ -157,13 +164,15 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
             for m in range(du + 1):
                 # ... minus b Y + Y^T b^T, affine in speed, constant in a_x.
                 BY = sum(Rt[m, i] * (b @ (Ys[ia], Ys[ib])[i]) for i in range(2))
-                out += [blocks[m * (da + 1) + k] - BY - BY.T for k in range(da + 1)]
+                out += [blocks[m * (da + 1) + k] - BY - np.swapaxes(BY, -1, -2)
+                        for k in range(da + 1)]
         if b_w is None:
             return out
-        return [_bmat([[blk, b_w], [b_w.T, -np.ones((1, 1))]]) for blk in out]
+        return [_bordered(blk, b_w) for blk in out]
 
     strict = np.eye(n if b_w is None else n + 1)
-    constraints = [blk << -margin * strict for blk in stability_blocks(Q, Y)]
+    decrease = unknowns.affine(lambda *M: stability_blocks(*split(*M)), stacked=True)
+    constraints = [decrease << -margin * strict]
     index = {s: k for k, s in enumerate(lpv.state_names)}
     x0 = np.zeros(n)
     x0[index["roll"]] = limits.initial_roll / scale[index["roll"]]
@@ -218,16 +227,17 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=solver)
+            problem.solve(solver=solver, **solver_defaults(solver))
         status = problem.status
     except cp.error.SolverError as exc:
         status = f"unknown (solver error: {str(exc).splitlines()[0]})"
     elapsed = time.perf_counter() - start
-    size = sum(v.size for v in problem.variables())
-    result = Synthesis(None, status, elapsed, size, len(constraints), edges, decay, limits)
+    result = Synthesis(None, status, elapsed, unknowns.size,
+                       decrease.shape[0] + len(constraints) - 1, edges, decay, limits)
     if status not in ("optimal", "optimal_inaccurate"):
         return result
-    result.notes = tuple(check([q.value for q in Q], [y.value for y in Y]))
+    Qv, Yv = split(*unknowns.values())
+    result.notes = tuple(check(Qv, Yv))
     result.verified = not result.notes
     # K = Y Q^-1 in balanced model coordinates -> model -> the paper's coordinates at each
     # node and acceleration end (T depends on the normal loads, so on a_x).
@@ -235,8 +245,8 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
     table = []
     for a_x in accels:
         row = []
-        for u, q, y in zip(edges, Q, Y):
-            k_model = (y.value @ np.linalg.inv(q.value)).ravel() / scale
+        for u, q, y in zip(edges, Qv, Yv):
+            k_model = (y @ np.linalg.inv(q)).ravel() / scale
             row.append(k_model @ np.linalg.inv(lpv.coordinates(u, a_x)))
         table.append(row)
     gains = np.array(table[0]) if len(accels) == 1 else np.array(table)
@@ -297,10 +307,11 @@ def _disturbance_column(lpv, limits: Limits, scale) -> np.ndarray | None:
     return b_w
 
 
-def _bmat(rows):
-    """A block matrix of numpy arrays, or of cvxpy expressions when any block is one."""
-    if all(isinstance(b, np.ndarray) for row in rows for b in row):
-        return np.block(rows)
-    import cvxpy as cp
-
-    return cp.bmat(rows)
+def _bordered(block, b_w):
+    """[[block, b_w], [b_w^T, -1]] for each block of a stack (numpy, leading axes batched)."""
+    lead = block.shape[:-2]
+    column = np.broadcast_to(b_w, lead + b_w.shape)
+    corner = np.broadcast_to(-np.ones((1, 1)), lead + (1, 1))
+    return np.concatenate([np.concatenate([block, column], axis=-1),
+                           np.concatenate([np.swapaxes(column, -1, -2), corner], axis=-1)],
+                          axis=-2)

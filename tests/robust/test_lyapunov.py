@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gyrodesign.robust import bernstein
-from gyrodesign.robust.lyapunov import Cell, certify, verify
+from gyrodesign.robust.lyapunov import Cell, _rescale, certify, verify
 
 
 def cells_for(f, u_lo, u_hi, pieces, du, accel=(0.0, 0.0), da=0):
@@ -97,6 +97,23 @@ def test_solvers_agree_and_tampering_is_caught():
     clarabel.P = clarabel.P.copy()
     clarabel.P[1] = -clarabel.P[1]
     assert not verify(clarabel) and clarabel.notes
+
+
+def test_an_answer_just_outside_p_above_i_is_scaled_back_and_rechecked():
+    """Every inequality but P >= I is homogeneous in P: a solver's P whose smallest
+    eigenvalue ends 1e-5 short of 1 (as Clarabel's "inaccurate" answers do) is scaled by a
+    constant and verified again; one whose decrease condition fails is not rescued."""
+    f = lambda u, a: np.array([[-1.0, u], [0.0, -2.0 + u]])              # noqa: E731
+    cert = certify(cells_for(f, 0.0, 1.5, 3, 1))
+    assert cert.proved
+    low = np.linalg.eigvalsh(cert.P).min()
+    cert.P = cert.P * (0.99999 / low)
+    assert not verify(cert) and "P(u) >= I fails" in cert.notes[0]
+    assert _rescale(cert) and cert.proved and np.linalg.eigvalsh(cert.P).min() >= 1 - 1e-9
+    assert any("scaled" in note for note in cert.notes)
+    unstable = certify(cells_for(lambda u, a: np.array([[0.1, u], [0.0, -2.0]]), 0.0, 1.5, 3, 1))
+    unstable.P = np.array([np.eye(2)] * 4)
+    assert not verify(unstable) and not _rescale(unstable)
 
 
 def _cells_in_acceleration(f, pieces):

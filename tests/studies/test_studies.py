@@ -118,6 +118,7 @@ def test_shipped_study_runs_quick(path, quick_report):
     for name in result.files:
         assert (folder / name).stat().st_size > 0
     assert any(name.endswith(".png") for name in result.files)
+    assert not any(name.endswith(".svg") for name in result.files)   # quick: PNG only
     summary = (folder / "summary.md").read_text()
     for check in spec.checks:
         assert check.claim in summary

@@ -1,0 +1,82 @@
+"""The unknown matrices of an LMI problem as one cvxpy vector, and its constraints as affine
+maps of that vector.
+
+cvxpy builds a problem from an expression tree, and the Bernstein blocks of the certificates
+(``lyapunov.py``) and the synthesis (``synthesis.py``) are sums of many products P C with
+constant C: on the jerk-bounded certificate of Table 2 over 20-60 m/s (390 blocks of 12 x 12)
+its compilation took 5.8 s of a 26 s run, the interior-point solve the rest.  Here the
+unknowns (the upper triangle of each symmetric matrix, every entry of the others) are one
+vector z, and each block is found as the affine map it is: the block function, written for
+numpy and batched over a leading axis, is evaluated at zero and at every basis matrix of each
+unknown in turn; the differences are the columns of a sparse matrix L with
+vec(block) = L z + c.  cvxpy then sees one sparse product per block.
+
+The same block functions evaluated at the solution are the independent re-check (``verify``
+in ``lyapunov.py``, ``check`` in ``synthesis.py``): that is how a map built here wrongly
+would show.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.sparse as sp
+
+__all__ = ["Unknowns"]
+
+
+class Unknowns:
+    """Matrices of unknowns, ``shapes`` = [(rows, cols, symmetric), ...], stacked in one
+    cvxpy variable."""
+
+    def __init__(self, shapes):
+        import cvxpy as cp
+
+        self.shapes = [(int(r), int(c), bool(sym)) for r, c, sym in shapes]
+        self.bases, self.offsets, size = [], [], 0
+        for rows, cols, symmetric in self.shapes:
+            if symmetric:
+                if rows != cols:
+                    raise ValueError("a symmetric unknown must be square")
+                i, j = np.triu_indices(rows)
+                basis = np.zeros((i.size, rows, cols))
+                basis[np.arange(i.size), i, j] = 1.0
+                basis[np.arange(i.size), j, i] = 1.0
+            else:
+                basis = np.eye(rows * cols).reshape(rows * cols, rows, cols)
+            self.bases.append(basis)
+            self.offsets.append(size)
+            size += basis.shape[0]
+        self.size = size
+        self.z = cp.Variable(size)
+        self.matrices = self.affine(lambda *M: list(M))   # each unknown as an expression
+
+    def affine(self, fn, stacked: bool = False) -> list:
+        """cvxpy expressions equal to ``fn(*matrices)`` for the list of matrices ``fn``
+        returns (``stacked``: one expression, the matrices along a leading axis, for a list
+        of equal shapes); ``fn`` must be affine in its arguments and accept arrays batched
+        over a leading axis (numpy broadcasting)."""
+        import cvxpy as cp
+
+        zeros = [np.zeros((1, r, c)) for r, c, _ in self.shapes]
+        constant = [np.asarray(b, dtype=float) for b in fn(*zeros)]
+        columns = [[] for _ in constant]
+        for v, basis in enumerate(self.bases):
+            args = list(zeros)
+            args[v] = basis
+            for b, (out, c0) in enumerate(zip(fn(*args), constant)):
+                out = np.broadcast_to(np.asarray(out, dtype=float) - c0,
+                                      (basis.shape[0],) + c0.shape[-2:])
+                columns[b].append(sp.csc_matrix(out.reshape(basis.shape[0], -1).T))
+        maps = [sp.hstack(cols, format="csr") for cols in columns]
+        if stacked:
+            L, c0 = sp.vstack(maps, format="csr"), np.concatenate([c.reshape(-1) for c in constant])
+            shape = (len(maps),) + constant[0].shape[-2:]
+            return cp.reshape(L @ self.z + c0, shape, order="C")
+        return [cp.reshape(L @ self.z + c0.reshape(-1), c0.shape[-2:], order="C")
+                for L, c0 in zip(maps, constant)]
+
+    def values(self) -> list[np.ndarray]:
+        """The unknown matrices at the solution (symmetric ones exactly symmetric)."""
+        z = np.asarray(self.z.value, dtype=float)
+        return [np.tensordot(z[o:o + basis.shape[0]], basis, axes=1)
+                for o, basis in zip(self.offsets, self.bases)]
