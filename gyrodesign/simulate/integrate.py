@@ -7,15 +7,15 @@ T_sigma = -K(u, a_ref) x_c with the gains interpolated linearly in speed (and in
 commanded acceleration for a schedule that has that axis), clamped, and x_c the paper's ten controlled states read
 off the non-linear state (tyre forces from the magic formula).  The expression is
 expanded to one SX graph and CVODES (BDF, the tyre relaxation makes the system stiff at
-low speed) integrates it over the output grid a quarter second at a time (``_integrate``),
+low speed) integrates it over the output grid half a second at a time (``_integrate``),
 with its step bounded by a tenth of the roll ramp so that it cannot stride over the
-target; the measured
-alternative, scipy's ``solve_ivp`` on the same right-hand side, is in ``gyrodesign bench``.
+target; the measured alternative, scipy's ``solve_ivp`` on the same right-hand side, is in
+``gyrodesign bench``.
 
 Events stop a run and say so: the vehicle falls (|roll| beyond ``fall_limit``), the swing
 reaches its stop (|sigma| beyond ``swing_stop``), a tyre saturates (|Y| beyond
 ``saturation`` of its peak N D).  They are detected on the output grid; the result ends at
-the first grid point past the event.  The integration itself stops after the quarter
+the first grid point past the event.  The integration itself stops after the half
 second in which the vehicle fell or the swing reached its stop (beyond them the model is
 singular, and nothing after the first event is kept).
 """
@@ -210,7 +210,9 @@ def closed_loop_expressions(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, sc
 # a run that completes takes at most 1 300 per second (every shipped manoeuvre, 50 and 200
 # samples per second), so only a run past its stop or fall meets the budget
 STEPS_PER_SECOND, MIN_STEPS = 20000.0, 500
-CHUNK_S = 0.25   # s: a run is integrated this much at a time, its events checked in between
+# s: a run is integrated this much at a time, its fall and swing stop checked in between
+# (a 5 s cornering run 0.154 s in chunks of 0.5 s, 0.188 s of 0.25 s, 0.145 s in one call)
+CHUNK_S = 0.5
 
 
 @functools.lru_cache(maxsize=16)

@@ -105,13 +105,13 @@ def _solve_one(spec, path, s, vehicle, value) -> dict:
 
 
 def _lmi_sizings(path, variant, angles, quick: bool = False):
-    """The robust LMI minimum I_g Omega of ``path`` at each swing-angle limit (deg), in the
-    order given; quick: bisected to a tolerance four times looser, one larger rotor probed.
+    """The robust LMI minimum I_g Omega of ``path`` at each swing-angle limit (deg); quick:
+    bisected to a tolerance four times looser, one larger rotor probed instead of three.
 
-    The limits are solved from the tightest: gains verified at one swing-angle limit meet
-    every wider one (its constraint c Q c^T <= sigma_max^2 only loosens), so each answer is
-    the next bisection's top (that trial is solved and verified again like any other; if it
-    is not verified, the bisection starts again from the problem's own interval)."""
+    (Each bisection starts from the problem's own interval: starting one from the answer
+    at a tighter limit, valid in principle, met the solver's non-monotone verdicts near
+    the boundary -- at 90 deg a failure at 4.18 N m s above a verified 3.89 -- and answered
+    4.24 instead of 3.89.)"""
     from ..optimal.lmi_sizing import minimum_momentum_lmi
     from ..robust.problem import load_problem
 
@@ -119,20 +119,13 @@ def _lmi_sizings(path, variant, angles, quick: bool = False):
     if spec.kind != "lmi_sizing":
         raise ParameterError(f"{path}: settings.lmi_problem must be an lmi_sizing problem")
     tolerance = min(4 * spec.tolerance, 0.5) if quick else spec.tolerance
-    low, top = spec.momentum_bounds
-    rows = {}
-    for angle in sorted(angles):
+    for angle in angles:
         limits = dataclasses.replace(spec.limits, swing_angle=math.radians(angle))
-        for bounds in dict.fromkeys([(low, top), tuple(spec.momentum_bounds)]):
-            r = minimum_momentum_lmi(spec.vehicle, spec.speeds, spec.accelerations, limits,
-                                     bounds=bounds, tolerance=tolerance, nodes=spec.nodes,
-                                     decay=spec.decay, probes=1 if quick else 3)
-            if r.found:
-                top = r.angular_momentum
-                break
-        rows[angle] = dict(lmi_angular_momentum=r.angular_momentum, lmi_found=r.found,
-                           lmi_infeasible_below=r.infeasible_below, lmi_title=spec.title)
-    return [rows[angle] for angle in angles]
+        r = minimum_momentum_lmi(spec.vehicle, spec.speeds, spec.accelerations, limits,
+                                 bounds=spec.momentum_bounds, tolerance=tolerance,
+                                 nodes=spec.nodes, decay=spec.decay, probes=1 if quick else 3)
+        yield dict(lmi_angular_momentum=r.angular_momentum, lmi_found=r.found,
+                   lmi_infeasible_below=r.infeasible_below, lmi_title=spec.title)
 
 
 def _figure(measurements, sweep):
