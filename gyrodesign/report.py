@@ -3,9 +3,9 @@
 Each study runs as it would under ``gyrodesign study run`` (its data, figures and
 ``summary.md`` under ``DIR/studies/<name>/``), on two worker processes, longest first; then
 ``DIR/index.html`` and ``DIR/report.md`` gather, per study, its figures (PNG, with SVG
-beside except in a quick report), its settings and its claims table (claim, the paper's value, ours, met / not met,
-note), under a summary table, the paper-notes claims and where each is checked, the
-reference vehicle's parameters, versions and the date.
+beside except in a quick report), its settings and its claims table (claim, the paper's
+value, ours, met / not met, note), under a summary table, the paper-notes claims and where
+each is checked, the reference vehicle's parameters, versions and the date.
 
 Every file is written atomically, so an interrupted report leaves no half-written file; the
 data files (CSV, JSON) hold no time stamps or timings, so two runs give identical data.  What
@@ -283,13 +283,17 @@ def _md_cell(text) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
 
 
+def _resolution(ctx: dict) -> str:
+    return "quick (reduced resolution, PNG figures only)" if ctx["quick"] else "full resolution"
+
+
 def _markdown(outcomes: list[StudyOutcome], ctx: dict) -> str:
     met = sum(o.met for o in outcomes)
     claims = sum(len(o.checks) for o in outcomes)
     lines = ["# gyrodesign: Lot & Fleming, \"Gyroscopic stabilisers for powered two-wheeled "
              "vehicles\", reproduced", "",
              f"{len(outcomes)} studies, {met} of {claims} claims met; "
-             f"{'quick (reduced resolution, PNG figures only)' if ctx['quick'] else 'full resolution'}; "
+             f"{_resolution(ctx)}; "
              f"{ctx['date']}; {ctx['total']:.0f} s on {ctx['workers']} workers "
              f"({ctx['hardware']}).", "",
              "## Summary", "", "| study | figure | claims met | time |", "|---|---|---|---|"]
@@ -373,7 +377,7 @@ def _html(outcomes: list[StudyOutcome], ctx: dict) -> str:
              "<h1>Lot &amp; Fleming, &ldquo;Gyroscopic stabilisers for powered two-wheeled "
              "vehicles&rdquo;, reproduced by gyrodesign</h1>",
              f"<p>{len(outcomes)} studies, <b>{met} of {claims} claims met</b>; "
-             f"{'quick (reduced resolution, PNG figures only)' if ctx['quick'] else 'full resolution'}; "
+             f"{_resolution(ctx)}; "
              f"{_e(ctx['date'])}; {ctx['total']:.0f} s on {ctx['workers']} workers "
              f"({_e(ctx['hardware'])}).</p>",
              "<h2>Summary</h2><table><tr><th>study</th><th>figure</th><th>claims met</th>"

@@ -103,8 +103,8 @@ def minimum_time(problem: OptimalControlProblem, transcription, *, tolerance: fl
     (straight running upright is a steady state) and whose answer grows with T (riding
     upright first and leaning in later is always possible).  Each solve is warm-started
     from the last one when their horizons are within ``WARM_RATIO``, the NLP kept (T is a
-    parameter).  IPOPT failing counts as "not
-    reached", so the bracket errs on the long side.  Returns (result, bracket, trials):
+    parameter).  IPOPT failing counts as "not reached", so the bracket errs on the long
+    side.  Returns (result, bracket, trials):
     the lean-in with the horizon fixed at the bracket's upper end and the target roll,
     minimising the steer effort; bracket = (longest T found too short, shortest found
     long enough); trials = (T, largest roll reached or nan) for each solve.
@@ -128,7 +128,8 @@ def minimum_time(problem: OptimalControlProblem, transcription, *, tolerance: fl
 
     def reaches(T):
         nonlocal guess, reached
-        near = guess is not None and max(T, guess.time[-1]) <= WARM_RATIO * min(T, guess.time[-1])
+        near = guess is not None and \
+            max(T, guess.time[-1]) <= WARM_RATIO * min(T, guess.time[-1])
         r = solve(dataclasses.replace(reach, duration=T), transcription,
                   guess=guess if near else None, diagnose=False)
         roll = float(r.states["roll"][-1]) if r.success else math.nan

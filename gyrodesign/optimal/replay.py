@@ -37,7 +37,8 @@ def replay(problem, result, rtol: float = 1e-10, atol: float = 1e-12) -> dict:
     x, c = ca.SX.sym("x", X.shape[0]), ca.SX.sym("c", U.shape[0])
     step = ca.integrator("interval", "cvodes",
                          {"x": x, "p": c, "ode": plant.derivative(x, c, design)}, 0.0, h,
-                         {"abstol": atol, "reltol": rtol})
+                         # a diverging open-loop replay is recorded (inf), not printed
+                         {"abstol": atol, "reltol": rtol, "disable_internal_warnings": True})
     ends = np.asarray(step.map(U.shape[1])(x0=X[:, :-1], p=U)["xf"])
     defect = np.abs(ends - X[:, 1:]) / scale[:, None]
     state = X[:, 0]

@@ -65,17 +65,16 @@ from .unknowns import Unknowns
 __all__ = ["Cell", "Certificate", "certify", "lmi_blocks", "verify"]
 
 FIRST_ORDER = {"SCS": {"eps_abs": 1e-3, "eps_rel": 1e-3}}   # solver: its default options
+SPREADS = (1e2, 1e3, 1e4, 1e5)   # kappa tried in turn by a first-order solver (module doc)
 # Clarabel's factorisation on one thread: faster here even alone (the jerk-bounded study
 # 17.8 s against 22.0 s on two threads, a synthesis trial 0.41 against 0.56 s), and the
 # report runs two solves side by side on two cores
-CLARABEL = {"max_threads": 1}
+DEFAULTS = {**FIRST_ORDER, "CLARABEL": {"max_threads": 1}}
 
 
 def solver_defaults(solver: str) -> dict:
     """Our default options of ``solver`` (the caller's own go on top)."""
-    return dict(FIRST_ORDER.get(solver.upper()) or (CLARABEL if solver.upper() == "CLARABEL"
-                                                     else {}))
-SPREADS = (1e2, 1e3, 1e4, 1e5)   # kappa tried in turn by a first-order solver (module doc)
+    return dict(DEFAULTS.get(solver.upper(), {}))
 
 
 @dataclass(frozen=True)

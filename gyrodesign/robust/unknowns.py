@@ -4,12 +4,15 @@ maps of that vector.
 cvxpy builds a problem from an expression tree, and the Bernstein blocks of the certificates
 (``lyapunov.py``) and the synthesis (``synthesis.py``) are sums of many products P C with
 constant C: on the jerk-bounded certificate of Table 2 over 20-60 m/s (390 blocks of 12 x 12)
-its compilation took 5.8 s of a 26 s run, the interior-point solve the rest.  Here the
+its compilation took 6.9 s of a 27 s run, the interior-point solve the rest; built here,
+0.4 s (and 1.2 s to build the maps).  Here the
 unknowns (the upper triangle of each symmetric matrix, every entry of the others) are one
 vector z, and each block is found as the affine map it is: the block function, written for
 numpy and batched over a leading axis, is evaluated at zero and at every basis matrix of each
 unknown in turn; the differences are the columns of a sparse matrix L with
-vec(block) = L z + c.  cvxpy then sees one sparse product per block.
+vec(block) = L z + c.  cvxpy then sees one sparse product per block, or one for a whole
+stack of blocks (one batched PSD constraint; cvxpy constrains its symmetric part, and the
+blocks are symmetric by construction).
 
 The same block functions evaluated at the solution are the independent re-check (``verify``
 in ``lyapunov.py``, ``check`` in ``synthesis.py``): that is how a map built here wrongly
@@ -69,7 +72,8 @@ class Unknowns:
                 columns[b].append(sp.csc_matrix(out.reshape(basis.shape[0], -1).T))
         maps = [sp.hstack(cols, format="csr") for cols in columns]
         if stacked:
-            L, c0 = sp.vstack(maps, format="csr"), np.concatenate([c.reshape(-1) for c in constant])
+            L = sp.vstack(maps, format="csr")
+            c0 = np.concatenate([c.reshape(-1) for c in constant])
             shape = (len(maps),) + constant[0].shape[-2:]
             return cp.reshape(L @ self.z + c0, shape, order="C")
         return [cp.reshape(L @ self.z + c0.reshape(-1), c0.shape[-2:], order="C")

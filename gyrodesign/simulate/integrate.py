@@ -260,8 +260,9 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
     # (STEPS_PER_SECOND): where the model turns singular CVODES spends all of it before it
     # gives up, and a budget of 20 000 per output interval cost 5-15 s a failed run.
     steps = max(MIN_STEPS, math.ceil(STEPS_PER_SECOND * float(grid[1] - grid[0])))
+    # (a failure is the result's stopped_by; SUNDIALS's own message on stderr is not needed)
     opts = (("abstol", atol), ("reltol", rtol), ("max_num_steps", steps),
-            ("max_step_size", manoeuvre.ramp / 10.0))
+            ("max_step_size", manoeuvre.ramp / 10.0), ("disable_internal_warnings", True))
     fallen = [(idx["roll"], fall_limit)] + ([(idx["swing"], swing_stop)] if "swing" in idx
                                             else [])
     traj, grid, failure = _integrate(loop.rhs, theta, grid, x0, opts, compiled, fallen)

@@ -101,8 +101,8 @@ def load_study(path: str | Path, settings: dict[str, Any] | None = None,
     """Read and validate a study file, with ``settings`` in place of the file's own and
     ``vehicle`` (a shipped set or a file, relative to the working folder) in place of its
     base vehicle.  ``design=False`` validates an active variant's schedule without
-    designing it (its ``schedule`` is None): the report checks every file so, in 0.5 s
-    rather than 5 s, before any study runs."""
+    designing it (its ``schedule`` is None): the report checks every file so before any
+    study runs (the LQR designs and LMI syntheses of the shipped studies took 5 s)."""
     path = Path(path)
     if not path.is_file():
         raise ParameterError(f"study '{path}': no such file")
