@@ -134,7 +134,7 @@ class _Transcribed:
     def __init__(self, problem: OptimalControlProblem, transcription, relax: bool = False):
         self.problem, self.transcription, self.relax = problem, transcription, relax
         self.numbers: list[tuple[ca.MX, object]] = []   # (parameter, problem -> its value)
-        self.solver_ready = False
+        self.solvers = {}   # (max_iter, print_level, warm) -> the IPOPT solver generated
         plant = problem.plant
         N = transcription.intervals
         nx, nc, nd = len(plant.state_names), len(plant.control_names), len(problem.design)
@@ -272,14 +272,14 @@ class _Transcribed:
         self._guess_inner(guess.state_matrix(self.problem.plant.state_names))
 
     def prepare(self, max_iter: int, print_level: int = 0, warm: bool = False) -> None:
-        """Generate the solver (and the NLP's derivatives) unless these options have it;
-        ``warm``: the options for a start from an earlier solution."""
+        """The solver (and the NLP's derivatives) for these options, generated once each
+        (the lean-in's bisection alternates cold and warm starts)."""
         options = (max_iter, print_level, warm)
-        if self.solver_ready != options:
-            self.solver = self.program.solver(
+        if options not in self.solvers:
+            self.solvers[options] = self.program.solver(
                 dict(IPOPT_OPTIONS, **(IPOPT_WARM_START if warm else {}),
                      print_level=print_level, max_iter=max_iter))
-            self.solver_ready = options
+        self.solver = self.solvers[options]
 
     def solve(self):
         start = time.perf_counter()

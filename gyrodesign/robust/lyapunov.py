@@ -128,7 +128,7 @@ def node_scales(cells, nodes) -> list:
 def in_cell(P, node_scale, cell: Cell):
     """A node's P in ``cell``'s coordinates: V = x^T D_n^-1 P D_n^-1 x = z^T S P S z with
     S = D_c / D_n (diagonal), so the Lyapunov function is the same across cells balanced
-    differently; numpy arrays or cvxpy expressions."""
+    differently; numpy arrays, batched over leading axes."""
     if cell.scale is None or node_scale is None or np.array_equal(cell.scale, node_scale):
         return P
     S = np.diag(cell.scale / node_scale)
@@ -319,7 +319,7 @@ def _corners(grid, cells, nodes, accel_nodes):
 
 
 def _symmetric(P: np.ndarray) -> np.ndarray:
-    return 0.5 * (P + np.swapaxes(P, -1, -2))
+    return 0.5 * (P + _t(P))
 
 
 def _rescale(cert: Certificate) -> bool:
@@ -346,7 +346,7 @@ def verify(cert: Certificate, grid: int = 25) -> bool:
         return False
     P = np.asarray(cert.P)
     ok = True
-    asym = np.abs(P - np.swapaxes(P, -1, -2)).max()
+    asym = np.abs(P - _t(P)).max()
     if asym > 1e-9 * max(np.abs(P).max(), 1.0):
         cert.notes.append(f"P is not symmetric (by {asym:.1e})")
         ok = False

@@ -5,7 +5,7 @@ cvxpy builds a problem from an expression tree, and the Bernstein blocks of the 
 (``lyapunov.py``) and the synthesis (``synthesis.py``) are sums of many products P C with
 constant C: on the jerk-bounded certificate of Table 2 over 20-60 m/s (390 blocks of 12 x 12)
 its compilation took 6.9 s of a 27 s run, the interior-point solve the rest; built here,
-0.4 s (and 1.2 s to build the maps).  Here the
+0.3 s (and 0.6 s to build the maps: one sparse pattern per unknown).  Here the
 unknowns (the upper triangle of each symmetric matrix, every entry of the others) are one
 vector z, and each block is found as the affine map it is: the block function, written for
 numpy and batched over a leading axis, is evaluated at zero and at every basis matrix of each
@@ -62,22 +62,29 @@ class Unknowns:
 
         zeros = [np.zeros((1, r, c)) for r, c, _ in self.shapes]
         constant = [np.asarray(b, dtype=float) for b in fn(*zeros)]
-        columns = [[] for _ in constant]
-        for v, basis in enumerate(self.bases):
+        c0 = np.concatenate([c.reshape(-1) for c in constant])   # every block's entries
+        rows, cols, values = [], [], []
+        for v, (basis, offset) in enumerate(zip(self.bases, self.offsets)):
             args = list(zeros)
             args[v] = basis
-            for b, (out, c0) in enumerate(zip(fn(*args), constant)):
-                out = np.broadcast_to(np.asarray(out, dtype=float) - c0,
-                                      (basis.shape[0],) + c0.shape[-2:])
-                columns[b].append(sp.csc_matrix(out.reshape(basis.shape[0], -1).T))
-        maps = [sp.hstack(cols, format="csr") for cols in columns]
+            k = basis.shape[0]
+            # the entries of every block at each basis matrix of unknown v, less the
+            # constant: column offset + j of the map (one sparse pattern per unknown)
+            D = np.concatenate([np.broadcast_to(np.asarray(out, dtype=float) - c,
+                                                (k,) + c.shape[-2:]).reshape(k, -1)
+                                for out, c in zip(fn(*args), constant)], axis=1)
+            j, i = np.nonzero(D)
+            rows.append(i)
+            cols.append(j + offset)
+            values.append(D[j, i])
+        L = sp.csr_matrix((np.concatenate(values), (np.concatenate(rows), np.concatenate(cols))),
+                          shape=(c0.size, self.size))
         if stacked:
-            L = sp.vstack(maps, format="csr")
-            c0 = np.concatenate([c.reshape(-1) for c in constant])
-            shape = (len(maps),) + constant[0].shape[-2:]
+            shape = (len(constant),) + constant[0].shape[-2:]
             return cp.reshape(L @ self.z + c0, shape, order="C")
-        return [cp.reshape(L @ self.z + c0.reshape(-1), c0.shape[-2:], order="C")
-                for L, c0 in zip(maps, constant)]
+        ends = np.cumsum([0] + [c.size for c in constant])
+        return [cp.reshape(L[a:b] @ self.z + c0[a:b], c.shape[-2:], order="C")
+                for a, b, c in zip(ends[:-1], ends[1:], constant)]
 
     def values(self) -> list[np.ndarray]:
         """The unknown matrices at the solution (symmetric ones exactly symmetric)."""
