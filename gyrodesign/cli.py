@@ -535,24 +535,29 @@ def certify(
 @app.command()
 def verify(
     certificate: str = typer.Argument(..., help="A certificate JSON file from gyrodesign certify."),
+    vehicle: str = typer.Option(None, help="Shipped set name or vehicle TOML file: confirm the "
+                                "certificate is this vehicle's (the differing fields named)."),
     json_out: bool = typer.Option(False, "--json", help="Print the verdict as JSON."),
 ) -> None:
-    """Re-check a certificate with numpy alone (no solver): exit 0 only if every inequality holds.
+    """Re-check a certificate, trusting nothing in it that can be recomputed: its terms, that
+    its cells tile its region, its vehicle (parameters, digest, the LPV matrices rebuilt from
+    them) and every inequality with numpy alone (no solver). Exit 0 only if all hold.
 
-    Example: gyrodesign verify cert.json
+    Example: gyrodesign verify cert.json --vehicle reference
     """
-    from .robust.certificate import verify_file
+    from .robust.verification import verify_file
 
     try:
-        ok, notes = verify_file(certificate)
+        report = verify_file(certificate, vehicle)
     except ParameterError as exc:
         _fail_input(exc)
     if json_out:
-        _print_json({"certificate": certificate, "valid": ok, "notes": notes})
+        _print_json({"certificate": certificate, **report.to_dict()})
     else:
-        console.print(("valid: every inequality re-checks" if ok else "INVALID: ") +
-                      "; ".join(notes), highlight=False)
-    if not ok:
+        from rich.markup import escape
+
+        console.print(escape(report.summary()), highlight=False, soft_wrap=True)
+    if not report.valid:
         raise typer.Exit(1)
 
 

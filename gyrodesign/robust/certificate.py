@@ -15,10 +15,10 @@ coordinates balanced at its own middle (form "frozen-speed").  One balancing for
 m/s left the low-speed cells needing P with eigenvalues from 1 to 1.8e5, beyond what a
 first-order solver resolves; balanced per cell they need 1 to 2.5e3.
 
-The JSON certificate holds everything a re-check needs without CasADi or a solver: the
-LPV matrices, the schedule, the scaling, the cells, the P matrices, the margins and what
-was proved.  ``verify_file`` rebuilds every cell's coefficients from the LPV matrices and
-the schedule (numpy only) and re-checks every inequality.
+The JSON certificate holds everything a re-check needs without a solver: the vehicle's
+parameters and their digest, the LPV matrices, the schedule, the scaling, the cells, the P
+matrices, the margins and what was proved.  ``verification.verify_file`` trusts none of it
+that it can recompute.
 """
 
 from __future__ import annotations
@@ -30,21 +30,24 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
-from ..files import atomic_write_text, read_json
+from ..files import atomic_write_text
 from ..stabilisers.active import GainSchedule, active_vehicle
+from ..vehicle import Vehicle
+from ..vehicle.io import vehicle_to_dict
 from .lpv import LPVModel, balancing, closed_loop_cells, lpv_form, speed_edges
-from .lyapunov import Certificate, certify, verify
+from .lyapunov import Certificate, certify, proved_statement, region_text
+from .verification import FORMAT, parameters_digest
 
-__all__ = ["ScheduleCertificate", "certify_schedule", "load_certificate", "verify_file"]
+__all__ = ["ScheduleCertificate", "certify_schedule"]
 
-FORMS = ("quadratic", "parameter-dependent")
+ASKED_FORMS = ("quadratic", "parameter-dependent")   # what a caller chooses between
 
 
 @dataclass
 class ScheduleCertificate:
     """A certificate attempt for one schedule on one vehicle and region."""
 
-    vehicle_name: str
+    vehicle: Vehicle
     schedule: GainSchedule
     speeds: tuple[float, float]
     accelerations: tuple[float, float]
@@ -59,30 +62,15 @@ class ScheduleCertificate:
     def proved(self) -> bool:
         return self.result.proved
 
+    @property
+    def vehicle_name(self) -> str:
+        return self.vehicle.name
+
     def statement(self) -> str:
         """What was proved, in one sentence."""
-        (u0, u1), (a0, a1) = self.speeds, self.accelerations
-        if a0 == a1:
-            region = (f"every constant speed in {u0:g}-{u1:g} m/s (u' = 0)" if a0 == 0 else
-                      f"every speed in {u0:g}-{u1:g} m/s with u' = a_x = {a0:g} m/s^2 throughout")
-        else:
-            region = f"every speed in {u0:g}-{u1:g} m/s with u' = a_x in [{a0:g}, {a1:g}] m/s^2"
         if self.proved:
-            rate = (f"exponentially with rate {self.result.decay:g} 1/s" if self.result.decay
-                    else "asymptotically")
-            if self.result.form == "quadratic":
-                kind = "one quadratic Lyapunov function (any rate of change)"
-            elif self.result.form == "jerk-bounded":
-                kind = (f"a Lyapunov function P(u, a_x) continuous and piecewise bilinear, "
-                        f"with |a_x'| <= {self.result.jerk:g} m/s^3")
-            elif self.result.form == "frozen-speed":
-                kind = ("a Lyapunov function P(u) affine on each speed cell, each cell in its "
-                        "own balanced coordinates (u' = 0: every speed is a time-invariant "
-                        "system, so P need not be continuous)")
-            else:
-                kind = "a Lyapunov function P(u) continuous and piecewise affine in speed"
-            return (f"proved: the closed loop is stable {rate} for {region}, by {kind}, "
-                    f"checked by numpy on {len(self.result.cells)} cells")
+            return proved_statement(self.result, self.speeds, self.accelerations)
+        region = region_text(self.speeds, self.accelerations)
         why = self.result.status
         if self.failing_alone:
             unique = list(dict.fromkeys(self.failing_alone))
@@ -113,9 +101,13 @@ class ScheduleCertificate:
         """The certificate file's content (``timing`` False: no solve time, for study data
         that must be the same on every run)."""
         r = self.result
+        # the vehicle as certified: its gimbal actuated (a spring or damper plays no part)
+        parameters = vehicle_to_dict(active_vehicle(self.vehicle))
         return {
-            "format": "gyrodesign certificate 1",
-            "vehicle": self.vehicle_name, "proved": self.proved, "statement": self.statement(),
+            "format": FORMAT,
+            "vehicle": self.vehicle_name, "vehicle_sha256": parameters_digest(parameters),
+            "vehicle_parameters": parameters,
+            "proved": self.proved, "statement": self.statement(),
             "region": {"speeds_m_s": list(self.speeds),
                        "accelerations_m_s2": list(self.accelerations)},
             "form": r.form, "decay_rate_1_s": r.decay, "margin": r.margin,
@@ -150,11 +142,11 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
     many times: the cells that fail on their own are halved in speed, or every cell when
     none does (a finer P(u) may then join them).
     """
-    if form not in FORMS:
-        raise ParameterError(f"form = {form!r}: must be one of {', '.join(FORMS)}")
+    if form not in ASKED_FORMS:
+        raise ParameterError(f"form = {form!r}: must be one of {', '.join(ASKED_FORMS)}")
     if not 1 <= pieces <= 64:
         raise ParameterError(f"pieces = {pieces}: must be from 1 to 64 per set-point interval")
-    if decay < 0 or margin <= 0:
+    if not (np.isfinite(decay) and decay >= 0 and np.isfinite(margin) and margin > 0):
         raise ParameterError(f"decay = {decay:g} 1/s must be >= 0, margin = {margin:g} > 0")
     if not 0 <= refine <= 6:
         raise ParameterError(f"refine = {refine}: must be from 0 to 6 rounds")
@@ -178,7 +170,7 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
             scaling = np.array([c.scale for c in cells])
             result = certify(cells, quadratic=quadratic, decay=decay, margin=margin,
                              solver=solver, jerk=jerk)
-        cert = ScheduleCertificate(vehicle.name, schedule, tuple(speeds), tuple(accelerations),
+        cert = ScheduleCertificate(vehicle, schedule, tuple(speeds), tuple(accelerations),
                                    pieces, lpv, scaling, result, accel_pieces=accel_pieces)
         if frozen:      # every cell was tried alone already
             cert.failing_alone = failing
@@ -222,70 +214,3 @@ def _certify_frozen(lpv, schedule, edges, decay, margin, solver, progress):
     cert.verified = all(p.proved for p in parts)
     failing = [c.speeds + c.accelerations for p in parts if not p.proved for c in p.cells]
     return cert, np.array([c.scale for c in cert.cells]), failing
-
-
-def _frozen_cells(lpv, schedule, data) -> list | None:
-    """The cells of a "frozen-speed" certificate rebuilt from its file, each in its own
-    balancing; None unless they tile the region (contiguous, u' = 0)."""
-    region = data["region"]
-    listed = data["cells"]
-    intervals = list(dict.fromkeys(tuple(c["speeds"]) for c in listed))
-    ends = [u for iv in intervals for u in iv]
-    if (tuple(region["accelerations_m_s2"]) != (0.0, 0.0) or not intervals
-            or ends[0] != region["speeds_m_s"][0] or ends[-1] != region["speeds_m_s"][1]
-            or any(ends[i] != ends[i + 1] for i in range(1, len(ends) - 1, 2))):
-        return None
-    return [cell for interval, scale in _interval_scales(data).items()
-            for cell in closed_loop_cells(lpv, schedule, interval, (0.0, 0.0),
-                                          edges=np.array(interval), scale=scale)]
-
-
-def _interval_scales(data) -> dict:
-    """Each speed interval's balancing in a certificate file: that of its first cell."""
-    scales = {}
-    for c, scale in zip(data["cells"], data["scaling"]):
-        scales.setdefault(tuple(c["speeds"]), scale)
-    return scales
-
-
-def load_certificate(path: str | Path) -> dict:
-    data = read_json(path, "certificate")
-    if data.get("format") != "gyrodesign certificate 1":
-        raise ParameterError(f"certificate '{path}': not a gyrodesign certificate")
-    return data
-
-
-def verify_file(path: str | Path) -> tuple[bool, list[str]]:
-    """Re-check a certificate file without a solver: every cell's coefficients are rebuilt
-    from the file's LPV matrices and schedule (numpy), then every inequality re-checked."""
-    data = load_certificate(path)
-    if data["P"] is None:
-        return False, ["the certificate has no Lyapunov matrices (nothing was proved)"]
-    lpv = LPVModel.from_dict(data["lpv"])
-    s = data["schedule"]
-    schedule = GainSchedule(tuple(s["speeds"]), np.array(s["gains"]), (), s.get("source", ""),
-                            tuple(s.get("accelerations", (0.0,))))
-    region = data["region"]
-    if data["form"] == "frozen-speed":
-        cells = _frozen_cells(lpv, schedule, data) or []
-    else:
-        scaling = np.array(data["scaling"], dtype=float)
-        if scaling.ndim == 2:   # per cell (one vector in older files)
-            scaling = np.array(list(_interval_scales(data).values()))
-        cells = closed_loop_cells(lpv, schedule, tuple(region["speeds_m_s"]),
-                                     tuple(region["accelerations_m_s2"]),
-                                     edges=np.array(data["nodes_m_s"]), scale=scaling,
-                                     accel_pieces=int(data.get("acceleration_pieces", 1)))
-    listed = [(tuple(c["speeds"]), tuple(c["accelerations"]), c["piece"]) for c in data["cells"]]
-    if [(c.speeds, c.accelerations, c.piece) for c in cells] != listed:
-        return False, ["the cells listed do not cover the region as the schedule requires"]
-    accel_nodes = data.get("acceleration_nodes_m_s2")
-    cert = Certificate(data["form"], data["decay_rate_1_s"], data["margin"],
-                       np.array(data["nodes_m_s"]), cells, P=np.array(data["P"]),
-                       jerk=data.get("jerk_m_s3"),
-                       accel_nodes=None if accel_nodes is None else np.array(accel_nodes))
-    ok = verify(cert)
-    notes = list(cert.notes)
-    if ok and not data["proved"]:
-        notes.append("the inequalities hold although the file says not proved")
-    return ok, notes

@@ -62,8 +62,15 @@ from ..errors import ParameterError
 from . import bernstein
 from .unknowns import Unknowns
 
-__all__ = ["Cell", "Certificate", "certify", "lmi_blocks", "verify"]
+__all__ = ["FORMS", "Cell", "Certificate", "certify", "lmi_blocks", "proved_statement",
+           "region_text", "verify"]
 
+FORMS = ("quadratic", "parameter-dependent", "jerk-bounded", "frozen-speed")
+
+# relative to |P| |A| (largest entries): forming P A and its eigenvalues costs about n eps of
+# that (3e-15 for n = 12); a coefficient must be further below zero than this to count,
+# whatever margin a certificate claims
+ROUND_OFF = 1e-13
 FIRST_ORDER = {"SCS": {"eps_abs": 1e-3, "eps_rel": 1e-3}}   # solver: its default options
 SPREADS = (1e2, 1e3, 1e4, 1e5)   # kappa tried in turn by a first-order solver (module doc)
 # Clarabel's factorisation on one thread: faster here even alone (the jerk-bounded study
@@ -112,6 +119,33 @@ class Certificate:
     @property
     def proved(self) -> bool:
         return self.P is not None and self.verified
+
+
+def region_text(speeds, accelerations) -> str:
+    """The region a certificate speaks of, in words (u' = a_x)."""
+    (u0, u1), (a0, a1) = speeds, accelerations
+    if a0 == a1:
+        return (f"every constant speed in {u0:g}-{u1:g} m/s (u' = 0)" if a0 == 0 else
+                f"every speed in {u0:g}-{u1:g} m/s with u' = a_x = {a0:g} m/s^2 throughout")
+    return f"every speed in {u0:g}-{u1:g} m/s with u' = a_x in [{a0:g}, {a1:g}] m/s^2"
+
+
+def proved_statement(cert: "Certificate", speeds, accelerations) -> str:
+    """What a proved ``cert`` over the region proves, in one sentence: written from its form,
+    decay rate, jerk bound and cells, so a reader can regenerate it from checked contents."""
+    rate = f"exponentially with rate {cert.decay:g} 1/s" if cert.decay else "asymptotically"
+    kinds = {
+        "quadratic": "one quadratic Lyapunov function (any rate of change)",
+        "jerk-bounded": (f"a Lyapunov function P(u, a_x) continuous and piecewise bilinear, "
+                         f"with |a_x'| <= {cert.jerk if cert.jerk is not None else 0:g} m/s^3"),
+        "frozen-speed": ("a Lyapunov function P(u) affine on each speed cell, each cell in its "
+                         "own balanced coordinates (u' = 0: every speed is a time-invariant "
+                         "system, so P need not be continuous)"),
+        "parameter-dependent": "a Lyapunov function P(u) continuous and piecewise affine in speed",
+    }
+    return (f"proved: the closed loop is stable {rate} for "
+            f"{region_text(speeds, accelerations)}, by {kinds[cert.form]}, checked by numpy on "
+            f"{len(cert.cells)} cells")
 
 
 def node_scales(cells, nodes) -> list:
@@ -341,10 +375,14 @@ def verify(cert: Certificate, grid: int = 25) -> bool:
     Bernstein coefficient block <= -margin/2 (the proof), and the inequality itself on a
     ``grid`` x 3 sample of each cell (a sanity check of the proof's algebra)."""
     cert.notes, cert.worst = [], []
+    cert.verified = False
     if cert.P is None:
-        cert.verified = False
         return False
-    P = np.asarray(cert.P)
+    P = np.asarray(cert.P, dtype=float)
+    terms = _terms_problems(cert, P)
+    if terms:
+        cert.notes += terms
+        return False
     ok = True
     asym = np.abs(P - _t(P)).max()
     if asym > 1e-9 * max(np.abs(P).max(), 1.0):
@@ -373,12 +411,15 @@ def verify(cert: Certificate, grid: int = 25) -> bool:
             sides = _bilinear_sides(cell, corners, cert.decay, cert.jerk)
         worst = max(np.linalg.eigvalsh(0.5 * (b + b.T)).max() for b in blocks)
         cert.worst.append(float(worst))
-        if worst > -0.5 * cert.margin:
+        # below round-off no eigenvalue is known to be negative, whatever margin is claimed
+        needed = max(0.5 * cert.margin,
+                     ROUND_OFF * np.abs(at).max() * np.abs(cell.coefficients).max())
+        if worst > -needed:
             ok = False
             cert.notes.append(f"cell {cell.speeds[0]:g}-{cell.speeds[1]:g} m/s, a_x "
                               f"{cell.accelerations[0]:g}..{cell.accelerations[1]:g}: a "
                               f"coefficient block has eigenvalue {worst:+.3g} > "
-                              f"-{0.5 * cert.margin:g}")
+                              f"-{needed:.3g}")
         # Sample the inequality itself (independent of the Bernstein algebra).
         t = np.repeat(np.linspace(0, 1, grid), 3)
         s = np.tile([0.0, 0.5, 1.0], grid)
@@ -391,6 +432,27 @@ def verify(cert: Certificate, grid: int = 25) -> bool:
                 break
     cert.verified = ok
     return ok
+
+
+def _terms_problems(cert: Certificate, P: np.ndarray) -> list[str]:
+    """What makes ``cert`` no proof before any inequality is looked at: an unknown form, a
+    decay rate < 0 or a margin <= 0 (or either not finite: NaN compares False, which would
+    switch the coefficient check off), P not finite, or the quadratic form's P not one."""
+    notes = []
+    if cert.form not in FORMS:
+        notes.append(f"form {cert.form!r}: not one of {', '.join(FORMS)}")
+    if not (np.isfinite(cert.decay) and cert.decay >= 0):
+        notes.append(f"decay rate {cert.decay:g} 1/s: must be finite and >= 0")
+    if not (np.isfinite(cert.margin) and cert.margin > 0):
+        notes.append(f"margin {cert.margin:g}: must be finite and > 0")
+    if (cert.form == "jerk-bounded") != (cert.jerk is not None) or (
+            cert.jerk is not None and not (np.isfinite(cert.jerk) and cert.jerk >= 0)):
+        notes.append("a finite jerk bound >= 0 belongs to the jerk-bounded form, and only to it")
+    if not np.all(np.isfinite(P)):
+        notes.append("P has entries that are not finite")
+    elif cert.form == "quadratic" and not np.all(P == P[:1]):
+        notes.append("the quadratic form has one P: the P given at the nodes differ")
+    return notes
 
 
 def _affine_sides(cell: Cell, Pa, Pb, decay: float, quadratic: bool):

@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 from gyrodesign.model import linearise, vehicle_model
-from gyrodesign.robust.certificate import certify_schedule, verify_file
+from gyrodesign.robust.certificate import certify_schedule
+from gyrodesign.robust.verification import verify_file
 from gyrodesign.robust.lpv import closed_loop_matrix, lpv_form
 from gyrodesign.stabilisers.active import active_vehicle, closed_loop, table2_schedule
 
@@ -44,11 +45,12 @@ def test_certificate_proves_verifies_and_catches_tampering(paper_like, setup, tm
     assert cert.proved, cert.statement()
     assert "proved: the closed loop is stable" in cert.statement()
     path = cert.save(tmp_path / "cert.json")
-    assert verify_file(path) == (True, [])
+    assert verify_file(path).valid
     data = json.loads(path.read_text())
     data["P"][1][0][0] *= 1e-3                       # one entry of one stored P
     (tmp_path / "bad.json").write_text(json.dumps(data))
-    ok, notes = verify_file(tmp_path / "bad.json")
+    report = verify_file(tmp_path / "bad.json")
+    ok, notes = report.valid, report.notes
     assert not ok and notes
 
 
@@ -112,11 +114,12 @@ def test_a_jerk_bound_proves_braking_where_p_of_speed_alone_cannot(paper_like, s
                             accel_pieces=2)
     assert cert.proved and "|a_x'| <= 1 m/s^3" in cert.statement()
     path = cert.save(tmp_path / "jerk.json")
-    assert verify_file(path) == (True, [])
+    assert verify_file(path).valid
     data = json.loads(path.read_text())
     data["P"][0][1][0][0] *= 1e-3                    # one entry of P at (u_a, a_x = -2)
     (tmp_path / "bad.json").write_text(json.dumps(data))
-    ok, notes = verify_file(tmp_path / "bad.json")
+    report = verify_file(tmp_path / "bad.json")
+    ok, notes = report.valid, report.notes
     assert not ok and notes
 
 
@@ -132,7 +135,7 @@ def test_constant_speed_cells_are_certified_alone_by_either_solver(paper_like, s
         assert "every constant speed in 3-13 m/s" in cert.statement()
         assert [c.speeds for c in cert.result.cells] == [(3.0, 4.0), (4.0, 13.0)]  # set-point 4
     path = certs["SCS"].save(tmp_path / "frozen.json")
-    assert verify_file(path) == (True, [])
+    assert verify_file(path).valid
     data = json.loads(path.read_text())
 
     def smaller_p(d):
@@ -150,5 +153,6 @@ def test_constant_speed_cells_are_certified_alone_by_either_solver(paper_like, s
         bad = json.loads(json.dumps(data))
         tamper(bad)
         (tmp_path / f"bad_{name}.json").write_text(json.dumps(bad))
-        ok, notes = verify_file(tmp_path / f"bad_{name}.json")
+        report = verify_file(tmp_path / f"bad_{name}.json")
+        ok, notes = report.valid, report.notes
         assert not ok and notes, name

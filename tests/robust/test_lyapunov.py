@@ -138,3 +138,30 @@ def test_a_jerk_bound_lets_p_depend_on_the_acceleration():
     slow.P = slow.P.copy()
     slow.P[0, 4] = -slow.P[0, 4]
     assert not verify(slow) and slow.notes
+
+
+def test_no_claimed_margin_turns_round_off_into_a_proof():
+    """x' = A x with A = [[-d, 1e3], [-1e3, -d]]: with P = I the block is -2 d I.  For
+    d = 1e-2 that is a proof at any margin below 0.04; for d = 1e-14 the block's eigenvalue
+    is below zero only by round-off of P A (|P| |A| = 1e3), and no margin, however small,
+    however NaN or negative, makes it count."""
+    from gyrodesign.robust.lyapunov import Certificate
+
+    def attempt(d, margin):
+        A = np.array([[-d, 1e3], [-1e3, -d]])
+        cells = cells_for(lambda u, a: A, 1.0, 2.0, 1, 0)
+        cert = Certificate("parameter-dependent", 0.0, margin, np.array([1.0, 2.0]), cells,
+                           P=np.array([np.eye(2), np.eye(2)]))
+        return verify(cert), cert.notes
+
+    assert attempt(1e-2, 1e-3)[0] and attempt(1e-2, 1e-300)[0]
+    for margin in (1e-3, 1e-300):
+        ok, notes = attempt(1e-14, margin)
+        assert not ok and "coefficient block" in notes[0]
+    for margin in (float("nan"), -1e6, 0.0, float("inf")):
+        ok, notes = attempt(1e-2, margin)
+        assert not ok and notes[0].startswith("margin"), margin
+    cert = Certificate("parameter-dependent", -1000.0, 1e-3, np.array([1.0, 2.0]),
+                       cells_for(lambda u, a: np.eye(2), 1.0, 2.0, 1, 0),
+                       P=np.array([np.eye(2), np.eye(2)]))
+    assert not verify(cert) and cert.notes[0].startswith("decay rate -1000")

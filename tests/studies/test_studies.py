@@ -123,12 +123,12 @@ def test_shipped_study_runs_quick(path, quick_report):
     for check in spec.checks:
         assert check.claim in summary
     # Every certificate a study writes re-checks from its file, and says what it claims.
-    from gyrodesign.robust.certificate import verify_file
+    from gyrodesign.robust.verification import verify_file
 
     for name in result.files:
         if name.startswith("certificate_"):
             claimed = json.loads((folder / name).read_text())["proved"]
-            assert verify_file(folder / name)[0] == claimed, name
+            assert verify_file(folder / name).valid == claimed, name
 
 
 @pytest.mark.slow
