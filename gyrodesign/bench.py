@@ -22,7 +22,7 @@ from .analysis import vehicle_modes
 from .analysis.eig import stacked_eigvals
 from .model import linearise, vehicle_model
 from .model.assembly import derive
-from .model.linearise import _lateral_function
+from .model.linearise import descriptor_function
 from .model.parameters import flatten
 from .vehicle import load_vehicle
 
@@ -76,7 +76,7 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
 
     def cold_build():
         derivation = derive.__wrapped__(*key)
-        _lateral_function.__wrapped__(derivation)
+        descriptor_function.__wrapped__(derivation)
 
     build_s = _best(cold_build, max(1, repeats // 2))
     model = vehicle_model(vehicle)
@@ -86,7 +86,7 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
     grid = np.linspace(0.5, 80.0, speeds)
     linearise(model, grid)
     batched_s = _best(lambda: linearise(model, grid), repeats)
-    single = _lateral_function(model.derivation)[0]
+    single = descriptor_function(model.derivation)[0]
 
     def loop():
         for u in grid:

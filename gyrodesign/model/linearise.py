@@ -37,8 +37,8 @@ from .assembly import Derivation
 from .evaluate import evaluate
 from .vehicle_model import VehicleModel
 
-__all__ = ["LATERAL_STATES", "LATERAL_INPUTS", "LinearModel", "linearise", "model_coordinates",
-           "operating_point_function", "straight_running_point"]
+__all__ = ["LATERAL_STATES", "LATERAL_INPUTS", "LinearModel", "descriptor_function", "linearise",
+           "model_coordinates", "operating_point_function", "straight_running_point"]
 
 # Paper name -> model state it comes from.
 LATERAL_STATES = (
@@ -189,7 +189,9 @@ def model_coordinates(derivation: Derivation) -> tuple[ca.Function, tuple[str, .
 
 
 @functools.lru_cache(maxsize=None)
-def _lateral_function(derivation: Derivation) -> tuple[ca.Function, tuple[str, ...]]:
+def descriptor_function(derivation: Derivation) -> tuple[ca.Function, tuple[str, ...]]:
+    """(speed, acceleration, p) -> (E, A, B) in the paper's coordinates, and the state names:
+    the symbolic graph ``linearise`` maps over speeds, and that sensitivities differentiate."""
     coords, names = model_coordinates(derivation)
     speed, accel = ca.SX.sym("speed"), ca.SX.sym("acceleration")
     p = ca.SX.sym("p", coords.size1_in(2))
@@ -207,14 +209,14 @@ def _lateral_function(derivation: Derivation) -> tuple[ca.Function, tuple[str, .
 @functools.lru_cache(maxsize=64)
 def _mapped(derivation: Derivation, count: int) -> ca.Function:
     # Speeds are mapped; acceleration and parameters are shared by every evaluation.
-    return _lateral_function(derivation)[0].map("lateral_map", "serial", count, [1, 2], [])
+    return descriptor_function(derivation)[0].map("lateral_map", "serial", count, [1, 2], [])
 
 
 def linearise(model: VehicleModel, speeds, acceleration: float = 0.0) -> LinearModel:
     """Descriptor matrices at each speed (m/s) and one longitudinal acceleration (m/s^2)."""
     speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
     count = speeds.size
-    names = _lateral_function(model.derivation)[1]
+    names = descriptor_function(model.derivation)[1]
     k = len(names)
     E, A, B = evaluate(_mapped(model.derivation, count), speeds, [acceleration], model.p)
 
