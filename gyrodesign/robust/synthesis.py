@@ -43,6 +43,7 @@ a maximised one, so Q is not near-singular.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 import warnings
 from dataclasses import dataclass
@@ -57,6 +58,11 @@ from .lyapunov import Cell, lmi_blocks, solver_defaults
 from .unknowns import Unknowns
 
 __all__ = ["Limits", "Synthesis", "synthesise"]
+
+# the limits a diagnosis relaxes, each with the unit it is shown in and the factor to it
+RELAXABLE = {"swing_angle": ("deg", 180.0 / np.pi), "swing_torque": ("N m", 1.0),
+             "disturbance_to_swing": ("rad/(N m s^0.5)", 1.0)}
+_SOLVED = ("optimal", "optimal_inaccurate")
 
 
 @dataclass(frozen=True)
@@ -102,20 +108,59 @@ class Synthesis:
     limits: Limits
     verified: bool = False
     notes: tuple[str, ...] = ()
+    reached: dict = dataclasses.field(default_factory=dict)   # ``_reached``, the gains' values
+    relaxations: tuple[dict, ...] = ()   # the diagnosis's re-solves (``_diagnosis``)
+    diagnosis_time_s: float = 0.0
 
     @property
     def feasible(self) -> bool:
         """Gains found and every synthesis inequality re-checked with numpy."""
         return self.schedule is not None and self.verified
 
+    @property
+    def binding(self) -> list[dict]:
+        """The relaxed re-solves that name a binding limit: verified gains exist without it,
+        and the least value they can reach with the other limits kept exceeds the one asked."""
+        return [r for r in self.relaxations if r["feasible_without"]
+                and r["least"] is not None and r["least"] > r["asked"]]
+
+    @property
+    def verdict(self) -> str:
+        """One line: feasible, or infeasible naming what binds, or unknown (solver error)
+        with what the diagnosis found feasible; never a solver error as a verdict."""
+        if self.feasible:
+            return f"feasible ({self.status}; every inequality re-checks)"
+        if not self.relaxations:
+            return self.status if self.status not in _SOLVED else \
+                f"unknown ({self.status} but the re-check fails)"
+        return _verdict(self.status, self.relaxations, self.binding)
+
 
 def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: int = 5,
                decay: float = 0.0, limits: Limits = Limits(), margin: float = 1e-3,
                solver: str = "CLARABEL", passive: tuple[float, float] | None = None,
-               feasibility: bool = False) -> Synthesis:
+               feasibility: bool = False, diagnose: bool = False) -> Synthesis:
     """Gains K(u) for ``vehicle``'s active gyroscope over the region (the smallest, or with
     ``feasibility`` any), or with ``passive = (k_s, c_s)`` (N m/rad, N m s/rad) the check of
-    that spring and damper (module text)."""
+    that spring and damper (module text).  With ``diagnose``, a synthesis that fails is
+    re-solved with each limit relaxed to say which binds (``_diagnosis``: a few trials, so
+    off for the sizing's bisection)."""
+    trial = functools.partial(_synthesise, vehicle, speeds, accelerations, nodes=nodes,
+                              decay=decay, margin=margin, solver=solver, passive=passive,
+                              feasibility=feasibility)
+    result = trial(limits)
+    if diagnose and not result.feasible:
+        start = time.perf_counter()
+        result.relaxations = _diagnosis(trial, limits)
+        result.diagnosis_time_s = time.perf_counter() - start
+    return result
+
+
+def _synthesise(vehicle, speeds, accelerations, limits: Limits, *, nodes, decay, margin,
+                solver, passive, feasibility, relax: str | None = None) -> Synthesis:
+    """One synthesis (``synthesise``); with ``relax`` (a name of ``RELAXABLE``) that limit's
+    squared bound is a variable, minimised with the other limits kept, and the result's
+    ``limits`` carry the value the gains found reach (so the re-check holds it to that)."""
     import cvxpy as cp
 
     if not 2 <= nodes <= 65:
@@ -178,6 +223,11 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
     x0[index["roll"]] = limits.initial_roll / scale[index["roll"]]
     c_sigma = np.zeros(n)
     c_sigma[index["swing"]] = scale[index["swing"]]
+    # each limit's squared bound: a number, or for the relaxed one the variable minimised
+    square = {name: getattr(limits, name) ** 2 for name in RELAXABLE
+              if getattr(limits, name) is not None}
+    if relax is not None:
+        square[relax] = cp.Variable(nonneg=True)
     for q, y in zip(Q, Y):
         if limits.initial_roll > 0:
             constraints.append(cp.bmat([[np.ones((1, 1)), x0[None, :]], [x0[:, None], q]]) >> 0)
@@ -185,15 +235,14 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
             constraints.append(q >> margin * eye)
         else:  # the conditions are homogeneous in (Q, Y): Q >= I only fixes the scale
             constraints.append(q >> eye)
-        if limits.swing_angle is not None:
-            constraints.append(c_sigma @ q @ c_sigma <= limits.swing_angle ** 2)
-        if limits.disturbance_to_swing is not None:
-            constraints.append(c_sigma @ q @ c_sigma <= limits.disturbance_to_swing ** 2)
-        if limits.swing_torque is not None:
-            constraints.append(cp.bmat([[np.array([[limits.swing_torque ** 2]]), y],
+        for name in ("swing_angle", "disturbance_to_swing"):
+            if name in square:
+                constraints.append(c_sigma @ q @ c_sigma <= square[name])
+        if "swing_torque" in square:
+            constraints.append(cp.bmat([[cp.reshape(square["swing_torque"], (1, 1), order="C"), y],
                                         [y.T, q]]) >> 0)
 
-    def check(Qs, Ys) -> list[str]:
+    def check(Qs, Ys, limits) -> list[str]:
         """The synthesis inequalities re-checked with numpy (stated tolerances)."""
         notes = []
         worst = max(np.linalg.eigvalsh(0.5 * (m + m.T)).max() for m in stability_blocks(Qs, Ys))
@@ -222,7 +271,9 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
     # the smallest gains that meet the limits, or any (sizing asks only whether they exist:
     # without the objective's pull to the boundary Clarabel ends accurate more often)
     small = passive is None and not feasibility
-    problem = cp.Problem(cp.Minimize(sum(cp.norm(y) for y in Y) if small else 0), constraints)
+    objective = square[relax] if relax is not None else \
+        sum(cp.norm(y) for y in Y) if small else 0
+    problem = cp.Problem(cp.Minimize(objective), constraints)
     start = time.perf_counter()
     try:
         with warnings.catch_warnings():
@@ -237,7 +288,10 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
     if status not in ("optimal", "optimal_inaccurate"):
         return result
     Qv, Yv = split(*unknowns.values())
-    result.notes = tuple(check(Qv, Yv))
+    result.reached = _reached(Qv, Yv, c_sigma, limits)
+    if relax is not None:
+        result.limits = dataclasses.replace(limits, **{relax: max(result.reached[relax], 1e-300)})
+    result.notes = tuple(check(Qv, Yv, result.limits))
     result.verified = not result.notes
     # K = Y Q^-1 in balanced model coordinates -> model -> the paper's coordinates at each
     # node and acceleration end (T depends on the normal loads, so on a_x).
@@ -255,6 +309,129 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
                                    f"{accelerations[0]:g}..{accelerations[1]:g} m/s^2",
                                    tuple(accels))
     return result
+
+
+def _diagnosis(trial, limits: Limits) -> tuple[dict, ...]:
+    """Which limit binds: each limit in turn relaxed (``_relaxation``), and when none of them
+    can go one more synthesis without any limit -- whether the region can be stabilised at
+    this decay rate at all.  ``trial(limits, relax=...)`` is one synthesis of the problem."""
+    present = [name for name in RELAXABLE if getattr(limits, name) is not None]
+    out = [_relaxation(trial, limits, name) for name in present]
+    if len(present) > 1 and not any(r["feasible_without"] for r in out):
+        syn = trial(_without(limits, present))
+        out.append({"relaxed": present, "unit": None, "asked": None, "least": None,
+                    "least_verified": False, "status": syn.status,
+                    "feasible_without": syn.feasible, "verified_at": None})
+    return tuple(out)
+
+
+def _relaxation(trial, limits: Limits, name: str, trials: int = 2) -> dict:
+    """One limit relaxed, the others kept: its least value (the squared bound minimised; the
+    solver's word, re-checked at the value its gains reach), and when those gains fail the
+    re-check a synthesis without the limit (feasible without it?) whose gains reach a value
+    that is then lowered by at most ``trials`` bisection steps towards the least: the value
+    verified feasible.  The entry's values are in the limit's unit (``RELAXABLE``)."""
+    unit, factor = RELAXABLE[name]
+    low = trial(limits, relax=name)
+    least = getattr(low.limits, name) if low.status in _SOLVED else None
+    entry = {"relaxed": [name], "unit": unit, "asked": getattr(limits, name) * factor,
+             "least": None if least is None else least * factor,
+             "least_verified": low.feasible, "status": low.status,
+             "feasible_without": low.feasible, "verified_at": least if low.feasible else None}
+    if not low.feasible:
+        free = trial(_without(limits, [name]))
+        entry["feasible_without"] = free.feasible
+        if free.feasible and name in free.reached:
+            entry["verified_at"] = _lowered(trial, limits, name, least, free.reached[name],
+                                            trials)
+    if entry["verified_at"] is not None:
+        entry["verified_at"] *= factor
+    return entry
+
+
+def _lowered(trial, limits: Limits, name: str, least, high: float, trials: int) -> float:
+    """The smallest value of limit ``name`` found verified feasible: ``high`` (verified) and
+    ``trials`` syntheses at the geometric middle of it and the lowest not yet tried-and-failed
+    (from ``least``, or the value asked)."""
+    low = max(least or 0.0, getattr(limits, name))
+    for _ in range(trials):
+        if not high > 1.1 * low:
+            break
+        middle = float(np.sqrt(low * high))
+        syn = trial(dataclasses.replace(limits, **{name: middle}))
+        if syn.feasible:
+            high = min(middle, syn.reached.get(name, middle))
+        else:
+            low = middle
+    return high
+
+
+def _without(limits: Limits, names) -> Limits:
+    """``limits`` with the named ones dropped (the disturbance goes with its bound)."""
+    dropped = {n: None for n in names}
+    if "disturbance_to_swing" in names:
+        dropped["disturbance"] = None
+    return dataclasses.replace(limits, **dropped)
+
+
+def _verdict(status: str, relaxations, binding) -> str:
+    """The diagnosis in words (``Synthesis.verdict``).  "infeasible" only on the solver's
+    word on a relaxed problem -- its least value above the one asked, or its infeasibility
+    certificate -- with gains verified without that limit; never on a failed solve."""
+    def asked(r):
+        return f"the {r['relaxed'][0]} limit {r['asked']:.4g} {r['unit']}"
+
+    def verified_at(r):
+        return "" if r["verified_at"] is None else \
+            f"verified feasible at {r['verified_at']:.4g} {r['unit']}"
+
+    def needs(r):
+        if r["least_verified"]:
+            return f"needs at least {r['least']:.4g} {r['unit']}, verified there"
+        return "; ".join(filter(None, [f"needs at least {r['least']:.4g} {r['unit']} (the "
+                                       f"solver's least, {r['status']})", verified_at(r)]))
+
+    def other(r):
+        if r["feasible_without"]:
+            return " ".join(filter(None, [f"feasible without {asked(r)}", verified_at(r)]))
+        word = "not verified" if r["status"] in _SOLVED else \
+            "solver error" if "solver error" in r["status"] else r["status"]
+        return "without " + (asked(r) if r["unit"] else "any limit") + f": {word}"
+    met = [r for r in relaxations if r["least_verified"] and r not in binding]
+    if met:  # a relaxed solve met every limit: the first solve's failure was the solver's
+        return (f"feasible after all: with the {met[0]['relaxed'][0]} bound minimised the "
+                f"gains meet every limit (verified); the first solve gave {status}")
+    rest = [other(r) for r in relaxations if r not in binding]
+    if binding:
+        return "; ".join(["infeasible: " + "; ".join(
+            f"{asked(r)} binds (feasible without it; {needs(r)})" for r in binding)] + rest)
+    last = relaxations[-1]   # without any limit (or without the only one)
+    if last["status"] == "infeasible":
+        return ("infeasible even without any limit: the region cannot be stabilised by "
+                "these gains with this decay rate")
+    if last["unit"] is None and last["feasible_without"] and \
+            any(r["status"] == "infeasible" for r in relaxations):
+        return "; ".join(["infeasible: the limits " + ", ".join(last["relaxed"]) + " bind "
+                          "together (feasible without all of them, verified)", *rest[:-1]])
+    unknown = status if status.startswith("unknown") else f"unknown ({status})"
+    return (f"{unknown}: " + "; ".join(rest)
+            + ("" if any(r["feasible_without"] for r in relaxations)
+               else "; no relaxed problem was verified feasible"))
+
+
+def _reached(Qs, Ys, c_sigma, limits: Limits) -> dict[str, float]:
+    """The largest swing angle (rad) and torque (N m) the invariant ellipsoids allow over the
+    nodes from the initial roll, and the disturbance-to-swing gain (module text): the values
+    the gains reach, each only where Q's scale gives it a meaning."""
+    swing = max(float(np.sqrt(max(c_sigma @ q @ c_sigma, 0.0))) for q in Qs)
+    out = {}
+    if limits.initial_roll > 0:
+        out["swing_angle"] = swing
+        out["swing_torque"] = max(float(np.sqrt(max((y @ np.linalg.solve(q, y.T)).item(), 0.0)))
+                                  for q, y in zip(Qs, Ys))
+    if limits.disturbance is not None:
+        out["disturbance_to_swing"] = swing
+    return out
 
 
 def _passive_gain(lpv, passive, edges, accelerations) -> np.ndarray:
