@@ -568,7 +568,8 @@ def synthesise(
     """Synthesise scheduled swing-torque gains by LMIs (region, limits from the problem file),
     then certify them on the full model; writes schedule.json and certificate.json.
 
-    Exit 0 when the gains are found and certified, 1 when not, 2 on bad input.
+    Exit 0 when the gains are found and certified, 1 when not (an infeasible synthesis names
+    the limit that binds), 2 on bad input.
 
     Example: gyrodesign synthesise problems/synthesis_limits.toml --out results/synthesis
     """
@@ -589,7 +590,8 @@ def synthesise(
     folder = Path(out)
     with _status(quiet, "synthesising (LMIs on the design model)") as status:
         syn = run(spec.vehicle, spec.speeds, spec.accelerations, nodes=spec.nodes,
-                  decay=spec.decay, limits=spec.limits, feasibility=not spec.smallest_gains)
+                  decay=spec.decay, limits=spec.limits, feasibility=not spec.smallest_gains,
+                  diagnose=True)
         cert = None
         if syn.feasible:
             syn.schedule.save(folder / "schedule.json")
@@ -600,6 +602,8 @@ def synthesise(
     ok = cert is not None and cert.proved
     lim = spec.limits
     summary = {"feasible": syn.feasible, "synthesis_status": syn.status,
+               "verdict": syn.verdict, "binding": syn.binding,
+               "relaxations": list(syn.relaxations), "diagnosis_time_s": syn.diagnosis_time_s,
                "synthesis_check": list(syn.notes) or "every inequality re-checks",
                "solve_time_s": syn.solve_time_s, "variables": syn.variables,
                "lmi_blocks": syn.blocks, "certified": ok,
@@ -617,6 +621,9 @@ def synthesise(
                       f"{syn.blocks} LMI blocks, {syn.solve_time_s:.1f} s)"
                       + (f"; re-check failed: {'; '.join(syn.notes)}" if syn.notes else ""),
                       highlight=False)
+        if not syn.feasible:
+            console.print(f"  {syn.verdict} (diagnosis {syn.diagnosis_time_s:.1f} s)",
+                          highlight=False)
         if cert is not None:
             console.print(f"{cert.statement()}; files in {folder}/", highlight=False)
     if not ok:

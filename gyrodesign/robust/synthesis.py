@@ -110,6 +110,7 @@ class Synthesis:
     notes: tuple[str, ...] = ()
     reached: dict = dataclasses.field(default_factory=dict)   # ``_reached``, the gains' values
     relaxations: tuple[dict, ...] = ()   # the diagnosis's re-solves (``_diagnosis``)
+    witnesses: tuple = ()   # for each, the verified Synthesis its "feasible" rests on, or None
     diagnosis_time_s: float = 0.0
 
     @property
@@ -121,8 +122,8 @@ class Synthesis:
     def binding(self) -> list[dict]:
         """The relaxed re-solves that name a binding limit: verified gains exist without it,
         and the least value they can reach with the other limits kept exceeds the one asked."""
-        return [r for r in self.relaxations if r["feasible_without"]
-                and r["least"] is not None and r["least"] > r["asked"]]
+        return [r for r in self.relaxations if r["feasible_without"] and r["least"] is not None
+                and r["least"] ** 2 > r["asked"] ** 2 * (1 + 1e-6)]   # the re-check's tolerance
 
     @property
     def verdict(self) -> str:
@@ -151,7 +152,7 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
     result = trial(limits)
     if diagnose and not result.feasible:
         start = time.perf_counter()
-        result.relaxations = _diagnosis(trial, limits)
+        result.relaxations, result.witnesses = _diagnosis(trial, limits)
         result.diagnosis_time_s = time.perf_counter() - start
     return result
 
@@ -239,8 +240,8 @@ def _synthesise(vehicle, speeds, accelerations, limits: Limits, *, nodes, decay,
             if name in square:
                 constraints.append(c_sigma @ q @ c_sigma <= square[name])
         if "swing_torque" in square:
-            constraints.append(cp.bmat([[cp.reshape(square["swing_torque"], (1, 1), order="C"), y],
-                                        [y.T, q]]) >> 0)
+            corner = cp.reshape(square["swing_torque"], (1, 1), order="C")
+            constraints.append(cp.bmat([[corner, y], [y.T, q]]) >> 0)
 
     def check(Qs, Ys, limits) -> list[str]:
         """The synthesis inequalities re-checked with numpy (stated tolerances)."""
@@ -285,12 +286,13 @@ def _synthesise(vehicle, speeds, accelerations, limits: Limits, *, nodes, decay,
     elapsed = time.perf_counter() - start
     result = Synthesis(None, status, elapsed, unknowns.size,
                        decrease.shape[0] + len(constraints) - 1, edges, decay, limits)
-    if status not in ("optimal", "optimal_inaccurate"):
+    if status not in _SOLVED:
         return result
     Qv, Yv = split(*unknowns.values())
     result.reached = _reached(Qv, Yv, c_sigma, limits)
     if relax is not None:
-        result.limits = dataclasses.replace(limits, **{relax: max(result.reached[relax], 1e-300)})
+        reached = max(result.reached[relax], 1e-300)   # Limits refuses 0
+        result.limits = dataclasses.replace(limits, **{relax: reached})
     result.notes = tuple(check(Qv, Yv, result.limits))
     result.verified = not result.notes
     # K = Y Q^-1 in balanced model coordinates -> model -> the paper's coordinates at each
@@ -311,59 +313,63 @@ def _synthesise(vehicle, speeds, accelerations, limits: Limits, *, nodes, decay,
     return result
 
 
-def _diagnosis(trial, limits: Limits) -> tuple[dict, ...]:
+def _diagnosis(trial, limits: Limits) -> tuple[tuple[dict, ...], tuple]:
     """Which limit binds: each limit in turn relaxed (``_relaxation``), and when none of them
     can go one more synthesis without any limit -- whether the region can be stabilised at
-    this decay rate at all.  ``trial(limits, relax=...)`` is one synthesis of the problem."""
+    this decay rate at all.  ``trial(limits, relax=...)`` is one synthesis of the problem.
+    Returns the relaxations and, for each, the verified synthesis it rests on (or None)."""
     present = [name for name in RELAXABLE if getattr(limits, name) is not None]
     out = [_relaxation(trial, limits, name) for name in present]
-    if len(present) > 1 and not any(r["feasible_without"] for r in out):
+    if len(present) > 1 and not any(r["feasible_without"] for r, _ in out):
         syn = trial(_without(limits, present))
-        out.append({"relaxed": present, "unit": None, "asked": None, "least": None,
-                    "least_verified": False, "status": syn.status,
-                    "feasible_without": syn.feasible, "verified_at": None})
-    return tuple(out)
+        out.append(({"relaxed": present, "unit": None, "asked": None, "least": None,
+                     "least_verified": False, "status": syn.status,
+                     "feasible_without": syn.feasible, "verified_at": None},
+                    syn if syn.feasible else None))
+    return tuple(r for r, _ in out), tuple(w for _, w in out)
 
 
-def _relaxation(trial, limits: Limits, name: str, trials: int = 2) -> dict:
+def _relaxation(trial, limits: Limits, name: str, trials: int = 2) -> tuple[dict, object]:
     """One limit relaxed, the others kept: its least value (the squared bound minimised; the
     solver's word, re-checked at the value its gains reach), and when those gains fail the
-    re-check a synthesis without the limit (feasible without it?) whose gains reach a value
-    that is then lowered by at most ``trials`` bisection steps towards the least: the value
-    verified feasible.  The entry's values are in the limit's unit (``RELAXABLE``)."""
+    re-check a synthesis without the limit (feasible without it?) whose gains' value is then
+    lowered by at most ``trials`` bisection steps towards the least.  Returns the entry (in
+    the limit's unit, ``RELAXABLE``) and the verified synthesis whose gains reach
+    ``verified_at`` (or None)."""
     unit, factor = RELAXABLE[name]
     low = trial(limits, relax=name)
     least = getattr(low.limits, name) if low.status in _SOLVED else None
+    witness = low if low.feasible else None
+    if witness is None:
+        free = trial(_without(limits, [name]))
+        witness = free if free.feasible else None
+        if free.feasible and name in free.reached:
+            witness = _lowered(trial, limits, name, least, free, trials)
+    reached = None if witness is None else witness.reached.get(name)
     entry = {"relaxed": [name], "unit": unit, "asked": getattr(limits, name) * factor,
              "least": None if least is None else least * factor,
              "least_verified": low.feasible, "status": low.status,
-             "feasible_without": low.feasible, "verified_at": least if low.feasible else None}
-    if not low.feasible:
-        free = trial(_without(limits, [name]))
-        entry["feasible_without"] = free.feasible
-        if free.feasible and name in free.reached:
-            entry["verified_at"] = _lowered(trial, limits, name, least, free.reached[name],
-                                            trials)
-    if entry["verified_at"] is not None:
-        entry["verified_at"] *= factor
-    return entry
+             "feasible_without": witness is not None,
+             "verified_at": None if reached is None else reached * factor}
+    return entry, witness
 
 
-def _lowered(trial, limits: Limits, name: str, least, high: float, trials: int) -> float:
-    """The smallest value of limit ``name`` found verified feasible: ``high`` (verified) and
-    ``trials`` syntheses at the geometric middle of it and the lowest not yet tried-and-failed
-    (from ``least``, or the value asked)."""
+def _lowered(trial, limits: Limits, name: str, least, witness, trials: int):
+    """The verified synthesis with the smallest value of limit ``name`` found: ``witness``
+    and ``trials`` syntheses with the limit at the geometric middle of its value and the
+    lowest not yet tried-and-failed (from ``least``, or the value asked)."""
     low = max(least or 0.0, getattr(limits, name))
     for _ in range(trials):
+        high = witness.reached[name]
         if not high > 1.1 * low:
             break
         middle = float(np.sqrt(low * high))
         syn = trial(dataclasses.replace(limits, **{name: middle}))
         if syn.feasible:
-            high = min(middle, syn.reached.get(name, middle))
+            witness = syn
         else:
             low = middle
-    return high
+    return witness
 
 
 def _without(limits: Limits, names) -> Limits:
