@@ -142,13 +142,16 @@ def vehicle_list(
 
 
 def _progress(total: int, quiet: bool, description: str):
-    """A Rich progress bar on a terminal; silent with --quiet or when not a TTY."""
+    """A Rich progress bar on a terminal; silent with --quiet or when not a TTY.  The
+    description and the names shown are escaped: a study's "[/bold]" is text, not markup."""
     from contextlib import nullcontext
 
+    from rich.markup import escape
     from rich.progress import Progress
 
     if quiet or not console.is_terminal:
         return nullcontext(lambda name: None)
+    description = escape(description)
 
     class _Bar:
         def __enter__(self):
@@ -156,7 +159,8 @@ def _progress(total: int, quiet: bool, description: str):
             self.progress.start()
             self.task = self.progress.add_task(description, total=total)
             return lambda name: self.progress.update(self.task, advance=1,
-                                                     description=f"{description}: {name}")
+                                                     description=f"{description}: "
+                                                     f"{escape(str(name))}")
 
         def __exit__(self, *exc):
             self.progress.stop()
@@ -278,9 +282,14 @@ def report_paper(
         paths = study_paths(folder, only, vehicle)
     except ParameterError as exc:
         _fail_input(exc)
-    with _progress(len(paths), quiet, "report") as tick:
-        outcomes, total = run_report(out, paths, quick=quick, workers=workers, progress=tick,
-                                     vehicle=vehicle)
+    try:
+        with _progress(len(paths), quiet, "report") as tick:
+            outcomes, total = run_report(out, paths, quick=quick, workers=workers,
+                                         progress=tick, vehicle=vehicle)
+    except KeyboardInterrupt:  # SIGTERM ends as SystemExit(143) from run_report
+        errors.print(f"interrupted: {out} is incomplete (marked by its INCOMPLETE file)",
+                     highlight=False, markup=False)
+        raise typer.Exit(130) from None
     met = sum(o.met for o in outcomes)
     claims = sum(len(o.checks) for o in outcomes)
     if json_out:
@@ -290,7 +299,7 @@ def report_paper(
                                  for o in outcomes for c in o.checks if not c["met"]]})
         return
     console.print(f"report: {len(outcomes)} studies, {met} of {claims} claims met, "
-                  f"{total:.0f} s; open {out}/index.html", highlight=False)
+                  f"{total:.0f} s; open {out}/index.html", highlight=False, markup=False)
 
 
 @app.command()

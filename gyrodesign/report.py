@@ -11,25 +11,46 @@ Every file is written atomically, so an interrupted report leaves no half-writte
 data files (CSV, JSON) hold no time stamps or timings, so two runs give identical data.  What
 depends on the run (the date, the machine, how long each study took) is only in
 ``index.html``, ``report.md`` and ``timings.json``.
+
+A stopped run leaves nothing running and says what it left: the run starts by writing
+``DIR/INCOMPLETE`` (and removing the earlier run's ``index.html`` and ``report.md`` and any
+temporary file a killed run left) and removes the marker only after ``index.html``, so a
+folder without it holds one run's complete set.  The workers die with the parent however it
+ends (Linux's parent-death signal, else a thread watching the parent); SIGINT (Ctrl-C) and
+SIGTERM stop the workers at once (SIGINT, so their temporary files go, then SIGKILL after
+a second) and end the run with KeyboardInterrupt / ``SystemExit(143)``.
+
+Every name, title and text of a study reaches ``index.html`` HTML-escaped (attributes too;
+anchors are ``[A-Za-z0-9_-]`` slugs, file links URL-quoted) and ``report.md`` through
+``mdtext``, so a hostile study file cannot put markup or script into the report.
 """
 
 from __future__ import annotations
 
 import contextlib
+import ctypes
 import datetime
+import hashlib
 import html
 import json
+import math
 import os
+import re
 import signal
+import sys
+import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+import traceback
 from dataclasses import dataclass
 from multiprocessing import get_context
+from multiprocessing.connection import wait
 from pathlib import Path
+from urllib.parse import quote
 
 from . import __version__
 from .errors import ParameterError
-from .files import atomic_write_text
+from .files import atomic_write_text, finish_output, start_output
+from .mdtext import md_cell, md_code, md_text
 
 __all__ = ["PAPER_CLAIMS", "StudyOutcome", "run_report", "study_paths"]
 
@@ -106,7 +127,7 @@ def _run_one(path: str, out_dir: str, quick: bool, vehicle: str | None) -> Study
     result = run_study(spec, out_dir, quick=quick, svg=not quick)
     return StudyOutcome(
         spec.name, spec.title, spec.figure, spec.kind, spec.description.strip(),
-        spec.discussion.strip(), {k: setting_text(v).strip("`") for k, v in spec.settings.items()},
+        spec.discussion.strip(), {k: setting_text(v) for k, v in spec.settings.items()},
         [variant_row(v) for v in spec.variants],
         [dict(c.__dict__) for c in result.checks], list(result.files),
         time.perf_counter() - start)
@@ -116,16 +137,27 @@ def _order(paths: list[Path], out: Path) -> list[Path]:
     """Longest first: the previous run's timings if any, else the slow kinds first."""
     from .studies import load_study
 
-    try:
-        previous = json.loads((out / "timings.json").read_text())["studies"]
-    except (OSError, ValueError, KeyError):
-        previous = {}
+    previous = _previous_timings(out / "timings.json")
 
     def weight(path: Path) -> float:
         if path.stem in previous:
-            return float(previous[path.stem])
+            return previous[path.stem]
         return 100.0 if load_study(path, design=False).kind in _SLOW_KINDS else 1.0
     return sorted(paths, key=lambda p: (-weight(p), p.stem))
+
+
+def _previous_timings(path: Path) -> dict[str, float]:
+    """The seconds per study of an earlier run's ``timings.json``: only ordering hints, so a
+    missing, corrupt or oddly shaped file (``[]``, ``{"studies": 5}``, a text for a number)
+    gives what it can, never an error."""
+    try:
+        studies = json.loads(path.read_text(encoding="utf-8")).get("studies")
+    except (OSError, ValueError, AttributeError):
+        return {}
+    if not isinstance(studies, dict):
+        return {}
+    return {name: float(s) for name, s in studies.items()
+            if isinstance(s, (int, float)) and not isinstance(s, bool) and math.isfinite(s)}
 
 
 def study_paths(studies_dir: str | Path | None = None, only: list[str] | None = None,
@@ -163,33 +195,175 @@ def run_report(out_dir: str | Path, paths: list[Path], *, quick: bool = False,
     out = Path(out_dir)
     start = time.perf_counter()
     outcomes = {}
+
+    def done(outcome: StudyOutcome) -> None:
+        outcomes[outcome.name] = outcome
+        progress(outcome.name)
+
     jobs = [(str(p), str(out / "studies" / p.stem), quick, vehicle) for p in _order(paths, out)]
-    if workers == 1:
-        for job in jobs:
-            outcome = _run_one(*job)
-            outcomes[outcome.name] = outcome
-            progress(outcome.name)
-    else:
-        with _one_thread_each(), \
-                ProcessPoolExecutor(workers, mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(_run_one, *job) for job in jobs]
-            try:
-                for future in as_completed(futures):
-                    outcome = future.result()
-                    outcomes[outcome.name] = outcome
-                    progress(outcome.name)
-            except BaseException:
-                _interrupt(pool, futures)
-                raise
-    ordered = [outcomes[p.stem] for p in paths]
-    total = time.perf_counter() - start
-    atomic_write_text(out / "timings.json", json.dumps(
-        {"total_s": round(total, 1), "quick": quick, "workers": workers,
-         "studies": {o.name: round(o.seconds, 1) for o in ordered}}, indent=1) + "\n")
-    context = _context(quick, total, workers, vehicle)
-    atomic_write_text(out / "report.md", _markdown(ordered, context))
-    atomic_write_text(out / "index.html", _html(ordered, context))
+    with _sigterm_exits():
+        start_output(out, "a report", remove=("index.html", "report.md"))
+        if workers == 1:
+            for job in jobs:
+                done(_run_one(*job))
+        else:
+            _run_parallel(jobs, workers, done)
+        ordered = [outcomes[p.stem] for p in paths]
+        total = time.perf_counter() - start
+        atomic_write_text(out / "timings.json", json.dumps(
+            {"total_s": round(total, 1), "quick": quick, "workers": workers,
+             "studies": {o.name: round(o.seconds, 1) for o in ordered}}, indent=1) + "\n")
+        context = _context(quick, total, workers, vehicle)
+        atomic_write_text(out / "report.md", _markdown(ordered, context))
+        atomic_write_text(out / "index.html", _html(ordered, context))
+        finish_output(out)
     return ordered, total
+
+
+# -- stopping: SIGTERM, and workers that cannot outlive the parent ------------------------------
+
+def _exit_143(signum, frame):
+    raise SystemExit(128 + signal.SIGTERM)
+
+
+@contextlib.contextmanager
+def _sigterm_exits():
+    """Inside, SIGTERM (what ``timeout`` and CI cancellation send) raises ``SystemExit(143)``
+    instead of ending the process on the spot, so the workers are stopped on the way out (only
+    in the main thread, the one Python delivers signals to)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, _exit_143)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+# Linux's prctl option: the signal this process gets when its parent ends.
+_PR_SET_PDEATHSIG = 1
+# Seconds a stopped worker has to end on SIGINT (removing its temporary file) before SIGKILL.
+_GRACE_S = 1.0
+
+
+def _die_with(parent: int) -> None:
+    """Make this worker end when ``parent`` ends, however it ends (SIGKILL included, which
+    runs no clean-up in the parent): the kernel's parent-death signal on Linux, and on every
+    system a thread that sees the parent change."""
+    if sys.platform.startswith("linux"):
+        with contextlib.suppress(OSError, AttributeError):
+            ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
+    if os.getppid() != parent:           # the parent ended before the signal was armed
+        os._exit(1)
+    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
+
+
+def _watch_parent(parent: int) -> None:
+    """End the process as soon as it has been orphaned (polled each second)."""
+    while os.getppid() == parent:
+        time.sleep(1.0)
+    os._exit(1)
+
+
+class _RemoteTraceback(Exception):
+    """A worker's traceback text, as the cause of the exception it raised."""
+
+    def __str__(self) -> str:
+        return str(self.args[0])
+
+
+def _worker_main(conn, parent: int) -> None:
+    """A worker process: tied to the parent, it runs each job the parent sends and answers
+    ("ok", outcome) or ("error", exception, traceback) until sent None; Ctrl-C ends it
+    quietly (its atomic writes remove their temporary files on the way)."""
+    _die_with(parent)
+    with contextlib.suppress(KeyboardInterrupt, EOFError):
+        while (job := conn.recv()) is not None:
+            try:
+                reply = ("ok", _run_one(*job))
+            except Exception as exc:  # noqa: BLE001 - re-raised in the parent
+                reply = ("error", exc, traceback.format_exc())
+            try:
+                conn.send(reply)
+            except Exception:  # noqa: BLE001 - an exception that does not pickle
+                conn.send(("error", RuntimeError(reply[-1]), reply[-1]))
+
+
+class _Worker:
+    """One spawn process of the report and the job it is running (None when idle)."""
+
+    def __init__(self, context):
+        self.conn, child = context.Pipe()
+        self.process = context.Process(target=_worker_main, args=(child, os.getpid()),
+                                       daemon=True)
+        self.process.start()
+        child.close()
+        self.job = None
+
+    def give(self, pending: list) -> None:
+        """Start the next pending job, if any."""
+        if pending:
+            self.job = pending.pop(0)
+            self.conn.send(self.job)
+
+    def take(self) -> StudyOutcome:
+        """The finished job's outcome; its exception re-raised, or an error if the worker
+        died (killed, out of memory)."""
+        try:
+            kind, *reply = self.conn.recv()
+        except (EOFError, OSError):
+            self.process.join(_GRACE_S)
+            raise RuntimeError(f"the worker running {Path(self.job[0]).stem} ended "
+                               f"(exit code {self.process.exitcode})") from None
+        self.job = None
+        if kind == "error":
+            exc, text = reply
+            raise exc from _RemoteTraceback(text)
+        return reply[0]
+
+
+def _run_parallel(jobs: list, workers: int, done) -> None:
+    """Run ``jobs`` in order on ``workers`` spawn processes, each taking the next job when it
+    finishes one, and call ``done`` with each outcome.  Any exception (a study's, Ctrl-C,
+    SIGTERM) stops every worker before it propagates.  Plain processes and pipes rather than
+    concurrent.futures: no manager thread that a killed worker can leave hanging."""
+    pending = list(jobs)
+    pool: list[_Worker] = []
+    try:
+        with _one_thread_each():
+            for _ in range(min(workers, len(jobs))):
+                pool.append(_Worker(get_context("spawn")))
+        for worker in pool:
+            worker.give(pending)
+        while busy := [w for w in pool if w.job is not None]:
+            ready = wait([w.conn for w in busy])
+            for worker in busy:
+                if worker.conn in ready:
+                    done(worker.take())
+                    worker.give(pending)
+    finally:
+        _stop(pool)
+
+
+def _stop(pool: list) -> None:
+    """End every worker within about a second: an idle one is told to stop, a busy one gets
+    SIGINT (so its atomic writes remove their temporary files), and whatever is left after
+    the grace time SIGKILL."""
+    for worker in pool:
+        with contextlib.suppress(OSError, ValueError):
+            if worker.job is None:
+                worker.conn.send(None)
+            elif worker.process.is_alive():
+                os.kill(worker.process.pid, signal.SIGINT)
+    deadline = time.monotonic() + _GRACE_S
+    for worker in pool:
+        worker.process.join(max(0.0, deadline - time.monotonic()))
+    for worker in pool:
+        if worker.process.is_alive():
+            worker.process.kill()
+        worker.process.join()
+        worker.conn.close()
 
 
 # Each worker keeps to one core: OpenBLAS would start a thread per core in every worker
@@ -212,17 +386,6 @@ def _one_thread_each():
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
-
-
-def _interrupt(pool, futures) -> None:
-    """Stop the workers the way Ctrl-C stops a process (SIGINT, so that their atomic writes
-    remove their temporary files), drop the queued studies, and wait for the workers."""
-    for future in futures:
-        future.cancel()
-    for process in list(getattr(pool, "_processes", {}).values()):  # no public handle
-        if process.is_alive():
-            os.kill(process.pid, signal.SIGINT)
-    pool.shutdown(wait=True, cancel_futures=True)
 
 
 # -- what the report says about its run --------------------------------------------------------
@@ -277,11 +440,22 @@ def _images(o: StudyOutcome) -> list[str]:
     return [f for f in o.files if f.endswith(".png")]
 
 
-# -- Markdown -----------------------------------------------------------------------------------
+def _anchor(name: str) -> str:
+    """The id of a study's section: its name when that is a plain slug (the usual case, so
+    links stay readable), else a slug of its safe characters and a hash of the whole name
+    (unique, and nothing an id or a ``#`` link could be broken out of with)."""
+    if re.fullmatch(r"[A-Za-z0-9_-]+", name):
+        return name
+    slug = re.sub(r"[^A-Za-z0-9_-]+", "-", name).strip("-")[:40]
+    return f"{slug}-{hashlib.sha256(name.encode()).hexdigest()[:8]}".lstrip("-")
 
-def _md_cell(text) -> str:
-    return str(text).replace("|", "\\|").replace("\n", " ")
 
+def _file_url(o: StudyOutcome, file: str) -> str:
+    """The relative URL of one of a study's files (name and file URL-quoted)."""
+    return f"studies/{quote(o.name, safe='')}/{quote(file)}"
+
+
+# -- Markdown (every user text through mdtext) --------------------------------------------------
 
 def _resolution(ctx: dict) -> str:
     return "quick (reduced resolution, PNG figures only)" if ctx["quick"] else "full resolution"
@@ -295,38 +469,44 @@ def _markdown(outcomes: list[StudyOutcome], ctx: dict) -> str:
              f"{len(outcomes)} studies, {met} of {claims} claims met; "
              f"{_resolution(ctx)}; "
              f"{ctx['date']}; {ctx['total']:.0f} s on {ctx['workers']} workers "
-             f"({ctx['hardware']}).", "",
+             f"({md_text(ctx['hardware'])}).", "",
              "## Summary", "", "| study | figure | claims met | time |", "|---|---|---|---|"]
     for title, group in _sections(outcomes):
         for o in group:
-            lines.append(f"| [{_md_cell(o.title)}](#{o.name}) | {o.figure or '-'} | "
+            lines.append(f"| [{md_cell(o.title)}](#{_anchor(o.name)}) | "
+                         f"{md_cell(o.figure or '-')} | "
                          f"{o.met} of {len(o.checks)} | {o.seconds:.0f} s |")
     lines += ["", "## The paper's claims (paper-notes) and where they are checked", "",
               "| claim | studies | checks met |", "|---|---|---|"]
     for row in _paper_claims(outcomes):
-        lines.append(f"| {_md_cell(row['claim'])} | {', '.join(row['studies'])} | "
+        lines.append(f"| {md_cell(row['claim'])} | {md_cell(', '.join(row['studies']))} | "
                      f"{row['met']} of {row['checks']} |")
     for title, group in _sections(outcomes):
         lines += ["", f"## {title}"]
         for o in group:
-            lines += ["", f"### {o.title}", "", f"<a id=\"{o.name}\"></a>", ""]
+            lines += ["", f"### {md_cell(o.title)}", "", f"<a id=\"{_anchor(o.name)}\"></a>",
+                      ""]
             if o.description:
-                lines += [o.description, ""]
-            lines += [f"- study `{o.name}`" + (f" (paper Figure {o.figure})" if o.figure else ""),
-                      f"- analysis `{o.kind}`: " + ", ".join(f"{k} = {v}"
-                                                             for k, v in o.settings.items()),
-                      "- variants: " + "; ".join(f"{v['name']} ({v['stabiliser']}; "
-                                                 f"{v['overrides']})" for v in o.variants), ""]
-            lines += [f"![{o.name} {f}](studies/{o.name}/{f})" for f in _images(o)]
+                lines += [md_text(o.description), ""]
+            lines += [f"- study {md_code(o.name)}"
+                      + (f" (paper Figure {md_text(o.figure)})" if o.figure else ""),
+                      f"- analysis {md_code(o.kind)}: " + ", ".join(
+                          f"{md_text(k)} = {md_text(v)}" for k, v in o.settings.items()),
+                      "- variants: " + "; ".join(f"{md_text(v['name'])} "
+                                                 f"({md_text(v['stabiliser'])}; "
+                                                 f"{md_text(v['overrides'])})"
+                                                 for v in o.variants), ""]
+            lines += [f"![{md_cell(o.name)} {md_cell(f)}]({_file_url(o, f)})"
+                      for f in _images(o)]
             lines += ["", "| claim | paper | ours | met | note |", "|---|---|---|---|---|"]
-            lines += [f"| {_md_cell(c['claim'])} | {_md_cell(c['paper'])} | {_md_cell(c['ours'])} "
-                      f"| {'met' if c['met'] else '**not met**'} | {_md_cell(c['note'])} |"
+            lines += [f"| {md_cell(c['claim'])} | {md_cell(c['paper'])} | {md_cell(c['ours'])} "
+                      f"| {'met' if c['met'] else '**not met**'} | {md_cell(c['note'])} |"
                       for c in o.checks]
             if o.discussion:
-                lines += ["", o.discussion]
-    lines += ["", f"## The vehicle: {ctx['vehicle_name']}", "", "| quantity | value |",
+                lines += ["", md_text(o.discussion)]
+    lines += ["", f"## The vehicle: {md_cell(ctx['vehicle_name'])}", "", "| quantity | value |",
               "|---|---|"]
-    lines += [f"| {_md_cell(k)} | {_md_cell(v)} |" for k, v in ctx["vehicle_rows"]]
+    lines += [f"| {md_cell(k)} | {md_cell(v)} |" for k, v in ctx["vehicle_rows"]]
     lines += ["", "```toml", ctx["vehicle_toml"].rstrip(), "```", "", "## Versions", ""]
     lines += [f"- {k} {v}" for k, v in ctx["versions"].items()] + [""]
     return "\n".join(lines)
@@ -356,7 +536,8 @@ _IMG_STATUS = ("onload=\"this.dataset.loaded='yes'\" "
 
 
 def _e(text) -> str:
-    return html.escape(str(text))
+    """Text for HTML, in an element or a quoted attribute."""
+    return html.escape(str(text), quote=True)
 
 
 def _count(met: int, total: int) -> str:
@@ -384,20 +565,20 @@ def _html(outcomes: list[StudyOutcome], ctx: dict) -> str:
              "<th>time</th></tr>"]
     for title, group in _sections(outcomes):
         for o in group:
-            parts.append(f'<tr><td><a href="#{o.name}">{_e(o.title)}</a></td>'
+            parts.append(f'<tr><td><a href="#{_e(_anchor(o.name))}">{_e(o.title)}</a></td>'
                          f"<td>{_e(o.figure or '-')}</td>{_count(o.met, len(o.checks))}"
                          f"<td>{o.seconds:.0f} s</td></tr>")
     parts.append("</table><h2>The paper's claims (paper-notes) and where they are checked</h2>"
                  "<table><tr><th>claim</th><th>studies</th><th>checks met</th></tr>")
     for row in _paper_claims(outcomes):
-        links = ", ".join(f'<a href="#{n}">{_e(n)}</a>' for n in row["studies"])
+        links = ", ".join(f'<a href="#{_e(_anchor(n))}">{_e(n)}</a>' for n in row["studies"])
         parts.append(f"<tr><td>{_e(row['claim'])}</td><td>{links}</td>"
                      f"{_count(row['met'], row['checks'])}</tr>")
     parts.append("</table>")
     for title, group in _sections(outcomes):
         parts.append(f"<h2>{_e(title)}</h2>")
         for o in group:
-            parts.append(f'<section id="{o.name}"><h3>{_e(o.title)}</h3>')
+            parts.append(f'<section id="{_e(_anchor(o.name))}"><h3>{_e(o.title)}</h3>')
             if o.description:
                 parts.append(f"<p>{_e(o.description)}</p>")
             settings = ", ".join(f"{_e(k)} = {_e(v)}" for k, v in o.settings.items())
@@ -409,9 +590,10 @@ def _html(outcomes: list[StudyOutcome], ctx: dict) -> str:
                                    f"<td>{_e(v['overrides'])}</td></tr>" for v in o.variants)
                          + "</table>")
             for f in _images(o):
-                src = f"studies/{o.name}/{f}"
+                src = _file_url(o, f)
                 svg = f[:-4] + ".svg"
-                link = f' (<a href="{_e(src[:-4])}.svg">SVG</a>)' if svg in o.files else ""
+                link = (f' (<a href="{_e(_file_url(o, svg))}">SVG</a>)' if svg in o.files
+                        else "")
                 parts.append(f'<figure><img src="{_e(src)}" alt="{_e(o.name)}: {_e(f)}" '
                              f'{_IMG_STATUS}><figcaption>{_e(f)}{link}</figcaption></figure>')
             parts.append("<table><tr><th>claim</th><th>paper</th><th>ours</th><th>met</th>"

@@ -135,8 +135,49 @@ def test_every_figure_loads_in_headless_chromium(small_reports, tmp_path):
         [img for img in images if 'data-loaded="yes"' not in img][:3]
 
 
+def _children(pid: int) -> list[int]:
+    """The processes whose parent is ``pid`` (from /proc: no psutil here)."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rpartition(")")[2].split()
+        except OSError:                              # ended while we looked
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            found.append(int(stat.parent.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    """``pid`` exists and is not a zombie (an orphan's zombie is reaped by whoever adopted it)."""
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rpartition(")")[2].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _whole(out: Path) -> None:
+    """Every file under ``out`` is whole: no temporary left, every PNG, JSON and SVG valid."""
+    leftovers = [p for p in out.rglob("*") if p.name.endswith(".tmp")]
+    assert not leftovers, leftovers
+    for path in out.rglob("*"):
+        if path.suffix == ".png":
+            png_size(path)
+        elif path.suffix == ".json":
+            json.loads(path.read_text())
+        elif path.suffix == ".svg":
+            ET.parse(path)
+
+
 @pytest.mark.slow
-def test_an_interrupted_report_leaves_no_half_written_file(tmp_path):
+@pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs Linux's /proc")
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143),
+                                       (signal.SIGKILL, -signal.SIGKILL)])
+def test_a_stopped_report_stops_everything_and_says_it_is_incomplete(tmp_path, sig, code):
+    """Ctrl-C, SIGTERM (timeout, CI cancellation) or SIGKILL to the parent mid-way: it ends
+    within a few seconds with the shell's code, no worker outlives it by 5 s, and the folder
+    says INCOMPLETE and has no index.html (with SIGINT and SIGTERM, no temporary left and every
+    file whole)."""
     out = tmp_path / "report"
     run = subprocess.Popen([sys.executable, "-m", "gyrodesign", "report", "paper", "--quick",
                             "--quiet", "--out", str(out), "--only", "fig08_passive_cornering",
@@ -146,16 +187,89 @@ def test_an_interrupted_report_leaves_no_half_written_file(tmp_path):
     deadline = time.time() + 120
     while not any(out.rglob("*.png")) and time.time() < deadline:   # mid-way through
         time.sleep(0.2)
-    run.send_signal(signal.SIGINT)
-    run.communicate(timeout=120)
-    assert run.returncode != 0                       # it was interrupted, not finished
-    assert not (out / "index.html").exists()
-    leftovers = [p for p in out.rglob("*") if p.name.endswith(".tmp")]
-    assert not leftovers, leftovers
-    for path in out.rglob("*"):                      # what is there is whole
-        if path.suffix == ".png":
-            png_size(path)
-        elif path.suffix == ".json":
-            json.loads(path.read_text())
-        elif path.suffix == ".svg":
-            ET.parse(path)
+    workers = _children(run.pid)
+    assert len(workers) >= 2, workers                # two workers (and the resource tracker)
+    stopped = time.time()
+    run.send_signal(sig)
+    _, stderr = run.communicate(timeout=60)
+    assert run.returncode == code, stderr[-2000:]
+    assert time.time() - stopped < 5.0
+    time.sleep(max(0.0, stopped + 5.0 - time.time()))
+    assert not [pid for pid in workers if _alive(pid)]
+    assert (out / "INCOMPLETE").exists() and not (out / "index.html").exists()
+    if sig != signal.SIGKILL:
+        assert "Traceback" not in stderr, stderr[-2000:]
+        _whole(out)
+
+
+def test_a_run_starts_by_marking_its_folder_and_clearing_a_killed_runs_temporaries(tmp_path):
+    from gyrodesign.files import finish_output, start_output
+
+    (tmp_path / "studies" / "a").mkdir(parents=True)
+    stale = [tmp_path / ".index.html.k3x_9abc.tmp", tmp_path / "studies" / "a" /
+             ".modes.json.0123abcd.tmp"]
+    kept = [tmp_path / ".notes.tmp", tmp_path / "index.html", tmp_path / "data.csv"]
+    for path in stale + kept:
+        path.write_text("x")
+    start_output(tmp_path, "a report", remove=("index.html",))
+    assert not any(p.exists() for p in stale)
+    assert [p.exists() for p in kept] == [True, False, True]    # index.html: the earlier run's
+    assert "a report" in (tmp_path / "INCOMPLETE").read_text()
+    finish_output(tmp_path)
+    assert not (tmp_path / "INCOMPLETE").exists()
+
+
+def test_an_interrupted_study_run_leaves_no_summary_beside_new_data(tmp_path, monkeypatch):
+    """``study run`` stopped while writing: the earlier summary is gone and the folder is
+    marked; run to the end: summary written, marker gone."""
+    from gyrodesign.studies import run_study, runner
+
+    spec = load_study(ROOT / "studies" / "fig05a_fixed_gyroscope.toml")
+    (tmp_path / "summary.md").write_text("the earlier run's summary")
+    (tmp_path / ".modes.json.abcd1234.tmp").write_text("x")
+
+    def stop(*args, **kwargs):
+        raise KeyboardInterrupt
+    with monkeypatch.context() as patch:
+        patch.setattr(runner, "save_figure", stop)
+        with pytest.raises(KeyboardInterrupt):
+            run_study(spec, tmp_path, quick=True)
+    assert (tmp_path / "INCOMPLETE").exists() and (tmp_path / "modes.json").exists()
+    assert not (tmp_path / "summary.md").exists()
+    assert not (tmp_path / ".modes.json.abcd1234.tmp").exists()
+    run_study(spec, tmp_path, quick=True)
+    assert not (tmp_path / "INCOMPLETE").exists() and (tmp_path / "summary.md").exists()
+
+
+CERT, FIG5A = "certificate_table2", "fig05a_fixed_gyroscope"
+
+
+@pytest.mark.parametrize("text, first", [
+    ('{"studies": 5}', CERT), ("[]", CERT), ("\xff\xfe", CERT), ("{", CERT),
+    (f'{{"studies": {{"{FIG5A}": "x", "{CERT}": null}}}}', CERT),
+    (f'{{"studies": {{"{FIG5A}": true, "{CERT}": NaN}}}}', CERT),
+    (f'{{"studies": {{"{FIG5A}": 50, "{CERT}": 1.5}}}}', FIG5A)])
+def test_a_corrupt_timings_file_only_loses_the_order(tmp_path, text, first):
+    """An earlier run's timings.json orders the studies (longest first); one that is corrupt
+    or oddly typed is ignored (entry by entry) and the slow kinds go first."""
+    from gyrodesign.report import _order
+
+    (tmp_path / "timings.json").write_bytes(text.encode("latin-1"))
+    paths = study_paths(ROOT / "studies", [FIG5A, CERT])
+    assert _order(paths, tmp_path)[0].stem == first
+
+
+def test_an_error_in_a_worker_stops_the_others_and_is_raised(tmp_path):
+    """A study that fails in one worker: its error reaches the caller and no worker is left
+    (the other, still busy, stopped)."""
+    import multiprocessing
+
+    from gyrodesign.errors import ParameterError
+    from gyrodesign.report import _run_parallel
+
+    jobs = [(str(ROOT / "studies" / "certificate_table2.toml"), str(tmp_path / "c"), True, None),
+            (str(tmp_path / "missing.toml"), str(tmp_path / "m"), True, None)]
+    started = time.time()
+    with pytest.raises(ParameterError, match="missing.toml"):
+        _run_parallel(jobs, 2, lambda outcome: None)
+    assert time.time() - started < 30 and not multiprocessing.active_children()

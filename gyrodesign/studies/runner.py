@@ -1,7 +1,12 @@
 """Run a study: analysis, checks, and the files it writes (data, figures, summary.md).
 
 Every file is written atomically; data files hold no time stamps, so running a
-study twice gives identical data.
+study twice gives identical data.  The set is consistent too: before its first file a run
+removes the temporary files a killed run left, writes ``INCOMPLETE`` into the folder and
+deletes the earlier run's ``summary.md`` and ``checks.json``; it removes the marker after
+writing its own ``summary.md`` (``files.start_output``).  The computation comes first, so a
+run stopped during it leaves the folder as it was.  Titles, names and texts reach
+``summary.md`` escaped (``mdtext``).
 """
 
 from __future__ import annotations
@@ -11,7 +16,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .. import __version__
-from ..files import atomic_write_text
+from ..files import atomic_write_text, finish_output, start_output
+from ..mdtext import md_cell, md_code, md_text
 from ..plots import save_figure
 from .checks import CheckResult, evaluate
 from .kinds import run_kind
@@ -46,6 +52,7 @@ def run_study(spec: StudySpec, out_dir: str | Path, quick: bool = False,
     out = Path(out_dir)
     result = run_kind(spec, quick=quick, progress=progress)
     checks = tuple(evaluate(spec, result.measurements))
+    start_output(out, f"study {spec.name}", remove=("summary.md", "checks.json"))
     written = []
     for name, text in result.data.items():
         atomic_write_text(out / name, text)
@@ -58,50 +65,56 @@ def run_study(spec: StudySpec, out_dir: str | Path, quick: bool = False,
     written.append("checks.json")
     atomic_write_text(out / "summary.md", summary_markdown(spec, checks, written, quick))
     written.append("summary.md")
+    finish_output(out)
     return StudyResult(spec, checks, tuple(written), result.measurements)
 
 
 def summary_markdown(spec: StudySpec, checks, files, quick: bool) -> str:
     """The human-readable account: what was run, how, and each claim with our number."""
     met = sum(c.met for c in checks)
-    lines = [f"# {spec.title}", ""]
+    lines = [f"# {md_cell(spec.title)}", ""]
     if spec.description:
-        lines += [spec.description.strip(), ""]
+        lines += [md_text(spec.description.strip()), ""]
     lines += [
-        f"- study: `{spec.name}`" + (f" (paper Figure {spec.figure})" if spec.figure else ""),
-        f"- analysis: `{spec.kind}`, settings: "
-        + ", ".join(f"{k} = {setting_text(v)}" for k, v in spec.settings.items()),
+        f"- study: {md_code(spec.name)}"
+        + (f" (paper Figure {md_text(spec.figure)})" if spec.figure else ""),
+        f"- analysis: {md_code(spec.kind)}, settings: "
+        + ", ".join(f"{md_text(k)} = {setting_text(v, md_code)}"
+                    for k, v in spec.settings.items()),
         f"- resolution: {'quick (reduced, for CI)' if quick else 'full'}",
-        f"- vehicle: `{spec.vehicle_source}`; gyrodesign {__version__}",
+        f"- vehicle: {md_code(spec.vehicle_source)}; gyrodesign {__version__}",
         "",
         "| variant | stabiliser | overrides |",
         "|---|---|---|",
     ]
     for v in spec.variants:
-        lines.append("| {name} | {stabiliser} | {overrides} |".format(**variant_row(v, "`")))
+        row = variant_row(v, md_code)
+        lines.append(f"| {md_cell(row['name'])} | {md_cell(row['stabiliser'])} | "
+                     f"{row['overrides']} |")
     lines += ["", f"## Claims: {met} of {len(checks)} met", ""]
     if checks:
         lines += ["| claim | paper | ours | met | note |", "|---|---|---|---|---|"]
         for c in checks:
-            lines.append(f"| {c.claim} | {c.paper} | {c.ours} | {'met' if c.met else '**not met**'} "
-                         f"| {c.note} |")
+            lines.append(f"| {md_cell(c.claim)} | {md_cell(c.paper)} | {md_cell(c.ours)} "
+                         f"| {'met' if c.met else '**not met**'} | {md_cell(c.note)} |")
     if spec.discussion:
-        lines += ["", "## Discussion", "", spec.discussion.strip()]
-    lines += ["", "## Files", ""] + [f"- `{f}`" for f in files] + [""]
+        lines += ["", "## Discussion", "", md_text(spec.discussion.strip())]
+    lines += ["", "## Files", ""] + [f"- {md_code(f)}" for f in files] + [""]
     return "\n".join(lines)
 
 
-def variant_row(variant, quote: str = "") -> dict:
+def variant_row(variant, code=str) -> dict:
     """A variant as the summaries show it: name, stabiliser (with its schedule), overrides
-    (each wrapped in ``quote``)."""
+    (each ``key = value`` through ``code``: ``mdtext.md_code`` in Markdown)."""
     stabiliser = variant.stabiliser + (f" ({variant.schedule_source})"
                                        if variant.schedule_source else "")
-    overrides = ", ".join(f"{quote}{k} = {val}{quote}" for k, val in variant.overrides.items())
+    overrides = ", ".join(code(f"{k} = {val}") for k, val in variant.overrides.items())
     return {"name": variant.name, "stabiliser": stabiliser, "overrides": overrides or "-"}
 
 
-def setting_text(value) -> str:
-    """A setting as the summaries print it (a parsed grid by the text it came from)."""
+def setting_text(value, code=str) -> str:
+    """A setting as the summaries print it (a parsed grid by the text it came from), through
+    ``code`` (``mdtext.md_code`` in Markdown)."""
     if isinstance(value, tuple):  # (text, parsed grid)
-        return f"`{value[0]}`"
-    return f"`{value}`"
+        return code(value[0])
+    return code(value)
