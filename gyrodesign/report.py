@@ -152,7 +152,7 @@ def _previous_timings(path: Path) -> dict[str, float]:
     gives what it can, never an error."""
     try:
         studies = json.loads(path.read_text(encoding="utf-8")).get("studies")
-    except (OSError, ValueError, AttributeError):
+    except (OSError, ValueError, AttributeError, RecursionError):
         return {}
     if not isinstance(studies, dict):
         return {}

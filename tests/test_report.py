@@ -4,6 +4,7 @@ and which an interrupt leaves without a half-written file."""
 
 import html
 import json
+import os
 import re
 import shutil
 import signal
@@ -18,6 +19,7 @@ from pathlib import Path
 
 import pytest
 
+from gyrodesign.mdtext import md_cell
 from gyrodesign.report import PAPER_CLAIMS, run_report, study_paths
 from gyrodesign.studies import load_study
 
@@ -101,9 +103,9 @@ def test_report_pages_carry_every_figure_and_claim(small_reports):
     markdown = (out / "report.md").read_text()
     for o in outcomes:
         for c in o.checks:
-            assert c["claim"] in markdown and html.escape(c["claim"]) in page
+            assert md_cell(c["claim"]) in markdown and html.escape(c["claim"]) in page
     for claim, _ in PAPER_CLAIMS:
-        assert html.escape(claim) in page and claim in markdown
+        assert html.escape(claim) in page and md_cell(claim) in markdown
 
 
 @pytest.mark.slow
@@ -178,25 +180,31 @@ def test_a_stopped_report_stops_everything_and_says_it_is_incomplete(tmp_path, s
     within a few seconds with the shell's code, no worker outlives it by 5 s, and the folder
     says INCOMPLETE and has no index.html (with SIGINT and SIGTERM, no temporary left and every
     file whole)."""
-    out = tmp_path / "report"
-    run = subprocess.Popen([sys.executable, "-m", "gyrodesign", "report", "paper", "--quick",
-                            "--quiet", "--out", str(out), "--only", "fig08_passive_cornering",
-                            "--only", "fig09_active_constant_speed", "--only",
-                            "certificate_table2"], cwd=ROOT, stdout=subprocess.PIPE,
-                           stderr=subprocess.PIPE, text=True)
+    out, log = tmp_path / "report", tmp_path / "stderr.txt"
+    with log.open("w") as stderr:     # a file, not a pipe: an orphan would hold a pipe open
+        run = subprocess.Popen([sys.executable, "-m", "gyrodesign", "report", "paper",
+                                "--quick", "--quiet", "--out", str(out), "--only",
+                                "fig08_passive_cornering", "--only",
+                                "fig09_active_constant_speed", "--only", "certificate_table2"],
+                               cwd=ROOT, stdout=subprocess.DEVNULL, stderr=stderr)
     deadline = time.time() + 120
     while not any(out.rglob("*.png")) and time.time() < deadline:   # mid-way through
         time.sleep(0.2)
     workers = _children(run.pid)
-    assert len(workers) >= 2, workers                # two workers (and the resource tracker)
-    stopped = time.time()
-    run.send_signal(sig)
-    _, stderr = run.communicate(timeout=60)
-    assert run.returncode == code, stderr[-2000:]
-    assert time.time() - stopped < 5.0
-    time.sleep(max(0.0, stopped + 5.0 - time.time()))
-    assert not [pid for pid in workers if _alive(pid)]
+    try:
+        assert len(workers) >= 2, workers            # two workers (and the resource tracker)
+        stopped = time.time()
+        run.send_signal(sig)
+        assert run.wait(timeout=30) == code, log.read_text()[-2000:]
+        assert time.time() - stopped < 5.0
+        time.sleep(max(0.0, stopped + 5.0 - time.time()))
+        assert not [pid for pid in workers if _alive(pid)]
+    finally:                                         # a failing run leaves nothing either
+        for pid in [run.pid] + workers:
+            if _alive(pid):
+                os.kill(pid, signal.SIGKILL)
     assert (out / "INCOMPLETE").exists() and not (out / "index.html").exists()
+    stderr = log.read_text()
     if sig != signal.SIGKILL:
         assert "Traceback" not in stderr, stderr[-2000:]
         _whole(out)

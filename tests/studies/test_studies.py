@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from gyrodesign.errors import ParameterError
+from gyrodesign.mdtext import md_cell
 from gyrodesign.studies import load_study, parse_study, run_study
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -121,7 +122,7 @@ def test_shipped_study_runs_quick(path, quick_report):
     assert not any(name.endswith(".svg") for name in result.files)   # quick: PNG only
     summary = (folder / "summary.md").read_text()
     for check in spec.checks:
-        assert check.claim in summary
+        assert md_cell(check.claim) in summary       # as text: "|jerk|" has escaped pipes
     # Every certificate a study writes re-checks from its file, and says what it claims.
     from gyrodesign.robust.certificate import verify_file
 
