@@ -175,3 +175,22 @@ def test_hostile_names_run_no_script_in_headless_chromium(pages, tmp_path):
     assert_nothing_injected(dom, QUOTED)             # data-pwned on <body> if a payload ran
     text = "".join(_Dom(dom).text)
     assert f"claim {HOSTILE}" in text and NAME in text
+
+
+def test_progress_shows_names_with_markup_as_text(monkeypatch):
+    """The progress bar of `report paper` and `study run` prints study names through Rich:
+    "[/bold]" (which Rich would reject) and "[link=...]" are shown as text."""
+    import io
+
+    from rich.console import Console
+
+    from gyrodesign import cli
+
+    for name in ("x[/bold]", "[link=file:///etc/passwd]y[/link]"):
+        screen = io.StringIO()
+        monkeypatch.setattr(cli, "console", Console(file=screen, force_terminal=True,
+                                                    width=200))
+        with cli._progress(1, False, "report [/bold]") as tick:
+            tick(name)                               # shown when the bar stops
+        assert f"report [/bold]: {name}" in screen.getvalue()
+        assert "\x1b]8;" not in screen.getvalue()    # no terminal hyperlink
