@@ -1,6 +1,7 @@
 """``gyrodesign report paper``: every shipped study into one report whose figures all load,
 whose tables carry every claim of the paper's notes, whose data are the same on every run,
-and which an interrupt leaves without a half-written file."""
+and which an interrupt leaves without a half-written file; a stop (SIGINT, SIGTERM, SIGKILL)
+leaves no process running and the folder marked INCOMPLETE."""
 
 import html
 import json
