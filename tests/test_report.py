@@ -208,6 +208,7 @@ def test_a_stopped_report_stops_everything_and_says_it_is_incomplete(tmp_path, s
     stderr = log.read_text()
     if sig != signal.SIGKILL:
         assert "Traceback" not in stderr, stderr[-2000:]
+        assert sig != signal.SIGINT or "interrupted:" in stderr   # one line, not "Aborted!"
         _whole(out)
 
 
