@@ -13,4 +13,14 @@ class GyrodesignError(Exception):
 
 
 class ParameterError(GyrodesignError, ValueError):
-    """A parameter file or value is invalid; the message names field, value, unit and range."""
+    """A parameter file or value is invalid; the message names field, value, unit and range.
+
+    The message is kept one line whatever a file put into it: newlines, terminal escapes
+    and other non-printable characters (from a file name, a key or a string value) are
+    shown escaped (``\\n``, ``\\x1b``), so that they can neither split the line nor reach
+    the terminal.
+    """
+
+    def __init__(self, message: str = ""):
+        super().__init__("".join(c if c.isprintable() else c.encode("unicode_escape").decode()
+                                 for c in str(message)))

@@ -1,6 +1,6 @@
 """Atomic file output (write to a temporary file beside the target, then rename, so an
-interrupted run never leaves a half-written result behind), and reading the JSON and TOML
-inputs with one-line errors.
+interrupted run never leaves a half-written result behind), and the one reader of the JSON
+and TOML inputs: whatever is wrong with a file is one line naming it.
 """
 
 from __future__ import annotations
@@ -13,7 +13,8 @@ from pathlib import Path
 
 from .errors import ParameterError
 
-__all__ = ["atomic_write_text", "atomic_write_bytes", "csv_text", "read_json", "read_toml"]
+__all__ = ["atomic_write_text", "atomic_write_bytes", "csv_text", "read_text", "parse_text",
+           "read_json", "read_toml"]
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
@@ -48,21 +49,53 @@ def csv_text(columns: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _read(path, what: str, parse, error, kind: str, hint: str):
+MAX_INPUT_BYTES = 16 * 2 ** 20   # an input file larger than this is not a parameter file
+
+
+def read_text(path, what: str, hint: str = "") -> str:
+    """The UTF-8 text of a user's input file (a UTF-8 byte-order mark is dropped); every way
+    reading it can fail (missing, a directory, no permission, not UTF-8, a device that never
+    ends) is one ``ParameterError`` line naming ``what`` and the file, never a traceback."""
     path = Path(path)
+    label = f"{what} '{path}'"
     try:
-        return parse(path.read_text(encoding="utf-8"))
+        with open(path, "rb") as handle:
+            data = handle.read(MAX_INPUT_BYTES + 1)
     except FileNotFoundError:
-        raise ParameterError(f"{what} '{path}': no such file{hint}") from None
-    except error as exc:
-        raise ParameterError(f"{what} '{path}': not valid {kind}: {exc}") from None
+        raise ParameterError(f"{label}: no such file{hint}") from None
+    except IsADirectoryError:
+        raise ParameterError(f"{label}: is a directory, not a file") from None
+    except PermissionError:
+        raise ParameterError(f"{label}: permission denied") from None
+    except OSError as exc:
+        raise ParameterError(f"{label}: cannot be read ({exc.strerror or exc})") from None
+    if len(data) > MAX_INPUT_BYTES:
+        raise ParameterError(f"{label}: larger than {MAX_INPUT_BYTES // 2 ** 20} MB, not a "
+                             "parameter file")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise ParameterError(f"{label}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
+                             f"{exc.start}; save the file as UTF-8)") from None
+
+
+def parse_text(text: str, label: str, parse, kind: str):
+    """``parse(text)``, any failure of the parser one ``ParameterError`` line: malformed
+    input, a number too long to convert (ValueError), nesting deeper than Python's stack
+    (RecursionError)."""
+    try:
+        return parse(text)
+    except RecursionError:
+        raise ParameterError(f"{label}: not valid {kind}: nested too deeply") from None
+    except ValueError as exc:   # JSONDecodeError and TOMLDecodeError are ValueErrors
+        raise ParameterError(f"{label}: not valid {kind}: {exc}") from None
 
 
 def read_json(path, what: str, hint: str = ""):
-    """The parsed JSON file; ``ParameterError`` naming ``what`` if missing or malformed."""
-    return _read(path, what, json.loads, json.JSONDecodeError, "JSON", hint)
+    """The parsed JSON file; ``ParameterError`` naming ``what`` if unreadable or malformed."""
+    return parse_text(read_text(path, what, hint), f"{what} '{path}'", json.loads, "JSON")
 
 
 def read_toml(path, what: str, hint: str = "") -> dict:
-    """The parsed TOML file; ``ParameterError`` naming ``what`` if missing or malformed."""
-    return _read(path, what, tomllib.loads, tomllib.TOMLDecodeError, "TOML", hint)
+    """The parsed TOML file; ``ParameterError`` naming ``what`` if unreadable or malformed."""
+    return parse_text(read_text(path, what, hint), f"{what} '{path}'", tomllib.loads, "TOML")

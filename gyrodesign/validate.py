@@ -1,10 +1,50 @@
-"""Checks shared by the problem-file readers: known keys, numbers in range (one-line errors)."""
+"""Checks shared by every reader of user input: known keys, numbers in range, strings,
+arrays of numbers, and how a bad value is shown (one-line errors).
+
+Python's ``bool`` is an ``int``, TOML and JSON integers have no size limit and JSON has
+``NaN``: a value counts as a number only if it is an ``int`` or ``float``, not a ``bool``,
+and finite as a float (a 400-digit integer is not), so that ``speed = true`` or a
+``1e400`` mass can never pass as a number.
+"""
 
 from __future__ import annotations
 
+import math
+import sys
+
 from .errors import ParameterError
 
-__all__ = ["check_keys", "number", "positive_interval"]
+__all__ = ["check_keys", "shown", "is_number", "real", "number", "integer", "text",
+           "number_array", "positive_interval"]
+
+_SHOWN_CHARS = 60   # a value in a message: longer reprs are cut (a message stays one line)
+
+
+def shown(value) -> str:
+    """``value`` as an error message shows it: its repr, at most 60 characters, a huge
+    integer by its digit count (its repr would fill the screen)."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10 ** 18:
+        return f"<a {len(str(abs(value)))}-digit integer>"
+    text = repr(value)
+    return text if len(text) <= _SHOWN_CHARS else text[:_SHOWN_CHARS - 3] + "..."
+
+
+def is_number(value) -> bool:
+    """An ``int`` or ``float`` (not a ``bool``) that is a finite float."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    if isinstance(value, int):
+        return abs(value) <= sys.float_info.max
+    return math.isfinite(value)
+
+
+def real(value, field: str, unit: str, lo: float, hi: float) -> float:
+    """``value`` as a float within [lo, hi]; else one line naming field, value, unit, range."""
+    if not is_number(value) or not lo <= value <= hi:
+        units = f" {unit}" if unit else ""
+        raise ParameterError(f"{field} = {shown(value)}{units}: must be a number from {lo:g} "
+                             f"to {hi:g}{units}")
+    return float(value)
 
 
 def check_keys(data: dict, keys: dict[str, set[str]], where: str) -> None:
@@ -22,20 +62,53 @@ def check_keys(data: dict, keys: dict[str, set[str]], where: str) -> None:
 def number(table: dict, key: str, where: str, lo: float, hi: float, unit: str, default=None):
     """table[key] as a float within [lo, hi] (``default`` when absent; None stays None)."""
     value = table.get(key, default)
-    if value is None:
-        return None
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not lo <= value <= hi:
-        raise ParameterError(f"{where}{key} = {value!r} {unit}: must be a number from {lo:g} "
-                             f"to {hi:g} {unit}")
-    return float(value)
+    return None if value is None else real(value, f"{where}{key}", unit, lo, hi)
+
+
+def integer(table: dict, key: str, where: str, lo: int, hi: int, unit: str, default=None):
+    """table[key] as an int within [lo, hi] (``default`` when absent): a whole number, so
+    that ``intervals = 2.5`` is refused rather than cut to 2."""
+    value = number(table, key, where, lo, hi, unit, default)
+    if value is not None and not value.is_integer():
+        raise ParameterError(f"{where}{key} = {shown(table.get(key, default))} {unit}: must be "
+                             f"a whole number from {lo:g} to {hi:g} {unit}")
+    return None if value is None else int(value)
+
+
+def text(table: dict, key: str, where: str, default=None) -> str:
+    """table[key] as a string (``default`` when absent); a number or table is refused."""
+    value = table.get(key, default)
+    if not isinstance(value, str):
+        raise ParameterError(f"{where}{key} = {shown(value)}: must be a string")
+    return value
+
+
+def number_array(value, field: str, unit: str):
+    """``value`` (nested lists of numbers, as read from JSON or TOML) as a float array: a
+    ragged nesting, a bool, a string or a non-finite number is refused."""
+    import numpy as np
+
+    def leaves(v, depth):
+        if isinstance(v, (list, tuple)):
+            return [leaves(x, depth + 1) for x in v]
+        if depth == 0 or not is_number(v):
+            raise ParameterError(f"{field} = {shown(value)} {unit}: must be a list of finite "
+                                 "numbers")
+        return float(v)
+
+    nested = leaves(value, 0)
+    try:
+        return np.array(nested, dtype=float)
+    except ValueError:   # ragged: rows of different lengths
+        raise ParameterError(f"{field} = {shown(value)} {unit}: rows must all have the same "
+                             "length") from None
 
 
 def positive_interval(table: dict, key: str, where: str, unit: str, default) -> tuple[float, float]:
     """table[key] as [LOW, HIGH] with 0 < LOW < HIGH (``default`` when absent)."""
     value = table.get(key, default)
     if (not isinstance(value, (list, tuple)) or len(value) != 2
-            or not all(isinstance(b, (int, float)) and not isinstance(b, bool) for b in value)
-            or not 0 < value[0] < value[1]):
-        raise ParameterError(f"{where}{key} = {value!r} {unit}: must be [LOW, HIGH] with "
+            or not all(is_number(b) for b in value) or not 0 < value[0] < value[1]):
+        raise ParameterError(f"{where}{key} = {shown(value)} {unit}: must be [LOW, HIGH] with "
                              "0 < LOW < HIGH")
     return float(value[0]), float(value[1])

@@ -9,7 +9,6 @@ range.  A failure raises :class:`ParameterError` with one line such as
 from __future__ import annotations
 
 import dataclasses
-import math
 import tomllib
 import types
 import typing
@@ -21,7 +20,8 @@ import numpy as np
 import tomli_w
 
 from ..errors import ParameterError
-from ..files import atomic_write_text
+from ..files import atomic_write_text, parse_text, read_text
+from ..validate import is_number, shown
 from . import geometry
 from .parameters import Vehicle
 
@@ -47,16 +47,20 @@ def shipped_vehicles() -> list[str]:
 
 
 def load_vehicle(name_or_path: str | Path) -> Vehicle:
-    """Load a shipped set by name (``"reference"``) or a TOML file by path."""
+    """Load a shipped set by name (``"reference"``) or a TOML file by path (read by the one
+    reader of input files, so that a directory or a binary file is one line too)."""
+    if not isinstance(name_or_path, (str, Path)):
+        raise ParameterError(f"vehicle = {shown(name_or_path)}: must be the name of a shipped "
+                             f"set ({', '.join(shipped_vehicles())}) or a file path")
     text_path = Path(name_or_path)
     if str(name_or_path) in shipped_vehicles():
         resource = resources.files("gyrodesign.vehicle") / "vehicles" / f"{name_or_path}.toml"
         return parse_vehicle(resource.read_text(encoding="utf-8"), source=str(name_or_path))
-    if not text_path.is_file():
+    if not text_path.exists():
         raise ParameterError(
             f"vehicle '{name_or_path}': no such file and not a shipped set "
             f"(shipped: {', '.join(shipped_vehicles())})")
-    return parse_vehicle(text_path.read_text(encoding="utf-8"), source=str(text_path))
+    return parse_vehicle(read_text(text_path, "vehicle"), source=str(text_path))
 
 
 def vehicle_source(name_or_path: str) -> str:
@@ -68,11 +72,7 @@ def vehicle_source(name_or_path: str) -> str:
 
 def parse_vehicle(text: str, source: str = "<string>") -> Vehicle:
     """Parse and validate TOML text."""
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{source}: not valid TOML: {exc}") from None
-    return vehicle_from_dict(data)
+    return vehicle_from_dict(parse_text(text, source, tomllib.loads, "TOML"))
 
 
 def vehicle_from_dict(data: dict[str, Any]) -> Vehicle:
@@ -163,10 +163,10 @@ def _convert(tp, f: dataclasses.Field, value: Any, path: str):
         return _load_section(tp, value, path)
     if tp is str:
         if not isinstance(value, str):
-            raise ParameterError(f"{path} = {value!r}: must be a string")
+            raise ParameterError(f"{path} = {shown(value)}: must be a string")
         choices = f.metadata.get("choices")
         if choices and value not in choices:
-            raise ParameterError(f"{path} = {value!r}: must be one of {', '.join(choices)}")
+            raise ParameterError(f"{path} = {shown(value)}: must be one of {', '.join(choices)}")
         return value
     if tp is float:
         return _number(f, value, path)
@@ -175,25 +175,26 @@ def _convert(tp, f: dataclasses.Field, value: Any, path: str):
     return _tensor(f, value, path)
 
 
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-
-
 def _number(f: dataclasses.Field, value: Any, path: str) -> float:
     unit = _file_unit(f)
-    shown = f"{path} = {value!r}{' ' + unit if unit else ''}"
-    if not _is_number(value):
-        raise ParameterError(f"{shown}: must be a finite number")
+    what = f"{path} = {shown(value)}{' ' + unit if unit else ''}"
     scale = f.metadata.get("scale", 1.0)
+    if not is_number(value):
+        raise ParameterError(f"{what}: must be a finite number"
+                             f"{_range_text(f.metadata, scale, unit)}")
     si = float(value) * scale
-    m = f.metadata
+    _check_bounds(si, f.metadata, scale, unit, what)
+    return si
+
+
+def _check_bounds(si: float, m: dict, scale: float, unit: str, what: str) -> None:
+    """``si`` within the field's gt/ge/lt/le bounds (SI); the message in file units."""
     for bound, ok, word in (("gt", lambda a, b: a > b, ">"), ("ge", lambda a, b: a >= b, ">="),
                             ("lt", lambda a, b: a < b, "<"), ("le", lambda a, b: a <= b, "<=")):
         limit = m.get(bound)
         if limit is not None and not ok(si, limit):
-            raise ParameterError(f"{shown}: must be {word} {_fmt(limit / scale)}"
+            raise ParameterError(f"{what}: must be {word} {_fmt(limit / scale)}"
                                  f"{' ' + unit if unit else ''}{_range_text(m, scale, unit)}")
-    return si
 
 
 def _range_text(meta: dict, scale: float, unit: str) -> str:
@@ -209,21 +210,28 @@ def _fmt(x: float) -> str:
 
 
 def _position(f: dataclasses.Field, value: Any, path: str) -> tuple[float, float]:
-    if not (isinstance(value, list) and len(value) == 2 and all(_is_number(v) for v in value)):
-        raise ParameterError(f"{path} = {value!r} m: must be [b, h], two numbers in m")
+    if not (isinstance(value, list) and len(value) == 2 and all(is_number(v) for v in value)):
+        raise ParameterError(f"{path} = {shown(value)} m: must be [b, h], two numbers in m")
+    for name, x in zip("bh", value):
+        _check_bounds(float(x), f.metadata, 1.0, "m", f"{path} = {shown(value)} m: {name}")
     return (float(value[0]), float(value[1]))
 
 
 def _tensor(f: dataclasses.Field, value: Any, path: str):
-    shown = f"{path} = {value!r} kg m^2"
+    what = f"{path} = {shown(value)} kg m^2"
     if not (isinstance(value, list) and len(value) == 3
-            and all(isinstance(r, list) and len(r) == 3 and all(_is_number(x) for x in r)
+            and all(isinstance(r, list) and len(r) == 3 and all(is_number(x) for x in r)
                     for r in value)):
-        raise ParameterError(f"{shown}: must be a 3x3 matrix of numbers")
+        raise ParameterError(f"{what}: must be a 3x3 matrix of numbers")
     inertia = np.array(value, dtype=float)
-    scale = max(np.abs(inertia).max(), 1e-300)
+    largest = float(np.abs(inertia).max())
+    limit = f.metadata["le"]
+    if largest > limit:
+        raise ParameterError(f"{what}: entries must be between {_fmt(-limit)} and "
+                             f"{_fmt(limit)} kg m^2 (largest {_fmt(largest)})")
+    scale = max(largest, 1e-300)
     if np.abs(inertia - inertia.T).max() > 1e-9 * scale:
-        raise ParameterError(f"{shown}: must be symmetric")
+        raise ParameterError(f"{what}: must be symmetric")
     moments = np.linalg.eigvalsh(inertia)
     if moments[0] <= 0.0:
         raise ParameterError(f"{path}: principal moments {_fmt_list(moments)} kg m^2: "

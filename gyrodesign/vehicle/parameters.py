@@ -32,6 +32,20 @@ __all__ = [
     "Tensor",
 ]
 
+# Physical upper bounds of each family of fields (SI), generous for any single-track vehicle
+# from a bicycle to a heavy touring motorcycle with its gyroscope: a value beyond them is a
+# typing error (1e300 kg), which would otherwise give 1e150 Hz modes without a word.
+MASS_MAX = 2000.0                          # kg, every body and unit
+LENGTH_MAX = 10.0                          # m, positions (|b|, |h|), wheelbase, lengths
+RADIUS_MAX = 2.0                           # m, wheel and tyre cross-section radii
+INERTIA_MAX = 1e4                          # kg m^2, every moment and tensor entry
+STIFFNESS_MAX = 1e6                        # N m/rad, every spring
+DAMPING_MAX = 1e5                          # N m s/rad, every damper
+TYRE_STIFFNESS_MAX = 1e6   # 1/rad, normalised cornering and camber stiffness (the benchmark
+                           # bicycle's near-rigid tyres are 1e5; real ones 5-30)
+TYRE_MOMENT_MAX = 10.0                     # m/rad, normalised aligning and twisting moments
+SPIN_SPEED_MAX = 100_000 * 2 * math.pi / 60  # rad/s (100 000 rpm)
+
 Position = tuple[float, float]
 Tensor = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
 
@@ -61,9 +75,11 @@ def quantity(
 class RigidBody:
     """A rigid body of the vehicle: mass, centre of mass and inertia tensor."""
 
-    mass: float = quantity("kg", "mass", gt=0.0)
-    position: Position = quantity("m", "centre of mass [b, h]: ahead of rear contact, above ground")
-    inertia: Tensor = quantity("kg m^2", "inertia tensor about the centre of mass, body axes")
+    mass: float = quantity("kg", "mass", gt=0.0, le=MASS_MAX)
+    position: Position = quantity("m", "centre of mass [b, h]: ahead of rear contact, above ground",
+                                  ge=-LENGTH_MAX, le=LENGTH_MAX)
+    inertia: Tensor = quantity("kg m^2", "inertia tensor about the centre of mass, body axes",
+                               le=INERTIA_MAX)
 
 
 @dataclass(frozen=True)
@@ -75,9 +91,10 @@ class FrontFrame:
     the paper's I_fzz of eq. (20); ``"body"`` means the vehicle axes.
     """
 
-    mass: float = quantity("kg", "mass", gt=0.0)
-    position: Position = quantity("m", "centre of mass [b, h]: ahead of rear contact, above ground")
-    inertia: Tensor = quantity("kg m^2", "inertia tensor about the centre of mass")
+    mass: float = quantity("kg", "mass", gt=0.0, le=MASS_MAX)
+    position: Position = quantity("m", "centre of mass [b, h]: ahead of rear contact, above ground",
+                                  ge=-LENGTH_MAX, le=LENGTH_MAX)
+    inertia: Tensor = quantity("kg m^2", "inertia tensor about the centre of mass", le=INERTIA_MAX)
     inertia_axes: str = quantity("", "axes of the inertia tensor", choices=("body", "steering"))
 
 
@@ -90,10 +107,11 @@ class Wheel:
     (as in Table 1), so only the spin inertia i_y is added.
     """
 
-    radius: float = quantity("m", "rolling radius R (crown radius)", gt=0.0)
-    spin_inertia: float = quantity("kg m^2", "spin (axial) inertia i_y", ge=0.0)
-    mass: float = quantity("kg", "mass (0: included in the frame)", ge=0.0)
-    diametral_inertia: float = quantity("kg m^2", "diametral inertia i_x (0: in the frame)", ge=0.0)
+    radius: float = quantity("m", "rolling radius R (crown radius)", gt=0.0, le=RADIUS_MAX)
+    spin_inertia: float = quantity("kg m^2", "spin (axial) inertia i_y", ge=0.0, le=INERTIA_MAX)
+    mass: float = quantity("kg", "mass (0: included in the frame)", ge=0.0, le=MASS_MAX)
+    diametral_inertia: float = quantity("kg m^2", "diametral inertia i_x (0: in the frame)",
+                                        ge=0.0, le=INERTIA_MAX)
 
 
 @dataclass(frozen=True)
@@ -106,29 +124,34 @@ class Tyre:
     origin equals the cornering stiffness of Table 1 (see ``model/tyres.py``).
     """
 
-    crown_radius: float = quantity("m", "cross-section radius rho (0: knife edge)", ge=0.0)
-    relaxation_length: float = quantity("m", "relaxation length sigma", gt=0.0)
-    cornering_stiffness: float = quantity("1/rad", "normalised cornering stiffness C_lambda", gt=0.0)
-    camber_stiffness: float = quantity("1/rad", "normalised camber stiffness C_phi", ge=0.0)
+    crown_radius: float = quantity("m", "cross-section radius rho (0: knife edge)", ge=0.0,
+                                   le=RADIUS_MAX)
+    relaxation_length: float = quantity("m", "relaxation length sigma", gt=0.0, le=LENGTH_MAX)
+    cornering_stiffness: float = quantity("1/rad", "normalised cornering stiffness C_lambda",
+                                          gt=0.0, le=TYRE_STIFFNESS_MAX)
+    camber_stiffness: float = quantity("1/rad", "normalised camber stiffness C_phi", ge=0.0,
+                                       le=TYRE_STIFFNESS_MAX)
     aligning_coefficient: float = quantity(
-        "m/rad", "normalised aligning stiffness C_a (pneumatic trail C_a/C_lambda)", ge=0.0)
+        "m/rad", "normalised aligning stiffness C_a (pneumatic trail C_a/C_lambda)", ge=0.0,
+        le=TYRE_MOMENT_MAX)
     twisting_coefficient: float = quantity(
-        "m/rad", "normalised twisting (camber yaw) moment C_t (Table 1 'overturning')", ge=0.0)
+        "m/rad", "normalised twisting (camber yaw) moment C_t (Table 1 'overturning')", ge=0.0,
+        le=TYRE_MOMENT_MAX)
     peak_factor: float = quantity("", "magic-formula peak factor D (peak mu)", gt=0.0, le=3.0)
     shape_factor: float = quantity("", "magic-formula shape factor C", gt=0.0, lt=2.0)
-    curvature_factor: float = quantity("", "magic-formula curvature factor E", le=1.0)
+    curvature_factor: float = quantity("", "magic-formula curvature factor E", ge=-10.0, le=1.0)
 
 
 @dataclass(frozen=True)
 class Steering:
     """Steering geometry and damper; the trail is derived from radius, caster and offset."""
 
-    wheelbase: float = quantity("m", "wheelbase w", gt=0.0)
+    wheelbase: float = quantity("m", "wheelbase w", gt=0.0, le=LENGTH_MAX)
     caster: float = quantity("rad", "caster angle epsilon", ge=0.0, lt=math.radians(60.0),
                              key="caster_deg", scale=math.pi / 180.0)
     fork_offset: float = quantity("m", "fork offset d (front wheel centre ahead of the steering axis)",
                                   gt=-0.5, lt=0.5)
-    damping: float = quantity("N m s/rad", "steering damper c_delta", ge=0.0)
+    damping: float = quantity("N m s/rad", "steering damper c_delta", ge=0.0, le=DAMPING_MAX)
     normal_trail: float | None = quantity(
         "m", "stated mechanical (normal) trail a_n, checked against the derived one",
         gt=-0.5, lt=0.5, optional=True)
@@ -138,8 +161,9 @@ class Steering:
 class Aerodynamics:
     """Aerodynamic drag F_D = 1/2 rho C_D A u^2 at the centre of pressure."""
 
-    drag_area: float = quantity("m^2", "drag area C_D A", ge=0.0)
-    pressure_centre: Position = quantity("m", "centre of pressure [b, h]")
+    drag_area: float = quantity("m^2", "drag area C_D A", ge=0.0, le=10.0)
+    pressure_centre: Position = quantity("m", "centre of pressure [b, h]", ge=-LENGTH_MAX,
+                                         le=LENGTH_MAX)
     air_density: float = quantity("kg/m^3", "air density", gt=0.0, lt=2.0)
 
 
@@ -161,12 +185,15 @@ class Rider:
     """
 
     lean: str = quantity("", "upper-body lean", choices=("free", "locked"))
-    mass: float = quantity("kg", "upper body mass m_ur", gt=0.0)
-    position: Position = quantity("m", "upper body centre of mass [b_s, h_s]")
-    inertia: Tensor = quantity("kg m^2", "upper body inertia about its centre of mass")
-    pivot_distance: float = quantity("m", "lean pivot below the centre of mass rho_ur", ge=0.0)
-    lean_stiffness: float = quantity("N m/rad", "lean spring k_theta", ge=0.0)
-    lean_damping: float = quantity("N m s/rad", "lean damper c_theta", ge=0.0)
+    mass: float = quantity("kg", "upper body mass m_ur", gt=0.0, le=MASS_MAX)
+    position: Position = quantity("m", "upper body centre of mass [b_s, h_s]", ge=-LENGTH_MAX,
+                                  le=LENGTH_MAX)
+    inertia: Tensor = quantity("kg m^2", "upper body inertia about its centre of mass",
+                               le=INERTIA_MAX)
+    pivot_distance: float = quantity("m", "lean pivot below the centre of mass rho_ur", ge=0.0,
+                                     le=LENGTH_MAX)
+    lean_stiffness: float = quantity("N m/rad", "lean spring k_theta", ge=0.0, le=STIFFNESS_MAX)
+    lean_damping: float = quantity("N m s/rad", "lean damper c_theta", ge=0.0, le=DAMPING_MAX)
 
 
 @dataclass(frozen=True)
@@ -188,17 +215,19 @@ class Gyroscope:
     swing_axis_angle: float = quantity("rad", "swing-axis angle alpha from the yaw axis",
                                        ge=-math.pi / 2, le=math.pi / 2,
                                        key="swing_axis_angle_deg", scale=math.pi / 180.0)
-    spin_inertia: float = quantity("kg m^2", "total axial inertia I_g", gt=0.0)
-    diametral_inertia: float = quantity("kg m^2", "total diametral inertia I_d", gt=0.0)
-    spin_speed: float = quantity("rad/s", "rotor spin speed Omega", ge=0.0,
+    spin_inertia: float = quantity("kg m^2", "total axial inertia I_g", gt=0.0, le=INERTIA_MAX)
+    diametral_inertia: float = quantity("kg m^2", "total diametral inertia I_d", gt=0.0,
+                                        le=INERTIA_MAX)
+    spin_speed: float = quantity("rad/s", "rotor spin speed Omega", ge=0.0, le=SPIN_SPEED_MAX,
                                  key="spin_speed_rpm", scale=2.0 * math.pi / 60.0)
-    mass: float = quantity("kg", "unit mass m_g (rotors and gimbal)", ge=0.0)
-    position: Position = quantity("m", "unit centre of mass [b_g, h_g]")
-    swing_stiffness: float = quantity("N m/rad", "swing spring k_s", ge=0.0)
-    swing_damping: float = quantity("N m s/rad", "swing damper c_s", ge=0.0)
+    mass: float = quantity("kg", "unit mass m_g (rotors and gimbal)", ge=0.0, le=MASS_MAX)
+    position: Position = quantity("m", "unit centre of mass [b_g, h_g]", ge=-LENGTH_MAX,
+                                  le=LENGTH_MAX)
+    swing_stiffness: float = quantity("N m/rad", "swing spring k_s", ge=0.0, le=STIFFNESS_MAX)
+    swing_damping: float = quantity("N m s/rad", "swing damper c_s", ge=0.0, le=DAMPING_MAX)
     swing_spring_scale: float | None = quantity(
         "rad", "non-linear spring scale sigma_0 in T_s = k_s (1 + sigma^2/sigma_0^2) sigma",
-        gt=0.0, optional=True)
+        gt=0.0, le=2 * math.pi, optional=True)
 
     @property
     def angular_momentum(self) -> float:

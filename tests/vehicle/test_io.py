@@ -50,7 +50,7 @@ def fails_with(data, pattern):
 def test_negative_mass():
     d = reference_dict()
     d["rear_frame"]["mass"] = -5.0
-    fails_with(d, r"^rear_frame\.mass = -5\.0 kg: must be > 0 kg$")
+    fails_with(d, r"^rear_frame\.mass = -5\.0 kg: must be > 0 kg \(allowed range 0 to 2000 kg\)$")
 
 
 def test_angle_range_is_in_file_units():
@@ -118,6 +118,86 @@ def test_wheel_must_be_spin_only_or_a_body():
     d = reference_dict()
     d["rear_wheel"]["mass"] = 12.0
     fails_with(d, r"rear_wheel: mass = 12 kg and diametral_inertia = 0 kg m\^2: must be both 0")
+
+
+@pytest.mark.parametrize("table, key, value, message", [
+    ("rear_frame", "mass", 1e300,
+     r"^rear_frame\.mass = 1e\+300 kg: must be <= 2000 kg \(allowed range 0 to 2000 kg\)$"),
+    ("rear_frame", "position", [1e300, 0.5],
+     r"^rear_frame\.position = \[1e\+300, 0\.5\] m: b: must be <= 10 m \(allowed range -10 to "
+     r"10 m\)$"),
+    ("gyroscope", "spin_speed_rpm", 1e300,
+     r"^gyroscope\.spin_speed_rpm = 1e\+300 rpm: must be <= 100000 rpm"),
+    ("rear_wheel", "radius", 5.0, r"^rear_wheel\.radius = 5\.0 m: must be <= 2 m"),
+    ("gyroscope", "swing_stiffness", 1e9, r"^gyroscope\.swing_stiffness = 1000000000\.0 N m/rad: "
+                                          r"must be <= 1e\+06 N m/rad"),
+    ("steering", "damping", 1e9, r"^steering\.damping = 1000000000\.0 N m s/rad: must be <= "
+                                 r"100000 N m s/rad"),
+    ("rider", "inertia", [[1e5, 0, 0], [0, 1e5, 0], [0, 0, 1e5]],
+     r"^rider\.inertia = .* kg m\^2: entries must be between -10000 and 10000 kg m\^2"),
+])
+def test_physical_upper_bounds(table, key, value, message):
+    """A value no single-track vehicle has (1e300 kg) is refused with its unit and range,
+    instead of giving 1e150 Hz modes without a word."""
+    d = reference_dict()
+    d[table][key] = value
+    fails_with(d, message)
+
+
+@pytest.mark.parametrize("value, shown", [
+    (True, "True"), (float("nan"), "nan"), (float("inf"), "inf"),
+    (10 ** 400, "<a 401-digit integer>")])
+def test_booleans_non_finite_and_huge_integers_are_not_numbers(value, shown):
+    d = reference_dict()
+    d["rear_frame"]["mass"] = value
+    fails_with(d, rf"^rear_frame\.mass = {re.escape(shown)} kg: must be a finite number "
+                  r"\(allowed range 0 to 2000 kg\)$")
+
+
+def test_boolean_in_a_position_or_tensor():
+    d = reference_dict()
+    d["rear_frame"]["position"] = [True, 0.5]
+    fails_with(d, r"rear_frame\.position = \[True, 0\.5\] m: must be \[b, h\], two numbers")
+    d = reference_dict()
+    d["rider"]["inertia"][0][0] = True
+    fails_with(d, r"rider\.inertia = .*: must be a 3x3 matrix of numbers")
+
+
+def test_huge_integer_in_the_file_text():
+    """TOML integers have no size limit: a 400-digit mass is a clean error, not OverflowError."""
+    text = dump_vehicle(load_vehicle("reference")).replace("mass = 216.2", "mass = " + "9" * 400)
+    with pytest.raises(ParameterError, match=r"^rear_frame\.mass = <a 400-digit integer> kg"):
+        parse_vehicle(text)
+
+
+@pytest.mark.parametrize("name", ["reference", "benchmark_bicycle"])
+def test_shipped_sets_are_within_the_bounds(name):
+    """The bounds are generous: both shipped sets (near-rigid benchmark tyres included) load."""
+    assert load_vehicle(name).name == name
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"\xff\xfe" + "name = 'x'".encode("utf-16-le"), r"not UTF-8 text \(byte 0xff at offset 0"),
+    ("name = 'caf\u00e9'".encode("latin-1"), r"not UTF-8 text \(byte 0xe9 at offset 11"),
+    (b"\x00\x01\x02binary", r"not valid TOML"),
+    (b"a = " + b"[" * 100000, r"not valid TOML: nested too deeply"),
+])
+def test_unreadable_vehicle_files(tmp_path, content, message):
+    path = tmp_path / "bad.toml"
+    path.write_bytes(content)
+    with pytest.raises(ParameterError, match=message) as info:
+        load_vehicle(path)
+    assert "\n" not in str(info.value) and str(path) in str(info.value)
+
+
+def test_a_directory_is_not_a_vehicle(tmp_path):
+    with pytest.raises(ParameterError, match=r"vehicle '.*': is a directory, not a file"):
+        load_vehicle(tmp_path)
+
+
+def test_vehicle_must_be_a_name_or_a_path():
+    with pytest.raises(ParameterError, match=r"^vehicle = 5: must be the name of a shipped set"):
+        load_vehicle(5)
 
 
 def test_not_toml():
