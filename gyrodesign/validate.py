@@ -14,7 +14,7 @@ import sys
 
 from .errors import ParameterError
 
-__all__ = ["check_keys", "shown", "is_number", "real", "number", "integer", "text",
+__all__ = ["check_keys", "shown", "is_number", "real", "whole", "number", "integer", "text",
            "number_array", "positive_interval"]
 
 _SHOWN_CHARS = 60   # a value in a message: longer reprs are cut (a message stays one line)
@@ -65,14 +65,20 @@ def number(table: dict, key: str, where: str, lo: float, hi: float, unit: str, d
     return None if value is None else real(value, f"{where}{key}", unit, lo, hi)
 
 
+def whole(value, field: str, unit: str, lo: int, hi: int) -> int:
+    """``value`` as an int within [lo, hi]: a whole number, so that ``intervals = 2.5`` is
+    refused rather than cut to 2."""
+    if not is_number(value) or not lo <= value <= hi or not float(value).is_integer():
+        units = f" {unit}" if unit else ""
+        raise ParameterError(f"{field} = {shown(value)}{units}: must be a whole number from "
+                             f"{lo:g} to {hi:g}{units}")
+    return int(value)
+
+
 def integer(table: dict, key: str, where: str, lo: int, hi: int, unit: str, default=None):
-    """table[key] as an int within [lo, hi] (``default`` when absent): a whole number, so
-    that ``intervals = 2.5`` is refused rather than cut to 2."""
-    value = number(table, key, where, lo, hi, unit, default)
-    if value is not None and not value.is_integer():
-        raise ParameterError(f"{where}{key} = {shown(table.get(key, default))} {unit}: must be "
-                             f"a whole number from {lo:g} to {hi:g} {unit}")
-    return None if value is None else int(value)
+    """table[key] as an int within [lo, hi] (``default`` when absent; None stays None)."""
+    value = table.get(key, default)
+    return None if value is None else whole(value, f"{where}{key}", unit, lo, hi)
 
 
 def text(table: dict, key: str, where: str, default=None) -> str:
@@ -88,20 +94,20 @@ def number_array(value, field: str, unit: str):
     ragged nesting, a bool, a string or a non-finite number is refused."""
     import numpy as np
 
+    what = f"{field} = {shown(value)}{' ' + unit if unit else ''}"
+
     def leaves(v, depth):
         if isinstance(v, (list, tuple)):
             return [leaves(x, depth + 1) for x in v]
         if depth == 0 or not is_number(v):
-            raise ParameterError(f"{field} = {shown(value)} {unit}: must be a list of finite "
-                                 "numbers")
+            raise ParameterError(f"{what}: must be a list of finite numbers")
         return float(v)
 
     nested = leaves(value, 0)
     try:
         return np.array(nested, dtype=float)
     except ValueError:   # ragged: rows of different lengths
-        raise ParameterError(f"{field} = {shown(value)} {unit}: rows must all have the same "
-                             "length") from None
+        raise ParameterError(f"{what}: rows must all have the same length") from None
 
 
 def positive_interval(table: dict, key: str, where: str, unit: str, default) -> tuple[float, float]:

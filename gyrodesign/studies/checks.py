@@ -9,8 +9,10 @@ ours, whether the claim holds, and a note saying how ours was measured.
 from __future__ import annotations
 
 import inspect
+import types
+import typing
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
@@ -19,9 +21,19 @@ from ..analysis import vehicle_modes
 from ..analysis.design_map import worst_damping
 from ..errors import ParameterError
 from ..stabilisers import critical_damping as _critical_damping
+from ..validate import is_number, shown
 from .spec import CheckSpec, apply_overrides
 
 __all__ = ["CheckResult", "CHECKS", "validate_check", "evaluate"]
+
+# A check's parameters are validated against its annotations: ``float`` a finite number (not a
+# bool), ``str``, ``bool``, ``list[str]`` names, ``Speeds`` a [LOW, HIGH] pair of speeds,
+# ``Literal[...]`` one of the words.
+Speeds = tuple[float, float]
+# The unit a parameter's message names (the others are ratios, counts or the claim's own unit).
+_UNITS = {"speed": "m/s", "speeds": "m/s", "window": "m/s", "except_steady_turns": "m/s",
+          "low_hz": "Hz", "high_hz": "Hz", "frequency_hz": "Hz", "paper_hz": "Hz",
+          "acceleration": "m/s^2", "margin": "1/s"}
 
 
 @dataclass(frozen=True)
@@ -63,8 +75,9 @@ def _missing(claim, paper, note):
 
 # -- check types: keyword arguments are the parameters a study gives ---------------------------
 
-def critical_speed(ctx, claim, *, variant: str, modes: list, paper: float, tolerance: float = 0.2,
-                   direction: str = "any"):
+def critical_speed(ctx, claim, *, variant: str, modes: list[str], paper: float,
+                   tolerance: float = 0.2,
+                   direction: Literal["destabilising", "stabilising", "any"] = "any"):
     """Speed where one of ``modes`` changes the sign of its real part, within ``tolerance``
     (relative) of ``paper``; the closest such speed counts.
 
@@ -99,7 +112,7 @@ def critical_speed(ctx, claim, *, variant: str, modes: list, paper: float, toler
 
 
 def frequency_band(ctx, claim, *, variant: str, mode: str, low_hz: float, high_hz: float,
-                   speeds: list | None = None, tolerance: float = 0.0):
+                   speeds: Speeds | None = None, tolerance: float = 0.0):
     """``mode``'s frequency over ``speeds`` lies in [low_hz, high_hz] (widened by ``tolerance``)."""
     m, why = ctx.mode(variant, mode)
     paper_text = f"{low_hz:g}-{high_hz:g} Hz"
@@ -115,8 +128,8 @@ def frequency_band(ctx, claim, *, variant: str, mode: str, low_hz: float, high_h
                        f"over {lo:g}-{hi:g} m/s" + (f", ±{tolerance:.0%}" if tolerance else ""))
 
 
-def stable(ctx, claim, *, variant: str, modes: list | None = None, speeds: list | None = None,
-           margin: float = 0.0, exclude: list | None = None):
+def stable(ctx, claim, *, variant: str, modes: list[str] | None = None,
+           speeds: Speeds | None = None, margin: float = 0.0, exclude: list[str] | None = None):
     """The named modes (default: every mode but those in ``exclude``, e.g. the slow capsize)
     have real parts below ``-margin`` over ``speeds``.
 
@@ -195,8 +208,8 @@ def _intervals(speeds: np.ndarray, flags: np.ndarray) -> str:
     return ", ".join(runs)
 
 
-def unstable(ctx, claim, *, variant: str, modes: list | None = None, speeds: list | None = None,
-             exclude: list | None = None):
+def unstable(ctx, claim, *, variant: str, modes: list[str] | None = None,
+             speeds: Speeds | None = None, exclude: list[str] | None = None):
     """Some named mode (default: any mode but ``exclude``) has a positive real part in ``speeds``."""
     res = stable(ctx, claim, variant=variant, modes=modes, speeds=speeds, margin=0.0,
                  exclude=exclude)
@@ -234,7 +247,7 @@ def same_eigenvalues(ctx, claim, *, variant: str, other: str, tolerance: float =
                        f"100 rad/s, allowed {tolerance:g}")
 
 
-def modes_present(ctx, claim, *, variant: str, modes: list):
+def modes_present(ctx, claim, *, variant: str, modes: list[str]):
     """The sweep of ``variant`` has modes with each of these labels."""
     labels = ctx.sweep(variant).labels
     missing = [m for m in modes if m not in labels]
@@ -266,7 +279,7 @@ def damping_similar(ctx, claim, *, variant: str, other: str, mode: str, speed: f
                        f"{mode} at {speed:g} m/s, '{variant}' vs '{other}', allowed ±{tolerance:.0%}")
 
 
-def less_damped(ctx, claim, *, variant: str, other: str, mode: str, speeds: list | None = None):
+def less_damped(ctx, claim, *, variant: str, other: str, mode: str, speeds: Speeds | None = None):
     """``mode`` is less damped in ``variant`` than in ``other`` (least damping ratio over speeds)."""
     ma, why_a = ctx.mode(variant, mode)
     mb, why_b = ctx.mode(other, mode)
@@ -279,8 +292,8 @@ def less_damped(ctx, claim, *, variant: str, other: str, mode: str, speeds: list
 
 
 def parameter_threshold(ctx, claim, *, variant: str, field: str, low: float, high: float,
-                        speeds: list, paper: float, tolerance: float = 0.25,
-                        modes: list | None = None):
+                        speeds: Speeds, paper: float, tolerance: float = 0.25,
+                        modes: list[str] | None = None):
     """The value of vehicle ``field`` in [low, high] where ``modes`` (or all) stop being stable.
 
     Bisection on the field: at each trial value the variant is re-analysed on
@@ -369,7 +382,7 @@ def speed_insensitive(ctx, claim, *, variant: str, frequency_hz: float, toleranc
                        f"{', '.join(f'{u:g}' for u in fr.speeds)} m/s; allowed {tolerance:.0%}")
 
 
-def cornering_ratio(ctx, claim, *, variant: str, other: str, speeds: list, low: float,
+def cornering_ratio(ctx, claim, *, variant: str, other: str, speeds: Speeds, low: float,
                     high: float, paper: str = ""):
     """Steady-cornering steer torque of ``variant`` over ``other``'s, within [low, high] on ``speeds``."""
     a, b = ctx.measurements[variant], ctx.measurements[other]
@@ -440,7 +453,7 @@ def final(ctx, claim, *, variant: str, quantity: str, paper: float, tolerance: f
                        completed and abs(value - paper) <= tolerance, note)
 
 
-def observer_stable(ctx, claim, *, variant: str, acceleration: float, speeds: list | None = None,
+def observer_stable(ctx, claim, *, variant: str, acceleration: float, speeds: Speeds | None = None,
                     except_steady_turns: float = 0.0, paper: str = "stable"):
     """With the Kalman observer in the loop every root is stable over ``speeds`` at
     ``acceleration`` (except within ``except_steady_turns`` m/s of a torque-free steady turn,
@@ -503,7 +516,9 @@ def sizing_bound(ctx, claim, *, variant: str, paper: str = "eq. (7)"):
     return CheckResult(claim, paper, ours, met, "; ".join(failed))
 
 
-def sizing_trend(ctx, claim, *, variant: str, trend: str, paper: str = "not addressed"):
+def sizing_trend(ctx, claim, *, variant: str,
+                 trend: Literal["decreasing", "increasing", "non-increasing"],
+                 paper: str = "not addressed"):
     """The answer (minimum I_g Omega, or largest roll) moves the stated way along the sweep:
     ``trend`` is "decreasing", "increasing" or "non-increasing" (1 % counts as level)."""
     rows = sorted(ctx.measurements[variant], key=lambda r: r["value"])
@@ -580,8 +595,10 @@ _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stab
                                          "sizing_lmi")}, "lean_in_cost": "lean_in"}
 
 
-def validate_check(raw: Any, where: str, variants: list[str], kind: str) -> CheckSpec:
-    """A check entry of a study, validated against its type's signature."""
+def validate_check(raw: Any, where: str, variants: list[str], kind: str,
+                   vehicles: dict | None = None) -> CheckSpec:
+    """A check entry of a study, validated against its type's signature (``vehicles``: the
+    variants' vehicles by name, for the checks that change a vehicle field)."""
     if not isinstance(raw, dict):
         raise ParameterError(f"{where}: must be a table")
     claim, ctype = raw.get("claim"), raw.get("type")
@@ -603,11 +620,48 @@ def validate_check(raw: Any, where: str, variants: list[str], kind: str) -> Chec
                and p not in params]
     if missing:
         raise ParameterError(f"{where}: {missing[0]}: missing parameter of check '{ctype}'")
+    hints = typing.get_type_hints(CHECKS[ctype])
+    for key, value in params.items():
+        _check_type(value, hints[key], f"{where}: {key}", _UNITS.get(key, ""))
     for key in ("variant", "other"):
         if key in params and params[key] not in variants:
             raise ParameterError(f"{where}: {key} = {params[key]!r}: no such variant "
                                  f"(variants: {', '.join(variants)})")
+    if "field" in params and vehicles is not None:
+        _check_field(params, vehicles[params["variant"]], where)
     return CheckSpec(claim, ctype, params)
+
+
+def _check_type(value, hint, field: str, unit: str) -> None:
+    """``value`` of a check parameter as its annotation says (see ``Speeds`` above), so that
+    a string where a number belongs fails when the study is read, not halfway through it."""
+    if typing.get_origin(hint) in (typing.Union, types.UnionType):   # X | None
+        hint = next(a for a in typing.get_args(hint) if a is not type(None))
+    units = f" {unit}" if unit else ""
+    if hint is float:
+        ok, need = is_number(value), "a number"
+    elif hint == Speeds:
+        ok = (isinstance(value, list) and len(value) == 2 and all(map(is_number, value))
+              and 0 <= value[0] <= value[1])
+        need = "[LOW, HIGH], two speeds with 0 <= LOW <= HIGH"
+    elif typing.get_origin(hint) is Literal:
+        ok, need = value in typing.get_args(hint), f"one of {', '.join(typing.get_args(hint))}"
+    elif typing.get_origin(hint) is list:
+        ok = isinstance(value, list) and all(isinstance(v, str) for v in value)
+        need = "a list of names"
+    else:   # str, bool
+        ok, need = isinstance(value, hint), f"a {'string' if hint is str else 'true or false'}"
+    if not ok:
+        raise ParameterError(f"{field} = {shown(value)}{units}: must be {need}")
+
+
+def _check_field(params: dict, vehicle, where: str) -> None:
+    """A parameter_threshold's vehicle ``field`` known and its ends valid on the variant."""
+    for end in ("low", "high"):
+        try:
+            apply_overrides(vehicle, {params["field"]: params[end]})
+        except ParameterError as exc:
+            raise ParameterError(f"{where}: {end}: {exc}") from None
 
 
 def evaluate(spec, measurements) -> list[CheckResult]:

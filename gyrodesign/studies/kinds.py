@@ -25,7 +25,8 @@ from ..files import csv_text
 from ..model import LATERAL_INPUTS, linearise, vehicle_model
 from ..ranges import parse_range
 from ..stabilisers.active import closed_loop
-from .spec import apply_overrides
+from ..validate import number_array, real, shown, whole
+from .spec import apply_overrides, slug
 
 __all__ = ["KINDS", "KindResult", "validate_settings", "run_kind", "progress_steps"]
 
@@ -47,30 +48,46 @@ def _range(text, key, where, unit="m/s", minimum=0.0, maximum=200.0):
 
 
 def _number(value, key, where, lo, hi, unit):
-    if not isinstance(value, (int, float)) or isinstance(value, bool) or not lo <= value <= hi:
-        raise ParameterError(f"{where}: settings.{key} = {value!r} {unit}: must be a number from "
-                             f"{lo:g} to {hi:g} {unit}")
-    return float(value)
+    return real(value, f"{where}: settings.{key}", unit, lo, hi)
+
+
+def _whole(value, key, where, lo, hi, unit):
+    return whole(value, f"{where}: settings.{key}", unit, lo, hi)
 
 
 def _choice(value, key, where, choices):
     if value not in choices:
-        raise ParameterError(f"{where}: settings.{key} = {value!r}: must be one of {', '.join(choices)}")
+        raise ParameterError(f"{where}: settings.{key} = {shown(value)}: must be one of "
+                             f"{', '.join(choices)}")
     return value
 
 
+def _path(value, key, where):
+    """A file path (relative to the study), a string: a number is no path."""
+    if not isinstance(value, str):
+        raise ParameterError(f"{where}: settings.{key} = {shown(value)}: must be a file path")
+    return value
+
+
+def _number_list(value, key, where, lo, hi, unit, what):
+    """A non-empty list of numbers within [lo, hi] (bools and NaN are not numbers)."""
+    values = number_array(value, f"{where}: settings.{key}", unit) \
+        if isinstance(value, list) else None
+    if values is None or values.ndim != 1 or not values.size or not (
+            (values >= lo) & (values <= hi)).all():
+        raise ParameterError(f"{where}: settings.{key} = {shown(value)}: must be a list of "
+                             f"{what} from {lo:g} to {hi:g} {unit}")
+    return values.tolist()
+
+
 def _speeds_list(value, key, where):
-    if not (isinstance(value, list) and value and all(isinstance(v, (int, float)) and 0 <= v <= 200
-                                                      for v in value)):
-        raise ParameterError(f"{where}: settings.{key} = {value!r}: must be a list of speeds "
-                             "from 0 to 200 m/s")
-    return [float(v) for v in value]
+    return _number_list(value, key, where, 0.0, 200.0, "m/s", "speeds")
 
 
 def _axis(value, key, where):
     if not (isinstance(value, dict) and set(value) == {"field", "range"}
             and isinstance(value["field"], str)):
-        raise ParameterError(f"{where}: settings.{key} = {value!r}: must be "
+        raise ParameterError(f"{where}: settings.{key} = {shown(value)}: must be "
                              "{ field = \"<dotted vehicle field>\", range = \"START:STOP:N\" }")
     grid = parse_range(value["range"], field=f"{where}: settings.{key}.range", unit="",
                        minimum=-1e9, maximum=1e9)
@@ -84,11 +101,7 @@ def _interval(value, key, where, unit, lo, hi):
 
 
 def _accelerations(value, key, where):
-    if not (isinstance(value, list) and value and all(
-            isinstance(v, (int, float)) and -20 <= v <= 20 for v in value)):
-        raise ParameterError(f"{where}: settings.{key} = {value!r}: must be a list of "
-                             "accelerations from -20 to 20 m/s^2")
-    return [float(v) for v in value]
+    return _number_list(value, key, where, -20.0, 20.0, "m/s^2", "accelerations")
 
 
 # name -> (default, validator(value, key, where) -> value)
@@ -123,7 +136,7 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         "deceleration": (4.0, lambda v, k, w: _number(v, k, w, 0.1, 12, "m/s^2")),
         "initial_roll_deg": (1.0, lambda v, k, w: _number(v, k, w, -60, 60, "deg")),
         "rider": ("tuned", lambda v, k, w: _choice(v, k, w, ("tuned", "none"))),
-        "samples_per_second": (100, lambda v, k, w: int(_number(v, k, w, 10, 2000, "1/s"))),
+        "samples_per_second": (100, lambda v, k, w: _whole(v, k, w, 10, 2000, "1/s")),
     },
     "observer": {
         "speeds": ("0.5:80:400", lambda v, k, w: (v, _range(v, k, w))),
@@ -134,15 +147,15 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         "accelerations": ("0", lambda v, k, w: _interval(v, k, w, "m/s^2", -20.0, 20.0)),
         "form": ("parameter-dependent", lambda v, k, w: _choice(v, k, w, ("parameter-dependent",
                                                                           "quadratic"))),
-        "pieces": (4, lambda v, k, w: int(_number(v, k, w, 1, 64, "cells"))),
+        "pieces": (4, lambda v, k, w: _whole(v, k, w, 1, 64, "cells")),
         "decay": (0.0, lambda v, k, w: _number(v, k, w, 0.0, 100.0, "1/s")),
         # a jerk bound |a_x'| <= jerk lets P depend on a_x (0: no bound, P(u) only)
         "jerk": (0.0, lambda v, k, w: _number(v, k, w, 0.0, 1000.0, "m/s^3")),
-        "accel_pieces": (1, lambda v, k, w: int(_number(v, k, w, 1, 16, "cells"))),
+        "accel_pieces": (1, lambda v, k, w: _whole(v, k, w, 1, 16, "cells")),
         "solver": ("CLARABEL", lambda v, k, w: _choice(str(v).upper(), k, w, ("CLARABEL", "SCS"))),
     },
     "sizing": {
-        "problem": ("../problems/min_angular_momentum.toml", lambda v, k, w: str(v)),
+        "problem": ("../problems/min_angular_momentum.toml", _path),
         "sweep": ("swing_angle_deg", lambda v, k, w: _choice(v, k, w, ("swing_angle_deg",
                                                                       "swing_torque",
                                                                       "angular_momentum"))),
@@ -150,16 +163,16 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         "values": ([30.0, 45.0, 60.0, 90.0],
                    lambda v, k, w: [_number(x, k, w, 1e-3, 1e5, "")
                                     for x in (v if isinstance(v, list) else [v])]),
-        "intervals": (30, lambda v, k, w: int(_number(v, k, w, 5, 2000, "intervals"))),
-        "lmi_problem": ("", lambda v, k, w: str(v)),
+        "intervals": (30, lambda v, k, w: _whole(v, k, w, 5, 2000, "intervals")),
+        "lmi_problem": ("", _path),
     },
     "lean_in": {
-        "problem": ("../problems/optimal_lean_in.toml", lambda v, k, w: str(v)),
-        "intervals": (40, lambda v, k, w: int(_number(v, k, w, 5, 2000, "intervals"))),
+        "problem": ("../problems/optimal_lean_in.toml", _path),
+        "intervals": (40, lambda v, k, w: _whole(v, k, w, 5, 2000, "intervals")),
     },
     "gyroscopic_torque": {
         "swing_rate": (1.0, lambda v, k, w: _number(v, k, w, 1e-6, 1e3, "rad/s")),
-        "points": (91, lambda v, k, w: int(_number(v, k, w, 3, 10000, "points"))),
+        "points": (91, lambda v, k, w: _whole(v, k, w, 3, 10000, "points")),
     },
 }
 KINDS = tuple(_SCHEMAS)
@@ -205,7 +218,7 @@ def _run_modes(spec, quick: bool, progress) -> KindResult:
         progress(variant.name)
     result = KindResult(sweeps)
     for name, sweep in sweeps.items():
-        result.data[f"modes_{_slug(name)}.csv"] = sweep.to_csv()
+        result.data[f"modes_{slug(name)}.csv"] = sweep.to_csv()
     result.data["modes.json"] = json.dumps({n: s.to_dict() for n, s in sweeps.items()}, indent=1)
     fig, axes = plots.new_axes(1, 1, size=(7.0, 5.0))
     for k, (name, sweep) in enumerate(sweeps.items()):
@@ -286,7 +299,7 @@ def _run_observer(spec, quick: bool, progress) -> KindResult:
                          f"full_state_least_damping_{tag}": m.full_damping[i],
                          f"observer_max_real_{tag}": m.observer_real[i],
                          f"observer_least_damping_{tag}": m.observer_damping[i]})
-        result.data[f"observer_{_slug(name)}.csv"] = csv_text(cols)
+        result.data[f"observer_{slug(name)}.csv"] = csv_text(cols)
     fig, axes = plots.new_axes(2, len(accels), size=(5.0, 3.0))
     for i, a_x in enumerate(accels):
         for k, (name, m) in enumerate(margins.items()):
@@ -324,7 +337,7 @@ def _run_certificate(spec, quick: bool, progress) -> KindResult:
         progress(variant.name)
     result = KindResult(certs)
     for name, cert in certs.items():
-        result.data[f"certificate_{_slug(name)}.json"] = json.dumps(cert.to_dict(timing=False),
+        result.data[f"certificate_{slug(name)}.json"] = json.dumps(cert.to_dict(timing=False),
                                                                   indent=1)
     fig, axes = plots.new_axes(1, 1, size=(7.0, 3.2))
     ax = axes[0, 0]
@@ -360,7 +373,7 @@ def _run_frequency(spec, quick: bool, progress) -> KindResult:
         progress(variant.name)
     result = KindResult(responses)
     for name, fr in responses.items():
-        result.data[f"frf_{_slug(name)}.csv"] = fr.to_csv()
+        result.data[f"frf_{slug(name)}.csv"] = fr.to_csv()
     n = len(s["speeds"])
     fig, axes = plots.new_axes(1, n, size=(5.0, 4.0))
     for i, speed in enumerate(s["speeds"]):
@@ -383,7 +396,7 @@ def _run_cornering(spec, quick: bool, progress) -> KindResult:
         progress(variant.name)
     result = KindResult(ratios)
     for name, r in ratios.items():
-        result.data[f"cornering_{_slug(name)}.csv"] = r.to_csv()
+        result.data[f"cornering_{slug(name)}.csv"] = r.to_csv()
     fig, axes = plots.new_axes()
     ax = axes[0, 0]
     for k, (name, r) in enumerate(ratios.items()):
@@ -420,7 +433,7 @@ def _run_gyroscopic_torque(spec, quick: bool, progress) -> KindResult:
     ax = axes[0, 0]
     for name, c in curves.items():
         H = c["angular_momentum"] * c["rate"]
-        result.data[f"gyroscopic_torque_{_slug(name)}.csv"] = csv_text(
+        result.data[f"gyroscopic_torque_{slug(name)}.csv"] = csv_text(
             {"swing_rad": c["swing"], "G_x_N_m": c["torque"][:, 0], "G_y_N_m": c["torque"][:, 1],
              "G_z_N_m": c["torque"][:, 2]})
         ax.plot(np.degrees(c["swing"]), c["torque"][:, 0] / H, label=f"G_x / (I_g Omega dsigma/dt), {name}")
@@ -497,7 +510,7 @@ def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
         progress(variant.name)
     result = KindResult(runs)
     for name, run in runs.items():
-        result.data[f"simulation_{_slug(name)}.csv"] = run.to_csv()
+        result.data[f"simulation_{slug(name)}.csv"] = run.to_csv()
     summary = {name: {"stopped_by": r.stopped_by, "rider_kp": r.settings["rider"].proportional,
                       "rider_kd": r.settings["rider"].derivative,
                       "peak_roll_deg": float(np.degrees(r.peak("roll"))),
@@ -552,5 +565,3 @@ def run_kind(spec, quick: bool = False, progress=lambda name: None) -> KindResul
     return _RUNNERS[spec.kind](spec, quick, progress)
 
 
-def _slug(name: str) -> str:
-    return "".join(c if c.isalnum() else "_" for c in name).strip("_").lower()

@@ -34,22 +34,28 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError
+from ..files import read_toml
 from ..stabilisers import STABILISERS, with_stabiliser
 from ..vehicle import load_vehicle
 from ..vehicle.io import vehicle_from_dict, vehicle_source, vehicle_to_dict
-from ..vehicle.parameters import Vehicle
+from ..vehicle.parameters import SPIN_SPEED_MAX, Vehicle
+from ..validate import number_array, real, shown
 
 __all__ = ["Variant", "CheckSpec", "StudySpec", "load_study", "parse_study", "apply_overrides"]
 
 _TOP_KEYS = {"title", "figure", "description", "discussion", "kind", "vehicle", "settings",
              "variants", "checks"}
 _VARIANT_KEYS = {"name", "stabiliser", "overrides", "schedule"}
+# A study's name is its results folder and a variant's slug part of its data files' names:
+# "...toml" would be the folder "..", "<img ...>" markup in the report.
+SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 
 
 @dataclass(frozen=True)
@@ -104,12 +110,7 @@ def load_study(path: str | Path, settings: dict[str, Any] | None = None,
     designing it (its ``schedule`` is None): the report checks every file so before any
     study runs (the LQR designs and LMI syntheses of the shipped studies took 5 s)."""
     path = Path(path)
-    if not path.is_file():
-        raise ParameterError(f"study '{path}': no such file")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except tomllib.TOMLDecodeError as exc:
-        raise ParameterError(f"{path}: not valid TOML: {exc}") from None
+    data = read_toml(path, "study")
     if settings:
         data["settings"] = {**data.get("settings", {}), **settings}
     if vehicle:
@@ -126,7 +127,7 @@ def parse_setting(text: str) -> tuple[str, Any]:
         raise ParameterError(f"--set {text!r}: must be KEY=VALUE, e.g. --set solver=SCS")
     try:
         return key.strip(), tomllib.loads(f"v = {value.strip()}")["v"]
-    except tomllib.TOMLDecodeError:
+    except (ValueError, RecursionError):   # not a TOML value (or a pathological one)
         return key.strip(), value.strip()
 
 
@@ -137,12 +138,21 @@ def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
     from .kinds import KINDS, validate_settings
 
     where = path or name
+    if not SAFE_NAME.fullmatch(name):
+        raise ParameterError(f"{where}: study name {shown(name)}: must be a safe file name "
+                             "(letters, digits, '_', '.', '-', starting with a letter or digit)")
     unknown = sorted(set(data) - _TOP_KEYS)
     if unknown:
         raise ParameterError(f"{where}: {unknown[0]}: unknown key (allowed: {', '.join(sorted(_TOP_KEYS))})")
     for key in ("title", "kind", "vehicle"):
         if not isinstance(data.get(key), str):
             raise ParameterError(f"{where}: {key}: missing or not a string")
+    for key in ("figure", "description", "discussion"):
+        if not isinstance(data.get(key, ""), str):
+            raise ParameterError(f"{where}: {key} = {shown(data[key])}: must be a string")
+    for key in ("variants", "checks"):
+        if not isinstance(data.get(key, []), list):
+            raise ParameterError(f"{where}: {key}: must be an array of tables ([[{key}]])")
     kind = data["kind"]
     if kind not in KINDS:
         raise ParameterError(f"{where}: kind = {kind!r}: unknown analysis (allowed: {', '.join(KINDS)})")
@@ -153,14 +163,31 @@ def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
     variants = tuple(_variant(v, i, base, where, base_dir, design)
                      for i, v in enumerate(raw_variants))
     names = [v.name for v in variants]
-    if len(set(names)) != len(names):
-        raise ParameterError(f"{where}: variants: names must be unique (got {', '.join(names)})")
+    _unique_slugs(names, where)
     checks = []
     for i, c in enumerate(data.get("checks", [])):
-        checks.append(validate_check(c, f"{where}: checks[{i}]", names, kind))
+        checks.append(validate_check(c, f"{where}: checks[{i}]", names, kind,
+                                     {v.name: v.vehicle for v in variants}))
     return StudySpec(name, data["title"], data.get("figure"), data.get("description", ""), kind,
                      data["vehicle"], settings, variants, tuple(checks), path,
                      data.get("discussion", ""))
+
+
+def slug(name: str) -> str:
+    """A variant's name as its data files name it (``modes_<slug>.csv``)."""
+    return "".join(c if c.isalnum() else "_" for c in name).strip("_").lower()
+
+
+def _unique_slugs(names: list[str], where: str) -> None:
+    """Variant names unique, also as data file names: "Twin" and "twin" (or "a b" and "a_b")
+    would overwrite each other's files."""
+    seen: dict[str, str] = {}
+    for name in names:
+        other = seen.setdefault(slug(name), name)
+        if other is not name:
+            raise ParameterError(f"{where}: variants: names {other!r} and {name!r} would share "
+                                 f"the data files *_{slug(name)}.* (names must differ other "
+                                 "than in case and punctuation)")
 
 
 def _base_vehicle(source: str, base_dir: Path | None, where: str) -> Vehicle:
@@ -172,12 +199,13 @@ def _base_vehicle(source: str, base_dir: Path | None, where: str) -> Vehicle:
 
 
 def _set_angular_momentum(data: dict, value) -> None:
-    """I_g Omega (N m s) through the spin speed, keeping the rotor's inertias."""
+    """I_g Omega (N m s) through the spin speed, keeping the rotor's inertias: at most the
+    rotor's I_g times the largest spin speed."""
     gyro = data.get("gyroscope")
     if gyro is None:
         raise ParameterError("gyroscope.angular_momentum: the vehicle has no [gyroscope] table")
-    if not isinstance(value, (int, float)) or value < 0:
-        raise ParameterError(f"gyroscope.angular_momentum = {value!r} N m s: must be >= 0 N m s")
+    largest = gyro["spin_inertia"] * SPIN_SPEED_MAX
+    value = real(value, "gyroscope.angular_momentum", "N m s", 0.0, largest)
     gyro["spin_speed_rpm"] = value / gyro["spin_inertia"] * 60.0 / (2.0 * math.pi)
 
 
@@ -190,6 +218,9 @@ def apply_overrides(vehicle: Vehicle, overrides: dict[str, Any]) -> Vehicle:
 
     Besides the file's own keys, ``gyroscope.angular_momentum`` (N m s) sets the spin speed.
     """
+    if not isinstance(overrides, dict):
+        raise ParameterError(f"overrides = {shown(overrides)}: must be a table of dotted vehicle "
+                             "fields, e.g. { \"gyroscope.layout\" = \"twin\" }")
     data = copy.deepcopy(vehicle_to_dict(vehicle))
     for dotted, value in overrides.items():
         if dotted in DERIVED_FIELDS:
@@ -258,6 +289,9 @@ def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None, design: bool 
         from ..robust.problem import load_problem
         from ..robust.synthesis import synthesise
 
+        if not isinstance(value["synthesis"], str):
+            raise ParameterError(f"synthesis = {shown(value['synthesis'])}: must be the path of "
+                                 "a synthesis problem file")
         path = Path(value["synthesis"])
         problem = load_problem(path if base_dir is None else Path(base_dir) / path)
         if not design:
@@ -274,17 +308,19 @@ def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None, design: bool 
             raise ParameterError(f"{unknown[0]}: unknown key (allowed: setpoints, "
                                  "design_acceleration, or synthesis alone)")
         points = value.get("setpoints")
-        if not (isinstance(points, list) and points and all(
-                isinstance(p, list) and len(p) == 3 and all(isinstance(x, (int, float)) for x in p)
-                for p in points)):
+        array = number_array(points, "setpoints", "") if isinstance(points, list) else None
+        if array is None or array.ndim != 2 or array.shape[0] == 0 or array.shape[1] != 3:
             raise ParameterError("setpoints: must be a list of [speed m/s, q, r] triples")
+        points = array.tolist()
         speeds = [p[0] for p in points]
         if len(set(speeds)) != len(speeds):
             raise ParameterError(f"setpoints: duplicate speeds {sorted(speeds)}")
         accel = value.get("design_acceleration", 0.0)
-        accel = accel if isinstance(accel, list) else [accel]
-        if not accel or not all(isinstance(a, (int, float)) for a in accel):
+        accel = number_array(accel if isinstance(accel, list) else [accel],
+                             "design_acceleration", "m/s^2")
+        if accel.ndim != 1 or not accel.size:
             raise ParameterError("design_acceleration: must be a number or a list of numbers (m/s^2)")
+        accel = accel.tolist()
         if not design:
             validated_setpoints(points, accel)
             return None, ""

@@ -1,6 +1,7 @@
 """Study files: validation before computation, the checks' verdicts, and every shipped study runs."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -46,6 +47,108 @@ def test_bad_study_fails_with_one_line(data, message):
     assert message in str(info.value) and "\n" not in str(info.value)
 
 
+def _stable(**params):
+    return minimal(checks=[{"claim": "c", "type": "stable", "variant": "benchmark_bicycle",
+                            **params}])
+
+
+def _critical(**params):
+    return minimal(checks=[{"claim": "c", "type": "critical_speed", "variant": "benchmark_bicycle",
+                            "modes": ["weave"], "paper": 4.3, **params}])
+
+
+@pytest.mark.parametrize("data, message", [
+    (_stable(speeds="fast"), "checks[0]: speeds = 'fast' m/s: must be [LOW, HIGH], two speeds"),
+    (_stable(speeds=[5.0, 1.0]), "speeds = [5.0, 1.0] m/s: must be [LOW, HIGH]"),
+    (_stable(speeds=[1.0, 2.0, 3.0]), "speeds = [1.0, 2.0, 3.0] m/s: must be [LOW, HIGH]"),
+    (_stable(margin="big"), "checks[0]: margin = 'big' 1/s: must be a number"),
+    (_stable(margin=True), "checks[0]: margin = True 1/s: must be a number"),
+    (_stable(margin=float("nan")), "checks[0]: margin = nan 1/s: must be a number"),
+    (_stable(modes="weave"), "checks[0]: modes = 'weave': must be a list of names"),
+    (_critical(paper="53"), "checks[0]: paper = '53': must be a number"),
+    (_critical(paper=10 ** 400), "checks[0]: paper = <a 401-digit integer>: must be a number"),
+    (_critical(direction="up"), "direction = 'up': must be one of destabilising, stabilising, any"),
+    (minimal(checks=[{"claim": "c", "type": "parameter_threshold", "variant": "benchmark_bicycle",
+                      "field": "steering.dampin", "low": 0.0, "high": 10.0, "speeds": [1, 10],
+                      "paper": 5.0}]), "checks[0]: low: steering.dampin: unknown key"),
+    (minimal(checks=[{"claim": "c", "type": "parameter_threshold", "variant": "benchmark_bicycle",
+                      "field": "steering.damping", "low": 0.0, "high": 1e9, "speeds": [1, 10],
+                      "paper": 5.0}]),
+     "checks[0]: high: steering.damping = 1000000000.0 N m s/rad: must be <= 100000 N m s/rad"),
+])
+def test_check_parameters_of_the_wrong_type_fail_when_read(data, message):
+    """A string where a number belongs failed halfway through the report (which then wrote
+    nothing); now the study is refused when it is read."""
+    with pytest.raises(ParameterError) as info:
+        parse_study(data, name="s")
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("names", [("Twin", "twin"), ("a b", "a_b"), ("x!", "X")])
+def test_variants_that_would_share_data_files_are_refused(names):
+    data = minimal(variants=[{"name": n} for n in names])
+    with pytest.raises(ParameterError, match=r"variants: names .* would share the data files"):
+        parse_study(data, name="s")
+
+
+@pytest.mark.parametrize("name", ["..", ".", ".hidden", 'x"><img src=x onerror=alert(1)>',
+                                  "a/b", "", "a b"])
+def test_unsafe_study_names_are_refused(name):
+    with pytest.raises(ParameterError, match="must be a safe file name"):
+        parse_study(minimal(), name=name)
+
+
+def test_a_file_named_dots_toml_is_refused(tmp_path):
+    """``...toml`` has the stem ``..``: its results would go into the parent folder."""
+    path = tmp_path / "...toml"
+    path.write_text('title = "t"\nkind = "modes"\nvehicle = "benchmark_bicycle"\n')
+    with pytest.raises(ParameterError, match=r"study name '\.\.': must be a safe file name"):
+        load_study(path)
+
+
+@pytest.mark.parametrize("data, message", [
+    (minimal(variants=[{"name": "a", "overrides": "x"}]),
+     "variants[0] 'a': overrides: must be a table of dotted vehicle fields"),
+    (minimal(variants=[{"name": "a", "overrides": {"rear_frame.mass": True}}]),
+     "rear_frame.mass = True kg: must be a finite number"),
+    (minimal(vehicle="reference", variants=[
+        {"name": "a", "overrides": {"gyroscope.angular_momentum": True}}]),
+     "gyroscope.angular_momentum = True N m s: must be a number from 0 to 333.009 N m s"),
+    (minimal(vehicle="reference", variants=[
+        {"name": "a", "overrides": {"gyroscope.angular_momentum": 1e6}}]),
+     "gyroscope.angular_momentum = 1000000.0 N m s: must be a number from 0 to 333.009 N m s"),
+    (minimal(variants=5), "variants: must be an array of tables"),
+    (minimal(checks={"claim": "c"}), "checks: must be an array of tables"),
+    (minimal(figure=5), "figure = 5: must be a string"),
+])
+def test_bad_variants_and_overrides(data, message):
+    with pytest.raises(ParameterError) as info:
+        parse_study(data, name="s")
+    assert message in str(info.value) and "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("content, message", [
+    (b"title = 'caf\xe9'", "not UTF-8 text (byte 0xe9"),
+    (b"title = [" + b"[" * 100000, "not valid TOML: nested too deeply"),
+])
+def test_unreadable_study_file(tmp_path, content, message):
+    path = tmp_path / "s.toml"
+    path.write_bytes(content)
+    with pytest.raises(ParameterError, match=re.escape(f"study '{path}': {message}")):
+        load_study(path)
+
+
+def test_a_directory_is_not_a_study(tmp_path):
+    with pytest.raises(ParameterError, match="is a directory, not a file"):
+        load_study(tmp_path)
+
+
+def test_every_shipped_study_still_loads():
+    """The checks' types and the vehicle bounds accept every shipped study as it is."""
+    for path in SHIPPED:
+        assert load_study(path, design=False).checks
+
+
 def _active(schedule):
     return minimal(vehicle="reference", variants=[
         {"name": "a", "stabiliser": "active", "schedule": schedule}])
@@ -57,6 +160,11 @@ def _active(schedule):
     ({"setpoints": [[10.0, -1.0, 1.0]]}, "set-point at 10 m/s: q = -1 must be >= 0"),
     ({"setpoints": [[10.0, 1.0]]}, "setpoints: must be a list of [speed m/s, q, r] triples"),
     ({"synthesis": "no_such_problem.toml"}, "no_such_problem.toml"),
+    ({"synthesis": 5}, "synthesis = 5: must be the path of a synthesis problem file"),
+    ({"setpoints": [[10.0, True, 1.0]]}, "setpoints = [[10.0, True, 1.0]]: must be a list of finite"),
+    ({"setpoints": [[10.0, float("nan"), 1.0]]}, "setpoints = [[10.0, nan, 1.0]]: must be a list"),
+    ({"setpoints": [[10.0, 1.0, 1.0]], "design_acceleration": "x"},
+     "design_acceleration = ['x'] m/s^2: must be a list of finite numbers"),
 ])
 def test_bad_schedule_is_refused_with_or_without_its_design(schedule, message, design):
     """The report validates every study without designing its schedules (design=False):
