@@ -1,24 +1,108 @@
 """The ``gyrodesign`` command line: parses, calls the library, prints with Rich.
 
 Exit codes: 0 success, 1 a failed check or an infeasible/unsolved problem,
-2 bad input (the message names the field, value, unit and allowed range).
+2 bad input (the message names the field, value, unit and allowed range) or an output path
+that cannot be written, 3 an internal error (a bug: one line, the traceback with
+``GYRODESIGN_DEBUG=1``).  Every error is one line on stderr starting ``error:``.
 """
 
 from __future__ import annotations
 
 import contextlib
 import json
-import time
-
+import math
+import os
 import sys
+import time
+from pathlib import Path
 
 import typer
 from rich.console import Console
 from rich.table import Table
+from typer.core import TyperGroup
 
 from .errors import ParameterError
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
+try:   # the base of Click's errors: Typer's vendored Click's (recent Typer), or Click's own
+    from typer import TyperException as _ClickError
+except ImportError:   # pragma: no cover - older Typer on Click
+    from click import ClickException as _ClickError
+
+# Every character of Unicode category Cc (C0, DEL, C1: ESC among them) would reach the
+# terminal as a control sequence; whitespace controls become a space so that words stay apart.
+_CONTROL = {c: (" " if chr(c) in "\t\n\r\v\f" else None)
+            for c in [*range(0x20), *range(0x7F, 0xA0)]}
+
+
+def _safe(text) -> str:
+    """``text`` (a name, title or message from a file or the command line) as Rich markup
+    that prints exactly as written: control characters removed (a raw ESC could set the
+    window title or clear the screen), ``[...]`` escaped (``[/bold]`` would crash Rich,
+    ``[link=...]`` would render a link)."""
+    from rich.markup import escape
+
+    return escape(str(text).translate(_CONTROL))
+
+
+def _plot_title(text: str) -> str:
+    """``text`` as a Matplotlib title that shows as written: "$" would start mathtext (and
+    an unbalanced "$\\frac$" in a vehicle name raise), control characters have no glyph."""
+    return str(text).translate(_CONTROL).replace("$", r"\$")
+
+
+def _error_line(message) -> None:
+    """One line on stderr, ``error: <message>``: the form every failure of the CLI takes."""
+    errors.print(f"[bold red]error:[/] {_safe(message)}", highlight=False)
+
+
+def _internal_error(exc: BaseException) -> int:
+    """A bug, not bad input: one line naming it (exit 3), or with GYRODESIGN_DEBUG=1 the
+    traceback, so that genuine bugs surface without looking like the user's fault."""
+    if os.environ.get("GYRODESIGN_DEBUG", "") not in ("", "0"):
+        raise exc
+    _error_line(f"internal error (a bug in gyrodesign, please report it): "
+                f"{type(exc).__name__}: {exc} (GYRODESIGN_DEBUG=1 shows the traceback)")
+    return 3
+
+
+class _OneLineErrors(TyperGroup):
+    """The root command: every bad input ends as one ``error:`` line and exit 2, whatever
+    raised it: a ``ParameterError`` from the library (wherever in a command it is raised), an
+    ``OSError`` (an output that cannot be written, a full disk) and Click's own usage errors
+    (``--decay abc``, an unknown option: one line instead of Typer's usage box)."""
+
+    def main(self, *args, standalone_mode: bool = True, **kwargs):
+        if not standalone_mode:
+            return super().main(*args, standalone_mode=False, **kwargs)
+        try:
+            code = super().main(*args, standalone_mode=False, **kwargs)
+        except _ClickError as exc:
+            # no arguments: Typer has printed the help already (its own test, by class name)
+            if type(exc).__name__ != "NoArgsIsHelpError":
+                _error_line(exc.format_message())
+            code = exc.exit_code
+        except typer.Abort:
+            _error_line("aborted")
+            code = 1
+        except ParameterError as exc:
+            _error_line(exc)
+            code = 2
+        except OSError as exc:
+            _error_line(_os_message(exc))
+            code = 2
+        except Exception as exc:   # noqa: BLE001 - a bug: see _internal_error
+            code = _internal_error(exc)
+        sys.exit(code if isinstance(code, int) else 0)
+
+
+def _os_message(exc: OSError) -> str:
+    """'<path>: <reason>' for an OSError (no errno number: it says nothing to a user)."""
+    where = f"'{exc.filename}': " if exc.filename else ""
+    return f"{where}{exc.strerror or exc}"
+
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, cls=_OneLineErrors,
+                  pretty_exceptions_enable=False,
                   help="Design gyroscopic stabilisers for motorcycles (Lot & Fleming).")
 vehicle_app = typer.Typer(no_args_is_help=True, help="Check, show and list vehicle parameter sets.")
 app.add_typer(vehicle_app, name="vehicle")
@@ -27,8 +111,70 @@ app.add_typer(study_app, name="study")
 report_app = typer.Typer(no_args_is_help=True, help="Reproduce the paper into one report.")
 app.add_typer(report_app, name="report")
 
-console = Console()
-errors = Console(stderr=True, soft_wrap=True)  # one line per error, however long
+# emoji off: a name with ":warning:" is text; user text goes through _safe before printing
+console = Console(emoji=False)
+errors = Console(stderr=True, soft_wrap=True, emoji=False)  # one line per error, however long
+
+
+def _option(name: str, value, unit: str = "", low: float = -math.inf, high: float = math.inf,
+            above: bool = False):
+    """``value`` of option ``name`` if finite and within [low, high] (``above``: > low);
+    ``ParameterError`` otherwise.  Click accepts "nan" and "inf" as floats and its ranges let
+    NaN through, so every numeric option of every command comes here.  None (not given)
+    passes."""
+    if value is None:
+        return value
+    ok = math.isfinite(value) and (value > low if above else value >= low) and value <= high
+    if not ok:
+        bound = (f"> {low:g}" if above else f">= {low:g}") if high == math.inf else \
+            f"from {low:g} to {high:g}"
+        raise ParameterError(f"--{name} = {value!r}{' ' + unit if unit else ''}: must be a "
+                             f"finite number {bound}{' ' + unit if unit else ''}")
+    return value
+
+
+def _nearest_existing(path: Path) -> Path:
+    """``path`` or its nearest ancestor that exists."""
+    path = Path(os.path.abspath(path))
+    while not path.exists() and path != path.parent:
+        path = path.parent
+    return path
+
+
+def _probe_writable(folder: Path, option: str, target: Path) -> None:
+    """``ParameterError`` unless a file can be created in ``folder`` (tried, then removed:
+    permission bits say nothing when running as root, nor about a read-only file system)."""
+    import tempfile
+
+    if not folder.is_dir():
+        raise ParameterError(f"--{option} '{target}': '{folder}' is a file, not a folder")
+    try:
+        with tempfile.NamedTemporaryFile(dir=folder, prefix=".gyrodesign-probe-"):
+            pass
+    except OSError as exc:
+        raise ParameterError(f"--{option} '{target}': cannot write in '{folder}': "
+                             f"{exc.strerror or exc}") from None
+
+
+def _output_folder(path, option: str = "out") -> Path:
+    """``path`` as an output folder, checked before any computation: not an existing file,
+    and it or its nearest existing ancestor a folder we can write in (the folder itself is
+    made later, by the first write)."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise ParameterError(f"--{option} '{path}': is a file, not a folder")
+    _probe_writable(_nearest_existing(path), option, path)
+    return path
+
+
+def _output_file(path, option: str = "out") -> Path:
+    """``path`` as an output file, checked before any computation: not an existing folder,
+    and its folder writable or creatable (see ``_output_folder``)."""
+    path = Path(path)
+    if path.is_dir():
+        raise ParameterError(f"--{option} '{path}': is a folder, not a file")
+    _probe_writable(_nearest_existing(path.parent), option, path)
+    return path
 
 
 def _configure(vehicle: str, stabiliser: str, schedule: str):
@@ -49,22 +195,21 @@ class _Silent:
         pass
 
 
+@contextlib.contextmanager
 def _status(quiet: bool, text: str):
-    """A Rich spinner showing ``text`` (``.update(text)`` shows progress), or with --quiet
-    nothing."""
-    return contextlib.nullcontext(_Silent()) if quiet else console.status(text)
+    """A Rich spinner showing ``text``, whose ``.update(text)`` shows progress (the library's
+    progress texts may hold names: made safe like any other), or with --quiet nothing."""
+    if quiet:
+        yield _Silent()
+        return
+    with console.status(_safe(text)) as spinner:
+        yield type("_Spinner", (), {"update": staticmethod(
+            lambda message: spinner.update(_safe(message)))})()
 
 
 def _print_json(data) -> None:
-    """The --json output: one JSON document on stdout."""
+    """The --json output: one JSON document on stdout (json escapes control characters)."""
     print(json.dumps(data, indent=1))
-
-
-def _fail_input(exc: Exception) -> None:
-    from rich.markup import escape  # a message's "[gyroscope]" is text, not a Rich style
-
-    errors.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
-    raise typer.Exit(2)
 
 
 @vehicle_app.command("check")
@@ -79,22 +224,19 @@ def vehicle_check(
     from .vehicle import load_vehicle
     from .vehicle.summary import summarise
 
-    try:
-        vehicle = load_vehicle(file)
-    except ParameterError as exc:
-        _fail_input(exc)
+    vehicle = load_vehicle(file)
     summary = summarise(vehicle)
     if json_out:
         _print_json({"valid": True, "vehicle": vehicle.name,
                      "summary": dict(summary.rows())})
         return
-    table = Table(title=f"{vehicle.name}: {vehicle.description}", show_header=True)
+    table = Table(title=_safe(f"{vehicle.name}: {vehicle.description}"), show_header=True)
     table.add_column("quantity")
     table.add_column("value", justify="right")
     for name, value in summary.rows():
-        table.add_row(name, value)
+        table.add_row(_safe(name), _safe(value))
     console.print(table)
-    console.print(f"[green]valid[/]: {file}")
+    console.print(f"[green]valid[/]: {_safe(file)}", highlight=False)
 
 
 @vehicle_app.command("show")
@@ -108,15 +250,14 @@ def vehicle_show(
     """
     from .vehicle import dump_vehicle, load_vehicle
 
-    try:
-        vehicle = load_vehicle(name)
-    except ParameterError as exc:
-        _fail_input(exc)
+    if out:
+        _output_file(out)
+    vehicle = load_vehicle(name)
     if out:
         from .files import atomic_write_text
 
         atomic_write_text(out, dump_vehicle(vehicle))
-        console.print(f"{vehicle.name} written to {out}", highlight=False)
+        console.print(_safe(f"{vehicle.name} written to {out}"), highlight=False)
     else:
         sys.stdout.write(dump_vehicle(vehicle))
 
@@ -129,8 +270,6 @@ def vehicle_list(
 
     Example: gyrodesign vehicle list
     """
-    from rich.markup import escape
-
     from .vehicle import load_vehicle, shipped_vehicles
 
     sets = {name: load_vehicle(name).description for name in shipped_vehicles()}
@@ -138,7 +277,7 @@ def vehicle_list(
         _print_json(sets)
         return
     for name, description in sets.items():
-        console.print(f"[bold]{name}[/]: {escape(description)}", highlight=False)
+        console.print(f"[bold]{_safe(name)}[/]: {_safe(description)}", highlight=False)
 
 
 def _progress(total: int, quiet: bool, description: str):
@@ -154,9 +293,9 @@ def _progress(total: int, quiet: bool, description: str):
         def __enter__(self):
             self.progress = Progress(console=console, transient=True)
             self.progress.start()
-            self.task = self.progress.add_task(description, total=total)
-            return lambda name: self.progress.update(self.task, advance=1,
-                                                     description=f"{description}: {name}")
+            self.task = self.progress.add_task(_safe(description), total=total)
+            return lambda name: self.progress.update(
+                self.task, advance=1, description=_safe(f"{description}: {name}"))
 
         def __exit__(self, *exc):
             self.progress.stop()
@@ -182,17 +321,14 @@ def study_run(
 
     Example: gyrodesign study run studies/fig05a_fixed_gyroscope.toml --out results/fig5a
     """
-    from pathlib import Path
-
     from .studies import load_study, run_study
     from .studies.kinds import progress_steps
     from .studies.spec import parse_setting
 
-    try:
-        spec = load_study(file, dict(parse_setting(text) for text in set_ or []), vehicle)
-    except ParameterError as exc:
-        _fail_input(exc)
-    out_dir = Path(out) if out else Path("results") / spec.name
+    if out:
+        _output_folder(out)
+    spec = load_study(file, dict(parse_setting(text) for text in set_ or []), vehicle)
+    out_dir = _output_folder(out or Path("results") / spec.name)
     with _progress(progress_steps(spec), quiet, spec.name) as tick:
         result = run_study(spec, out_dir, quick=quick, progress=tick)
     if json_out:
@@ -201,16 +337,17 @@ def study_run(
         if not result.all_met:
             raise typer.Exit(1)
         return
-    table = Table(title=spec.title)
+    table = Table(title=_safe(spec.title))
     for col in ("claim", "paper", "ours", "met"):
         table.add_column(col)
     for c in result.checks:
-        table.add_row(c.claim, c.paper, c.ours, "[green]met[/]" if c.met else "[red]not met[/]")
+        table.add_row(_safe(c.claim), _safe(c.paper), _safe(c.ours),
+                      "[green]met[/]" if c.met else "[red]not met[/]")
     if not quiet:
         console.print(table)
     met = sum(c.met for c in result.checks)
-    console.print(f"{spec.name}: {met} of {len(result.checks)} claims met; "
-                  f"results in {out_dir}/ (summary.md)", highlight=False)
+    console.print(_safe(f"{spec.name}: {met} of {len(result.checks)} claims met; "
+                        f"results in {out_dir}/ (summary.md)"), highlight=False)
     if not result.all_met:
         raise typer.Exit(1)
 
@@ -224,16 +361,12 @@ def study_list(
 
     Example: gyrodesign study list
     """
-    from pathlib import Path
-
-    from rich.markup import escape
-
     from .studies import load_study, shipped_studies_dir
 
     base = Path(folder) if folder else shipped_studies_dir()
     if not base.is_dir():
-        _fail_input(ParameterError(f"folder = '{base}': no such folder of studies (run from the "
-                                   "repository root, or give --folder)"))
+        raise ParameterError(f"folder = '{base}': no such folder of studies (run from the "
+                             "repository root, or give --folder)")
     listed = []
     for path in sorted(base.glob("*.toml")):
         try:
@@ -246,9 +379,9 @@ def study_list(
         _print_json(listed)
         return
     for item in listed:
-        text = (escape(item["title"]) if item["error"] is None
-                else f"[red]invalid[/]: {escape(item['error'])}")
-        console.print(f"[bold]{item['file']}[/]: {text}", highlight=False)
+        text = (_safe(item["title"]) if item["error"] is None
+                else f"[red]invalid[/]: {_safe(item['error'])}")
+        console.print(f"[bold]{_safe(item['file'])}[/]: {text}", highlight=False)
 
 
 @report_app.command("paper")
@@ -274,10 +407,8 @@ def report_paper(
     """
     from .report import run_report, study_paths
 
-    try:
-        paths = study_paths(folder, only, vehicle)
-    except ParameterError as exc:
-        _fail_input(exc)
+    _output_folder(out)
+    paths = study_paths(folder, only, vehicle)
     with _progress(len(paths), quiet, "report") as tick:
         outcomes, total = run_report(out, paths, quick=quick, workers=workers, progress=tick,
                                      vehicle=vehicle)
@@ -289,8 +420,8 @@ def report_paper(
                      "not_met": [{"study": o.name, "claim": c["claim"], "ours": c["ours"]}
                                  for o in outcomes for c in o.checks if not c["met"]]})
         return
-    console.print(f"report: {len(outcomes)} studies, {met} of {claims} claims met, "
-                  f"{total:.0f} s; open {out}/index.html", highlight=False)
+    console.print(_safe(f"report: {len(outcomes)} studies, {met} of {claims} claims met, "
+                        f"{total:.0f} s; open {out}/index.html"), highlight=False)
 
 
 @app.command()
@@ -314,20 +445,18 @@ def modes(
     from .analysis import vehicle_modes
     from .ranges import parse_range
 
-    try:
-        grid = parse_range(speeds)
-        if not -20.0 <= accel <= 20.0:
-            raise ParameterError(f"accel = {accel:g} m/s^2: must be between -20 and 20 m/s^2")
-        configured, gains = _configure(vehicle, stabiliser, schedule)
-    except ParameterError as exc:
-        _fail_input(exc)
+    if plot:
+        _output_file(plot, "plot")
+    if out:
+        _output_folder(out)
+    grid = parse_range(speeds)
+    _option("accel", accel, "m/s^2", -20.0, 20.0)
+    configured, gains = _configure(vehicle, stabiliser, schedule)
     sweep = vehicle_modes(configured, grid, accel, schedule=gains)
-    title = f"{configured.name}, stabiliser {stabiliser}, a_x = {accel:g} m/s^2"
+    title = _plot_title(f"{configured.name}, stabiliser {stabiliser}, a_x = {accel:g} m/s^2")
     if plot:
         _plot_modes(sweep, plot, title)
     if out:
-        from pathlib import Path
-
         from .files import atomic_write_text
 
         atomic_write_text(Path(out) / "modes.csv", sweep.to_csv())
@@ -336,19 +465,21 @@ def modes(
     if json_out:
         sys.stdout.write(sweep.to_json() + "\n")
         return
-    table = Table(title=f"modes of {configured.name} (stabiliser: {stabiliser}, a_x = {accel:g} m/s^2)")
+    table = Table(title=_safe(f"modes of {configured.name} (stabiliser: {stabiliser}, "
+                              f"a_x = {accel:g} m/s^2)"))
     for col in ("mode", "frequency range (Hz)", "max real part (1/s)", "critical speeds (m/s)"):
         table.add_column(col)
     for mode in sweep.modes:
         hz = mode.frequency_hz
         crit = ", ".join(f"{c:.4f}" for c in mode.critical_speeds) or "none"
-        table.add_row(mode.label, f"{hz.min():.2f} - {hz.max():.2f}",
+        table.add_row(_safe(mode.label), f"{hz.min():.2f} - {hz.max():.2f}",
                       f"{mode.eigenvalues.real.max():+.3f}", crit)
     if not quiet:
         console.print(table)
     stable = sweep.is_stable()
-    console.print(f"stable at {stable.sum()} of {stable.size} speeds "
-                  f"({grid[0]:g} to {grid[-1]:g} m/s)" + (f"; results in {out}/" if out else ""))
+    console.print(_safe(f"stable at {stable.sum()} of {stable.size} speeds "
+                        f"({grid[0]:g} to {grid[-1]:g} m/s)"
+                        + (f"; results in {out}/" if out else "")), highlight=False)
 
 
 def _plot_modes(sweep, path: str, title: str) -> None:
@@ -388,41 +519,24 @@ def simulate(
 
     Example: gyrodesign simulate --manoeuvre braking --stabiliser active --schedule braking --rider none
     """
-    import math
-    from pathlib import Path
+    from .simulate import RiderGains, simulate as run, tune_rider
 
-    from .simulate import MANOEUVRES, RiderGains, resolve_manoeuvre, simulate as run, tune_rider
-
-    given = {k: v for k, v in dict(speed=speed, roll_deg=roll, deceleration=deceleration,
-                                   initial_roll_deg=initial_roll, duration=duration).items()
-             if v is not None}
-    try:
-        if rider not in ("tuned", "none"):
-            raise ParameterError(f"rider = {rider!r}: must be tuned or none")
-        if manoeuvre in MANOEUVRES:
-            import inspect
-
-            allowed = inspect.signature(MANOEUVRES[manoeuvre]).parameters
-            extra = sorted(set(given) - set(allowed))
-            if extra:
-                raise ParameterError(f"--{extra[0].replace('_deg', '').replace('_', '-')}: not an "
-                                     f"option of the {manoeuvre} manoeuvre (it takes: "
-                                     f"{', '.join(allowed)})")
-            man = MANOEUVRES[manoeuvre](**given)
-        elif given:
-            raise ParameterError(f"manoeuvre file '{manoeuvre}': give every value in the file, "
-                                 f"not as options ({', '.join(given)})")
-        else:
-            man = resolve_manoeuvre(manoeuvre)
-        configured, gains = _configure(vehicle, stabiliser, schedule)
-    except ParameterError as exc:
-        _fail_input(exc)
+    folder = _output_folder(out)
+    # finite here; the manoeuvre checks each value's range and says it
+    options = dict(speed=_option("speed", speed, "m/s"), roll_deg=_option("roll", roll, "deg"),
+                   deceleration=_option("deceleration", deceleration, "m/s^2"),
+                   initial_roll_deg=_option("initial-roll", initial_roll, "deg"),
+                   duration=_option("duration", duration, "s"))
+    given = {k: v for k, v in options.items() if v is not None}
+    if rider not in ("tuned", "none"):
+        raise ParameterError(f"rider = {rider!r}: must be tuned or none")
+    man = _manoeuvre(manoeuvre, given)
+    configured, gains = _configure(vehicle, stabiliser, schedule)
     steer = (tune_rider(configured, max(man.speed, 0.5), gains) if rider == "tuned"
              else RiderGains(0.0, 0.0, float("nan")))
     result = run(configured, man, steer, gains)
-    folder = Path(out)
     result.save_csv(folder / "simulation.csv")
-    result.plot(folder / "simulation.png")
+    result.plot(folder / "simulation.png", _plot_title(f"{configured.name}: {man.name}"))
     peaks = [f"peak roll {math.degrees(result.peak('roll')):.1f} deg",
              f"peak steer torque {result.peak('steer_torque'):.1f} N m"]
     if "swing" in result.states:
@@ -439,14 +553,36 @@ def simulate(
                      "rider": {"k_p": steer.proportional, "k_d": steer.derivative},
                      "out": str(folder)})
     elif not quiet:
-        console.print(f"{man.name}: rider k_p = {steer.proportional:.0f} N m/rad, "
-                      f"k_d = {steer.derivative:.0f} N m s/rad"
-                      + (" (tuned on the linear model)" if rider == "tuned" else " (hands off)"))
+        console.print(_safe(f"{man.name}: rider k_p = {steer.proportional:.0f} N m/rad, "
+                            f"k_d = {steer.derivative:.0f} N m s/rad")
+                      + (" (tuned on the linear model)" if rider == "tuned" else " (hands off)"),
+                      highlight=False)
     if not json_out:
-        console.print(f"{result.stopped_by} at {result.time[-1]:.2f} s; " + "; ".join(peaks)
-                      + f"; results in {folder}/", highlight=False)
+        console.print(_safe(f"{result.stopped_by} at {result.time[-1]:.2f} s; "
+                            + "; ".join(peaks) + f"; results in {folder}/"), highlight=False)
     if result.stopped_by != "completed":
         raise typer.Exit(1)
+
+
+def _manoeuvre(manoeuvre: str, given: dict):
+    """The named manoeuvre with the options ``given`` in place of its defaults, or the
+    manoeuvre file (which must give every value itself)."""
+    import inspect
+
+    from .simulate import MANOEUVRES, resolve_manoeuvre
+
+    if manoeuvre in MANOEUVRES:
+        allowed = inspect.signature(MANOEUVRES[manoeuvre]).parameters
+        extra = sorted(set(given) - set(allowed))
+        if extra:
+            raise ParameterError(f"--{extra[0].replace('_deg', '').replace('_', '-')}: not an "
+                                 f"option of the {manoeuvre} manoeuvre (it takes: "
+                                 f"{', '.join(allowed)})")
+        return MANOEUVRES[manoeuvre](**given)
+    if given:
+        raise ParameterError(f"manoeuvre file '{manoeuvre}': give every value in the file, "
+                             f"not as options ({', '.join(given)})")
+    return resolve_manoeuvre(manoeuvre)
 
 
 @app.command()
@@ -483,29 +619,30 @@ def certify(
     from .stabilisers.active import active_vehicle, resolve_schedule
     from .vehicle import load_vehicle
 
-    try:
-        base = load_vehicle(vehicle)
-        if gyro is not None:
-            if gyro not in ("single", "twin") or base.gyroscope is None:
-                raise ParameterError(f"gyro = {gyro!r}: must be single or twin (on a vehicle "
-                                     "with a [gyroscope] table)")
-            base = dataclasses.replace(base, gyroscope=dataclasses.replace(base.gyroscope,
-                                                                           layout=gyro))
-        active = active_vehicle(base)
-        gains = resolve_schedule(active, schedule)
-        u_range = parse_interval(speeds, "speeds", "m/s", 0.0, 200.0)
-        if u_range[0] <= 0 or u_range[0] == u_range[1]:
-            raise ParameterError(f"speeds = {speeds!r}: need 0 < LOW < HIGH m/s")
-        a_range = parse_interval(accel, "accel", "m/s^2", -20.0, 20.0)
-        if solver.upper() not in ("CLARABEL", "SCS"):
-            raise ParameterError(f"solver = {solver!r}: must be CLARABEL or SCS")
-        with _status(quiet, "solving the Lyapunov LMIs") as status:
-            cert = certify_schedule(base, gains, u_range, a_range, form=form, pieces=pieces,
-                                    decay=decay, solver=solver.upper(), refine=refine,
-                                    jerk=jerk, accel_pieces=accel_pieces,
-                                    progress=status.update)
-    except ParameterError as exc:
-        _fail_input(exc)
+    if out:
+        _output_file(out)
+    _option("decay", decay, "1/s", 0.0)
+    _option("jerk", jerk, "m/s^3", 0.0, above=True)
+    base = load_vehicle(vehicle)
+    if gyro is not None:
+        if gyro not in ("single", "twin") or base.gyroscope is None:
+            raise ParameterError(f"gyro = {gyro!r}: must be single or twin (on a vehicle "
+                                 "with a [gyroscope] table)")
+        base = dataclasses.replace(base, gyroscope=dataclasses.replace(base.gyroscope,
+                                                                       layout=gyro))
+    active = active_vehicle(base)
+    gains = resolve_schedule(active, schedule)
+    u_range = parse_interval(speeds, "speeds", "m/s", 0.0, 200.0)
+    if u_range[0] <= 0 or u_range[0] == u_range[1]:
+        raise ParameterError(f"speeds = {speeds!r}: need 0 < LOW < HIGH m/s")
+    a_range = parse_interval(accel, "accel", "m/s^2", -20.0, 20.0)
+    if solver.upper() not in ("CLARABEL", "SCS"):
+        raise ParameterError(f"solver = {solver!r}: must be CLARABEL or SCS")
+    with _status(quiet, "solving the Lyapunov LMIs") as status:
+        cert = certify_schedule(base, gains, u_range, a_range, form=form, pieces=pieces,
+                                decay=decay, solver=solver.upper(), refine=refine,
+                                jerk=jerk, accel_pieces=accel_pieces,
+                                progress=status.update)
     if out:
         cert.save(out)
     r = cert.result
@@ -515,7 +652,7 @@ def certify(
                      "solve_time_s": r.solve_time_s, "variables": r.variables,
                      "lmi_blocks": r.blocks})
     else:
-        table = Table(title=f"{base.name}: {gains.source}")
+        table = Table(title=_safe(f"{base.name}: {gains.source}"))
         for col in ("speeds (m/s)", "verdict", "margin"):
             table.add_column(col)
         for seg in cert.segments():
@@ -525,9 +662,9 @@ def certify(
             table.add_row(f"{seg['speeds'][0]:g}-{seg['speeds'][1]:g}", verdict, margin)
         if not quiet:
             console.print(table)
-        console.print(f"{cert.statement()}; {r.variables} variables, {r.blocks} LMI blocks, "
-                      f"{r.solver} {r.solve_time_s:.1f} s" + (f"; written to {out}" if out else ""),
-                      highlight=False)
+        console.print(_safe(f"{cert.statement()}; {r.variables} variables, {r.blocks} LMI "
+                            f"blocks, {r.solver} {r.solve_time_s:.1f} s"
+                            + (f"; written to {out}" if out else "")), highlight=False)
     if not cert.proved:
         raise typer.Exit(1)
 
@@ -543,15 +680,12 @@ def verify(
     """
     from .robust.certificate import verify_file
 
-    try:
-        ok, notes = verify_file(certificate)
-    except ParameterError as exc:
-        _fail_input(exc)
+    ok, notes = verify_file(certificate)
     if json_out:
         _print_json({"certificate": certificate, "valid": ok, "notes": notes})
     else:
-        console.print(("valid: every inequality re-checks" if ok else "INVALID: ") +
-                      "; ".join(notes), highlight=False)
+        console.print(_safe(("valid: every inequality re-checks" if ok else "INVALID: ")
+                            + "; ".join(notes)), highlight=False)
     if not ok:
         raise typer.Exit(1)
 
@@ -572,21 +706,15 @@ def synthesise(
 
     Example: gyrodesign synthesise problems/synthesis_limits.toml --out results/synthesis
     """
-    import math
-    from pathlib import Path
-
     from .robust.certificate import certify_schedule
     from .robust.problem import load_problem
     from .robust.synthesis import synthesise as run
 
-    try:
-        spec = load_problem(problem, vehicle)
-    except ParameterError as exc:
-        _fail_input(exc)
+    folder = _output_folder(out)
+    spec = load_problem(problem, vehicle)
     if spec.kind != "synthesis":
-        _fail_input(ParameterError(f"{problem}: kind = {spec.kind!r}: synthesise runs "
-                                   "kind = 'synthesis' (an lmi_sizing runs with gyrodesign solve)"))
-    folder = Path(out)
+        raise ParameterError(f"{problem}: kind = {spec.kind!r}: synthesise runs "
+                             "kind = 'synthesis' (an lmi_sizing runs with gyrodesign solve)")
     with _status(quiet, "synthesising (LMIs on the design model)") as status:
         syn = run(spec.vehicle, spec.speeds, spec.accelerations, nodes=spec.nodes,
                   decay=spec.decay, limits=spec.limits, feasibility=not spec.smallest_gains)
@@ -613,12 +741,12 @@ def synthesise(
     if json_out:
         _print_json(summary)
     else:
-        console.print(f"{spec.title}: synthesis {syn.status} ({syn.variables} variables, "
-                      f"{syn.blocks} LMI blocks, {syn.solve_time_s:.1f} s)"
-                      + (f"; re-check failed: {'; '.join(syn.notes)}" if syn.notes else ""),
-                      highlight=False)
+        console.print(_safe(f"{spec.title}: synthesis {syn.status} ({syn.variables} "
+                            f"variables, {syn.blocks} LMI blocks, {syn.solve_time_s:.1f} s)"
+                            + (f"; re-check failed: {'; '.join(syn.notes)}" if syn.notes
+                               else "")), highlight=False)
         if cert is not None:
-            console.print(f"{cert.statement()}; files in {folder}/", highlight=False)
+            console.print(_safe(f"{cert.statement()}; files in {folder}/"), highlight=False)
     if not ok:
         raise typer.Exit(1)
 
@@ -643,19 +771,17 @@ def solve(
 
     Example: gyrodesign solve problems/standstill_recovery.toml --json
     """
-    import math
-    from pathlib import Path
-
     from .files import read_toml
     from .optimal.problems import load_problem, run_problem
 
-    try:
-        if read_toml(problem, "problem").get("kind") == "lmi_sizing":
-            return _solve_lmi_sizing(problem, out, json_out, quiet, vehicle)
-        spec = load_problem(problem, method=method, intervals=intervals, base_vehicle=vehicle)
-    except ParameterError as exc:
-        _fail_input(exc)
-    folder = Path(out or f"results/{spec.path.stem}")
+    folder = _output_folder(out or Path("results") / Path(problem).stem)
+    _option("intervals", intervals, "", 1.0)
+    if read_toml(problem, "problem").get("kind") == "lmi_sizing":
+        if method is not None or intervals is not None:
+            raise ParameterError(f"--{'method' if method is not None else 'intervals'}: not an "
+                                 "option of an lmi_sizing problem (it has no transcription)")
+        return _solve_lmi_sizing(problem, folder, json_out, quiet, vehicle)
+    spec = load_problem(problem, method=method, intervals=intervals, base_vehicle=vehicle)
     with _status(quiet, f"solving {spec.path.name} ({spec.transcription.name})"):
         result = run_problem(spec)
     result.save(folder)
@@ -672,16 +798,18 @@ def solve(
                 summary[key] = result.checks[key]
         _print_json(summary)
     else:
-        console.print(f"{spec.title}: {result.message}; objective {result.objective:.6g}, "
-                      f"{result.solve_time_s:.1f} s; files in {folder}/", highlight=False)
+        console.print(_safe(f"{spec.title}: {result.message}; objective "
+                            f"{result.objective:.6g}, {result.solve_time_s:.1f} s; files in "
+                            f"{folder}/"), highlight=False)
         checks = result.checks
         if "replay" in checks:
             r = checks["replay"]
-            console.print(f"  re-simulated (CVODES, interval by interval): roll and swing within "
-                          f"{r['slow_state_defect']:.2g} of scale (bound {r['bound']:g}: "
-                          f"{'holds' if r['holds'] else 'EXCEEDED'}); largest defect "
-                          f"{r['interval_defect']:.3g} ({r['worst_state']} at "
-                          f"{r['worst_time_s']:g} s)", highlight=False)
+            console.print(_safe(f"  re-simulated (CVODES, interval by interval): roll and "
+                                f"swing within {r['slow_state_defect']:.2g} of scale (bound "
+                                f"{r['bound']:g}: {'holds' if r['holds'] else 'EXCEEDED'}); "
+                                f"largest defect {r['interval_defect']:.3g} "
+                                f"({r['worst_state']} at {r['worst_time_s']:g} s)"),
+                          highlight=False)
         if "impulse_bound" in checks:
             b = checks["impulse_bound"]
             console.print(f"  eq. (7): roll impulse needed {b['needed_N_m_s']:.1f} N m s, "
@@ -694,23 +822,21 @@ def solve(
         for name, value in result.design.items():
             unit = "N m s" if name == "angular_momentum" else "deg"
             shown = value if name == "angular_momentum" else math.degrees(value)
-            console.print(f"  {name} = {shown:.4g} {unit}", highlight=False)
+            console.print(_safe(f"  {name} = {shown:.4g} {unit}"), highlight=False)
     # a solved problem whose re-simulation or eq. (7) check fails is a failed check too
     if not result.success or any(c.get("holds") is False for c in result.checks.values()):
         raise typer.Exit(1)
 
 
-def _solve_lmi_sizing(problem: str, out, json_out: bool, quiet: bool, vehicle=None) -> None:
+def _solve_lmi_sizing(problem: str, folder: Path, json_out: bool, quiet: bool,
+                      vehicle=None) -> None:
     """``gyrodesign solve`` for kind = "lmi_sizing": bisection over robust syntheses."""
-    from pathlib import Path
-
     from .files import atomic_write_text
     from .optimal.lmi_sizing import minimum_momentum_lmi
     from .optimal.sizing import impulse_capacity
     from .robust.problem import load_problem
 
     spec = load_problem(problem, vehicle)
-    folder = Path(out or f"results/{spec.path.stem}")
     start = time.perf_counter()
     with _status(quiet, "bisecting I_g Omega (one LMI synthesis per trial)") as status:
         def progress(H, ok):
@@ -747,16 +873,17 @@ def _solve_lmi_sizing(problem: str, out, json_out: bool, quiet: bool, vehicle=No
     elif result.found:
         spring = (f" with k_s = {result.spring[0]:.4g} N m/rad, c_s = {result.spring[1]:.4g} "
                   "N m s/rad" if result.spring else "")
-        console.print(f"{spec.title}: minimum I_g Omega {H:.2f} N m s{spring} (verified; "
-                      f"{result.infeasible_below:.2f} N m s is not), {len(result.trials)} "
-                      f"trials, {elapsed:.1f} s; files in {folder}/", highlight=False)
+        console.print(_safe(f"{spec.title}: minimum I_g Omega {H:.2f} N m s{spring} "
+                            f"(verified; {result.infeasible_below:.2f} N m s is not), "
+                            f"{len(result.trials)} trials, {elapsed:.1f} s; files in "
+                            f"{folder}/"), highlight=False)
         if result.not_feasible_above:
             console.print("  but no verified gains at the larger "
                           + ", ".join(f"{h:.4g}" for h in result.not_feasible_above)
                           + " N m s (feasibility is not monotone here)", highlight=False)
     else:
-        console.print(f"{spec.title}: no feasible I_g Omega up to "
-                      f"{spec.momentum_bounds[1]:g} N m s", highlight=False)
+        console.print(_safe(f"{spec.title}: no feasible I_g Omega up to "
+                            f"{spec.momentum_bounds[1]:g} N m s"), highlight=False)
     if not result.found:
         raise typer.Exit(1)
 
