@@ -57,7 +57,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..files import read_toml
-from ..validate import check_keys, number, positive_interval
+from ..validate import check_keys, integer, number, positive_interval, shown, text, whole
 from . import lean_in, sizing
 from .ocp import FALLEN, DesignVariable, Limit, OptimalControlProblem, Pulse
 from .plant import SteerLaw, plant, total_mass
@@ -118,10 +118,11 @@ def load_problem(path: str | Path, *, method: str | None = None, intervals: int 
         hint = " (synthesis problems run with gyrodesign synthesise)" if kind == "synthesis" else ""
         raise ParameterError(f"{where}kind = {kind!r}: must be one of {', '.join(KINDS)}{hint}")
     keys = lean_in.KEYS if kind == "optimal_lean_in" else _KEYS
+    check_keys(data, keys, where)
     if limits:
         data = dict(data, limits={**data.get("limits", {}), **limits})
-    check_keys(data, keys, where)
     try:
+        text(data, "title", "", "")
         if kind == "optimal_lean_in":
             return _lean_in_file(path, data, method, intervals, vehicle)
         return _problem_file(path, kind, data, where, method, intervals, vehicle)
@@ -132,15 +133,13 @@ def load_problem(path: str | Path, *, method: str | None = None, intervals: int 
 
 def _problem_file(path, kind, data, where, method, intervals, vehicle):
     from ..stabilisers.active import active_vehicle
-    from ..studies.spec import apply_overrides
-    from ..vehicle import load_vehicle
+    from ..studies.spec import file_vehicle
 
     scenario, rider, gyro, limits, objective, tr = (
         data.get(k, {}) for k in ("scenario", "rider", "gyroscope", "limits", "objective",
                                   "transcription"))
     if vehicle is None:
-        vehicle = apply_overrides(load_vehicle(data.get("vehicle", "reference")),
-                                  data.get("overrides", {}))
+        vehicle = file_vehicle(data)
     if vehicle.gyroscope is None:
         raise ParameterError(f"vehicle: '{vehicle.name}' has no [gyroscope] to size or swing")
     damping = number(gyro, "swing_damping", "gyroscope.", 0.0, 1e4, "N m s/rad",
@@ -218,7 +217,7 @@ def _problem_file(path, kind, data, where, method, intervals, vehicle):
                       swing_rate_limit_rad_s=rate, rider_lean=lean,
                       steer_hold=dataclasses.asdict(steer), swing_damping_N_m_s_rad=damping,
                       angular_momentum_N_m_s=H))
-    return ProblemFile(path, kind, data.get("title", path.stem), problem,
+    return ProblemFile(path, kind, data.get("title") or path.stem, problem,
                        _transcription(tr, method, intervals), swing, rate)
 
 
@@ -230,29 +229,30 @@ def _disturbance(table, duration) -> Pulse:
 
 
 def _lean_in_file(path, data, method, intervals, vehicle):
-    from ..studies.spec import apply_overrides
-    from ..vehicle import load_vehicle
+    from ..studies.spec import file_vehicle
 
     configured = vehicle is not None   # a caller's vehicle comes with its stabiliser set up
     if vehicle is None:
-        vehicle = apply_overrides(load_vehicle(data.get("vehicle", "reference")),
-                                  data.get("overrides", {}))
+        vehicle = file_vehicle(data)
     problem = lean_in.lean_in_problem(path.stem, data, vehicle, configured)
-    return ProblemFile(path, "optimal_lean_in", data.get("title", path.stem), problem,
+    return ProblemFile(path, "optimal_lean_in", data.get("title") or path.stem, problem,
                        _transcription(data.get("transcription", {}), method, intervals),
                        math.nan, math.nan)
 
 
 def _transcription(table, method, intervals):
-    method = method or table.get("method", "collocation")
+    """The file's [transcription], ``method`` and ``intervals`` (the command line's) in place
+    of its own when given: ``intervals = 0`` is refused, not taken for "the file's"."""
+    method = method if method is not None else table.get("method", "collocation")
     if method not in METHODS:
-        raise ParameterError(f"transcription.method = {method!r}: must be one of "
+        raise ParameterError(f"transcription.method = {shown(method)}: must be one of "
                              f"{', '.join(METHODS)}")
-    n = intervals or int(number(table, "intervals", "transcription.", 2, 5000, "intervals", 60))
+    n = (whole(intervals, "intervals", "intervals", 2, 5000) if intervals is not None
+         else integer(table, "intervals", "transcription.", 2, 5000, "intervals", 60))
     if method == "collocation":
-        return Collocation(n, int(number(table, "degree", "transcription.", 1, 9, "points", 3)))
-    return MultipleShooting(n, int(number(table, "steps", "transcription.", 1, 50, "steps", 3)),
-                            int(number(table, "stages", "transcription.", 1, 5, "stages", 2)))
+        return Collocation(n, integer(table, "degree", "transcription.", 1, 9, "points", 3))
+    return MultipleShooting(n, integer(table, "steps", "transcription.", 1, 50, "steps", 3),
+                            integer(table, "stages", "transcription.", 1, 5, "stages", 2))
 
 
 def run_problem(pf: ProblemFile, **options):

@@ -39,7 +39,7 @@ from pathlib import Path
 from ..errors import ParameterError
 from ..files import read_toml
 from ..ranges import parse_interval
-from ..validate import check_keys, number, positive_interval
+from ..validate import check_keys, integer, number, positive_interval, text
 from .synthesis import Limits
 
 __all__ = ["SynthesisProblem", "load_problem"]
@@ -75,8 +75,7 @@ class SynthesisProblem:
 def load_problem(path: str | Path, base_vehicle: str | None = None) -> SynthesisProblem:
     """Read and validate a synthesis problem, with ``base_vehicle`` (a shipped set or file)
     in place of its ``vehicle`` (its overrides still applied); one line on the first error."""
-    from ..studies.spec import apply_overrides
-    from ..vehicle import load_vehicle
+    from ..studies.spec import file_vehicle
     from ..vehicle.io import vehicle_source
 
     path = Path(path)
@@ -85,6 +84,7 @@ def load_problem(path: str | Path, base_vehicle: str | None = None) -> Synthesis
         data["vehicle"] = vehicle_source(base_vehicle)
     where = f"{path}: "
     check_keys(data, _KEYS, where)
+    title = text(data, "title", where, path.stem)
     kind = data.get("kind")
     if kind not in ("synthesis", "lmi_sizing"):
         raise ParameterError(f"{where}kind = {kind!r}: must be 'synthesis' or 'lmi_sizing'")
@@ -114,14 +114,13 @@ def load_problem(path: str | Path, base_vehicle: str | None = None) -> Synthesis
                      math.radians(roll), disturbance,
                      number(limits, "disturbance_to_swing", f"{where}limits.", 1e-6, 10.0,
                             "rad/(N m s^0.5)"))
-        vehicle = apply_overrides(load_vehicle(data.get("vehicle", "reference")),
-                                  data.get("overrides", {}))
+        vehicle = file_vehicle(data)
     except ParameterError as exc:
         raise ParameterError(f"{where}{exc}") from None
-    return SynthesisProblem(path, data.get("title", path.stem), vehicle, speeds, accels, lim,
-                            int(number(design, "nodes", f"{where}design.", 2, 65, "nodes", 5)),
+    return SynthesisProblem(path, title, vehicle, speeds, accels, lim,
+                            integer(design, "nodes", f"{where}design.", 2, 65, "nodes", 5),
                             number(design, "decay", f"{where}design.", 0.0, 100.0, "1/s", 0.0),
-                            int(number(design, "pieces", f"{where}design.", 1, 16, "cells", 2)),
+                            integer(design, "pieces", f"{where}design.", 1, 16, "cells", 2),
                             kind, bounds, tolerance, _passive(data.get("passive"), where),
                             _gains(design, where))
 
@@ -142,7 +141,7 @@ def _passive(table, where):
     try:
         return PassiveSearch(
             positive_interval(table, "stiffness", f"{where}passive.", "N m/rad", [10.0, 2000.0]),
-            int(number(table, "points", f"{where}passive.", 1, 64, "springs", 8)),
+            integer(table, "points", f"{where}passive.", 1, 64, "springs", 8),
             number(table, "damping_ratio", f"{where}passive.", 0.0, 10.0, "", 1.0))
     except ParameterError as exc:
         raise ParameterError(f"{where}{exc}") from None

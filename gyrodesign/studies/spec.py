@@ -46,9 +46,10 @@ from ..stabilisers import STABILISERS, with_stabiliser
 from ..vehicle import load_vehicle
 from ..vehicle.io import vehicle_from_dict, vehicle_source, vehicle_to_dict
 from ..vehicle.parameters import SPIN_SPEED_MAX, Vehicle
-from ..validate import number_array, real, shown
+from ..validate import number_array, real, shown, text
 
-__all__ = ["Variant", "CheckSpec", "StudySpec", "load_study", "parse_study", "apply_overrides"]
+__all__ = ["Variant", "CheckSpec", "StudySpec", "load_study", "parse_study", "apply_overrides",
+           "file_vehicle", "slug"]
 
 _TOP_KEYS = {"title", "figure", "description", "discussion", "kind", "vehicle", "settings",
              "variants", "checks"}
@@ -235,6 +236,13 @@ def apply_overrides(vehicle: Vehicle, overrides: dict[str, Any]) -> Vehicle:
             node = node[k]
         node[keys[-1]] = value  # unknown keys are refused by the validation below
     return vehicle_from_dict(data)
+
+
+def file_vehicle(data: dict[str, Any]) -> Vehicle:
+    """The vehicle a problem file names (``vehicle``, a shipped set or file; default the
+    reference) with its ``overrides`` applied: the three problem readers' one way to it."""
+    source = text(data, "vehicle", "", "reference")
+    return apply_overrides(load_vehicle(source), data.get("overrides", {}))
 
 
 def _variant(raw: Any, index: int, base: Vehicle, where: str, base_dir: Path | None,

@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from gyrodesign.errors import ParameterError
 from gyrodesign.optimal import Collocation, MultipleShooting
 from gyrodesign.optimal.problems import load_problem, run_problem
 
@@ -148,6 +149,73 @@ def test_malformed_problem_fails_before_solving_with_one_line(tmp_path, text, me
     assert cli.returncode == 2
     err = cli.stderr.strip()
     assert message in err and len(err.splitlines()) == 1, err
+
+
+@pytest.mark.parametrize("text, message", [
+    ('kind = "standstill_recovery"\noverrides = "x"\n',
+     "overrides = 'x': must be a table of dotted vehicle fields"),
+    ('kind = "standstill_recovery"\nvehicle = 5\n', "vehicle = 5: must be a string"),
+    ('kind = "standstill_recovery"\ntitle = [1]\n', "title = [1]: must be a string"),
+    ('kind = "standstill_recovery"\noverrides = { "gyroscope.spin_speed_rpm" = 1e300 }\n',
+     "gyroscope.spin_speed_rpm = 1e+300 rpm: must be <= 100000 rpm"),
+    ('kind = "standstill_recovery"\n[scenario]\nspeed = true\n',
+     "scenario.speed = True m/s: must be a number from 0 to 80 m/s"),
+    ('kind = "standstill_recovery"\n[scenario]\nduration = nan\n',
+     "scenario.duration = nan s: must be a number from 0.1 to 30 s"),
+    ('kind = "standstill_recovery"\n[limits]\nswing_torque = ' + "9" * 400 + "\n",
+     "limits.swing_torque = <a 400-digit integer> N m: must be a number from"),
+    ('kind = "standstill_recovery"\n[transcription]\nintervals = 2.5\n',
+     "transcription.intervals = 2.5 intervals: must be a whole number from 2 to 5000"),
+    ('kind = "standstill_recovery"\n[transcription]\nmethod = 3\n',
+     "transcription.method = 3: must be one of collocation, multiple_shooting"),
+    ('kind = "standstill_recovery"\nlimits = 3\n', "[limits]: must be a table"),
+    ('kind = "optimal_lean_in"\noverrides = "x"\n', "overrides = 'x': must be a table"),
+    ('kind = "optimal_lean_in"\nvehicle = 5\n', "vehicle = 5: must be a string"),
+    ('kind = "optimal_lean_in"\n[scenario]\ntarget_roll_deg = true\n',
+     "scenario.target_roll_deg = True deg: must be a number from 1 to 55 deg"),
+    ('kind = "optimal_lean_in"\n[transcription]\nintervals = 0\n',
+     "transcription.intervals = 0 intervals: must be a whole number from 2 to 5000"),
+])
+def test_wrong_types_in_a_problem_file(tmp_path, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(ParameterError) as info:
+        load_problem(path)
+    assert message in str(info.value) and "\n" not in str(info.value), str(info.value)
+    assert str(info.value).startswith(f"{path}: ")
+
+
+@pytest.mark.parametrize("intervals", [0, -5, 1, 2.5, True])
+def test_intervals_below_the_files_range_are_refused_not_ignored(intervals):
+    """``--intervals 0`` solved with the file's 60 (0 is falsy): now it is refused."""
+    with pytest.raises(ParameterError, match=r"intervals = .* intervals: must be a whole number "
+                                             r"from 2 to 5000 intervals"):
+        load_problem(STANDSTILL, intervals=intervals)
+
+
+def test_given_intervals_replace_the_files():
+    assert load_problem(STANDSTILL, intervals=7).transcription.intervals == 7
+
+
+def test_unreadable_problem_file(tmp_path):
+    path = tmp_path / "p.toml"
+    path.write_bytes("kind = 'standstill_recovery' # caf\u00e9".encode("utf-16"))
+    with pytest.raises(ParameterError, match=r"^problem '.*p\.toml': not UTF-8 text"):
+        load_problem(path)
+    with pytest.raises(ParameterError, match=r"^problem '.*': is a directory, not a file"):
+        load_problem(tmp_path)
+
+
+def test_every_shipped_problem_still_loads():
+    """The readers' stricter types and the vehicle bounds accept every shipped problem."""
+    import tomllib
+
+    from gyrodesign.robust.problem import load_problem as load_synthesis
+
+    for path in sorted((ROOT / "problems").glob("*.toml")):
+        kind = tomllib.loads(path.read_text())["kind"]
+        loader = load_synthesis if kind in ("synthesis", "lmi_sizing") else load_problem
+        assert loader(path).title, path
 
 
 def test_vehicle_option_replaces_the_problems_vehicle(tmp_path):

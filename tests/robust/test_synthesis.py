@@ -96,6 +96,19 @@ def test_bad_disturbance_fails_with_one_line(paper_like, disturbance, gamma, mes
      "design.gains = 'big': must be 'smallest' or 'any'"),
     ('kind = "synthesis"\n[region]\nspeeds = "5:60"\n[limits]\ndisturbance = 3\n',
      "limits.disturbance = 3: must be an input name"),
+    ('kind = "synthesis"\noverrides = "x"\n[region]\nspeeds = "5:60"\n',
+     "overrides = 'x': must be a table of dotted vehicle fields"),
+    ('kind = "synthesis"\nvehicle = 5\n[region]\nspeeds = "5:60"\n',
+     "vehicle = 5: must be a string"),
+    ('kind = "synthesis"\ntitle = 5\n[region]\nspeeds = "5:60"\n', "title = 5: must be a string"),
+    ('kind = "synthesis"\n[region]\nspeeds = "nan:60"\n', "region.speeds = 'nan:60': must be"),
+    ('kind = "synthesis"\n[region]\nspeeds = true\n', "region.speeds = True: must be"),
+    ('kind = "synthesis"\n[region]\nspeeds = "5:60"\n[design]\nnodes = 2.5\n',
+     "design.nodes = 2.5 nodes: must be a whole number from 2 to 65 nodes"),
+    ('kind = "synthesis"\n[region]\nspeeds = "5:60"\n[design]\ndecay = true\n',
+     "design.decay = True 1/s: must be a number from 0 to 100 1/s"),
+    ('kind = "lmi_sizing"\n[region]\nspeeds = "5:60"\n[sizing]\nangular_momentum = [true, 9]\n',
+     "sizing.angular_momentum = [True, 9] N m s: must be [LOW, HIGH]"),
 ])
 def test_bad_problem_files(tmp_path, text, message):
     path = tmp_path / "p.toml"
