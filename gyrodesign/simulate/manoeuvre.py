@@ -22,9 +22,18 @@ import casadi as ca
 
 from ..errors import ParameterError
 from ..files import read_toml
+from ..validate import real, text
 
 __all__ = ["Manoeuvre", "cornering", "braking", "standstill_recovery", "lean_in_profile",
-           "MANOEUVRES", "resolve_manoeuvre", "load_manoeuvre"]
+           "MANOEUVRES", "resolve_manoeuvre", "load_manoeuvre", "LIMITS"]
+
+# Each number of a manoeuvre, (unit, low, high) in SI: times at most 10 minutes (a run of
+# 100000 s had no end in sight), speeds those of the models.
+LIMITS = {"speed": ("m/s", 0.0, 100.0), "roll": ("rad", -1.2, 1.2),
+          "start": ("s", 0.0, 600.0), "ramp": ("s", 1e-3, 600.0), "hold": ("s", 0.0, 600.0),
+          "duration": ("s", 1e-3, 600.0), "deceleration": ("m/s^2", 0.0, 15.0),
+          "brake_start": ("s", 0.0, 600.0), "initial_roll": ("rad", -1.2, 1.2)}
+_DEGREES = {"roll_deg": "roll", "initial_roll_deg": "initial_roll"}   # file key -> field
 
 
 @dataclass(frozen=True)
@@ -50,17 +59,11 @@ class Manoeuvre:
     initial_roll: float = 0.0
 
     def __post_init__(self):
-        checks = [("speed", self.speed, "m/s", 0.0, 100.0), ("roll", self.roll, "rad", -1.2, 1.2),
-                  ("start", self.start, "s", 0.0, 1e4), ("ramp", self.ramp, "s", 1e-3, 1e4),
-                  ("hold", self.hold, "s", 0.0, 1e4), ("duration", self.duration, "s", 1e-3, 1e5),
-                  ("deceleration", self.deceleration, "m/s^2", 0.0, 15.0),
-                  ("brake_start", self.brake_start, "s", 0.0, 1e4),
-                  ("initial_roll", self.initial_roll, "rad", -1.2, 1.2)]
-        for name, value, unit, lo, hi in checks:
-            if not (isinstance(value, (int, float)) and lo <= value <= hi) or \
-                    (name == "duration" and value <= 0):
-                raise ParameterError(f"manoeuvre.{name} = {value!r} {unit}: must be "
-                                     f"{'> 0' if name == 'duration' else f'from {lo:g} to {hi:g}'} {unit}")
+        """Every number within ``LIMITS`` (a bool is not a number: ``speed = true`` ran at
+        1 m/s), whether it came from a file, an option or code."""
+        for name, (unit, lo, hi) in LIMITS.items():
+            object.__setattr__(self, name, real(getattr(self, name), f"manoeuvre.{name}", unit,
+                                                lo, hi))
         if self.deceleration > 0 and self.speed / self.deceleration < self.ramp:
             raise ParameterError(f"manoeuvre.deceleration = {self.deceleration:g} m/s^2: too "
                                  f"high to stop from {self.speed:g} m/s with a {self.ramp:g} s "
@@ -159,8 +162,11 @@ def load_manoeuvre(path: str | Path) -> Manoeuvre:
     for key in ("speed", "duration"):
         if key not in values:
             raise ParameterError(f"manoeuvre '{path}': {key}: missing")
-    values["roll"] = math.radians(values.pop("roll_deg"))
-    values["initial_roll"] = math.radians(values.pop("initial_roll_deg", 0.0))
+    text(values, "name", "manoeuvre.")
+    for key, name in _DEGREES.items():   # in degrees in the file: checked before converting
+        unit, lo, hi = LIMITS[name]
+        values[name] = math.radians(real(values.pop(key, 0.0), f"manoeuvre.{key}", "deg",
+                                         round(math.degrees(lo), 2), round(math.degrees(hi), 2)))
     return Manoeuvre(**values)
 
 

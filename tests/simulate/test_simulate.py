@@ -121,8 +121,12 @@ def test_integration_reports_where_the_solver_failed():
 
 
 @pytest.mark.parametrize("field, value, message", [
-    ("duration", 0.0, "manoeuvre.duration = 0.0 s: must be > 0 s"),
-    ("speed", -1.0, "manoeuvre.speed = -1.0 m/s: must be from 0 to 100 m/s"),
+    ("duration", 0.0, "manoeuvre.duration = 0.0 s: must be a number from 0.001 to 600 s"),
+    ("duration", 1e5, "manoeuvre.duration = 100000.0 s: must be a number from 0.001 to 600 s"),
+    ("speed", -1.0, "manoeuvre.speed = -1.0 m/s: must be a number from 0 to 100 m/s"),
+    ("speed", True, "manoeuvre.speed = True m/s: must be a number from 0 to 100 m/s"),
+    ("speed", math.nan, "manoeuvre.speed = nan m/s: must be a number from 0 to 100 m/s"),
+    ("hold", "2", "manoeuvre.hold = '2' s: must be a number from 0 to 600 s"),
 ])
 def test_bad_manoeuvre(field, value, message):
     args = dict(name="m", speed=15.0, roll=0.1, start=0.0, ramp=1.0, hold=0.0, duration=2.0)
@@ -153,11 +157,12 @@ def test_simulate_cli_writes_results_and_rejects_bad_input(tmp_path):
         assert bad.returncode == 2, bad.stderr
         return bad.stderr
 
-    assert "manoeuvre.duration = 0.0 s: must be > 0 s" in fails("--duration", "0")
+    assert "manoeuvre.duration = 0.0 s: must be a number from 0.001 to 600 s" in fails(
+        "--duration", "0")
     assert "no such file (named manoeuvres: cornering, braking" in fails("--manoeuvre", "loop")
     assert "--roll: not an option of the braking manoeuvre" in fails("--manoeuvre", "braking",
                                                                       "--roll", "5")
-    assert "manoeuvre.deceleration = 20.0 m/s^2: must be from 0 to 15" in fails(
+    assert "manoeuvre.deceleration = 20.0 m/s^2: must be a number from 0 to 15" in fails(
         "--manoeuvre", "braking", "--deceleration", "20")
 
 
@@ -174,6 +179,34 @@ def test_manoeuvre_files(tmp_path):
     path.write_text("[manoeuvre]\nduration = 6.0\n")
     with pytest.raises(ParameterError, match="speed: missing"):
         load_manoeuvre(path)
+
+
+@pytest.mark.parametrize("line, message", [
+    ("speed = true", r"^manoeuvre\.speed = True m/s: must be a number from 0 to 100 m/s$"),
+    ("speed = nan", r"^manoeuvre\.speed = nan m/s: must be a number"),
+    ("roll_deg = true", r"^manoeuvre\.roll_deg = True deg: must be a number from -68\.75 to "
+                        r"68\.75 deg$"),
+    ("initial_roll_deg = 'x'", r"^manoeuvre\.initial_roll_deg = 'x' deg: must be a number"),
+    ("roll_deg = " + "9" * 400, r"^manoeuvre\.roll_deg = <a 400-digit integer> deg"),
+    ("duration = 100000", r"^manoeuvre\.duration = 100000 s: must be a number from 0\.001 "
+                          r"to 600 s$"),
+    ("name = 5", r"^manoeuvre\.name = 5: must be a string$"),
+])
+def test_manoeuvre_file_values(tmp_path, line, message):
+    """Booleans are not numbers (``speed = true`` ran at 1 m/s), degrees are checked before
+    they are converted, and a run has an end (at most 600 s)."""
+    values = {"speed": "10.0", "duration": "6.0"}
+    key = line.split(" = ")[0]
+    values[key] = line.split(" = ", 1)[1]
+    path = tmp_path / "m.toml"
+    path.write_text("[manoeuvre]\n" + "".join(f"{k} = {v}\n" for k, v in values.items()))
+    with pytest.raises(ParameterError, match=message):
+        load_manoeuvre(path)
+
+
+def test_unreadable_manoeuvre_file(tmp_path):
+    with pytest.raises(ParameterError, match=r"^manoeuvre '.*': is a directory, not a file$"):
+        load_manoeuvre(tmp_path)
 
 
 def test_braking_profile_integrates_to_a_stop():
