@@ -128,7 +128,10 @@ def cornering(speed: float = 15.0, roll_deg: float = 40.0, duration: float = 5.0
 def braking(speed: float = 20.0, deceleration: float = 4.0, initial_roll_deg: float = 1.0
             ) -> Manoeuvre:
     """Upright braking from ``speed`` to a standstill, then 3 s at rest; a small initial roll
-    makes the lateral dynamics take part."""
+    makes the lateral dynamics take part (a deceleration of 0 would never stop)."""
+    deceleration = real(deceleration, "manoeuvre.deceleration", "m/s^2", 0.01,
+                        LIMITS["deceleration"][2])
+    speed = real(speed, "manoeuvre.speed", "m/s", *LIMITS["speed"][1:])
     ramp = min(0.5, speed / deceleration)
     return Manoeuvre("braking", speed, 0.0, 0.0, ramp, 0.0, 0.5 + speed / deceleration + 3.0,
                      deceleration, 0.5, math.radians(initial_roll_deg))

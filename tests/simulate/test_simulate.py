@@ -204,6 +204,14 @@ def test_manoeuvre_file_values(tmp_path, line, message):
         load_manoeuvre(path)
 
 
+@pytest.mark.parametrize("deceleration", [0.0, math.nan])
+def test_braking_needs_a_deceleration(deceleration):
+    """A zero deceleration divided by zero (a traceback) when the braking time was computed."""
+    with pytest.raises(ParameterError, match=r"^manoeuvre\.deceleration = .* m/s\^2: must be a "
+                                             r"number from 0\.01 to 15 m/s\^2$"):
+        braking(20.0, deceleration)
+
+
 def test_unreadable_manoeuvre_file(tmp_path):
     with pytest.raises(ParameterError, match=r"^manoeuvre '.*': is a directory, not a file$"):
         load_manoeuvre(tmp_path)
