@@ -35,6 +35,7 @@ from ..errors import ParameterError
 from ..files import atomic_write_text, read_json
 from ..model import linearise, vehicle_model
 from ..model.linearise import LinearModel
+from ..validate import number_array, shown, text
 from ..vehicle.parameters import Vehicle
 
 __all__ = ["GainSchedule", "interpolate_schedule", "TABLE2", "DENSE", "BRAKING_ACCELERATIONS", "NAMED_SETPOINTS", "design_schedule", "validated_setpoints",
@@ -150,23 +151,36 @@ def _check_axis(field: str, values, unit: str) -> None:
 
 
 def load_schedule(path: str | Path) -> GainSchedule:
-    """Read a schedule written by :meth:`GainSchedule.save` (validated)."""
+    """Read a schedule written by :meth:`GainSchedule.save` (validated): anything else, a
+    bare list or number, a bool or NaN among the gains, a ragged table, is one line."""
     path = Path(path)
     data = read_json(path, "schedule")
+    where = f"schedule '{path}'"
+    if not isinstance(data, dict):
+        raise ParameterError(f"{where}: must be a JSON object with speeds and gains (as "
+                             f"gyrodesign writes it), not {shown(data)}")
     unknown = sorted(set(data) - {"speeds", "accelerations", "states", "gains", "weights",
                                   "source"})
     if unknown:
-        raise ParameterError(f"schedule '{path}': {unknown[0]}: unknown key")
+        raise ParameterError(f"{where}: {unknown[0]}: unknown key")
+    missing = [key for key in ("speeds", "gains") if key not in data]
+    if missing:
+        raise ParameterError(f"{where}: {missing[0]}: missing (needs speeds and gains)")
     if data.get("states", list(CONTROLLED_STATES)) != list(CONTROLLED_STATES):
-        raise ParameterError(f"schedule '{path}': states must be {', '.join(CONTROLLED_STATES)}")
+        raise ParameterError(f"{where}: states must be {', '.join(CONTROLLED_STATES)}")
     try:
-        return GainSchedule(tuple(data["speeds"]), np.asarray(data["gains"], dtype=float),
-                            tuple(tuple(w) for w in data.get("weights", ())),
-                            data.get("source", str(path)), tuple(data.get("accelerations", (0.0,))))
-    except (KeyError, TypeError, ValueError) as exc:
-        if isinstance(exc, ParameterError):
-            raise
-        raise ParameterError(f"schedule '{path}': needs speeds and gains ({exc})") from None
+        weights = number_array(data.get("weights", []), "schedule.weights", "")
+        if weights.size and (weights.ndim != 2 or weights.shape[1] != 2):
+            raise ParameterError(f"schedule.weights = {shown(data['weights'])}: must be a list "
+                                 "of [q, r] pairs")
+        return GainSchedule(
+            tuple(number_array(data["speeds"], "schedule.speeds", "m/s").tolist()),
+            number_array(data["gains"], "schedule.gains", "N m per unit state"),
+            tuple(tuple(w) for w in weights.tolist()), text(data, "source", "schedule.", str(path)),
+            tuple(number_array(data.get("accelerations", [0.0]), "schedule.accelerations",
+                               "m/s^2").tolist()))
+    except ParameterError as exc:
+        raise ParameterError(f"{where}: {exc}") from None
 
 
 def active_vehicle(vehicle: Vehicle) -> Vehicle:
@@ -183,7 +197,7 @@ def validated_setpoints(setpoints, acceleration=0.0):
     """The (speed, q, r) set-points sorted by speed and the design accelerations, checked."""
     setpoints = sorted((float(u), float(q), float(r)) for u, q, r in setpoints)
     for u, q, r in setpoints:
-        if q < 0 or r <= 0:
+        if not (q >= 0 and r > 0):   # NaN fails both
             raise ParameterError(f"set-point at {u:g} m/s: q = {q:g} must be >= 0 and r = {r:g} > 0")
     accelerations = tuple(float(a) for a in np.atleast_1d(acceleration))
     _check_axis("schedule.speeds", tuple(u for u, _, _ in setpoints), "m/s")

@@ -122,9 +122,49 @@ def test_bad_schedule_file(tmp_path):
         load_schedule(tmp_path / "missing.json")
 
 
+GOOD = {"speeds": [1, 2], "gains": [[0] * 10, [0] * 10]}
+
+
+@pytest.mark.parametrize("content, message", [
+    ("[[1, 2]]", "must be a JSON object with speeds and gains (as gyrodesign writes it), not "
+                 "[[1, 2]]"),
+    ("42", "must be a JSON object with speeds and gains"),
+    (json.dumps({"gains": GOOD["gains"]}), "speeds: missing"),
+    (json.dumps({**GOOD, "speeds": 42}), "schedule.speeds = 42 m/s: must be a list of finite"),
+    (json.dumps({**GOOD, "speeds": [[1, 2]]}), "schedule.speeds = [[1.0, 2.0]] m/s: must be a "
+                                               "list of at least one finite number"),
+    (json.dumps({**GOOD, "speeds": [1, True]}), "schedule.speeds = [1, True] m/s: must be a list"),
+    (json.dumps({**GOOD, "gains": [[0] * 10, [0] * 9]}), "schedule.gains = [[0, 0, 0, 0, 0"),
+    (json.dumps({**GOOD, "gains": [[0] * 10, ["x"] * 10]}), "must be a list of finite numbers"),
+    ('{"speeds": [1, NaN], "gains": ' + json.dumps(GOOD["gains"]) + "}",
+     "schedule.speeds = [1, nan] m/s: must be a list of finite numbers"),
+    ('{"speeds": [1, 2], "gains": [[Infinity' + ", 0" * 9 + "], " + json.dumps([0] * 10) + "]}",
+     "schedule.gains = [[inf, 0"),
+    (json.dumps({**GOOD, "weights": [1, 2]}), "schedule.weights = [1, 2]: must be a list of [q, r]"),
+    (json.dumps({**GOOD, "source": 5}), "schedule.source = 5: must be a string"),
+    ('{"speeds": [1, 2], "gains": [[1' + "0" * 400 + ", 0" * 9 + "], " + json.dumps([0] * 10)
+     + "]}", "0... N m per unit state: must be a list of finite numbers"),
+])
+def test_schedule_files_of_the_wrong_structure(tmp_path, content, message):
+    path = tmp_path / "k.json"
+    path.write_text(content)
+    with pytest.raises(ParameterError) as info:
+        load_schedule(path)
+    assert message in str(info.value) and "\n" not in str(info.value), str(info.value)
+    assert str(info.value).startswith(f"schedule '{path}': ")
+
+
+def test_a_schedule_file_as_written_loads(tmp_path):
+    path = tmp_path / "k.json"
+    path.write_text(json.dumps({**GOOD, "weights": [[1, 1], [1, 1]], "source": "mine"}))
+    assert load_schedule(path).weights == ((1.0, 1.0), (1.0, 1.0))
+
+
 def test_design_rejects_bad_weights(active):
     with pytest.raises(ParameterError, match="r = 0 > 0"):
         design_schedule(active, [(5.0, 1.0, 0.0)])
+    with pytest.raises(ParameterError, match="q = nan must be >= 0"):
+        design_schedule(active, [(5.0, float("nan"), 1.0)])
     with pytest.raises(ParameterError, match="schedule = 'fancy'"):
         named_schedule(active, "fancy")
 
