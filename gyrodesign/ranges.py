@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .errors import ParameterError
+from .validate import shown
 
 __all__ = ["parse_range", "MAX_POINTS"]
 
@@ -17,19 +18,20 @@ def parse_range(text: str, field: str = "speeds", unit: str = "m/s", minimum: fl
     usage = f"must be START:STOP:N ({unit}, {unit}, count), e.g. 0.5:80:200"
     parts = str(text).split(":")
     if len(parts) != 3:
-        raise ParameterError(f"{field} = {text!r}: {usage}")
+        raise ParameterError(f"{field} = {shown(text)}: {usage}")
     try:
         start, stop = float(parts[0]), float(parts[1])
         count = int(parts[2])
     except ValueError:
-        raise ParameterError(f"{field} = {text!r}: {usage}") from None
+        raise ParameterError(f"{field} = {shown(text)}: {usage}") from None
     if not (np.isfinite(start) and np.isfinite(stop)):
-        raise ParameterError(f"{field} = {text!r}: {usage}")
+        raise ParameterError(f"{field} = {shown(text)}: START and STOP must be finite ({unit})")
     if not minimum <= start < stop <= maximum:
-        raise ParameterError(f"{field} = {text!r}: need {minimum:g} <= START < STOP <= "
+        raise ParameterError(f"{field} = {shown(text)}: need {minimum:g} <= START < STOP <= "
                              f"{maximum:g} {unit}")
     if not 2 <= count <= MAX_POINTS:
-        raise ParameterError(f"{field} = {text!r}: N = {count} must be between 2 and {MAX_POINTS}")
+        raise ParameterError(f"{field} = {shown(text)}: N = {shown(count)} must be between 2 "
+                             f"and {MAX_POINTS}")
     return np.linspace(start, stop, count)
 
 
@@ -41,13 +43,15 @@ def parse_interval(text: str, field: str, unit: str, minimum: float, maximum: fl
     try:
         values = [float(x) for x in parts]
     except ValueError:
-        raise ParameterError(f"{field} = {text!r}: {usage}") from None
+        raise ParameterError(f"{field} = {shown(text)}: {usage}") from None
     if len(values) == 1:
         values *= 2
-    if len(values) != 2 or not all(np.isfinite(values)):
-        raise ParameterError(f"{field} = {text!r}: {usage}")
+    if len(values) != 2:
+        raise ParameterError(f"{field} = {shown(text)}: {usage}")
+    if not all(np.isfinite(values)):
+        raise ParameterError(f"{field} = {shown(text)}: LOW and HIGH must be finite ({unit})")
     low, high = values
     if not minimum <= low <= high <= maximum:
-        raise ParameterError(f"{field} = {text!r}: need {minimum:g} <= LOW <= HIGH <= "
+        raise ParameterError(f"{field} = {shown(text)}: need {minimum:g} <= LOW <= HIGH <= "
                              f"{maximum:g} {unit}")
     return low, high
