@@ -28,7 +28,8 @@ from ..stabilisers.active import closed_loop
 from ..validate import number_array, real, shown, whole
 from .spec import apply_overrides, slug
 
-__all__ = ["KINDS", "KindResult", "validate_settings", "run_kind", "progress_steps"]
+__all__ = ["KINDS", "KindResult", "validate_settings", "validate_on_vehicle", "run_kind",
+           "progress_steps"]
 
 QUICK_POINTS = 60
 
@@ -452,7 +453,6 @@ def _run_design_map(spec, quick: bool, progress) -> KindResult:
     if quick:
         x, y = np.linspace(x[0], x[-1], min(x.size, 7)), np.linspace(y[0], y[-1], min(y.size, 7))
     base = spec.variants[0].vehicle
-    _check_fields(base, ((x_field, x), (y_field, y)), spec)
     result_map = design_map(lambda xv, yv: apply_overrides(base, {x_field: xv, y_field: yv}),
                             x_field, x, y_field, y, speeds,
                             oscillatory_only=s["modes"] == "oscillatory", progress=lambda row: progress(f"row {row} of {y.size}"))
@@ -464,13 +464,19 @@ def _run_design_map(spec, quick: bool, progress) -> KindResult:
     return result
 
 
-def _check_fields(vehicle, axes, spec) -> None:
-    """Fail before computing if an axis names no vehicle field (or its first value is invalid)."""
-    for field_name, grid in axes:
-        try:
-            apply_overrides(vehicle, {field_name: float(grid[0])})
-        except ParameterError as exc:
-            raise ParameterError(f"{spec.path or spec.name}: settings: {exc}") from None
+def validate_on_vehicle(kind: str, settings: dict, vehicle, where: str) -> None:
+    """The settings that name vehicle fields checked on the study's (first) vehicle when the
+    study is read: a design map's axes must be fields and both ends of each range valid
+    values (an invalid end failed halfway through the map)."""
+    if kind != "design_map":
+        return
+    for key in ("x", "y"):
+        field_name, grid = settings[key]
+        for value in (grid[0], grid[-1]):
+            try:
+                apply_overrides(vehicle, {field_name: float(value)})
+            except ParameterError as exc:
+                raise ParameterError(f"{where}: settings.{key}: {exc}") from None
 
 
 def progress_steps(spec) -> int:

@@ -136,7 +136,7 @@ def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
                 path: str | None = None, design: bool = True) -> StudySpec:
     """Validate a study given as a dict (as read from TOML); ``design``: as ``load_study``."""
     from .checks import validate_check
-    from .kinds import KINDS, validate_settings
+    from .kinds import KINDS, validate_on_vehicle, validate_settings
 
     where = path or name
     if not SAFE_NAME.fullmatch(name):
@@ -165,6 +165,7 @@ def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
                      for i, v in enumerate(raw_variants))
     names = [v.name for v in variants]
     _unique_slugs(names, where)
+    validate_on_vehicle(kind, settings, variants[0].vehicle, where)
     checks = []
     for i, c in enumerate(data.get("checks", [])):
         checks.append(validate_check(c, f"{where}: checks[{i}]", names, kind,

@@ -143,6 +143,20 @@ def test_a_directory_is_not_a_study(tmp_path):
         load_study(tmp_path)
 
 
+@pytest.mark.parametrize("axis, message", [
+    ({"field": "gyroscope.swing_stifness", "range": "0:10:3"},
+     "settings.y: gyroscope.swing_stifness: unknown key"),
+    ({"field": "gyroscope.swing_stiffness", "range": "0:1e9:3"},
+     "settings.y: gyroscope.swing_stiffness = 1000000000.0 N m/rad: must be <= 1e+06 N m/rad"),
+])
+def test_design_map_axes_checked_when_read(axis, message):
+    """Both ends of each axis, on the study's vehicle, before any of the map is computed."""
+    data = minimal(kind="design_map", vehicle="reference", settings={"y": axis})
+    with pytest.raises(ParameterError) as info:
+        parse_study(data, name="s")
+    assert message in str(info.value)
+
+
 def test_every_shipped_study_still_loads():
     """The checks' types and the vehicle bounds accept every shipped study as it is."""
     for path in SHIPPED:
