@@ -50,6 +50,13 @@ def _plot_title(text: str) -> str:
     return str(text).translate(_CONTROL).replace("$", r"\$")
 
 
+def _toml_safe(text: str) -> str:
+    """TOML text with the C1 control characters tomli_w writes raw (U+0080-U+009F: a terminal
+    may take U+009B for CSI) as \\u escapes: the same string to a TOML reader, since they can
+    only occur inside its basic strings."""
+    return "".join(f"\\u{ord(ch):04x}" if 0x80 <= ord(ch) < 0xA0 else ch for ch in text)
+
+
 def _error_line(message) -> None:
     """One line on stderr, ``error: <message>``: the form every failure of the CLI takes."""
     errors.print(f"[bold red]error:[/] {_safe(message)}", highlight=False)
@@ -124,7 +131,8 @@ def _option(name: str, value, unit: str = "", low: float = -math.inf, high: floa
     passes."""
     if value is None:
         return value
-    ok = math.isfinite(value) and (value > low if above else value >= low) and value <= high
+    finite = isinstance(value, int) or math.isfinite(value)   # (a 400-digit int has no float)
+    ok = finite and (value > low if above else value >= low) and value <= high
     if not ok:
         bound = (f"> {low:g}" if above else f">= {low:g}") if high == math.inf else \
             f"from {low:g} to {high:g}"
@@ -256,10 +264,10 @@ def vehicle_show(
     if out:
         from .files import atomic_write_text
 
-        atomic_write_text(out, dump_vehicle(vehicle))
+        atomic_write_text(out, _toml_safe(dump_vehicle(vehicle)))
         console.print(_safe(f"{vehicle.name} written to {out}"), highlight=False)
     else:
-        sys.stdout.write(dump_vehicle(vehicle))
+        sys.stdout.write(_toml_safe(dump_vehicle(vehicle)))
 
 
 @vehicle_app.command("list")
