@@ -13,8 +13,8 @@ from pathlib import Path
 
 from .errors import ParameterError
 
-__all__ = ["atomic_write_text", "atomic_write_bytes", "csv_text", "read_text", "parse_text",
-           "read_json", "read_toml"]
+__all__ = ["atomic_write_text", "atomic_write_bytes", "csv_text", "read_text", "is_file",
+           "parse_text", "read_json", "read_toml"]
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
@@ -69,6 +69,8 @@ def read_text(path, what: str, hint: str = "") -> str:
         raise ParameterError(f"{label}: permission denied") from None
     except OSError as exc:
         raise ParameterError(f"{label}: cannot be read ({exc.strerror or exc})") from None
+    except ValueError:   # a NUL byte in the name
+        raise ParameterError(f"{label}: not a valid file name") from None
     if len(data) > MAX_INPUT_BYTES:
         raise ParameterError(f"{label}: larger than {MAX_INPUT_BYTES // 2 ** 20} MB, not a "
                              "parameter file")
@@ -77,6 +79,15 @@ def read_text(path, what: str, hint: str = "") -> str:
     except UnicodeDecodeError as exc:
         raise ParameterError(f"{label}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset "
                              f"{exc.start}; save the file as UTF-8)") from None
+
+
+def is_file(path) -> bool:
+    """Whether ``path`` names an existing regular file; a name no file can have (a NUL byte,
+    longer than the system allows) is simply not one, instead of an OSError or ValueError."""
+    try:
+        return Path(path).is_file()
+    except (OSError, ValueError):
+        return False
 
 
 def parse_text(text: str, label: str, parse, kind: str):

@@ -80,3 +80,11 @@ def test_message_with_control_characters_stays_one_line(tmp_path):
     message = str(info.value)
     assert "\n" not in message and "\x1b" not in message
     assert "a\\nb\\x1b[2J.toml': no such file" in message
+
+
+@pytest.mark.parametrize("name", ["a\x00b.toml", "x" * 5000])
+def test_names_no_file_can_have(tmp_path, name):
+    """A NUL byte (ValueError) or a name longer than the system allows (OSError)."""
+    message = str(pytest.raises(ParameterError, read_toml, name, "problem").value)
+    assert message.endswith(("not a valid file name", "cannot be read (File name too long)"))
+    assert not files.is_file(name)

@@ -604,8 +604,9 @@ def validate_check(raw: Any, where: str, variants: list[str], kind: str,
     claim, ctype = raw.get("claim"), raw.get("type")
     if not isinstance(claim, str):
         raise ParameterError(f"{where}: claim: missing or not a string")
-    if ctype not in CHECKS:
-        raise ParameterError(f"{where}: type = {ctype!r}: unknown check (allowed: {', '.join(CHECKS)})")
+    if not isinstance(ctype, str) or ctype not in CHECKS:
+        raise ParameterError(f"{where}: type = {shown(ctype)}: unknown check (allowed: "
+                             f"{', '.join(CHECKS)})")
     needs = _NEEDS_KIND.get(ctype)
     if needs is not None and kind != needs:
         raise ParameterError(f"{where}: type = {ctype!r} needs a study of kind '{needs}', not '{kind}'")

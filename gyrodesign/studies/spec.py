@@ -41,7 +41,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import ParameterError
-from ..files import read_toml
+from ..files import is_file, read_toml
 from ..stabilisers import STABILISERS, with_stabiliser
 from ..vehicle import load_vehicle
 from ..vehicle.io import vehicle_from_dict, vehicle_source, vehicle_to_dict
@@ -195,7 +195,7 @@ def _unique_slugs(names: list[str], where: str) -> None:
 def _base_vehicle(source: str, base_dir: Path | None, where: str) -> Vehicle:
     candidate = (base_dir / source) if base_dir is not None else Path(source)
     try:
-        return load_vehicle(candidate if candidate.is_file() else source)
+        return load_vehicle(candidate if is_file(candidate) else source)
     except ParameterError as exc:
         raise ParameterError(f"{where}: vehicle: {exc}") from None
 

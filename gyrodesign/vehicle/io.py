@@ -20,7 +20,7 @@ import numpy as np
 import tomli_w
 
 from ..errors import ParameterError
-from ..files import atomic_write_text, parse_text, read_text
+from ..files import atomic_write_text, is_file, parse_text, read_text
 from ..validate import is_number, shown
 from . import geometry
 from .parameters import Vehicle
@@ -56,18 +56,15 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     if str(name_or_path) in shipped_vehicles():
         resource = resources.files("gyrodesign.vehicle") / "vehicles" / f"{name_or_path}.toml"
         return parse_vehicle(resource.read_text(encoding="utf-8"), source=str(name_or_path))
-    if not text_path.exists():
-        raise ParameterError(
-            f"vehicle '{name_or_path}': no such file and not a shipped set "
-            f"(shipped: {', '.join(shipped_vehicles())})")
-    return parse_vehicle(read_text(text_path, "vehicle"), source=str(text_path))
+    hint = f" and not a shipped set (shipped: {', '.join(shipped_vehicles())})"
+    return parse_vehicle(read_text(text_path, "vehicle", hint), source=str(text_path))
 
 
 def vehicle_source(name_or_path: str) -> str:
     """A ``--vehicle`` as a file names it: a shipped set's name, or an existing file's
     absolute path (so that it means the same from a study's or problem's own folder)."""
     path = Path(name_or_path)
-    return str(path.resolve()) if path.is_file() else str(name_or_path)
+    return str(path.resolve()) if is_file(path) else str(name_or_path)
 
 
 def parse_vehicle(text: str, source: str = "<string>") -> Vehicle:

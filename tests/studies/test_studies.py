@@ -34,6 +34,7 @@ def minimal(**changes):
     (minimal(variants=[{"name": "a", "stabiliser": "passive"}]),
      "has no [gyroscope] table"),
     (minimal(checks=[{"claim": "c", "type": "vibes"}]), "type = 'vibes': unknown check"),
+    (minimal(checks=[{"claim": "c", "type": ["stable"]}]), "type = ['stable']: unknown check"),
     (minimal(checks=[{"claim": "c", "type": "stable", "variant": "nope"}]),
      "variant = 'nope': no such variant"),
     (minimal(checks=[{"claim": "c", "type": "stable", "variant": "benchmark_bicycle", "mood": 1}]),
