@@ -112,8 +112,9 @@ def load_study(path: str | Path, settings: dict[str, Any] | None = None,
     study runs (the LQR designs and LMI syntheses of the shipped studies took 5 s)."""
     path = Path(path)
     data = read_toml(path, "study")
-    if settings:
-        data["settings"] = {**data.get("settings", {}), **settings}
+    own = data.get("settings", {})
+    if settings and isinstance(own, dict):   # (a file's non-table settings are refused below)
+        data["settings"] = {**own, **settings}
     if vehicle:
         data["vehicle"] = vehicle_source(vehicle)
     return parse_study(data, name=path.stem, base_dir=path.parent, path=str(path),

@@ -139,6 +139,14 @@ def test_unreadable_study_file(tmp_path, content, message):
         load_study(path)
 
 
+def test_settings_that_are_not_a_table_with_settings_given(tmp_path):
+    """``--set`` merged into a file's settings that are not a table: refused, not a TypeError."""
+    path = tmp_path / "s.toml"
+    path.write_text('title = "t"\nkind = "modes"\nvehicle = "benchmark_bicycle"\nsettings = 3\n')
+    with pytest.raises(ParameterError, match="settings: must be a table"):
+        load_study(path, {"speeds": "1:10:5"})
+
+
 def test_a_directory_is_not_a_study(tmp_path):
     with pytest.raises(ParameterError, match="is a directory, not a file"):
         load_study(tmp_path)
