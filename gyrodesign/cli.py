@@ -333,10 +333,9 @@ def study_run(
     from .studies.kinds import progress_steps
     from .studies.spec import parse_setting
 
-    if out:
-        _output_folder(out)
+    out_dir = _output_folder(out) if out else None   # the default needs the study's name
     spec = load_study(file, dict(parse_setting(text) for text in set_ or []), vehicle)
-    out_dir = _output_folder(out or Path("results") / spec.name)
+    out_dir = out_dir or _output_folder(Path("results") / spec.name)
     with _progress(progress_steps(spec), quiet, spec.name) as tick:
         result = run_study(spec, out_dir, quick=quick, progress=tick)
     if json_out:
