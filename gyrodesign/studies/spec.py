@@ -186,8 +186,9 @@ def _unique_slugs(names: list[str], where: str) -> None:
     would overwrite each other's files."""
     seen: dict[str, str] = {}
     for name in names:
-        other = seen.setdefault(slug(name), name)
-        if other is not name:
+        other = seen.get(slug(name))
+        seen[slug(name)] = name
+        if other is not None:
             raise ParameterError(f"{where}: variants: names {other!r} and {name!r} would share "
                                  f"the data files *_{slug(name)}.* (names must differ other "
                                  "than in case and punctuation)")

@@ -85,7 +85,7 @@ def test_check_parameters_of_the_wrong_type_fail_when_read(data, message):
     assert message in str(info.value) and "\n" not in str(info.value)
 
 
-@pytest.mark.parametrize("names", [("Twin", "twin"), ("a b", "a_b"), ("x!", "X")])
+@pytest.mark.parametrize("names", [("Twin", "twin"), ("a b", "a_b"), ("x!", "X"), ("a", "a")])
 def test_variants_that_would_share_data_files_are_refused(names):
     data = minimal(variants=[{"name": n} for n in names])
     with pytest.raises(ParameterError, match=r"variants: names .* would share the data files"):
