@@ -11,6 +11,7 @@ A few cases also run end to end in a subprocess (``python -m gyrodesign``).
 
 from __future__ import annotations
 
+import atexit
 import errno
 import importlib
 import os
@@ -28,6 +29,7 @@ from gyrodesign import cli
 from tests.hostile.generate import cases as corpus
 
 ROOT = Path(tempfile.mkdtemp(prefix="gyrodesign-hostile-"))
+atexit.register(shutil.rmtree, ROOT, True)   # also when every case is deselected
 CASES = corpus(ROOT)
 # the computations a bad input must never reach (module, attribute the CLI imports)
 COMPUTATIONS = [("gyrodesign.analysis", "vehicle_modes"), ("gyrodesign.simulate", "simulate"),
@@ -48,12 +50,6 @@ END_TO_END = ["vehicle-check/binary", "certify--decay=nan", "text/vehicle-check"
 class ReachedComputation(BaseException):
     """Raised by a computation a bad input reached (BaseException: no handler of the CLI
     may take it for an error of its own)."""
-
-
-@pytest.fixture(scope="module", autouse=True)
-def _corpus_files():
-    yield
-    shutil.rmtree(ROOT, ignore_errors=True)
 
 
 @pytest.fixture

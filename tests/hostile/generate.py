@@ -315,6 +315,10 @@ def _text_cases(c: _Corpus, ref: dict, good: dict[str, str]) -> None:
     # refused, and the error line shows the text as given
     c.add("text/option-markup", "modes", "--vehicle", f"[bold]{CONTROLS}nope[/bold]",
           shows=("nope[/bold]",))
+    c.add("text/solver-markup", "certify", "--solver", f"{CONTROLS}[/bold]",
+          shows=("[/bold]",))
+    c.add("text/usage-error-markup", "modes", f"--x[/bold]{CONTROLS}",
+          shows=("--x[/bold]",))   # Click's own message quotes the option
     c.add("text/set-markup", "study", "run", good["study"], "--set", f"[/bold]{CONTROLS}=1",
           "--out", "{o}", shows=("[/bold]",))
 
