@@ -129,15 +129,15 @@ def _option(name: str, value, unit: str = "", low: float = -math.inf, high: floa
     ``ParameterError`` otherwise.  Click accepts "nan" and "inf" as floats and its ranges let
     NaN through, so every numeric option of every command comes here.  None (not given)
     passes."""
+    from .validate import is_number, shown
+
     if value is None:
         return value
-    finite = isinstance(value, int) or math.isfinite(value)   # (a 400-digit int has no float)
-    ok = finite and (value > low if above else value >= low) and value <= high
-    if not ok:
-        bound = (f"> {low:g}" if above else f">= {low:g}") if high == math.inf else \
-            f"from {low:g} to {high:g}"
-        raise ParameterError(f"--{name} = {value!r}{' ' + unit if unit else ''}: must be a "
-                             f"finite number {bound}{' ' + unit if unit else ''}")
+    if not (is_number(value) and (value > low if above else value >= low) and value <= high):
+        unit = f" {unit}" if unit else ""
+        bound = ("" if low == -math.inf else f" {'>' if above else '>='} {low:g}{unit}") \
+            if high == math.inf else f" from {low:g} to {high:g}{unit}"
+        raise ParameterError(f"--{name} = {shown(value)}{unit}: must be a finite number{bound}")
     return value
 
 
