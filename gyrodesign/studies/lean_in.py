@@ -10,7 +10,7 @@ import numpy as np
 
 from .. import plots
 from ..files import csv_text
-from .kinds import _slug
+from .spec import slug
 
 __all__ = ["run_lean_in"]
 
@@ -41,7 +41,7 @@ def run_lean_in(spec, quick: bool, progress, result):
                     "steer_torque_N_m": np.append(r.controls["steer_torque"], np.nan)}
             if "swing" in r.states:
                 cols["swing_deg"] = np.degrees(r.states["swing"])
-            result.data[f"lean_in_{_slug(variant.name)}.csv"] = csv_text(cols)
+            result.data[f"lean_in_{slug(variant.name)}.csv"] = csv_text(cols)
         progress(variant.name)
     result.measurements = measurements
     result.figures["lean_in.png"] = _figure(measurements)

@@ -29,7 +29,7 @@ import numpy as np
 from .. import plots
 from ..errors import ParameterError
 from ..files import csv_text
-from .kinds import _slug
+from .spec import slug
 
 __all__ = ["SWEEPS", "run_sizing"]
 
@@ -60,7 +60,7 @@ def run_sizing(spec, quick: bool, progress, result):
         measurements[variant.name] = rows
         columns = ["value", "angular_momentum", "initial_roll_deg", "needed", "capacity",
                    "pendulum"] + (["lmi_angular_momentum"] if s["lmi_problem"] else [])
-        result.data[f"sizing_{_slug(variant.name)}.csv"] = csv_text(
+        result.data[f"sizing_{slug(variant.name)}.csv"] = csv_text(
             {k: np.array([row[k] for row in rows], dtype=float) for k in columns})
         progress(variant.name)
     result.measurements = measurements
