@@ -491,6 +491,16 @@ def _study_dict() -> dict:
     return study
 
 
+def _renamed(study: dict, name: str) -> dict:
+    """``study`` with its first variant, and the checks of it, called ``name``."""
+    first = study["variants"][0]["name"]
+    out = _set(study, "variants.0.name", name)
+    for check in out["checks"]:
+        if check.get("variant") == first:
+            check["variant"] = name
+    return out
+
+
 def _study_cases(c: _Corpus) -> dict[str, str]:
     base = _study_dict()
     good = c.file("studies/good_study.toml", base)
@@ -517,8 +527,6 @@ def _study_cases(c: _Corpus) -> dict[str, str]:
             {"name": "Single", "stabiliser": "free"}]),
         "variant-duplicate": _set(base, "variants", variants + [
             {"name": "single", "stabiliser": "free"}]),
-        "variant-unsafe-name": _set(base, "variants.0.name", "../../x"),
-        "variant-markup-name": _set(base, "variants.0.name", '<img src=x onerror=alert(1)>'),
         "variant-stabiliser-bogus": _set(base, "variants.0.stabiliser", "rocket"),
         "variant-overrides-string": _set(base, "variants.1.overrides", "x"),
         "variant-overrides-nan": _set(base, "variants.1.overrides",
@@ -539,6 +547,13 @@ def _study_cases(c: _Corpus) -> dict[str, str]:
     for label, data in bad.items():
         path = c.file(f"studies/{label}.toml", data)
         c.add(f"study-run/{label}", "study", "run", path, "--out", "{o}")
+    # a variant's name is only slugged into file names ("../../x" writes *_x.csv in --out):
+    # accepted
+    for label, name in (("path", "../../x"), ("markup", "<img src=x onerror=alert(1)>")):
+        path = c.file(f"studies/variant-{label}-name.toml",
+                      _renamed(_toml("studies/fig01b_gyroscopic_torque.toml"), name))
+        c.add(f"study-run/variant-{label}-name", "study", "run", path, "--out", "{o}", code=0,
+              computes=True)
     unsafe = {"dots": "...", "markup": 'x"><img src=x onerror=alert(1)>',
               "leading-dash": "-rf", "space": "my study"}
     for label, stem in unsafe.items():
