@@ -58,6 +58,10 @@ BRAKING_ACCELERATIONS = (-6.0, -5.0, -4.0, -3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0)
 NAMED_SETPOINTS = {"table2": (TABLE2, (0.0,)), "dense": (DENSE, (0.0,)),
                    "braking": (DENSE, BRAKING_ACCELERATIONS)}
 
+# The largest |gain| a schedule file may hold (N m per unit state): the LQR designs of the
+# named schedules reach 3e4 on the reference; 1e308 would make every mode 1e300 1/s.
+GAIN_MAX = 1e8
+
 CONTROLLED_STATES = ("lateral_velocity", "yaw_rate", "roll_rate", "steer_rate",
                      "rear_lateral_force", "front_lateral_force", "roll", "steer",
                      "swing_rate", "swing")
@@ -169,13 +173,17 @@ def load_schedule(path: str | Path) -> GainSchedule:
     if data.get("states", list(CONTROLLED_STATES)) != list(CONTROLLED_STATES):
         raise ParameterError(f"{where}: states must be {', '.join(CONTROLLED_STATES)}")
     try:
+        gains = number_array(data["gains"], "schedule.gains", "N m per unit state")
+        if gains.size and np.abs(gains).max() > GAIN_MAX:
+            raise ParameterError(f"schedule.gains: largest |gain| {np.abs(gains).max():g} N m "
+                                 f"per unit state: must be at most {GAIN_MAX:g}")
         weights = number_array(data.get("weights", []), "schedule.weights", "")
         if weights.size and (weights.ndim != 2 or weights.shape[1] != 2):
             raise ParameterError(f"schedule.weights = {shown(data['weights'])}: must be a list "
                                  "of [q, r] pairs")
         return GainSchedule(
             tuple(number_array(data["speeds"], "schedule.speeds", "m/s").tolist()),
-            number_array(data["gains"], "schedule.gains", "N m per unit state"),
+            gains,
             tuple(tuple(w) for w in weights.tolist()), text(data, "source", "schedule.", str(path)),
             tuple(number_array(data.get("accelerations", [0.0]), "schedule.accelerations",
                                "m/s^2").tolist()))
