@@ -90,6 +90,10 @@ def test_hostile_case(index, request, monkeypatch, tmp_path):
     if not case.computes:
         request.getfixturevalue("no_computation")
     monkeypatch.chdir(tmp_path)   # default output folders (results/...) land here
+    if case.reaches:   # a good base line: past every check, into its computation
+        with pytest.raises(ReachedComputation, match=rf"reached {case.reaches}\("):
+            CliRunner().invoke(cli.app, _argv(case, index))
+        return
     result = CliRunner().invoke(cli.app, _argv(case, index))
     if result.exception is not None and not isinstance(result.exception, SystemExit):
         raise result.exception

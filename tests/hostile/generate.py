@@ -9,9 +9,11 @@ not UTF-8 are part of the corpus, and git keeps none of them faithfully.
     python tests/hostile/generate.py DIR    # writes the files and DIR/cases.json, to try by hand
 
 A case is bad input (``code`` 2: one ``error:`` line on stderr, no traceback, and the command
-must fail before it computes anything) unless it says otherwise; ``shows`` marks hostile
+must fail before it computes anything) unless it says otherwise: ``shows`` marks hostile
 text that must be accepted and printed as written (markup escaped, control characters
-stripped: on stdout, or in the error line), ``computes`` a case allowed to run its (small) computation.
+stripped: on stdout, or in the error line), ``computes`` a case allowed to run its (small)
+computation, ``reaches`` a good base command line (what the bad cases change one thing of)
+that must get as far as its computation.
 
 Certificate files (``verify``) are not here yet: see ``_verify`` for where they go.
 """
@@ -29,6 +31,8 @@ import tomli_w
 REPO = Path(__file__).resolve().parents[2]
 NAN, INF = float("nan"), float("inf")
 HUGE_INT = int("9" * 400)                      # a 400-digit number
+# the report on one good study of the corpus (tests run in an empty folder: no ./studies)
+REPORT = ("report", "paper", "--folder", "{d}/report-ok", "--only", "good_study")
 # Rich markup that crashed or rendered a link, and terminal control sequences (window title,
 # clear screen, a C1 CSI, a bell): names and titles carry them; they must print literally.
 MARKUP = "m[/bold] [link=file:///etc/passwd]L[/link] [bold red]R[/] :warning:"
@@ -50,6 +54,7 @@ class Case:
     code: int = 2
     shows: tuple[str, ...] = ()
     computes: bool = False
+    reaches: str = ""   # a good base command line: must get as far as this computation
 
     @property
     def verb(self) -> str:
@@ -174,7 +179,7 @@ def _bad_file_cases(c: _Corpus, bad: dict[str, str], good: dict[str, str]) -> No
         "study-run": ("study", "run", good["study"], "--out", "{o}"),
         "solve": ("solve", good["problem"], "--out", "{o}"),
         "synthesise": ("synthesise", good["synthesis"], "--out", "{o}"),
-        "report": ("report", "paper", "--only", "fig01b_gyroscopic_torque", "--out", "{o}"),
+        "report": (*REPORT, "--out", "{o}"),
     }
     for slot, argv in vehicle_slots.items():
         for name in ("binary", "directory", "latin1", "deep"):
@@ -250,7 +255,7 @@ def _vehicle_elsewhere(c: _Corpus, files: dict[str, str], good: dict[str, str]) 
         "study-run": ("study", "run", good["study"], "--out", "{o}", "--vehicle"),
         "solve": ("solve", good["problem"], "--out", "{o}", "--vehicle"),
         "synthesise": ("synthesise", good["synthesis"], "--out", "{o}", "--vehicle"),
-        "report": ("report", "paper", "--only", "fig01b_gyroscopic_torque", "--out", "{o}",
+        "report": (*REPORT, "--out", "{o}",
                    "--vehicle"),
     }
     for verb, argv in verbs.items():
@@ -412,8 +417,10 @@ def _option_cases(c: _Corpus, good: dict[str, str]) -> None:
         ("report", "--workers=0", "paper", "--workers", "0", "--out", "{o}"),
         ("report", "--workers=17", "paper", "--workers", "17", "--out", "{o}"),
         ("report", "--workers=abc", "paper", "--workers", "abc", "--out", "{o}"),
-        ("report", "--only=missing", "paper", "--only", "no_such_study", "--out", "{o}"),
-        ("report", "--only=traversal", "paper", "--only", "../../etc/passwd", "--out", "{o}"),
+        ("report", "--only=missing", "paper", "--folder", "{d}/report-ok", "--only",
+         "no_such_study", "--out", "{o}"),
+        ("report", "--only=traversal", "paper", "--folder", "{d}/report-ok", "--only",
+         "../../etc/passwd", "--out", "{o}"),
         ("report", "--folder=missing", "paper", "--folder", "{d}/nowhere", "--out", "{o}"),
         ("report", "--folder=file", "paper", "--folder", "{d}/plain.txt", "--out", "{o}"),
         ("bench", "--speeds=0", "--speeds", "0"),
@@ -466,7 +473,7 @@ def _output_cases(c: _Corpus, good: dict[str, str]) -> None:
         "solve": ("solve", good["problem"], "--out"),
         "solve-lmi": ("solve", good["lmi_sizing"], "--out"),
         "synthesise": ("synthesise", good["synthesis"], "--out"),
-        "report": ("report", "paper", "--only", "fig01b_gyroscopic_torque", "--out"),
+        "report": (*REPORT, "--out"),
     }
     file_verbs = {
         "vehicle-show": ("vehicle", "show", "reference", "--out"),
@@ -559,6 +566,7 @@ def _study_cases(c: _Corpus) -> dict[str, str]:
     for label, stem in unsafe.items():
         path = c.file(f"unsafe/{stem}.toml", base)
         c.add(f"study-run/unsafe-name-{label}", "study", "run", path, "--out", "{o}")
+    c.file("report-ok/good_study.toml", base)   # REPORT's folder: one good study
     # the report checks every study before running any: a bad one among good ones stops it
     for label in ("check-tolerance-string", "variant-case-collision", "points-nan"):
         folder = f"report-{label}"
@@ -685,6 +693,26 @@ def _manoeuvre_cases(c: _Corpus) -> None:
           c.file("manoeuvres/good.toml", {"manoeuvre": base}), "--speed", "5", "--out", "{o}")
 
 
+def _base_cases(c: _Corpus, good: dict[str, str]) -> None:
+    """The command lines the bad cases change one thing of, unchanged: each must pass every
+    check and reach its computation, so that a bad case fails for its own reason."""
+    bases = {
+        "modes": (("modes", "--speeds", "1:2:2"), "vehicle_modes"),
+        "simulate": (("simulate", "--duration", "0.1", "--out", "{o}"), "tune_rider"),
+        "certify": (("certify", "--speeds", "20:21"), "lpv_form"),
+        "certify-jerk": (("certify", "--speeds", "20:21", "--accel", "-1:0", "--jerk", "1"),
+                         "lpv_form"),
+        "study-run": (("study", "run", good["study"], "--out", "{o}"), "run_study"),
+        "solve": (("solve", good["problem"], "--out", "{o}"), "run_problem"),
+        "solve-lmi": (("solve", good["lmi_sizing"], "--out", "{o}"), "minimum_momentum_lmi"),
+        "synthesise": (("synthesise", good["synthesis"], "--out", "{o}"), "synthesise"),
+        "report": ((*REPORT, "--out", "{o}"), "run_report"),
+        "bench": (("bench", "--speeds", "10"), "run_benchmarks"),
+    }
+    for label, (argv, computation) in bases.items():
+        c.add(f"base/{label}", *argv, code=0, reaches=computation)
+
+
 def _verify(c: _Corpus) -> None:
     """Certificate files for ``verify`` (forged, malformed): the lead engineer adds them here
     (issue 16 part 1); each a case with ``code`` 1 (forged: refused with the reason) or 2."""
@@ -711,6 +739,7 @@ def cases(root: Path) -> list[Case]:
     _output_cases(c, good)
     _schedule_cases(c)
     _manoeuvre_cases(c)
+    _base_cases(c, good)
     _verify(c)
     return c.cases
 
