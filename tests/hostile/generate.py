@@ -310,6 +310,8 @@ def _text_cases(c: _Corpus, ref: dict, good: dict[str, str]) -> None:
     c.add("text/study-list", "study", "list", "--folder", "{d}/list", code=0,
           shows=SHOWN + ("[bold]s[red].toml", 'x"><img src=x onerror=alert(1)>.toml',
                          "binary.toml"))
+    c.add("text/study-list-json", "study", "list", "--folder", "{d}/list", "--json", code=0,
+          shows=("m[/bold]", "[link=file:///etc/passwd]L[/link]"))   # JSON escapes controls
     syn = _toml("problems/synthesis_limits.toml")
     syn["title"] = f"syn {HOSTILE}"
     syn["region"]["speeds"] = "20:21"
@@ -708,9 +710,18 @@ def _base_cases(c: _Corpus, good: dict[str, str]) -> None:
         "synthesise": (("synthesise", good["synthesis"], "--out", "{o}"), "synthesise"),
         "report": ((*REPORT, "--out", "{o}"), "run_report"),
         "bench": (("bench", "--speeds", "10"), "run_benchmarks"),
+        "modes-schedule-json": (("modes", "--stabiliser", "active", "--schedule",
+                                 "{d}/table2.json", "--speeds", "1:2:2"), "vehicle_modes"),
+        "certify-schedule-json": (("certify", "--schedule", "{d}/table2.json", "--speeds",
+                                   "20:21"), "lpv_form"),
+        "simulate-manoeuvre": (("simulate", "--manoeuvre", "{d}/manoeuvres/good.toml",
+                                "--out", "{o}"), "tune_rider"),
     }
     for label, (argv, computation) in bases.items():
         c.add(f"base/{label}", *argv, code=0, reaches=computation)
+    # the reference as the vehicle cases write it, unchanged: valid
+    c.add("base/vehicle-check", "vehicle", "check", c.file("vehicles/reference.toml",
+                                                           _reference()), code=0)
 
 
 def _verify(c: _Corpus) -> None:
