@@ -11,6 +11,9 @@ import io
 import matplotlib
 
 matplotlib.use("Agg")
+# Titles, legends and labels carry user text (study titles, variant names): a '$' in them is
+# a dollar sign, not mathtext (an unbalanced one made savefig raise; none of ours is maths).
+matplotlib.rcParams["text.parse_math"] = False
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
