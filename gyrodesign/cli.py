@@ -45,9 +45,9 @@ def _safe(text) -> str:
 
 
 def _plot_title(text: str) -> str:
-    """``text`` as a Matplotlib title that shows as written: "$" would start mathtext (and
-    an unbalanced "$\\frac$" in a vehicle name raise), control characters have no glyph."""
-    return str(text).translate(_CONTROL).replace("$", r"\$")
+    """``text`` without control characters, for a figure's title: they have no glyph (each
+    drew a box and warned).  ("$" is text: plots.py turns mathtext off.)"""
+    return str(text).translate(_CONTROL)
 
 
 def _toml_safe(text: str) -> str:
@@ -203,16 +203,26 @@ class _Silent:
         pass
 
 
+class _Spinner:
+    """What ``_status`` yields: a Rich spinner whose progress texts (from the library: they
+    may hold names) are made safe like any other user text."""
+
+    def __init__(self, status):
+        self.status = status
+
+    def update(self, text: str) -> None:
+        self.status.update(_safe(text))
+
+
 @contextlib.contextmanager
 def _status(quiet: bool, text: str):
-    """A Rich spinner showing ``text``, whose ``.update(text)`` shows progress (the library's
-    progress texts may hold names: made safe like any other), or with --quiet nothing."""
+    """A Rich spinner showing ``text`` (``.update(text)`` shows progress), or with --quiet
+    nothing."""
     if quiet:
         yield _Silent()
         return
-    with console.status(_safe(text)) as spinner:
-        yield type("_Spinner", (), {"update": staticmethod(
-            lambda message: spinner.update(_safe(message)))})()
+    with console.status(_safe(text)) as status:
+        yield _Spinner(status)
 
 
 def _print_json(data) -> None:
