@@ -162,7 +162,7 @@ def test_simulate_cli_writes_results_and_rejects_bad_input(tmp_path):
     assert "no such file (named manoeuvres: cornering, braking" in fails("--manoeuvre", "loop")
     assert "--roll: not an option of the braking manoeuvre" in fails("--manoeuvre", "braking",
                                                                       "--roll", "5")
-    assert "manoeuvre.deceleration = 20.0 m/s^2: must be a number from 0 to 15" in fails(
+    assert "manoeuvre.deceleration = 20.0 m/s^2: must be a number from 0.01 to 15" in fails(
         "--manoeuvre", "braking", "--deceleration", "20")
 
 
