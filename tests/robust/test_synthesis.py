@@ -101,7 +101,7 @@ def test_bad_disturbance_fails_with_one_line(paper_like, disturbance, gamma, mes
     ('kind = "synthesis"\nvehicle = 5\n[region]\nspeeds = "5:60"\n',
      "vehicle = 5: must be a string"),
     ('kind = "synthesis"\ntitle = 5\n[region]\nspeeds = "5:60"\n', "title = 5: must be a string"),
-    ('kind = "synthesis"\n[region]\nspeeds = "nan:60"\n', "region.speeds = 'nan:60': must be"),
+    ('kind = "synthesis"\n[region]\nspeeds = "nan:60"\n', "region.speeds = 'nan:60': LOW and HIGH must be finite (m/s)"),
     ('kind = "synthesis"\n[region]\nspeeds = true\n', "region.speeds = True: must be"),
     ('kind = "synthesis"\n[region]\nspeeds = "5:60"\n[design]\nnodes = 2.5\n',
      "design.nodes = 2.5 nodes: must be a whole number from 2 to 65 nodes"),
