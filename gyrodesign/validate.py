@@ -18,6 +18,7 @@ __all__ = ["check_keys", "shown", "is_number", "real", "whole", "number", "integ
            "number_array", "positive_interval"]
 
 _SHOWN_CHARS = 60   # a value in a message: longer reprs are cut (a message stays one line)
+_ARRAY_DEPTH = 4    # the deepest number array any input has (gains: accelerations, speeds, states)
 
 
 def shown(value) -> str:
@@ -25,7 +26,10 @@ def shown(value) -> str:
     integer by its digit count (its repr would fill the screen)."""
     if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10 ** 18:
         return f"<a {len(str(abs(value)))}-digit integer>"
-    text = repr(value)
+    try:
+        text = repr(value)
+    except RecursionError:   # lists nested hundreds deep (JSON and TOML allow it)
+        return f"<{type(value).__name__} nested too deeply>"
     return text if len(text) <= _SHOWN_CHARS else text[:_SHOWN_CHARS - 3] + "..."
 
 
@@ -91,13 +95,14 @@ def text(table: dict, key: str, where: str, default=None) -> str:
 
 def number_array(value, field: str, unit: str):
     """``value`` (nested lists of numbers, as read from JSON or TOML) as a float array: a
-    ragged nesting, a bool, a string or a non-finite number is refused."""
+    ragged nesting, a bool, a string, a non-finite number or lists nested deeper than
+    ``_ARRAY_DEPTH`` (no recursion to Python's limit) is refused."""
     import numpy as np
 
     what = f"{field} = {shown(value)}{' ' + unit if unit else ''}"
 
     def leaves(v, depth):
-        if isinstance(v, (list, tuple)):
+        if isinstance(v, (list, tuple)) and depth < _ARRAY_DEPTH:
             return [leaves(x, depth + 1) for x in v]
         if depth == 0 or not is_number(v):
             raise ParameterError(f"{what}: must be a list of finite numbers")

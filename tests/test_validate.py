@@ -52,3 +52,16 @@ def test_number_array_refuses(value, message):
 
 def test_number_array():
     np.testing.assert_array_equal(number_array([[1, 2], [3, 4]], "g", ""), [[1.0, 2.0], [3.0, 4.0]])
+
+
+def test_deeply_nested_lists_are_refused_not_recursed_into():
+    """JSON and TOML parse lists nested ~900 deep; walking (or showing) them recursed to
+    Python's limit (RecursionError)."""
+    deep = []
+    for _ in range(5000):
+        deep = [deep]
+    assert shown(deep) == "<list nested too deeply>"
+    with pytest.raises(ParameterError, match=r"^g = <list nested too deeply> N m: must be a list"):
+        number_array(deep, "g", "N m")
+    with pytest.raises(ParameterError, match="must be a list of finite numbers"):
+        number_array([[[[[1.0]]]]], "g", "")

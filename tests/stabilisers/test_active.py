@@ -142,6 +142,8 @@ GOOD = {"speeds": [1, 2], "gains": [[0] * 10, [0] * 10]}
      "schedule.gains = [[inf, 0"),
     (json.dumps({**GOOD, "gains": [[1e308] + [0] * 9, [0] * 10]}),
      "schedule.gains: largest |gain| 1e+308 N m per unit state: must be at most 1e+08"),
+    ('{"speeds": [1], "gains": ' + "[" * 900 + "]" * 900 + "}",
+     "schedule.gains = " + "[" * 57 + "... N m per unit state: must be a list of finite"),
     (json.dumps({**GOOD, "weights": [1, 2]}), "schedule.weights = [1, 2]: must be a list of [q, r]"),
     (json.dumps({**GOOD, "source": 5}), "schedule.source = 5: must be a string"),
     ('{"speeds": [1, 2], "gains": [[1' + "0" * 400 + ", 0" * 9 + "], " + json.dumps([0] * 10)
