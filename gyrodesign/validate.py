@@ -93,10 +93,10 @@ def text(table: dict, key: str, where: str, default=None) -> str:
     return value
 
 
-def number_array(value, field: str, unit: str):
-    """``value`` (nested lists of numbers, as read from JSON or TOML) as a float array: a
-    ragged nesting, a bool, a string, a non-finite number or lists nested deeper than
-    ``_ARRAY_DEPTH`` (no recursion to Python's limit) is refused."""
+def number_array(value, field: str, unit: str, lo: float = -math.inf, hi: float = math.inf):
+    """``value`` (nested lists of numbers, as read from JSON or TOML) as a float array, every
+    entry within [lo, hi]: a ragged nesting, a bool, a string, a non-finite number or lists
+    nested deeper than ``_ARRAY_DEPTH`` (no recursion to Python's limit) is refused."""
     import numpy as np
 
     what = f"{field} = {shown(value)}{' ' + unit if unit else ''}"
@@ -110,9 +110,13 @@ def number_array(value, field: str, unit: str):
 
     nested = leaves(value, 0)
     try:
-        return np.array(nested, dtype=float)
+        array = np.array(nested, dtype=float)
     except ValueError:   # ragged: rows of different lengths
         raise ParameterError(f"{what}: rows must all have the same length") from None
+    if array.size and not (lo <= array.min() and array.max() <= hi):
+        raise ParameterError(f"{what}: every entry must be from {lo:g} to {hi:g}"
+                             f"{' ' + unit if unit else ''}")
+    return array
 
 
 def positive_interval(table: dict, key: str, where: str, unit: str, default) -> tuple[float, float]:

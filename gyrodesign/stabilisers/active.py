@@ -147,11 +147,11 @@ def _check_axis(field: str, values, unit: str) -> None:
     except (TypeError, ValueError):
         axis = np.array([np.nan])
     if axis.ndim != 1 or axis.size < 1 or not np.all(np.isfinite(axis)):
-        raise ParameterError(f"{field} = {list(values)} {unit}: must be a list of at least one "
-                             "finite number")
+        raise ParameterError(f"{field} = {shown(list(values))} {unit}: must be a list of at "
+                             "least one finite number")
     if axis.size > 1 and np.any(np.diff(axis) <= 0):
-        raise ParameterError(f"{field} = {list(values)} {unit}: must be strictly increasing "
-                             "(sorted, no duplicates)")
+        raise ParameterError(f"{field} = {shown(list(values))} {unit}: must be strictly "
+                             "increasing (sorted, no duplicates)")
 
 
 def load_schedule(path: str | Path) -> GainSchedule:
@@ -173,20 +173,18 @@ def load_schedule(path: str | Path) -> GainSchedule:
     if data.get("states", list(CONTROLLED_STATES)) != list(CONTROLLED_STATES):
         raise ParameterError(f"{where}: states must be {', '.join(CONTROLLED_STATES)}")
     try:
-        gains = number_array(data["gains"], "schedule.gains", "N m per unit state")
-        if gains.size and np.abs(gains).max() > GAIN_MAX:
-            raise ParameterError(f"schedule.gains: largest |gain| {np.abs(gains).max():g} N m "
-                                 f"per unit state: must be at most {GAIN_MAX:g}")
+        gains = number_array(data["gains"], "schedule.gains", "N m per unit state", -GAIN_MAX,
+                             GAIN_MAX)
         weights = number_array(data.get("weights", []), "schedule.weights", "")
         if weights.size and (weights.ndim != 2 or weights.shape[1] != 2):
             raise ParameterError(f"schedule.weights = {shown(data['weights'])}: must be a list "
                                  "of [q, r] pairs")
         return GainSchedule(
-            tuple(number_array(data["speeds"], "schedule.speeds", "m/s").tolist()),
+            tuple(number_array(data["speeds"], "schedule.speeds", "m/s", 0.0, 200.0).tolist()),
             gains,
             tuple(tuple(w) for w in weights.tolist()), text(data, "source", "schedule.", str(path)),
             tuple(number_array(data.get("accelerations", [0.0]), "schedule.accelerations",
-                               "m/s^2").tolist()))
+                               "m/s^2", -20.0, 20.0).tolist()))
     except ParameterError as exc:
         raise ParameterError(f"{where}: {exc}") from None
 

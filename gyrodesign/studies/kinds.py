@@ -72,10 +72,9 @@ def _path(value, key, where):
 
 def _number_list(value, key, where, lo, hi, unit, what):
     """A non-empty list of numbers within [lo, hi] (bools and NaN are not numbers)."""
-    values = number_array(value, f"{where}: settings.{key}", unit) \
+    values = number_array(value, f"{where}: settings.{key}", unit, lo, hi) \
         if isinstance(value, list) else None
-    if values is None or values.ndim != 1 or not values.size or not (
-            (values >= lo) & (values <= hi)).all():
+    if values is None or values.ndim != 1 or not values.size:
         raise ParameterError(f"{where}: settings.{key} = {shown(value)}: must be a list of "
                              f"{what} from {lo:g} to {hi:g} {unit}")
     return values.tolist()

@@ -141,7 +141,12 @@ GOOD = {"speeds": [1, 2], "gains": [[0] * 10, [0] * 10]}
     ('{"speeds": [1, 2], "gains": [[Infinity' + ", 0" * 9 + "], " + json.dumps([0] * 10) + "]}",
      "schedule.gains = [[inf, 0"),
     (json.dumps({**GOOD, "gains": [[1e308] + [0] * 9, [0] * 10]}),
-     "schedule.gains: largest |gain| 1e+308 N m per unit state: must be at most 1e+08"),
+     "schedule.gains = [[1e+308, 0, 0, 0, 0, 0, 0, 0, 0, 0], [0, 0, 0, 0, 0, 0, ... N m per unit "
+     "state: every entry must be from -1e+08 to 1e+08 N m per unit state"),
+    (json.dumps({**GOOD, "speeds": [1, 1e300]}),
+     "schedule.speeds = [1, 1e+300] m/s: every entry must be from 0 to 200 m/s"),
+    (json.dumps({**GOOD, "accelerations": [-100]}),
+     "schedule.accelerations = [-100] m/s^2: every entry must be from -20 to 20 m/s^2"),
     ('{"speeds": [1], "gains": ' + "[" * 900 + "]" * 900 + "}",
      "schedule.gains = " + "[" * 57 + "... N m per unit state: must be a list of finite"),
     (json.dumps({**GOOD, "weights": [1, 2]}), "schedule.weights = [1, 2]: must be a list of [q, r]"),
