@@ -578,6 +578,12 @@ def _study_cases(c: _Corpus) -> dict[str, str]:
               "--out", "{o}")
         c.add(f"report/only-{label}", "report", "paper", "--folder", "{d}/" + folder,
               "--only", label, "--out", "{o}")
+    # an earlier run's timings.json (the report's own cache: a broken one is ignored)
+    for label, text in (("not-json", "{not json"), ("list", "[1, 2]"),
+                        ("studies-number", '{"studies": 5}'), ("binary", b"\xff\xfe\x00")):
+        c.file(f"report-timings/{label}/timings.json", text)
+        c.add(f"report/corrupt-timings-{label}", *REPORT, "--quick", "--workers", "1",
+              "--quiet", "--out", "{d}/report-timings/" + label, code=0, computes=True)
     c.file("report-unsafe/....toml", base)
     c.add("report/folder-with-unsafe-name", "report", "paper", "--folder", "{d}/report-unsafe",
           "--out", "{o}")
