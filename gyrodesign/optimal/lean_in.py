@@ -32,7 +32,7 @@ import dataclasses
 import math
 
 from ..errors import ParameterError
-from ..validate import number
+from ..validate import number, shown
 from .ocp import FALLEN, DesignVariable, Limit, OptimalControlProblem
 from .plant import plant
 
@@ -62,7 +62,7 @@ def lean_in_problem(name: str, data: dict, vehicle, configured: bool = False
                                                                      "limits", "objective"))
     stabiliser = data.get("stabiliser", "passive")
     if stabiliser not in STABILISERS or stabiliser == "active":
-        raise ParameterError(f"stabiliser = {stabiliser!r}: must be one of none, fixed, free, "
+        raise ParameterError(f"stabiliser = {shown(stabiliser)}: must be one of none, fixed, free, "
                              "passive")
     if configured:
         stabiliser = "as configured" if vehicle.gyroscope is not None else "none"
@@ -71,7 +71,7 @@ def lean_in_problem(name: str, data: dict, vehicle, configured: bool = False
     lean = rider.get("lean", "locked")
     if vehicle.rider is not None:
         if lean not in ("locked", "free"):
-            raise ParameterError(f"rider.lean = {lean!r}: must be 'locked' or 'free'")
+            raise ParameterError(f"rider.lean = {shown(lean)}: must be 'locked' or 'free'")
         vehicle = dataclasses.replace(vehicle, rider=dataclasses.replace(vehicle.rider, lean=lean))
     speed = number(scenario, "speed", "scenario.", 1.0, 80.0, "m/s", 15.0)
     roll = math.radians(number(scenario, "target_roll_deg", "scenario.", 1.0, 55.0, "deg", 40.0))

@@ -116,7 +116,8 @@ def load_problem(path: str | Path, *, method: str | None = None, intervals: int 
     kind = data.get("kind")
     if kind not in KINDS:
         hint = " (synthesis problems run with gyrodesign synthesise)" if kind == "synthesis" else ""
-        raise ParameterError(f"{where}kind = {kind!r}: must be one of {', '.join(KINDS)}{hint}")
+        raise ParameterError(f"{where}kind = {shown(kind)}: must be one of "
+                             f"{', '.join(KINDS)}{hint}")
     keys = lean_in.KEYS if kind == "optimal_lean_in" else _KEYS
     check_keys(data, keys, where)
     if limits:
@@ -150,7 +151,7 @@ def _problem_file(path, kind, data, where, method, intervals, vehicle):
     lean = rider.get("lean", "locked")
     if vehicle.rider is not None:
         if lean not in ("locked", "free"):
-            raise ParameterError(f"rider.lean = {lean!r}: must be 'locked' or 'free'")
+            raise ParameterError(f"rider.lean = {shown(lean)}: must be 'locked' or 'free'")
         vehicle = dataclasses.replace(vehicle, rider=dataclasses.replace(vehicle.rider, lean=lean))
     steer = SteerLaw(number(rider, "steer_stiffness", "rider.", 0.0, 1e5, "N m/rad", 300.0),
                      number(rider, "steer_damping", "rider.", 0.0, 1e4, "N m s/rad", 30.0))

@@ -39,7 +39,7 @@ from pathlib import Path
 from ..errors import ParameterError
 from ..files import read_toml
 from ..ranges import parse_interval
-from ..validate import check_keys, integer, number, positive_interval, text
+from ..validate import check_keys, integer, number, positive_interval, shown, text
 from .synthesis import Limits
 
 __all__ = ["SynthesisProblem", "load_problem"]
@@ -87,7 +87,7 @@ def load_problem(path: str | Path, base_vehicle: str | None = None) -> Synthesis
     title = text(data, "title", where, path.stem)
     kind = data.get("kind")
     if kind not in ("synthesis", "lmi_sizing"):
-        raise ParameterError(f"{where}kind = {kind!r}: must be 'synthesis' or 'lmi_sizing'")
+        raise ParameterError(f"{where}kind = {shown(kind)}: must be 'synthesis' or 'lmi_sizing'")
     for table in ("sizing", "passive"):
         if table in data and kind != "lmi_sizing":
             raise ParameterError(f"{where}[{table}]: only for kind = 'lmi_sizing'")
@@ -99,7 +99,8 @@ def load_problem(path: str | Path, base_vehicle: str | None = None) -> Synthesis
         raise ParameterError(f"{where}region.speeds: missing (LOW:HIGH in m/s)")
     speeds = parse_interval(region["speeds"], f"{where}region.speeds", "m/s", 0.0, 200.0)
     if not 0 < speeds[0] < speeds[1]:
-        raise ParameterError(f"{where}region.speeds = {region['speeds']!r}: need 0 < LOW < HIGH")
+        raise ParameterError(f"{where}region.speeds = {shown(region['speeds'])}: need "
+                             "0 < LOW < HIGH")
     accels = parse_interval(region.get("accelerations", "0"), f"{where}region.accelerations",
                             "m/s^2", -20.0, 20.0)
     angle = number(limits, "swing_angle_deg", f"{where}limits.", 0.1, 90.0, "deg")
@@ -107,8 +108,8 @@ def load_problem(path: str | Path, base_vehicle: str | None = None) -> Synthesis
     try:
         disturbance = limits.get("disturbance")
         if disturbance is not None and not isinstance(disturbance, str):
-            raise ParameterError(f"limits.disturbance = {disturbance!r}: must be an input name "
-                                 "such as 'steer_torque'")
+            raise ParameterError(f"limits.disturbance = {shown(disturbance)}: must be an input "
+                                 "name such as 'steer_torque'")
         lim = Limits(None if angle is None else math.radians(angle),
                      number(limits, "swing_torque", f"{where}limits.", 1e-3, 1e5, "N m"),
                      math.radians(roll), disturbance,
@@ -128,7 +129,7 @@ def load_problem(path: str | Path, base_vehicle: str | None = None) -> Synthesis
 def _gains(design, where) -> bool:
     gains = design.get("gains", "smallest")
     if gains not in ("smallest", "any"):
-        raise ParameterError(f"{where}design.gains = {gains!r}: must be 'smallest' or 'any'")
+        raise ParameterError(f"{where}design.gains = {shown(gains)}: must be 'smallest' or 'any'")
     return gains == "smallest"
 
 

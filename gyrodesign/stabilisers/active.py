@@ -253,8 +253,8 @@ def named_schedule(vehicle: Vehicle, name: str) -> GainSchedule:
     """``"table2"`` (the paper's set-points), ``"dense"`` (ours) or ``"braking"`` (ours, also
     scheduled on acceleration), designed for ``vehicle``."""
     if name not in NAMED_SETPOINTS:
-        raise ParameterError(f"schedule = {name!r}: must be one of {', '.join(NAMED_SETPOINTS)} "
-                             "or a JSON file")
+        raise ParameterError(f"schedule = {shown(name)}: must be one of "
+                             f"{', '.join(NAMED_SETPOINTS)} or a JSON file")
     setpoints, accelerations = NAMED_SETPOINTS[name]
     return design_schedule(vehicle, setpoints, accelerations,
                            source=f"{_SOURCES[name]}, LQR on our model")

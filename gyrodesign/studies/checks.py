@@ -609,7 +609,8 @@ def validate_check(raw: Any, where: str, variants: list[str], kind: str,
                              f"{', '.join(CHECKS)})")
     needs = _NEEDS_KIND.get(ctype)
     if needs is not None and kind != needs:
-        raise ParameterError(f"{where}: type = {ctype!r} needs a study of kind '{needs}', not '{kind}'")
+        raise ParameterError(f"{where}: type = {shown(ctype)} needs a study of kind '{needs}', "
+                             f"not '{kind}'")
     params = {k: v for k, v in raw.items() if k not in ("claim", "type")}
     sig = inspect.signature(CHECKS[ctype])
     allowed = [p for p in sig.parameters if p not in ("ctx", "claim")]
@@ -626,7 +627,7 @@ def validate_check(raw: Any, where: str, variants: list[str], kind: str,
         _check_type(value, hints[key], f"{where}: {key}", _UNITS.get(key, ""))
     for key in ("variant", "other"):
         if key in params and params[key] not in variants:
-            raise ParameterError(f"{where}: {key} = {params[key]!r}: no such variant "
+            raise ParameterError(f"{where}: {key} = {shown(params[key])}: no such variant "
                                  f"(variants: {', '.join(variants)})")
     if "field" in params and vehicles is not None:
         _check_field(params, vehicles[params["variant"]], where)

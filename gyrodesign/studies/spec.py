@@ -126,7 +126,7 @@ def parse_setting(text: str) -> tuple[str, Any]:
     string): ``pieces=8``, ``speeds="5:20"``, ``solver=SCS``."""
     key, sep, value = text.partition("=")
     if not sep or not key.strip():
-        raise ParameterError(f"--set {text!r}: must be KEY=VALUE, e.g. --set solver=SCS")
+        raise ParameterError(f"--set {shown(text)}: must be KEY=VALUE, e.g. --set solver=SCS")
     try:
         return key.strip(), tomllib.loads(f"v = {value.strip()}")["v"]
     except (ValueError, RecursionError):   # not a TOML value (or a pathological one)
@@ -157,7 +157,8 @@ def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
             raise ParameterError(f"{where}: {key}: must be an array of tables ([[{key}]])")
     kind = data["kind"]
     if kind not in KINDS:
-        raise ParameterError(f"{where}: kind = {kind!r}: unknown analysis (allowed: {', '.join(KINDS)})")
+        raise ParameterError(f"{where}: kind = {shown(kind)}: unknown analysis (allowed: "
+                             f"{', '.join(KINDS)})")
     settings = validate_settings(kind, data.get("settings", {}), where)
     base = _base_vehicle(data["vehicle"], base_dir, where)
     raw_variants = data.get("variants") or [{"name": base.name, "stabiliser": "passive"
@@ -189,8 +190,8 @@ def _unique_slugs(names: list[str], where: str) -> None:
         other = seen.get(slug(name))
         seen[slug(name)] = name
         if other is not None:
-            raise ParameterError(f"{where}: variants: names {other!r} and {name!r} would share "
-                                 f"the data files *_{slug(name)}.* (names must differ other "
+            raise ParameterError(f"{where}: variants: names {shown(other)} and {shown(name)} "
+                                 f"would share the data files *_{slug(name)}.* (names must differ other "
                                  "than in case and punctuation)")
 
 
@@ -261,7 +262,7 @@ def _variant(raw: Any, index: int, base: Vehicle, where: str, base_dir: Path | N
         raise ParameterError(f"{label}: name: missing or not a string")
     stabiliser = raw.get("stabiliser", "passive" if base.gyroscope else "none")
     if stabiliser not in STABILISERS:
-        raise ParameterError(f"{label} '{name}': stabiliser = {stabiliser!r}: must be one of "
+        raise ParameterError(f"{label} '{name}': stabiliser = {shown(stabiliser)}: must be one of "
                              f"{', '.join(STABILISERS)}")
     overrides = raw.get("overrides", {})
     if not isinstance(overrides, dict):
@@ -339,5 +340,5 @@ def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None, design: bool 
         return (design_schedule(vehicle, points, acceleration=accel),
                 f"LQR at set-points {text} m/s (design a_x = "
                 f"{', '.join(f'{a:g}' for a in accel)} m/s^2)")
-    raise ParameterError(f"{value!r}: must be 'table2', 'dense', 'braking', a JSON file, or a table "
-                         "of setpoints")
+    raise ParameterError(f"{shown(value)}: must be 'table2', 'dense', 'braking', a JSON file, or "
+                         "a table of setpoints")
