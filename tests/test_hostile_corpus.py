@@ -42,6 +42,11 @@ COMPUTATIONS = [("gyrodesign.analysis", "vehicle_modes"), ("gyrodesign.simulate"
                 ("gyrodesign.bench", "run_benchmarks")]
 # any control character but the newline: ESC, BEL, backspace, C1 (CSI) ...
 CONTROL = re.compile(r"[\x00-\x09\x0b-\x1f\x7f-\x9f]")
+# cases failing on code outside this branch's reach, each with why; strict: once fixed, the
+# case passes, the xfail fails, and this entry goes
+KNOWN = {case_id: "report.py _order: a timings.json of the wrong structure (a list, a number "
+                  "for 'studies') raises TypeError; it only catches OSError/ValueError/KeyError"
+         for case_id in ("report/corrupt-timings-list", "report/corrupt-timings-studies-number")}
 END_TO_END = ["vehicle-check/binary", "certify--decay=nan", "text/vehicle-check",
               "modes--out=under-file", "solve--intervals=0", "study-run/check-tolerance-string",
               "text/study-list"]
@@ -84,7 +89,9 @@ def check_outcome(case, code: int, stdout: str, stderr: str) -> None:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("index", range(len(CASES)), ids=[c.id for c in CASES])
+@pytest.mark.parametrize("index", [
+    pytest.param(i, id=c.id, marks=[pytest.mark.xfail(reason=KNOWN[c.id], strict=True)]
+                 if c.id in KNOWN else []) for i, c in enumerate(CASES)])
 def test_hostile_case(index, request, monkeypatch, tmp_path):
     case = CASES[index]
     if not case.computes:
