@@ -11,10 +11,15 @@ import io
 import matplotlib
 
 matplotlib.use("Agg")
+# Titles, legends and labels carry user text (study titles, variant names): a '$' in them is
+# a dollar sign, not mathtext (an unbalanced one made savefig raise; none of ours is maths).
+matplotlib.rcParams["text.parse_math"] = False
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.text  # noqa: E402
 import numpy as np  # noqa: E402
 
 from .files import atomic_write_bytes  # noqa: E402
+from .text import plain  # noqa: E402
 
 __all__ = ["root_locus", "mode_properties", "bode_magnitude", "design_map", "label_axes",
            "save_figure", "new_axes"]
@@ -129,6 +134,8 @@ def save_figure(fig, path, title: str | None = None, svg: bool = False) -> None:
     same figure gives the same bytes."""
     if title:
         fig.suptitle(title, fontsize=10)
+    for text in fig.findobj(matplotlib.text.Text):   # names from files: no control characters
+        text.set_text(plain(text.get_text()))
     fig.tight_layout()
     path = str(path)
     targets = [path] + ([path[:-4] + ".svg"] if svg and path.endswith(".png") else [])

@@ -35,6 +35,7 @@ from ..errors import ParameterError
 from ..files import atomic_write_text, read_json
 from ..model import linearise, vehicle_model
 from ..model.linearise import LinearModel
+from ..validate import number_array, shown, text
 from ..vehicle.parameters import Vehicle
 
 __all__ = ["GainSchedule", "interpolate_schedule", "TABLE2", "DENSE", "BRAKING_ACCELERATIONS", "NAMED_SETPOINTS", "design_schedule", "validated_setpoints",
@@ -56,6 +57,10 @@ DENSE = (((0.0, 1.0, 1e-2),) + tuple((u, 1.0, 1e-3) for u in (0.5, 1, 2, 3, 4, 5
 BRAKING_ACCELERATIONS = (-6.0, -5.0, -4.0, -3.0, -2.0, -1.0, 0.0, 1.0, 2.0, 3.0)
 NAMED_SETPOINTS = {"table2": (TABLE2, (0.0,)), "dense": (DENSE, (0.0,)),
                    "braking": (DENSE, BRAKING_ACCELERATIONS)}
+
+# The largest |gain| a schedule file may hold (N m per unit state): the LQR designs of the
+# named schedules reach 3e4 on the reference; 1e308 would make every mode 1e300 1/s.
+GAIN_MAX = 1e8
 
 CONTROLLED_STATES = ("lateral_velocity", "yaw_rate", "roll_rate", "steer_rate",
                      "rear_lateral_force", "front_lateral_force", "roll", "steer",
@@ -142,31 +147,46 @@ def _check_axis(field: str, values, unit: str) -> None:
     except (TypeError, ValueError):
         axis = np.array([np.nan])
     if axis.ndim != 1 or axis.size < 1 or not np.all(np.isfinite(axis)):
-        raise ParameterError(f"{field} = {list(values)} {unit}: must be a list of at least one "
-                             "finite number")
+        raise ParameterError(f"{field} = {shown(list(values))} {unit}: must be a list of at "
+                             "least one finite number")
     if axis.size > 1 and np.any(np.diff(axis) <= 0):
-        raise ParameterError(f"{field} = {list(values)} {unit}: must be strictly increasing "
-                             "(sorted, no duplicates)")
+        raise ParameterError(f"{field} = {shown(list(values))} {unit}: must be strictly "
+                             "increasing (sorted, no duplicates)")
 
 
 def load_schedule(path: str | Path) -> GainSchedule:
-    """Read a schedule written by :meth:`GainSchedule.save` (validated)."""
+    """Read a schedule written by :meth:`GainSchedule.save` (validated): anything else, a
+    bare list or number, a bool or NaN among the gains, a ragged table, is one line."""
     path = Path(path)
     data = read_json(path, "schedule")
+    where = f"schedule '{path}'"
+    if not isinstance(data, dict):
+        raise ParameterError(f"{where}: must be a JSON object with speeds and gains (as "
+                             f"gyrodesign writes it), not {shown(data)}")
     unknown = sorted(set(data) - {"speeds", "accelerations", "states", "gains", "weights",
                                   "source"})
     if unknown:
-        raise ParameterError(f"schedule '{path}': {unknown[0]}: unknown key")
+        raise ParameterError(f"{where}: {unknown[0]}: unknown key")
+    missing = [key for key in ("speeds", "gains") if key not in data]
+    if missing:
+        raise ParameterError(f"{where}: {missing[0]}: missing (needs speeds and gains)")
     if data.get("states", list(CONTROLLED_STATES)) != list(CONTROLLED_STATES):
-        raise ParameterError(f"schedule '{path}': states must be {', '.join(CONTROLLED_STATES)}")
+        raise ParameterError(f"{where}: states must be {', '.join(CONTROLLED_STATES)}")
     try:
-        return GainSchedule(tuple(data["speeds"]), np.asarray(data["gains"], dtype=float),
-                            tuple(tuple(w) for w in data.get("weights", ())),
-                            data.get("source", str(path)), tuple(data.get("accelerations", (0.0,))))
-    except (KeyError, TypeError, ValueError) as exc:
-        if isinstance(exc, ParameterError):
-            raise
-        raise ParameterError(f"schedule '{path}': needs speeds and gains ({exc})") from None
+        gains = number_array(data["gains"], "schedule.gains", "N m per unit state", -GAIN_MAX,
+                             GAIN_MAX)
+        weights = number_array(data.get("weights", []), "schedule.weights", "")
+        if weights.size and (weights.ndim != 2 or weights.shape[1] != 2):
+            raise ParameterError(f"schedule.weights = {shown(data['weights'])}: must be a list "
+                                 "of [q, r] pairs")
+        return GainSchedule(
+            tuple(number_array(data["speeds"], "schedule.speeds", "m/s", 0.0, 200.0).tolist()),
+            gains,
+            tuple(tuple(w) for w in weights.tolist()), text(data, "source", "schedule.", str(path)),
+            tuple(number_array(data.get("accelerations", [0.0]), "schedule.accelerations",
+                               "m/s^2", -20.0, 20.0).tolist()))
+    except ParameterError as exc:
+        raise ParameterError(f"{where}: {exc}") from None
 
 
 def active_vehicle(vehicle: Vehicle) -> Vehicle:
@@ -183,7 +203,7 @@ def validated_setpoints(setpoints, acceleration=0.0):
     """The (speed, q, r) set-points sorted by speed and the design accelerations, checked."""
     setpoints = sorted((float(u), float(q), float(r)) for u, q, r in setpoints)
     for u, q, r in setpoints:
-        if q < 0 or r <= 0:
+        if not (q >= 0 and r > 0):   # NaN fails both
             raise ParameterError(f"set-point at {u:g} m/s: q = {q:g} must be >= 0 and r = {r:g} > 0")
     accelerations = tuple(float(a) for a in np.atleast_1d(acceleration))
     _check_axis("schedule.speeds", tuple(u for u, _, _ in setpoints), "m/s")
@@ -233,8 +253,8 @@ def named_schedule(vehicle: Vehicle, name: str) -> GainSchedule:
     """``"table2"`` (the paper's set-points), ``"dense"`` (ours) or ``"braking"`` (ours, also
     scheduled on acceleration), designed for ``vehicle``."""
     if name not in NAMED_SETPOINTS:
-        raise ParameterError(f"schedule = {name!r}: must be one of {', '.join(NAMED_SETPOINTS)} "
-                             "or a JSON file")
+        raise ParameterError(f"schedule = {shown(name)}: must be one of "
+                             f"{', '.join(NAMED_SETPOINTS)} or a JSON file")
     setpoints, accelerations = NAMED_SETPOINTS[name]
     return design_schedule(vehicle, setpoints, accelerations,
                            source=f"{_SOURCES[name]}, LQR on our model")
