@@ -50,3 +50,11 @@ def peak_swing_and_torque(vehicle, schedule, speeds, initial_roll, duration=20.0
             x = step @ x
         peaks.append((swing, torque))
     return peaks
+
+
+def slip_force_trail(vehicle):
+    """``vehicle`` with both tyres' pneumatic trail acting on the slip-generated force only
+    (``aligning_moment = "slip_force"``, model/tyres.py)."""
+    tyres = {k: dataclasses.replace(getattr(vehicle, k), aligning_moment="slip_force")
+             for k in ("front_tyre", "rear_tyre")}
+    return dataclasses.replace(vehicle, **tyres)

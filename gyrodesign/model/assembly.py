@@ -236,8 +236,11 @@ def derive(configuration: tuple[str, ...], parameter_names: tuple[str, ...]) -> 
         tread_velocity = v_centre + ca.cross(omega_wheel, contact.point - centre)
         V_x, V_sy = ca.dot(contact.forward, v_centre), ca.dot(contact.lateral, tread_velocity)
         C_l = P[tp + "cornering_stiffness"]
-        Y_force = N * tyres.magic_formula(s[k], C_l, P[tp + "peak_factor"], P[tp + "shape_factor"],
-                                          P[tp + "curvature_factor"])
+        shape = (C_l, P[tp + "peak_factor"], P[tp + "shape_factor"], P[tp + "curvature_factor"])
+        Y_force = N * tyres.magic_formula(s[k], *shape)
+        # the camber thrust at the present camber (the aligning moment's "slip_force" reading)
+        Y_camber = N * tyres.magic_formula(P[tp + "camber_stiffness"] / C_l * contact.camber,
+                                           *shape)
         if name == "front":
             system.add_force(-N * E_Z, contact.point)
         # Tangential tyre forces act on the tread too.  At the geometric contact point they
@@ -250,8 +253,9 @@ def derive(configuration: tuple[str, ...], parameter_names: tuple[str, ...]) -> 
         axle_torque = -X_long * radius * axle
         system.add_torque(axle_torque, omega_wheel)
         system.add_torque(-axle_torque, omega_carrier)
-        M_z = tyres.yaw_moment(Y_force, N, contact.camber, C_l, P[tp + "aligning_coefficient"],
-                               P[tp + "twisting_coefficient"])
+        M_z = tyres.yaw_moment(Y_force, Y_camber, N, contact.camber, C_l,
+                               P[tp + "aligning_coefficient"], P[tp + "twisting_coefficient"],
+                               P[tp + "aligning_from_slip"])
         system.add_torque(M_z * E_Z, omega_wheel)
         relaxations.append(tyres.relaxation(s[k], V_sy, V_x, contact.camber, C_l,
                                             P[tp + "camber_stiffness"]))

@@ -8,8 +8,10 @@ re-derives anything.
 Names are dotted paths into the :class:`Vehicle` (``rear_tyre.cornering_stiffness``,
 ``rear_frame.inertia.0.2``); two entries are converted on the way:
 ``front_frame.inertia`` is always in vehicle axes (rotated from steering axes if
-the file says so), and the optional non-linear spring scale sigma_0 becomes
-``gyroscope.swing_spring_inverse_square`` = 1/sigma_0^2 (0 for a linear spring).
+the file says so), the optional non-linear spring scale sigma_0 becomes
+``gyroscope.swing_spring_inverse_square`` = 1/sigma_0^2 (0 for a linear spring), and each
+tyre's ``aligning_moment`` reading becomes ``TYRE.aligning_from_slip``, 1 for "slip_force"
+and 0 for "total_force" (one derivation serves both readings).
 """
 
 from __future__ import annotations
@@ -47,6 +49,9 @@ def flatten(vehicle: Vehicle) -> dict[str, float]:
     for i in range(3):
         for j in range(3):
             out[f"front_frame.inertia.{i}.{j}"] = float(front_inertia_body_axes(vehicle)[i, j])
+    for end in ("rear", "front"):   # the reading of the aligning moment, as a 0/1 weight
+        tyre = getattr(vehicle, f"{end}_tyre")
+        out[f"{end}_tyre.aligning_from_slip"] = float(tyre.aligning_moment == "slip_force")
     if vehicle.gyroscope is not None:
         scale = vehicle.gyroscope.swing_spring_scale
         out["gyroscope.swing_spring_inverse_square"] = 0.0 if scale is None else scale ** -2

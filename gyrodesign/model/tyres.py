@@ -26,9 +26,25 @@ stiffness N C_lambda / sigma.  Linearised, Y = N C_lambda s gives exactly the
 paper's relaxation rows sigma Y' = -N C_lambda V_sy + u N C_phi gamma - u Y
 (a(5,1), a(5,5), a(5,7) and a(6,*)).
 
-Moments about the ground normal: aligning moment -t_p Y with pneumatic trail
-t_p = C_a / C_lambda (C_a the load-normalised aligning stiffness), and the twisting
-moment C_t N gamma of a cambered tyre (Table 1's C_t, in the yaw rows of A).
+Moments about the ground normal: an aligning moment with pneumatic trail t_p = C_a /
+C_lambda (C_a the load-normalised aligning stiffness), and the twisting moment C_t N gamma
+of a cambered tyre (Table 1's C_t, in the yaw rows of A).  The paper does not say what the
+trail acts on, and the two readings differ where it matters (capsize):
+
+- ``total_force`` (the default, our first reading): -t_p Y, the whole relaxed lateral
+  force, camber thrust included.  The paper's printed a(2,5), a(2,6), a(4,6) are lever arms
+  of the relaxed forces, which reads so; but then the camber thrust has a trail too, and
+  the net camber yaw moment (C_t - t_p C_phi) N gamma is negative on both tyres of Table 1:
+  a leaning tyre steers out of the lean.
+- ``slip_force``: -t_p (Y - Y_gamma), Y_gamma = N MF(k gamma) the camber thrust at the
+  present camber, so the trail acts on the slip-generated part of the relaxed force and a
+  camber acts through C_t alone (steady state: C_t N gamma).  That is the split of the Magic
+  Formula tyre model, where the pneumatic trail multiplies the side force of slip and camber
+  adds a residual moment of its own (Pacejka, "Tire and Vehicle Dynamics"); the camber
+  thrust's share is removed unrelaxed (relaxing it apart needs one more state per tyre, for
+  a lag of sigma / u).  Linearised, the yaw rows gain t_p C_phi N gamma.
+
+With zero camber stiffness the two coincide.
 """
 
 from __future__ import annotations
@@ -77,6 +93,10 @@ def relaxation(slip, lateral_velocity, forward_velocity, camber, cornering_stiff
     return -lateral_velocity + speed * (camber_slip - slip)
 
 
-def yaw_moment(lateral_force, normal_load, camber, cornering_stiffness, aligning, twisting):
-    """Tyre moment about the ground normal (z down): aligning plus twisting."""
-    return -aligning / cornering_stiffness * lateral_force + twisting * normal_load * camber
+def yaw_moment(lateral_force, camber_force, normal_load, camber, cornering_stiffness, aligning,
+               twisting, from_slip):
+    """Tyre moment about the ground normal (z down): aligning plus twisting.  The trail acts
+    on the lateral force less ``from_slip`` (0 or 1: the reading, module doc) times the camber
+    thrust ``camber_force``."""
+    trail = aligning / cornering_stiffness
+    return -trail * (lateral_force - from_slip * camber_force) + twisting * normal_load * camber

@@ -146,7 +146,7 @@ def _load_section(cls, data: Any, path: str):
         fpath = _join(path, key)
         if key not in data:
             if f.metadata.get("optional"):
-                values[f.name] = None
+                values[f.name] = f.default
                 continue
             what = f.metadata.get("doc", "")
             unit = _file_unit(f)

@@ -44,6 +44,8 @@ DAMPING_MAX = 1e5                          # N m s/rad, every damper
 TYRE_STIFFNESS_MAX = 1e6   # 1/rad, normalised cornering and camber stiffness (the benchmark
                            # bicycle's near-rigid tyres are 1e5; real ones 5-30)
 TYRE_MOMENT_MAX = 10.0                     # m/rad, normalised aligning and twisting moments
+# the readings of the tyres' aligning moment (model/tyres.py, yaw_moment)
+ALIGNING_MOMENTS = ("total_force", "slip_force")
 SPIN_SPEED_MAX = 100_000 * 2 * math.pi / 60  # rad/s (100 000 rpm)
 
 Position = tuple[float, float]
@@ -62,12 +64,14 @@ def quantity(
     scale: float = 1.0,
     optional: bool = False,
     choices: tuple[str, ...] | None = None,
+    default=None,
 ):
-    """A dataclass field with its unit, range and file key (see ``io.py``)."""
+    """A dataclass field with its unit, range and file key (see ``io.py``); ``optional``:
+    a file may leave it out, and it is then ``default``."""
     meta = dict(unit=unit, doc=doc, gt=gt, ge=ge, lt=lt, le=le, key=key, scale=scale,
                 optional=optional, choices=choices)
     if optional:
-        return field(default=None, metadata=meta)
+        return field(default=default, metadata=meta)
     return field(metadata=meta)
 
 
@@ -140,6 +144,10 @@ class Tyre:
     peak_factor: float = quantity("", "magic-formula peak factor D (peak mu)", gt=0.0, le=3.0)
     shape_factor: float = quantity("", "magic-formula shape factor C", gt=0.0, lt=2.0)
     curvature_factor: float = quantity("", "magic-formula curvature factor E", ge=-10.0, le=1.0)
+    aligning_moment: str = quantity(
+        "", "what the pneumatic trail acts on: the whole relaxed lateral force, camber thrust "
+        "included (total_force), or its slip-generated part only (slip_force)",
+        choices=ALIGNING_MOMENTS, optional=True, default="total_force")
 
 
 @dataclass(frozen=True)

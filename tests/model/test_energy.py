@@ -27,7 +27,7 @@ import pytest
 from gyrodesign.model import vehicle_model
 from gyrodesign.vehicle import load_vehicle
 
-from tests.helpers import with_gyroscope
+from tests.helpers import slip_force_trail, with_gyroscope
 
 
 def inputs_of_time(t):
@@ -76,6 +76,7 @@ VARIANTS = {
     "twin gyroscopes, swing axis 40 deg, non-linear spring": lambda v: with_gyroscope(
         v, layout="twin", swing_axis_angle=np.radians(40.0), swing_spring_scale=0.05),
     "gyroscope rigidly fixed": lambda v: with_gyroscope(v, mounting="fixed"),
+    "trail on the slip force only": slip_force_trail,
     "no gyroscope, rider locked": lambda v: dataclasses.replace(
         v, gyroscope=None, rider=dataclasses.replace(v.rider, lean="locked")),
 }

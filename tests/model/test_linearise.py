@@ -12,7 +12,7 @@ import pytest
 from gyrodesign.model import linearise, vehicle_model
 from gyrodesign.model.linearise import LATERAL_STATES, operating_point_function
 
-from tests.helpers import with_gyroscope
+from tests.helpers import slip_force_trail, with_gyroscope
 
 
 def finite_difference_jacobian(model, x0, w0, step=1e-6):
@@ -55,8 +55,10 @@ def paper_coordinates(model, jac, speed, acceleration):
 
 @pytest.mark.parametrize("speed", [0.5, 15.0, 60.0])
 @pytest.mark.parametrize("acceleration", [0.0, -4.0])
-def test_linearisation_equals_finite_differences(reference_model, speed, acceleration):
-    model = reference_model
+@pytest.mark.parametrize("trail", ["total_force", "slip_force"])
+def test_linearisation_equals_finite_differences(reference_model, speed, acceleration, trail):
+    model = reference_model if trail == "total_force" else \
+        vehicle_model(slip_force_trail(reference_model.vehicle))
     x0, xdot0, w0 = operating_point(model, speed, acceleration)
     # The operating point really is straight running at the requested acceleration.
     f0 = model.state_derivative(x0, w0)

@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 
 from gyrodesign.model import linearise, vehicle_model
 
-from tests.helpers import with_gyroscope
+from tests.helpers import slip_force_trail, with_gyroscope
 
 KEEP = {"X", "speed"}
 
@@ -33,10 +33,13 @@ rates = st.floats(-2.0, 2.0)
 @settings(max_examples=40, deadline=None)
 @given(state=st.lists(st.floats(-0.5, 0.5), min_size=16, max_size=16),
        speed=st.floats(0.0, 60.0), torques=st.lists(st.floats(-50, 50), min_size=3, max_size=3),
-       force=st.floats(-2000, 2000), alpha=st.floats(-1.5, 1.5), twin=st.booleans())
-def test_mirror_symmetry(reference, state, speed, torques, force, alpha, twin):
+       force=st.floats(-2000, 2000), alpha=st.floats(-1.5, 1.5), twin=st.booleans(),
+       slip_trail=st.booleans())
+def test_mirror_symmetry(reference, state, speed, torques, force, alpha, twin, slip_trail):
     vehicle = with_gyroscope(reference, swing_axis_angle=alpha, layout="twin" if twin else "single",
                              swing_spring_scale=0.1)
+    if slip_trail:
+        vehicle = slip_force_trail(vehicle)
     model = vehicle_model(vehicle)
     x = np.array(state[: len(model.state_names)])
     x[model.index("speed")] = speed
