@@ -913,6 +913,51 @@ def _solve_lmi_sizing(problem: str, folder: Path, json_out: bool, quiet: bool,
 
 
 @app.command()
+def calibrate(
+    file: str = typer.Argument(..., help="A calibration file: fields to fit, modal targets."),
+    out: str = typer.Option(None, help="Output folder (default results/<file name>)."),
+    vehicle: str = typer.Option(None, help="Shipped set name or vehicle TOML file in place of "
+                                "the file's vehicle (its overrides still applied)."),
+    json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+    quiet: bool = typer.Option(False, help="No progress display."),
+) -> None:
+    """Fit vehicle fields to modal targets (critical speeds, frequencies, damping, stability
+    over speed) with exact sensitivities; report what the targets do not determine; write
+    vehicle.toml (the fitted vehicle, its header recording the fit), calibration.json and
+    calibration.png.
+
+    Exit 0 when every target is met, 1 when not (the targets and by how much), 2 on bad input.
+
+    Example: gyrodesign calibrate my_track_tests.toml --out results/calibrated
+    """
+    from .calibration_file import load_calibration, run_calibration, summary, unmet
+
+    spec = load_calibration(file, vehicle)
+    folder = _output_folder(out or f"results/{Path(file).stem}")
+    command = " ".join(["gyrodesign", "calibrate", *sys.argv[2:]]) if len(sys.argv) > 1 else ""
+    with _status(quiet, f"calibrating {len(spec.fields)} fields to {len(spec.targets)} "
+                        "targets") as status:
+        fit = run_calibration(spec, folder, command, progress=status.update)
+    missed = unmet(fit)
+    if json_out:
+        _print_json(summary(spec, fit))
+    else:
+        console.print(_safe(f"{spec.title}: {sum(fit.met)} of {len(fit.met)} targets met, "
+                            f"{fit.evaluations} evaluations, {fit.seconds:.1f} s; files in "
+                            f"{folder}/"), highlight=False, soft_wrap=True)
+        for f, a, b, iv in zip(fit.fields, fit.start, fit.values, fit.intervals):
+            span = "not determined" if iv is None else f"[{iv[0]:.4g}, {iv[1]:.4g}]"
+            console.print(_safe(f"  {f.name}: {a:.4g} -> {b:.4g} ({span})"), highlight=False)
+        for direction in fit.undetermined:
+            console.print(_safe("  undetermined: " + ", ".join(
+                f"{c:+.3f} {n}" for n, c in direction.items())), highlight=False)
+        for line in missed:
+            console.print(_safe(f"  not met: {line}"), highlight=False)
+    if missed:
+        raise typer.Exit(1)
+
+
+@app.command()
 def bench(
     speeds: int = typer.Option(1000, min=1, max=100000, help="Number of speeds to linearise at."),
     repeats: int = typer.Option(5, min=1, max=100, help="Best of this many runs."),

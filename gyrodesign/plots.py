@@ -11,9 +11,6 @@ import io
 import matplotlib
 
 matplotlib.use("Agg")
-# Titles, legends and labels carry user text (study titles, variant names): a '$' in them is
-# a dollar sign, not mathtext (an unbalanced one made savefig raise; none of ours is maths).
-matplotlib.rcParams["text.parse_math"] = False
 import matplotlib.pyplot as plt  # noqa: E402
 import matplotlib.text  # noqa: E402
 import numpy as np  # noqa: E402
@@ -128,14 +125,24 @@ def label_axes(ax, xlabel: str, ylabel: str, legend: bool = True):
     return ax
 
 
+def _as_written(fig) -> None:
+    """Every title, label and legend text of ``fig`` shown as written: they carry names from
+    files (study titles, variant names), so control characters go and a '$' is a dollar
+    sign, not mathtext (an unbalanced one made savefig raise).  Tick labels keep their
+    mathtext (a log axis writes 10^k with it): the formatter sets them at draw time."""
+    ticks = {id(t) for ax in fig.axes for t in (*ax.get_xticklabels(), *ax.get_yticklabels())}
+    for text in fig.findobj(matplotlib.text.Text):
+        if id(text) not in ticks:
+            text.set_text(plain(text.get_text()).replace("$", r"\$"))
+
+
 def save_figure(fig, path, title: str | None = None, svg: bool = False) -> None:
     """Write a figure as PNG (or SVG when the path says so; with ``svg`` both, the SVG
     beside) atomically, then close it.  No date in the metadata and fixed SVG ids, so the
     same figure gives the same bytes."""
     if title:
         fig.suptitle(title, fontsize=10)
-    for text in fig.findobj(matplotlib.text.Text):   # names from files: no control characters
-        text.set_text(plain(text.get_text()))
+    _as_written(fig)
     fig.tight_layout()
     path = str(path)
     targets = [path] + ([path[:-4] + ".svg"] if svg and path.endswith(".png") else [])

@@ -39,6 +39,7 @@ COMPUTATIONS = [("gyrodesign.analysis", "vehicle_modes"), ("gyrodesign.simulate"
                 ("gyrodesign.optimal.problems", "run_problem"),
                 ("gyrodesign.optimal.lmi_sizing", "minimum_momentum_lmi"),
                 ("gyrodesign.studies", "run_study"), ("gyrodesign.report", "run_report"),
+                ("gyrodesign.analysis.calibration", "vehicle_modes"),   # after its checks
                 ("gyrodesign.bench", "run_benchmarks")]
 # any control character but the newline: ESC, BEL, backspace, C1 (CSI) ...
 CONTROL = re.compile(r"[\x00-\x09\x0b-\x1f\x7f-\x9f]")
@@ -112,10 +113,18 @@ def test_hostile_case_end_to_end(case_id, tmp_path):
 
 
 def test_corpus_covers_every_verb():
+    """Every command the CLI has, a new one too, has cases in the corpus."""
+    import typer.main
+
+    def names(group, prefix=""):
+        for name, command in group.commands.items():
+            if hasattr(command, "commands"):
+                yield from names(command, f"{prefix}{name} ")
+            else:
+                yield prefix + name
     verbs = {c.verb for c in CASES}
     assert len(CASES) >= 250
-    assert {"vehicle check", "vehicle show", "modes", "simulate", "study run", "study list",
-            "report paper", "certify", "synthesise", "solve", "bench"} <= verbs
+    assert set(names(typer.main.get_command(cli.app))) <= verbs
 
 
 def test_full_disk_is_one_line_and_keeps_the_old_file(tmp_path, monkeypatch):

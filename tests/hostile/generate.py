@@ -169,6 +169,7 @@ def _bad_file_cases(c: _Corpus, bad: dict[str, str], good: dict[str, str]) -> No
         "study-run": lambda f: ("study", "run", f, "--out", "{o}"),
         "solve": lambda f: ("solve", f, "--out", "{o}"),
         "synthesise": lambda f: ("synthesise", f, "--out", "{o}"),
+        "calibrate": lambda f: ("calibrate", f, "--out", "{o}"),
     }
     for slot, argv in slots.items():
         for name, path in bad.items():
@@ -726,9 +727,69 @@ def _base_cases(c: _Corpus, good: dict[str, str]) -> None:
     }
     for label, (argv, computation) in bases.items():
         c.add(f"base/{label}", *argv, code=0, reaches=computation)
+    # vehicle list reads nothing: an option it does not have is a usage error
+    c.add("vehicle-list/unknown-option", "vehicle", "list", "--bogus")
+    c.add("base/vehicle-list", "vehicle", "list", "--json", code=0, computes=True)
     # the reference as the vehicle cases write it, unchanged: valid
     c.add("base/vehicle-check", "vehicle", "check", c.file("vehicles/reference.toml",
                                                            _reference()), code=0)
+
+
+# a calibration file that passes every check (issue 17): two fields, two targets
+CALIBRATION = {
+    "title": "corpus calibration", "vehicle": "reference",
+    "field": [{"name": "aerodynamics.pressure_centre.1", "low": 0.3, "high": 1.2},
+              {"name": "rider.lean_stiffness", "low": 100.0, "high": 3000.0, "log": True}],
+    "target": [{"kind": "critical_speed", "mode": "capsize", "speed": [70.0, 78.0],
+                "value": 74.0, "tolerance": 0.05},
+               {"kind": "eigenvalue", "mode": "wobble", "speed": 60.0, "value": [-3.0, 48.0],
+                "tolerance": 0.1}]}
+
+
+def _calibration_cases(c: _Corpus) -> None:
+    """Calibration files wrong in one thing each: refused before any eigenvalue is computed."""
+    base = CALIBRATION
+    bad = {
+        "unknown-key": _set(base, "turbo", 1),
+        "no-fields": _drop(base, "field"),
+        "fields-table": _set(base, "field", {"name": "x"}),
+        "field-unknown": _set(base, "field.0.name", "rear_tyre.grip"),
+        "field-a-string": _set(base, "field.0.name", "rider.lean"),
+        "field-name-5": _set(base, "field.0.name", 5),
+        "field-low-true": _set(base, "field.0.low", True),
+        "field-low-nan": _set(base, "field.0.low", NAN),
+        "field-bounds-reversed": _set(base, "field.0.high", 0.1),
+        "field-outside-range": _set(base, "field.0.high", 50.0),
+        "field-log-zero": _set(base, "field.1.low", 0.0),
+        "field-log-string": _set(base, "field.1.log", "yes"),
+        "field-twice": _set(base, "field.1.name", "aerodynamics.pressure_centre.1"),
+        "field-unknown-key": _set(base, "field.0.step", 0.1),
+        "no-targets": _drop(base, "target"),
+        "target-kind": _set(base, "target.0.kind", "magic"),
+        "target-mode": _set(base, "target.0.mode", "shimmy"),
+        "target-mode-markup": _set(base, "target.0.mode", MARKUP),
+        "target-speed-reversed": _set(base, "target.0.speed", [78.0, 70.0]),
+        "target-speed-above-80": _set(base, "target.0.speed", [70.0, 200.0]),
+        "target-speed-pair-for-eigenvalue": _set(base, "target.1.speed", [50.0, 60.0]),
+        "target-eigenvalue-scalar": _set(base, "target.1.value", 48.0),
+        "target-tolerance-zero": _set(base, "target.0.tolerance", 0.0),
+        "target-tolerance-400-digits": _set(base, "target.0.tolerance", HUGE_INT),
+        "target-weight-nan": _set(base, "target.0.weight", NAN),
+        "target-band-reversed": _set(_set(base, "target.0.kind", "frequency_band"),
+                                     "target.0.value", [9.0, 7.0]),
+        "starts-0": _set(base, "starts", 0),
+        "starts-true": _set(base, "starts", True),
+        "vehicle-5": _set(base, "vehicle", 5),
+        "overrides-string": _set(base, "overrides", "x"),
+    }
+    for name, data in bad.items():
+        c.add(f"calibrate/{name}", "calibrate", c.file(f"calibrations/{name}.toml", data),
+              "--out", "{o}")
+    good = c.file("calibrations/good.toml", base)
+    c.add("calibrate/out-under-file", "calibrate", good, "--out", "{d}/plain.txt/out")
+    c.add("calibrate/vehicle-binary", "calibrate", good, "--vehicle", "{d}/bin.toml")
+    c.add("base/calibrate", "calibrate", good, "--out", "{o}", code=0,
+          reaches="vehicle_modes")
 
 
 def _verify(c: _Corpus, bad: dict[str, str]) -> None:
@@ -779,6 +840,7 @@ def cases(root: Path) -> list[Case]:
     _manoeuvre_cases(c)
     _base_cases(c, good)
     _verify(c, bad)
+    _calibration_cases(c)
     return c.cases
 
 
