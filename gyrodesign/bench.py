@@ -136,7 +136,32 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
                  sim_compiled, "its one-off compilation (gcc -O1)", sim_compile),
         *cert_rows,
         *ocp_rows,
+        *_calibration_rows(),
     ]
+
+
+def _calibration_rows() -> list[BenchRow]:
+    """The shipped paper_calibrated calibration (problems/paper_calibrated.toml, in a
+    checkout: none where the package is installed alone) with the exact Jacobian against
+    the same fit with scipy's finite differences."""
+    from pathlib import Path
+
+    from .analysis.calibration import calibrate
+    from .calibration_file import load_calibration
+
+    path = Path(__file__).resolve().parents[1] / "problems" / "paper_calibrated.toml"
+    if not path.is_file():
+        return []
+    spec = load_calibration(path)
+    fits = {how: calibrate(spec.fitted, spec.fields, spec.targets, starts=spec.starts,
+                           jacobian=how) for how in ("exact", "2-point")}
+    met = {how: f"{sum(f.met)}/{len(f.met)} targets met" for how, f in fits.items()}
+    return [BenchRow(f"calibrate paper_calibrated ({len(spec.fields)} fields, "
+                     f"{len(spec.targets)} targets, {spec.starts} starts)",
+                     f"exact eigenvalue and critical-speed sensitivities ({met['exact']})",
+                     fits["exact"].seconds,
+                     f"scipy least_squares, finite-difference Jacobian ({met['2-point']})",
+                     fits["2-point"].seconds, alternative_failed=not fits["2-point"].success)]
 
 
 SCS_BUDGET = 120.0   # s: the certificate's SCS alternative is stopped there

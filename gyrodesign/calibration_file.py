@@ -6,6 +6,7 @@ the fields to fit and the modal targets (``analysis.calibration``)::
     title = "weave and wobble from track tests"
     vehicle = "reference"
     overrides = { "front_tyre.aligning_moment" = "slip_force" }
+    stabiliser = "none"        # optional: fit the vehicle so configured (here: no gyroscope)
     starts = 3
 
     [[field]]
@@ -23,7 +24,8 @@ the fields to fit and the modal targets (``analysis.calibration``)::
     weight = 1.0                  # optional
 
 Everything is checked before anything is computed.  The results: ``vehicle.toml`` (the
-fitted vehicle, its header comments recording the fit: targets and residuals, the fields
+file's vehicle with the fitted values -- with its gyroscope, where ``stabiliser`` fitted it
+configured otherwise -- its header comments recording the fit: targets and residuals, the fields
 moved and by how much, undetermined combinations, the command), ``calibration.json`` and
 ``calibration.png`` (each target's largest scaled residual before and after).
 """
@@ -39,13 +41,14 @@ import numpy as np
 from .analysis.calibration import KINDS, Calibration, Field, Target, calibrate
 from .errors import ParameterError
 from .files import atomic_write_text, read_toml
+from .stabilisers import with_stabiliser
 from .studies.spec import file_vehicle
 from .validate import check_keys, integer, is_number, number, shown, text
 from .vehicle.io import dump_vehicle
 
 __all__ = ["CalibrationSpec", "load_calibration", "run_calibration", "summary", "unmet"]
 
-_TOP = {"title", "vehicle", "overrides", "starts", "field", "target"}
+_TOP = {"title", "vehicle", "overrides", "stabiliser", "starts", "field", "target"}
 _FIELD = {"name", "low", "high", "log"}
 _TARGET = {"kind", "mode", "speed", "value", "tolerance", "weight"}
 
@@ -56,7 +59,8 @@ class CalibrationSpec:
 
     path: Path
     title: str
-    vehicle: object
+    vehicle: object              # as the file names it (with overrides)
+    fitted: object               # as the targets measure it (``stabiliser``)
     fields: tuple[Field, ...]
     targets: tuple[Target, ...]
     starts: int
@@ -116,7 +120,11 @@ def load_calibration(path: str | Path, vehicle: str | None = None) -> Calibratio
                    for k, raw in enumerate(_tables(data, "field", _FIELD, where)))
     targets = tuple(_target(raw, f"{where}target[{k}].")
                     for k, raw in enumerate(_tables(data, "target", _TARGET, where)))
-    return CalibrationSpec(path, text(data, "title", where, path.stem), file_vehicle(data),
+    base = file_vehicle(data)
+    stabiliser = data.get("stabiliser")
+    fitted = base if stabiliser is None else with_stabiliser(
+        base, text(data, "stabiliser", where))
+    return CalibrationSpec(path, text(data, "title", where, path.stem), base, fitted,
                            fields, targets, integer(data, "starts", where, 1, 20, "", 3))
 
 
@@ -125,11 +133,11 @@ def run_calibration(spec: CalibrationSpec, out: str | Path, command: str = "",
     """Fit, then write vehicle.toml, calibration.json and calibration.png into ``out``."""
     from . import plots
 
-    fit = calibrate(spec.vehicle, spec.fields, spec.targets, starts=spec.starts,
+    fit = calibrate(spec.fitted, spec.fields, spec.targets, starts=spec.starts,
                     progress=progress)
     folder = Path(out)
     atomic_write_text(folder / "vehicle.toml", _header(spec, fit, command)
-                      + dump_vehicle(fit.vehicle))
+                      + dump_vehicle(fit.applied_to(spec.vehicle)))
     atomic_write_text(folder / "calibration.json", json.dumps(summary(spec, fit), indent=1)
                       + "\n")
     fig, axes = plots.new_axes(1, 1, size=(6.4, 1.2 + 0.35 * len(spec.targets)))

@@ -10,13 +10,17 @@ track tests, critical speeds) is routine in vehicle dynamics.  Here:
 - **targets** (``Target``) are residuals scaled by a tolerance: a mode's eigenvalue or
   damping ratio at a speed, its critical speed, its frequency inside a band over a speed
   range, its real part below (``stable``) or above (``unstable``) a margin over a speed
-  range (one-sided: zero when met);
+  range (one-sided: zero when met); a critical speed whose mode does not cross in its
+  interval yet is measured by the real part at the target speed (``_no_crossing``);
 - the **Jacobian** is exact: d lambda / d p from ``sensitivity.eigen_sensitivity`` and
   d u* / d p from ``sensitivity.critical_speed_sensitivity`` (implicit-function theorem), by
   the chain rule through d p / d field, the map from file fields to the model's parameter
   vector (``model.parameters.flatten``: linear except where a caster rotates the front
   inertia from steering axes; taken by central differences of that map, not of the model);
-- the fit is scipy's bounded trust-region least squares (``trf``) from a few starts;
+- the fit is scipy's bounded trust-region least squares (``trf``) from a few starts, with a
+  weak pull (``STAY``: a move across a field's whole box costs 1 % of a tolerance) towards
+  the file's values: where the targets leave a direction undetermined, or are one-sided and
+  met, the fields stay as read instead of wandering to wherever a start happened to end;
 - the **identifiability report** is the singular value decomposition of the Jacobian of
   the scaled targets in the unit box of the fields: a direction the targets do not see
   (singular value below ``IDENTIFIABLE`` of the largest) is named as an undetermined
@@ -52,7 +56,11 @@ KINDS = ("eigenvalue", "damping_ratio", "critical_speed", "frequency_band", "sta
 MODE = re.compile(r"(capsize|weave|weave-lean|wobble|swing|tyre|other)(-\d+)?")
 SWEEP = np.linspace(0.5, 80.0, 80)     # m/s: the sweep that names the modes
 IDENTIFIABLE = 1e-6                    # singular value ratio below which a direction is unseen
+CROSSING_SCALE = 0.1                   # 1/s: a missing crossing's real part, in residual units
+STAY = 1e-2                            # the weight of staying at the file's values, per box width
 _FIELD_STEP = 1e-6                     # relative step of d p / d field (a smooth, mostly linear map)
+# the file fields the parameter map is not linear in (parameters.flatten)
+_NONLINEAR = {"steering.caster_deg", "gyroscope.swing_spring_scale"}
 
 
 @dataclass(frozen=True)
@@ -114,6 +122,11 @@ class Calibration:
     @property
     def success(self) -> bool:
         return all(self.met)
+
+    def applied_to(self, vehicle):
+        """``vehicle`` with the fitted field values (e.g. the full vehicle, where the fit ran
+        on it without its gyroscope)."""
+        return _with(vehicle_to_dict(vehicle), self.fields, self.values)
 
 
 # -- validation (before any computation) -----------------------------------------------------
@@ -255,8 +268,7 @@ def _residual(vehicle, sweep, t: Target, names, jacobian: bool):
         lo, hi = t.speed
         found = [u for u in mode.critical_speeds if lo <= u <= hi]
         if not found:
-            raise _Missing(f"{t.label()}: the {t.mode} has no critical speed in "
-                           f"{lo:g}-{hi:g} m/s")
+            return _no_crossing(vehicle, sweep, mode, t, names, jacobian)
         u = min(found, key=lambda x: abs(x - float(t.value)))
         near = mode.eigenvalues[int(np.argmin(np.abs(sweep.speeds - u)))]
         c = critical_speed_sensitivity(vehicle, u, 1j * near.imag, parameters=names)
@@ -289,6 +301,21 @@ def _residual(vehicle, sweep, t: Target, names, jacobian: bool):
     return np.array(rs), (np.array(Js).reshape(len(rs), len(names)) if jacobian else None)
 
 
+def _no_crossing(vehicle, sweep, mode, t: Target, names, jacobian: bool):
+    """A critical-speed target whose mode does not cross in its interval (yet): the residual
+    1 + |Re lambda| / CROSSING_SCALE at the sweep speed nearest the target speed, so it is
+    never met (> 1) and its gradient drives the real part there to zero, where the crossing
+    then appears."""
+    k = int(np.argmin(np.abs(sweep.speeds - float(t.value))))
+    lam = mode.eigenvalues[k]
+    r = np.array([t.weight * (1.0 + abs(lam.real) / CROSSING_SCALE)])
+    if not jacobian:
+        return r, None
+    s = eigen_sensitivity(vehicle, sweep.speeds[k], parameters=names)
+    d = s.d_parameters[s.nearest(lam)].real
+    return r, (t.weight * np.sign(lam.real) * d / CROSSING_SCALE)[None, :]
+
+
 def target_values(vehicle, targets) -> list[np.ndarray]:
     """The scaled residuals of each target for ``vehicle`` (what a fit drives to within 1)."""
     sweep = _sweep(vehicle, targets)
@@ -305,6 +332,8 @@ class _Problem:
         self.fields, self.targets = tuple(fields), tuple(targets)
         self.names = list(flatten(vehicle))
         self.log = np.array([f.log for f in fields])
+        self.nonlinear = any(f.name in _NONLINEAR for f in fields)
+        self._dp_dq = None
         self.evaluations = 0
 
     def values(self, z):
@@ -317,20 +346,23 @@ class _Problem:
         return _with(self.data, self.fields, self.values(z))
 
     def parameter_jacobian(self, z) -> np.ndarray:
-        """d p / d z (len(p), len(fields)), by central differences of the field-to-parameter
-        map (module doc)."""
-        cols = []
+        """d p / d z (len(p), len(fields)): d p / d q by central differences of the
+        field-to-parameter map (module doc), once if the map is linear in the fields (it is
+        unless one is the caster, which rotates the front inertia, or the spring scale,
+        which enters as 1 / sigma_0^2), times d q / d z."""
         q = self.values(z)
-        for i, f in enumerate(self.fields):
-            h = _FIELD_STEP * max(abs(q[i]), 1e-3)
-            up, down = q.copy(), q.copy()
-            up[i] += h
-            down[i] -= h
-            pu = np.fromiter(flatten(_with(self.data, self.fields, up)).values(), float)
-            pd = np.fromiter(flatten(_with(self.data, self.fields, down)).values(), float)
-            dq_dz = q[i] if self.log[i] else 1.0
-            cols.append((pu - pd) / (2 * h) * dq_dz)
-        return np.array(cols).T
+        if self._dp_dq is None or self.nonlinear:
+            cols = []
+            for i in range(len(self.fields)):
+                h = _FIELD_STEP * max(abs(q[i]), 1e-3)
+                up, down = q.copy(), q.copy()
+                up[i] += h
+                down[i] -= h
+                pu = np.fromiter(flatten(_with(self.data, self.fields, up)).values(), float)
+                pd = np.fromiter(flatten(_with(self.data, self.fields, down)).values(), float)
+                cols.append((pu - pd) / (2 * h))
+            self._dp_dq = np.array(cols).T
+        return self._dp_dq * np.where(self.log, q, 1.0)[None, :]
 
     def evaluate(self, z, jacobian=True):
         self.evaluations += 1
@@ -350,9 +382,12 @@ class _Problem:
 
 
 def calibrate(vehicle, fields, targets, *, starts: int = 3, seed: int = 0,
-              progress=lambda text: None) -> Calibration:
+              jacobian: str = "exact", progress=lambda text: None) -> Calibration:
     """Fit ``fields`` of ``vehicle`` to ``targets`` (module doc); bad input raises
-    ``ParameterError`` before anything is computed."""
+    ``ParameterError`` before anything is computed.  ``jacobian = "2-point"`` lets scipy
+    take finite differences instead (the benchmark's alternative)."""
+    if jacobian not in ("exact", "2-point"):
+        raise ParameterError(f"jacobian = {jacobian!r}: must be exact or 2-point")
     clock = time.perf_counter()
     problem = _Problem(vehicle, fields, targets)
     low = problem.z(np.array([f.low for f in fields]))
@@ -366,10 +401,15 @@ def calibrate(vehicle, fields, targets, *, starts: int = 3, seed: int = 0,
     for k, z0 in enumerate(guesses):
         progress(f"start {k + 1}/{len(guesses)}")
         try:
+            # the targets, and (weakly) staying at the file's values (module doc)
+            stay = STAY / (high - low)
+            z_file = guesses[0]
             fit = scipy.optimize.least_squares(
-                lambda z: np.concatenate(problem.evaluate(z, False)[0]), z0,
-                jac=lambda z: problem.evaluate(z)[1], bounds=(low, high), method="trf",
-                x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=200)
+                lambda z: np.concatenate([*problem.evaluate(z, False)[0], stay * (z - z_file)]),
+                z0, jac=(lambda z: np.vstack([problem.evaluate(z)[1], np.diag(stay)]))
+                if jacobian == "exact" else jacobian,
+                bounds=(low, high), method="trf", x_scale="jac", xtol=1e-10, ftol=1e-10,
+                gtol=1e-10, max_nfev=100)
         except _Missing as exc:             # this start loses a mode on the way
             message = str(exc)
             continue

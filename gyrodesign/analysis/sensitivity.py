@@ -39,16 +39,19 @@ __all__ = ["CriticalSpeedSensitivity", "EigenSensitivity", "critical_speed_sensi
 
 
 @functools.lru_cache(maxsize=None)
-def _jacobians(derivation) -> ca.Function:
-    """(speed, acceleration, p) -> E, A, dvec(E)/dp, dvec(A)/dp, dvec(E)/du, dvec(A)/du."""
+def _jacobians(derivation, in_parameters: bool) -> ca.Function:
+    """(speed, acceleration, p) -> E, A, dvec(E)/du, dvec(A)/du and, ``in_parameters``,
+    dvec(E)/dp, dvec(A)/dp (a Newton step on a critical speed needs only the first four, a
+    tenth of the work)."""
     fn, _ = descriptor_function(derivation)
     u, a = ca.SX.sym("u"), ca.SX.sym("a")
     p = ca.SX.sym("p", fn.size1_in(2))
     E, A, _ = fn(u, a, p)
     vE, vA = ca.vec(E), ca.vec(A)
-    return ca.Function("descriptor_sensitivities", [u, a, p],
-                       [E, A, ca.jacobian(vE, p), ca.jacobian(vA, p), ca.jacobian(vE, u),
-                        ca.jacobian(vA, u)], {"cse": True})
+    outputs = [E, A, ca.jacobian(vE, u), ca.jacobian(vA, u)]
+    if in_parameters:
+        outputs += [ca.jacobian(vE, p), ca.jacobian(vA, p)]
+    return ca.Function("descriptor_sensitivities", [u, a, p], outputs, {"cse": True})
 
 
 @dataclass(frozen=True)
@@ -100,13 +103,13 @@ def eigen_sensitivity(vehicle, speed: float, acceleration: float = 0.0,
     all) and to speed (module doc)."""
     model = vehicle_model(vehicle)
     idx = _indices(model, parameters)
-    E, A, dE, dA, dEu, dAu = (np.array(m) for m in
-                              _jacobians(model.derivation)(speed, acceleration, model.p))
+    E, A, dEu, dAu, *dp = (np.array(m) for m in _jacobians(model.derivation, bool(idx))(
+        speed, acceleration, model.p))
     k = E.shape[0]
     v, lam, yh = _balanced_eig(np.linalg.solve(E, A))
     # d vec(M) / d p_j is column j (column-major vec): reshape to (n_p, k, k)
-    dE = dE[:, idx].T.reshape(len(idx), k, k).transpose(0, 2, 1)
-    dA = dA[:, idx].T.reshape(len(idx), k, k).transpose(0, 2, 1)
+    dE, dA = (np.zeros((0, k, k)),) * 2 if not idx else \
+        (m[:, idx].T.reshape(len(idx), k, k).transpose(0, 2, 1) for m in dp)
     dEu, dAu = (m.reshape(k, k).T for m in (dEu, dAu))
     # the pencil's left eigenvectors: w^H E = y^H with y those of E^-1 A, so w^H E v = y^H v
     wh = np.linalg.solve(E.T, yh.T).T                        # rows: w_i^H
@@ -139,8 +142,8 @@ def critical_speed_sensitivity(vehicle, critical_speed: float, near: complex,
     Newton's method on Re lambda(u) with the exact d lambda/du: at a speed only near u* a
     real root's sensitivity to an inertia, which acts through lambda dE/dp, is not zero."""
     speed, target = float(critical_speed), near
-    for _ in range(iterations):
-        s = eigen_sensitivity(vehicle, speed, acceleration, parameters)
+    for _ in range(iterations):        # the parameters' derivatives only once u* is found
+        s = eigen_sensitivity(vehicle, speed, acceleration, [])
         i = s.nearest(target)
         lam, slope = s.eigenvalues[i], s.d_speed[i].real
         if slope == 0 or not np.isfinite(slope):
@@ -150,9 +153,9 @@ def critical_speed_sensitivity(vehicle, critical_speed: float, near: complex,
             break
         speed, target = speed + step, lam + step * s.d_speed[i]
         if abs(step) <= 1e-12 * max(speed, 1.0):
-            s = eigen_sensitivity(vehicle, speed, acceleration, parameters)
-            i = s.nearest(target)
             break
+    s = eigen_sensitivity(vehicle, speed, acceleration, parameters)
+    i = s.nearest(target)
     lam, slope = s.eigenvalues[i], s.d_speed[i].real
     if abs(lam.real) > 1e-9 * max(1.0, abs(lam)) or slope == 0:
         raise ParameterError(f"critical_speed = {critical_speed:g} m/s: the eigenvalue nearest "

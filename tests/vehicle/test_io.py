@@ -27,7 +27,7 @@ def test_reference_is_table_1():
     assert v.gyroscope.angular_momentum == pytest.approx(99.9, abs=0.05)  # "I_g Omega = 100 Nms"
 
 
-@pytest.mark.parametrize("name", ["reference", "benchmark_bicycle"])
+@pytest.mark.parametrize("name", ["reference", "paper_calibrated", "benchmark_bicycle"])
 def test_round_trip(name):
     v = load_vehicle(name)
     again = parse_vehicle(dump_vehicle(v))
@@ -170,7 +170,7 @@ def test_huge_integer_in_the_file_text():
         parse_vehicle(text)
 
 
-@pytest.mark.parametrize("name", ["reference", "benchmark_bicycle"])
+@pytest.mark.parametrize("name", ["reference", "paper_calibrated", "benchmark_bicycle"])
 def test_shipped_sets_are_within_the_bounds(name):
     """The bounds are generous: both shipped sets (near-rigid benchmark tyres included) load."""
     assert load_vehicle(name).name == name
@@ -237,7 +237,7 @@ def test_cli_check_and_show(tmp_path):
     assert shown.returncode == 0
     assert parse_vehicle(shown.stdout) == load_vehicle("reference")
     listed = json.loads(run_cli("vehicle", "list", "--json").stdout)
-    assert set(listed) == {"reference", "benchmark_bicycle"}
+    assert set(listed) == {"reference", "paper_calibrated", "benchmark_bicycle"}
     written = run_cli("vehicle", "show", "reference", "--out", str(tmp_path / "b.toml"))
     assert written.returncode == 0, written.stderr
     assert load_vehicle(tmp_path / "b.toml") == load_vehicle("reference")
