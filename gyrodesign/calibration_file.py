@@ -3,6 +3,7 @@
 The file names a vehicle (a shipped set or file, with ``overrides`` fixed before the fit),
 the fields to fit and the modal targets (``analysis.calibration``)::
 
+    kind = "calibration"          # optional: says so beside the problems/ files
     title = "weave and wobble from track tests"
     vehicle = "reference"
     overrides = { "front_tyre.aligning_moment" = "slip_force" }
@@ -48,7 +49,7 @@ from .vehicle.io import dump_vehicle
 
 __all__ = ["CalibrationSpec", "load_calibration", "run_calibration", "summary", "unmet"]
 
-_TOP = {"title", "vehicle", "overrides", "stabiliser", "starts", "field", "target"}
+_TOP = {"kind", "title", "vehicle", "overrides", "stabiliser", "starts", "field", "target"}
 _FIELD = {"name", "low", "high", "log"}
 _TARGET = {"kind", "mode", "speed", "value", "tolerance", "weight"}
 
@@ -114,6 +115,10 @@ def load_calibration(path: str | Path, vehicle: str | None = None) -> Calibratio
     data = read_toml(path, "calibration")
     where = f"{path}: "
     check_keys(data, {"": _TOP}, where)
+    if data.get("kind", "calibration") != "calibration":
+        raise ParameterError(f"{where}kind = {shown(data['kind'])}: a calibration file has "
+                             "kind = 'calibration' (others run with gyrodesign solve or "
+                             "synthesise)")
     if vehicle is not None:
         data = {**data, "vehicle": vehicle}
     fields = tuple(_field(raw, f"{where}field[{k}].")

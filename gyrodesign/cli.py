@@ -800,7 +800,11 @@ def solve(
 
     folder = _output_folder(out or Path("results") / Path(problem).stem)
     _option("intervals", intervals, "", 1.0)
-    if read_toml(problem, "problem").get("kind") == "lmi_sizing":
+    kind = read_toml(problem, "problem").get("kind")
+    if kind == "calibration":
+        raise ParameterError(f"{problem}: kind = 'calibration': it runs with gyrodesign "
+                             "calibrate")
+    if kind == "lmi_sizing":
         if method is not None or intervals is not None:
             raise ParameterError(f"--{'method' if method is not None else 'intervals'}: not an "
                                  "option of an lmi_sizing problem (it has no transcription)")

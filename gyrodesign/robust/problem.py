@@ -83,11 +83,11 @@ def load_problem(path: str | Path, base_vehicle: str | None = None) -> Synthesis
     if base_vehicle:
         data["vehicle"] = vehicle_source(base_vehicle)
     where = f"{path}: "
-    check_keys(data, _KEYS, where)
-    title = text(data, "title", where, path.stem)
-    kind = data.get("kind")
+    kind = data.get("kind")     # first: another kind of file has other keys
     if kind not in ("synthesis", "lmi_sizing"):
         raise ParameterError(f"{where}kind = {shown(kind)}: must be 'synthesis' or 'lmi_sizing'")
+    check_keys(data, _KEYS, where)
+    title = text(data, "title", where, path.stem)
     for table in ("sizing", "passive"):
         if table in data and kind != "lmi_sizing":
             raise ParameterError(f"{where}[{table}]: only for kind = 'lmi_sizing'")

@@ -210,11 +210,13 @@ def test_every_shipped_problem_still_loads():
     """The readers' stricter types and the vehicle bounds accept every shipped problem."""
     import tomllib
 
+    from gyrodesign.calibration_file import load_calibration
     from gyrodesign.robust.problem import load_problem as load_synthesis
 
     for path in sorted((ROOT / "problems").glob("*.toml")):
         kind = tomllib.loads(path.read_text())["kind"]
-        loader = load_synthesis if kind in ("synthesis", "lmi_sizing") else load_problem
+        loader = {"synthesis": load_synthesis, "lmi_sizing": load_synthesis,
+                  "calibration": load_calibration}.get(kind, load_problem)
         assert loader(path).title, path
 
 
