@@ -29,8 +29,7 @@ try:   # the base of Click's errors: Typer's vendored Click's (recent Typer), or
 except ImportError:   # pragma: no cover - older Typer on Click
     from click import ClickException as _ClickError
 
-# Every character of Unicode category Cc (C0, DEL, C1: ESC among them) would reach the
-# terminal as a control sequence; whitespace controls become a space so that words stay apart.
+
 def _safe(text) -> str:
     """``text`` (a name, title or message from a file or the command line) as Rich markup
     that prints exactly as written: control characters removed (a raw ESC could set the
