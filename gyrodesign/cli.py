@@ -937,7 +937,11 @@ def calibrate(
 
     spec = load_calibration(file, vehicle)
     folder = _output_folder(out or f"results/{Path(file).stem}")
-    command = " ".join(["gyrodesign", "calibrate", *sys.argv[2:]]) if len(sys.argv) > 1 else ""
+    import shlex
+
+    # the command that reproduces the fit (recorded in vehicle.toml's header)
+    command = shlex.join(["gyrodesign", "calibrate", file, "--out", str(folder),
+                          *(["--vehicle", vehicle] if vehicle else [])])
     with _status(quiet, f"calibrating {len(spec.fields)} fields to {len(spec.targets)} "
                         "targets") as status:
         fit = run_calibration(spec, folder, command, progress=status.update)

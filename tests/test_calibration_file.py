@@ -33,7 +33,7 @@ def test_a_met_calibration_writes_the_fitted_vehicle_and_its_record(tmp_path):
     fitted = load_vehicle(out / "vehicle.toml")         # the header comments are TOML comments
     header = (out / "vehicle.toml").read_text().split("\n\n")[0]
     assert "aerodynamics.pressure_centre.1: 0.9 ->" in header and "(met)" in header
-    assert "command: gyrodesign calibrate" in header
+    assert f"command: gyrodesign calibrate {tmp_path / 'calibration.toml'} --out {out}" in header
     record = json.loads((out / "calibration.json").read_text())
     assert record["success"] and record["fields"][0]["fitted"] == \
         fitted.aerodynamics.pressure_centre[1]
