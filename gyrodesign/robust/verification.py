@@ -147,7 +147,7 @@ def _pair(value, where: str) -> tuple[float, float]:
     return float(pair[0]), float(pair[1])
 
 
-def _lpv(data, n_hint=None) -> LPVModel:
+def _lpv(data) -> LPVModel:
     if not isinstance(data, dict) or set(data) != {"state_names", "input_names", "B", "force",
                                                    "residual", "pieces"}:
         raise _bad("lpv", "must hold state_names, input_names, B, force, residual and pieces")
@@ -305,7 +305,7 @@ def _expected_P_shape(d: dict, n: int) -> tuple:
     return (nodes, n, n)
 
 
-def _vehicle_problems(d: dict, vehicle) -> tuple[list[str], object]:
+def _vehicle_problems(d: dict, vehicle) -> list[str]:
     """The vehicle parameters against their digest, the file's LPV matrices against those
     rebuilt from the parameters, and (``vehicle`` given) the parameters against it."""
     params = d["vehicle_parameters"]
@@ -327,7 +327,7 @@ def _vehicle_problems(d: dict, vehicle) -> tuple[list[str], object]:
         if differ:
             notes.append(f"not a certificate of vehicle '{given.name}': "
                          + ", ".join(differ[:6]) + (" ..." if len(differ) > 6 else ""))
-    return notes, own
+    return notes
 
 
 def _lpv_difference(a: LPVModel, b: LPVModel) -> float:
@@ -352,26 +352,20 @@ def _flat(tree, prefix: str = "") -> dict:
 
 
 def _differences(mine: dict, theirs: dict) -> list[str]:
-    """The dotted fields where two vehicles' parameters differ (floats to 1e-12, relative)."""
+    """The dotted fields where two vehicles' parameters differ (numbers to 1e-12, relative)."""
     a, b = _flat(json.loads(json.dumps(mine))), _flat(theirs)
-    out = []
-    for key in sorted(set(a) | set(b)):
-        x, y = a.get(key), b.get(key)
-        same = x == y or (x is not None and y is not None
-                          and np.allclose(np.asarray(x, float), np.asarray(y, float),
-                                          rtol=1e-12, atol=0)
-                          if _numeric(x) and _numeric(y) else x == y)
-        if not same:
-            out.append(f"{key}: file {_short(x)}, certificate {_short(y)}")
-    return out
+    return [f"{key}: file {_short(a.get(key))}, certificate {_short(b.get(key))}"
+            for key in sorted(set(a) | set(b)) if not _same(a.get(key), b.get(key))]
 
 
-def _numeric(x) -> bool:
+def _same(x, y) -> bool:
+    if x == y:
+        return True
     try:
-        np.asarray(x, dtype=float)
-        return not isinstance(x, (str, bool))
-    except (TypeError, ValueError):
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    except (TypeError, ValueError):      # a name, a choice: equal or not
         return False
+    return x.shape == y.shape and bool(np.allclose(x, y, rtol=1e-12, atol=0))
 
 
 def _rebuilt_cells(d: dict, lpv: LPVModel, schedule):
@@ -402,8 +396,7 @@ def verify_file(path: str | Path, vehicle=None) -> Verification:
     notes += _terms_problems(d)
     if d["form"] not in FORMS:
         return report
-    vehicle_notes, _ = _vehicle_problems(d, vehicle)
-    notes += vehicle_notes
+    notes += _vehicle_problems(d, vehicle)
     tiling = tiling_problem(d["cells"], speeds, accels)
     if tiling:
         notes.append(tiling)
