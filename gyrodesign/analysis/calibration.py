@@ -369,8 +369,8 @@ class _Problem:
         vehicle = self.vehicle(z)
         sweep = _sweep(vehicle, self.targets)
         dp = self.parameter_jacobian(z) if jacobian else None
-        used = [j for j in range(len(self.names))
-                if dp is None or np.any(dp[j] != 0)]
+        # the parameters the fields move (none asked for when only the residuals are)
+        used = [] if dp is None else [j for j in range(len(self.names)) if np.any(dp[j] != 0)]
         names = [self.names[j] for j in used]
         parts, jacs = [], []
         for t in self.targets:
