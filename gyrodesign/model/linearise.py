@@ -30,7 +30,6 @@ import functools
 from dataclasses import dataclass
 
 import casadi as ca
-import control
 import numpy as np
 
 from .assembly import Derivation
@@ -101,8 +100,10 @@ class LinearModel:
         """The control-design model without rider lean (paper section 5: top-left 10x10)."""
         return self.without(_RIDER_STATES)
 
-    def state_space(self, index: int = 0) -> control.StateSpace:
+    def state_space(self, index: int = 0) -> "control.StateSpace":  # noqa: F821
         """``control.StateSpace`` (full state output) at ``speeds[index]``."""
+        import control     # here: importing python-control costs about 2 s
+
         a, b = self.standard_form()
         k = len(self.state_names)
         return control.ss(a[index], b[index], np.eye(k), np.zeros((k, b.shape[2])),

@@ -135,8 +135,12 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
                      pieces: int = 4, decay: float = 0.0, margin: float = 1e-3,
                      solver: str = "CLARABEL", diagnose: bool = True, refine: int = 0,
                      jerk: float | None = None, accel_pieces: int = 1,
+                     polish: bool = False,
                      progress=lambda text: None) -> ScheduleCertificate:
     """Try to prove ``schedule`` stabilises ``vehicle`` (active) over the region.
+
+    The verdict comes from the LMIs as a feasibility problem; ``polish`` also solves the
+    least-conditioned one for a better conditioned P (``lyapunov.certify``).
 
     With ``refine`` > 0, a region that is not proved is split and tried again, up to that
     many times: the cells that fail on their own are halved in speed, or every cell when
@@ -159,7 +163,7 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
     for round_ in range(refine + 1):
         if frozen:
             result, scaling, failing = _certify_frozen(lpv, schedule, edges, decay, margin,
-                                                       solver, progress)
+                                                       solver, progress, polish)
         else:
             progress(f"{len(edges) - 1} speed cells: solving")
             # one P needs one balancing; P(u) is carried across differently balanced cells
@@ -169,7 +173,7 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
                                          edges=edges, accel_pieces=accel_pieces, scale=one)
             scaling = np.array([c.scale for c in cells])
             result = certify(cells, quadratic=quadratic, decay=decay, margin=margin,
-                             solver=solver, jerk=jerk)
+                             solver=solver, jerk=jerk, polish=polish)
         cert = ScheduleCertificate(vehicle, schedule, tuple(speeds), tuple(accelerations),
                                    pieces, lpv, scaling, result, accel_pieces=accel_pieces)
         if frozen:      # every cell was tried alone already
@@ -192,7 +196,7 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
     return cert
 
 
-def _certify_frozen(lpv, schedule, edges, decay, margin, solver, progress):
+def _certify_frozen(lpv, schedule, edges, decay, margin, solver, progress, polish=False):
     """Every speed cell alone in its own balanced coordinates (u' = 0, module doc): one
     Certificate of form "frozen-speed" with P per cell (cells, 2, n, n) and the balancings
     per cell, and the cells not proved."""
@@ -200,10 +204,11 @@ def _certify_frozen(lpv, schedule, edges, decay, margin, solver, progress):
     for k, (ua, ub) in enumerate(zip(edges[:-1], edges[1:])):
         progress(f"speed cell {k + 1}/{count}: {ua:g}-{ub:g} m/s")
         cells = closed_loop_cells(lpv, schedule, (ua, ub), (0.0, 0.0), edges=np.array([ua, ub]))
-        parts.append(certify(cells, decay=decay, margin=margin, solver=solver))
+        parts.append(certify(cells, decay=decay, margin=margin, solver=solver, polish=polish))
     cert = Certificate("frozen-speed", decay, margin, np.asarray(edges, float),
                        [c for p in parts for c in p.cells], solver=solver)
     cert.status = "; ".join(dict.fromkeys(p.status for p in parts))
+    cert.formulation = ", ".join(dict.fromkeys(p.formulation for p in parts))
     cert.solve_time_s = sum(p.solve_time_s for p in parts)
     cert.variables = sum(p.variables for p in parts)
     cert.blocks = sum(p.blocks for p in parts)

@@ -115,6 +115,9 @@ class Certificate:
     notes: list[str] = field(default_factory=list)
     jerk: float | None = None                  # J, m/s^3: P(u, a_x) (form "jerk-bounded")
     accel_nodes: np.ndarray | None = None      # acceleration nodes of P(u, a_x)
+    # the problem that gave P: "feasibility", "least-conditioned" (min kappa) or
+    # "maximum-margin" (first-order solvers; certify's doc)
+    formulation: str = ""
 
     @property
     def proved(self) -> bool:
@@ -254,9 +257,15 @@ def jerk_blocks(cell: Cell, P, decay: float, jerk: float):
 
 def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
             margin: float = 1e-3, solver: str = "CLARABEL",
-            solver_options: dict | None = None, jerk: float | None = None) -> Certificate:
+            solver_options: dict | None = None, jerk: float | None = None,
+            polish: bool = False) -> Certificate:
     """Solve the LMIs for a Lyapunov function over ``cells`` and verify the answer (with
-    ``jerk``, P(u, a_x) under |a_x'| <= jerk m/s^3)."""
+    ``jerk``, P(u, a_x) under |a_x'| <= jerk m/s^3).
+
+    Clarabel solves the LMIs as a feasibility problem first (the verdict: 12-19 iterations
+    where the least-conditioned problem took 29-44, ending "inaccurate"); ``polish`` then
+    solves the least-conditioned one (min kappa, P <= kappa I) for a better conditioned P, as
+    it does when the feasible answer fails the re-check."""
     import cvxpy as cp
 
     nodes = np.unique(np.concatenate([c.speeds for c in cells]))
@@ -289,12 +298,26 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
     P, blocks = unknowns.matrices, unknowns.affine(all_blocks, stacked=True)
     first_order = solver.upper() in FIRST_ORDER
     options = {**solver_defaults(solver), **(solver_options or {})}
+    tried = []
     if first_order:        # the maximum-margin problem at each kappa of SPREADS in turn
         t, kappa = cp.Variable(), cp.Parameter(nonneg=True)
         constraints = [blocks << -t * eye] + [p << kappa * eye for p in P]
         objective, spreads = cp.Maximize(t), SPREADS
-    else:                  # the least-conditioned problem
+        cert.formulation = "maximum-margin"
+    else:                  # feasibility first; the least-conditioned problem if needed
         spread = cp.Variable()
+        feasible = [blocks << -margin * eye] + [p >> eye for p in P]
+        cert.variables, cert.blocks = unknowns.size, blocks.shape[0] + len(P)
+        _solve(cert, cp.Problem(cp.Minimize(0), feasible), unknowns, solver, dict(options),
+               nodes, quadratic, jerk)
+        # infeasible decides (min kappa has the same feasible set); a proof ends it unless
+        # the well-conditioned P is asked for
+        cert.formulation = "feasibility"
+        if cert.status in ("infeasible", "infeasible_inaccurate") or (cert.proved and
+                                                                       not polish):
+            return cert
+        proof = cert.P if cert.proved else None
+        cert.P, cert.verified = None, False
         constraints = [blocks << -margin * eye] + [p << spread * eye for p in P]
         objective, spreads = cp.Minimize(spread), (None,)
     constraints += [p >> eye for p in P]
@@ -302,7 +325,6 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
     cert.blocks = blocks.shape[0] + 2 * len(P)
     problem = cp.Problem(objective, constraints)
     budget = options.pop("time_limit_secs", None)     # SCS: one budget for all the kappas
-    tried = []
     for value in spreads:
         if budget is not None:
             if cert.solve_time_s >= budget:
@@ -311,27 +333,41 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
         if first_order:
             kappa.value = value
             tried.append(value)
-        start = time.perf_counter()
-        try:
-            with warnings.catch_warnings():   # "may be inaccurate": verify decides
-                warnings.simplefilter("ignore", UserWarning)
-                problem.solve(solver=solver, **options)
-            cert.status = problem.status
-        except cp.error.SolverError as exc:
-            cert.status = f"unknown (solver error: {str(exc).splitlines()[0]})"
-        cert.solve_time_s += time.perf_counter() - start
-        if problem.status not in ("optimal", "optimal_inaccurate"):
-            continue
-        values = unknowns.values()
-        cert.P = (np.array(values).reshape(nodes.size, len(cert.accel_nodes), n, n)
-                  if jerk is not None else np.array(values if not quadratic
-                                                    else values * nodes.size))
-        if verify(cert) or _rescale(cert):
+        if _solve(cert, problem, unknowns, solver, options, nodes, quadratic, jerk):
             break
     if tried:
         margin_found = "" if cert.proved or t.value is None else f", best margin {t.value:.3g}"
         cert.status += f" (kappa = {tried[-1]:g}{margin_found})"
+    elif not first_order:
+        cert.formulation = "least-conditioned"
+        if not cert.proved and proof is not None:      # the polish failed: the proof stands
+            cert.P, cert.formulation = proof, "feasibility"
+            verify(cert)
     return cert
+
+
+def _solve(cert: Certificate, problem, unknowns, solver: str, options: dict, nodes,
+           quadratic: bool, jerk) -> bool:
+    """Solve ``problem`` into ``cert`` (status, time, P) and verify the answer (rescaled if
+    need be); True if it is a proof."""
+    import cvxpy as cp
+
+    start = time.perf_counter()
+    try:
+        with warnings.catch_warnings():   # "may be inaccurate": verify decides
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=solver, **options)
+        cert.status = problem.status
+    except cp.error.SolverError as exc:
+        cert.status = f"unknown (solver error: {str(exc).splitlines()[0]})"
+    cert.solve_time_s += time.perf_counter() - start
+    if problem.status not in ("optimal", "optimal_inaccurate"):
+        return False
+    values, n = unknowns.values(), cert.cells[0].coefficients.shape[-1]
+    cert.P = (np.array(values).reshape(nodes.size, len(cert.accel_nodes), n, n)
+              if jerk is not None else np.array(values if not quadratic
+                                                else values * nodes.size))
+    return verify(cert) or _rescale(cert)
 
 
 def _ends(P, cells, nodes):

@@ -28,7 +28,6 @@ import json
 from dataclasses import dataclass
 from pathlib import Path
 
-import control
 import numpy as np
 
 from ..errors import ParameterError
@@ -215,6 +214,8 @@ def design_schedule(vehicle: Vehicle, setpoints, acceleration=0.0,
                     source: str = "") -> GainSchedule:
     """LQR gains at each (speed, q, r) set-point for the active vehicle (eq. 22), designed at
     the longitudinal ``acceleration`` (m/s^2), or at each of several accelerations."""
+    import control     # here, not at module level: importing it costs about 2 s
+
     setpoints, accelerations = validated_setpoints(setpoints, acceleration)
     speeds = tuple(u for u, _, _ in setpoints)
     model = vehicle_model(active_vehicle(vehicle))

@@ -27,7 +27,6 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from ..errors import ParameterError
@@ -88,6 +87,8 @@ def process_covariance(b: np.ndarray, input_names, state_names) -> np.ndarray:
 
 def design_observer(vehicle, schedule: GainSchedule) -> ObserverSchedule:
     """Steady-state Kalman gains at every set-point of ``schedule`` for ``vehicle`` (active)."""
+    import control     # here, not at module level: importing it costs about 2 s
+
     model = vehicle_model(active_vehicle(vehicle))
     sensors = tuple(SENSORS)
     table = []
