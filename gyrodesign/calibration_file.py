@@ -43,11 +43,12 @@ from .analysis.calibration import KINDS, Calibration, Field, Target, calibrate
 from .errors import ParameterError
 from .files import atomic_write_text, read_toml
 from .stabilisers import with_stabiliser
-from .studies.spec import file_vehicle
+from .vehicle.overrides import file_vehicle
 from .validate import check_keys, integer, is_number, number, shown, text
 from .vehicle.io import dump_vehicle
 
-__all__ = ["CalibrationSpec", "load_calibration", "run_calibration", "summary", "unmet"]
+__all__ = ["CalibrationSpec", "calibration_figure", "calibration_files", "fit_calibration",
+           "load_calibration", "run_calibration", "summary", "unmet"]
 
 _TOP = {"kind", "title", "vehicle", "overrides", "stabiliser", "starts", "field", "target"}
 _FIELD = {"name", "low", "high", "log"}
@@ -138,13 +139,36 @@ def run_calibration(spec: CalibrationSpec, out: str | Path, command: str = "",
     """Fit, then write vehicle.toml, calibration.json and calibration.png into ``out``."""
     from . import plots
 
-    fit = calibrate(spec.fitted, spec.fields, spec.targets, starts=spec.starts,
-                    progress=progress)
+    fit = fit_calibration(spec, progress)
     folder = Path(out)
-    atomic_write_text(folder / "vehicle.toml", _header(spec, fit, command)
-                      + dump_vehicle(fit.applied_to(spec.vehicle)))
-    atomic_write_text(folder / "calibration.json", json.dumps(summary(spec, fit), indent=1)
-                      + "\n")
+    for name, content in calibration_files(spec, fit, command).items():
+        atomic_write_text(folder / name, content)
+    plots.save_figure(calibration_figure(spec, fit), folder / "calibration.png", spec.title)
+    return fit
+
+
+def fit_calibration(spec: CalibrationSpec, progress=lambda text: None) -> Calibration:
+    """The fit the file asks for."""
+    return calibrate(spec.fitted, spec.fields, spec.targets, starts=spec.starts,
+                     progress=progress)
+
+
+def calibration_files(spec: CalibrationSpec, fit: Calibration, command: str = "",
+                      timing: bool = True) -> dict[str, str]:
+    """``vehicle.toml`` (its header recording the fit) and ``calibration.json`` (``timing``
+    False: no seconds, for study data that must be the same on every run)."""
+    record = summary(spec, fit)
+    if not timing:
+        record["seconds"] = None
+    return {"vehicle.toml": _header(spec, fit, command) + dump_vehicle(fit.applied_to(
+                spec.vehicle)),
+            "calibration.json": json.dumps(record, indent=1) + "\n"}
+
+
+def calibration_figure(spec: CalibrationSpec, fit: Calibration):
+    """Each target's largest scaled residual before and after the fit (log scale)."""
+    from . import plots
+
     fig, axes = plots.new_axes(1, 1, size=(6.4, 1.2 + 0.35 * len(spec.targets)))
     ax = axes[0, 0]
     worst = [[_worst(r) for r in rs] for rs in (fit.before, fit.after)]
@@ -156,8 +180,7 @@ def run_calibration(spec: CalibrationSpec, out: str | Path, command: str = "",
     ax.set_yticks(rows, [t.label() for t in spec.targets], fontsize=7)
     ax.set_xlabel("largest |residual| / tolerance (met left of the dashed line)")
     ax.legend(fontsize=7)
-    plots.save_figure(fig, folder / "calibration.png", spec.title)
-    return fit
+    return fig
 
 
 def summary(spec: CalibrationSpec, fit: Calibration) -> dict:

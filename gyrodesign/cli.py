@@ -404,37 +404,58 @@ def report_paper(
     folder: str = typer.Option(None, help="Folder of studies (default: ./studies)."),
     vehicle: str = typer.Option(None, help="Shipped set name or vehicle TOML file in place of "
                                 "every study's base vehicle (default: each study's own)."),
+    compare: str = typer.Option(None, help="Also run the paper's figure studies on this "
+                                "vehicle (shipped set or TOML file) and show its claims beside; "
+                                "'none' for one reading (default: paper_calibrated, none with "
+                                "--vehicle)."),
 ) -> None:
     """Run every shipped study (the paper's figures and beyond) into one report:
-    index.html and report.md with each figure, its settings and its claims table.
+    index.html and report.md with each figure, its settings and its claims table; the
+    paper's figure studies also on paper_calibrated (Table 1's open values fitted to the
+    paper's section 4), side by side, each claim marked fitted or held out.
 
     Exit 0 when every study ran and the report is written: a claim not met is a finding the
     report lists, not a failure of the run.  Exit 2 on bad input.
 
     Example: gyrodesign report paper --out results/report --quick
     """
-    from .report import run_report, study_paths
+    from .report import COMPARE_DEFAULT, paper_studies, run_report, study_paths
 
     _output_folder(out)
     paths = study_paths(folder, only, vehicle)
+    if compare is None:
+        compare = None if vehicle else COMPARE_DEFAULT
+    elif compare.strip().lower() == "none":
+        compare = None
+    twice = paper_studies(paths) if compare else []
+    if twice:
+        study_paths(folder, [p.stem for p in twice], compare)
     try:
-        with _progress(len(paths), quiet, "report") as tick:
-            outcomes, total = run_report(out, paths, quick=quick, workers=workers,
-                                         progress=tick, vehicle=vehicle)
+        with _progress(len(paths) + len(twice), quiet, "report") as tick:
+            report = run_report(out, paths, quick=quick, workers=workers, progress=tick,
+                                vehicle=vehicle, compare=compare)
     except KeyboardInterrupt:  # SIGTERM ends as SystemExit(143) from run_report
         errors.print(_safe(f"interrupted: {out} is incomplete (marked by its INCOMPLETE file)"),
                      highlight=False)
         raise typer.Exit(130) from None
-    met = sum(o.met for o in outcomes)
-    claims = sum(len(o.checks) for o in outcomes)
+    compared = [o for o in report.compared.values()]
     if json_out:
-        _print_json({"out": out, "studies": len(outcomes), "claims": claims, "met": met,
-                     "seconds": round(total, 1), "quick": quick,
+        _print_json({"out": out, "studies": len(report.outcomes), "claims": report.claims,
+                     "met": report.met, "seconds": round(report.seconds, 1), "quick": quick,
                      "not_met": [{"study": o.name, "claim": c["claim"], "ours": c["ours"]}
-                                 for o in outcomes for c in o.checks if not c["met"]]})
+                                 for o in report.outcomes for c in o.checks if not c["met"]],
+                     "compare": report.compare,
+                     "compared": {"studies": len(compared),
+                                  "claims": sum(len(o.checks) for o in compared),
+                                  "met": sum(o.met for o in compared)}})
         return
-    console.print(_safe(f"report: {len(outcomes)} studies, {met} of {claims} claims met, "
-                        f"{total:.0f} s; open {out}/index.html"), highlight=False)
+    line = (f"report: {len(report.outcomes)} studies, {report.met} of {report.claims} claims "
+            "met")
+    if compared:
+        line += (f"; on {report.compare}, {sum(o.met for o in compared)} of "
+                 f"{sum(len(o.checks) for o in compared)}")
+    console.print(_safe(f"{line}; {report.seconds:.0f} s; open {out}/index.html"),
+                  highlight=False)
 
 
 @app.command()
@@ -615,6 +636,8 @@ def certify(
     accel_pieces: int = typer.Option(1, min=1, max=16, help="Cells across the --accel "
                                                             "interval (with --jerk)."),
     solver: str = typer.Option("CLARABEL", help="CLARABEL | SCS."),
+    polish: bool = typer.Option(False, help="After the proof, solve for the least-conditioned "
+                                "P (min kappa): slower, a better conditioned certificate."),
     out: str = typer.Option(None, help="Write the certificate here (JSON)."),
     json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
     quiet: bool = typer.Option(False, help="No progress display and no table: the result line."),
@@ -654,7 +677,7 @@ def certify(
     with _status(quiet, "solving the Lyapunov LMIs") as status:
         cert = certify_schedule(base, gains, u_range, a_range, form=form, pieces=pieces,
                                 decay=decay, solver=solver.upper(), refine=refine,
-                                jerk=jerk, accel_pieces=accel_pieces,
+                                jerk=jerk, accel_pieces=accel_pieces, polish=polish,
                                 progress=status.update)
     if out:
         cert.save(out)
@@ -662,6 +685,7 @@ def certify(
     if json_out:
         _print_json({"proved": cert.proved, "statement": cert.statement(),
                      "segments": cert.segments(), "solver_status": r.status,
+                     "formulation": r.formulation,
                      "solve_time_s": r.solve_time_s, "variables": r.variables,
                      "lmi_blocks": r.blocks})
     else:
@@ -676,7 +700,7 @@ def certify(
         if not quiet:
             console.print(table)
         console.print(_safe(f"{cert.statement()}; {r.variables} variables, {r.blocks} LMI "
-                            f"blocks, {r.solver} {r.solve_time_s:.1f} s"
+                            f"blocks, {r.solver} ({r.formulation}) {r.solve_time_s:.1f} s"
                             + (f"; written to {out}" if out else "")), highlight=False)
     if not cert.proved:
         raise typer.Exit(1)

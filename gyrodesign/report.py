@@ -52,7 +52,8 @@ from .errors import ParameterError
 from .files import atomic_write_text, finish_output, start_output
 from .mdtext import md_cell, md_code, md_text
 
-__all__ = ["PAPER_CLAIMS", "StudyOutcome", "run_report", "study_paths"]
+__all__ = ["COMPARE_DEFAULT", "FITTED_CHECKS", "PAPER_CLAIMS", "Report", "StudyOutcome",
+           "paper_studies", "run_report", "study_paths"]
 
 # The quantitative claims of the paper (``paper-notes.md``), each with the study checks that
 # test it: (study, text the check's claim starts with).
@@ -90,6 +91,19 @@ PAPER_CLAIMS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
       ("fig12_cornering_active", "twin"), ("fig13_active_cornering", "twin"))),
 )
 
+# The second reading the report judges by default: the reference with the values Table 1
+# leaves open calibrated to section 4 (problems/paper_calibrated.toml).
+COMPARE_DEFAULT = "paper_calibrated"
+
+# The checks a compared vehicle was fitted to, per shipped calibrated vehicle: study -> the
+# claims of its checks that are the calibration's targets.  Every other check is held out (a
+# prediction, not a fit).  tests/test_report.py ties this to the calibration file's targets.
+FITTED_CHECKS: dict[str, dict[str, tuple[str, ...]]] = {
+    "paper_calibrated": {"fig05a_fixed_gyroscope": (
+        "capsize stable over the whole range", "weave unstable below about 7.2 m/s",
+        "wobble 7-10 Hz", "wobble unstable above about 53 m/s")},
+}
+
 # Studies known to take longest go first, so two workers finish together (refined by the
 # previous run's timings.json when there is one).
 _SLOW_KINDS = ("sizing", "certificate", "lean_in", "design_map", "manoeuvre", "cornering")
@@ -110,6 +124,7 @@ class StudyOutcome:
     checks: list             # dicts: claim, paper, ours, met, note
     files: list
     seconds: float
+    vehicle: str             # the name of the vehicle the study ran on
 
     @property
     def met(self) -> int:
@@ -130,11 +145,12 @@ def _run_one(path: str, out_dir: str, quick: bool, vehicle: str | None) -> Study
         spec.discussion.strip(), {k: setting_text(v) for k, v in spec.settings.items()},
         [variant_row(v) for v in spec.variants],
         [dict(c.__dict__) for c in result.checks], list(result.files),
-        time.perf_counter() - start)
+        time.perf_counter() - start, spec.variants[0].vehicle.name)
 
 
-def _order(paths: list[Path], out: Path) -> list[Path]:
-    """Longest first: the previous run's timings if any, else the slow kinds first."""
+def _order(jobs: list[tuple], out: Path) -> list[tuple]:
+    """Longest first: the previous run's timings if any (a study takes about as long on
+    either reading), else the slow kinds first."""
     from .studies import load_study
 
     previous = _previous_timings(out / "timings.json")
@@ -143,7 +159,7 @@ def _order(paths: list[Path], out: Path) -> list[Path]:
         if path.stem in previous:
             return previous[path.stem]
         return 100.0 if load_study(path, design=False).kind in _SLOW_KINDS else 1.0
-    return sorted(paths, key=lambda p: (-weight(p), p.stem))
+    return sorted(jobs, key=lambda job: (-weight(Path(job[0])), Path(job[0]).stem, job[1]))
 
 
 def _previous_timings(path: Path) -> dict[str, float]:
@@ -184,40 +200,82 @@ def study_paths(studies_dir: str | Path | None = None, only: list[str] | None = 
     return paths
 
 
+@dataclass(frozen=True)
+class Report:
+    """A finished report: each study's outcome on the first reading (file order), the paper's
+    studies' outcomes on the compared vehicle (by study name; empty without one), and the
+    wall time."""
+
+    outcomes: list
+    compared: dict
+    compare: str | None      # the compared vehicle's name
+    seconds: float
+
+    @property
+    def met(self) -> int:
+        return sum(o.met for o in self.outcomes)
+
+    @property
+    def claims(self) -> int:
+        return sum(len(o.checks) for o in self.outcomes)
+
+
+def paper_studies(paths: list[Path]) -> list[Path]:
+    """The studies of ``paths`` that reproduce a figure of the paper: those the report also
+    runs on the compared vehicle."""
+    from .studies import load_study
+
+    return [p for p in paths if load_study(p, design=False).figure]
+
+
 def run_report(out_dir: str | Path, paths: list[Path], *, quick: bool = False,
-               workers: int = 2, vehicle: str | None = None,
-               progress=lambda name: None) -> tuple[list, float]:
+               workers: int = 2, vehicle: str | None = None, compare: str | None = None,
+               progress=lambda name: None) -> Report:
     """Run the studies at ``paths`` on ``workers`` processes (on ``vehicle`` in place of each
-    study's own, if given) and write the report; returns the outcomes (in file order) and
-    the wall time."""
+    study's own, if given) and, with ``compare`` (a shipped set or vehicle file), the paper's
+    studies among them a second time on that vehicle (into ``DIR/compare/<name>/``); write
+    the report with both readings side by side."""
     if not 1 <= workers <= 16:
         raise ParameterError(f"workers = {workers}: must be from 1 to 16 processes")
     out = Path(out_dir)
     start = time.perf_counter()
-    outcomes = {}
+    first, second = {}, {}
+    jobs = [(str(p), str(out / "studies" / p.stem), quick, vehicle) for p in paths]
+    if compare:
+        jobs += [(str(p), str(out / "compare" / p.stem), quick, compare)
+                 for p in paper_studies(paths)]
 
-    def done(outcome: StudyOutcome) -> None:
-        outcomes[outcome.name] = outcome
-        progress(outcome.name)
+    compared_jobs = set(jobs[len(paths):])
 
-    jobs = [(str(p), str(out / "studies" / p.stem), quick, vehicle) for p in _order(paths, out)]
+    def done(job, outcome: StudyOutcome) -> None:
+        if job in compared_jobs:
+            second[outcome.name] = outcome
+            progress(f"{outcome.name} on {outcome.vehicle}")
+        else:
+            first[outcome.name] = outcome
+            progress(outcome.name)
+
     with _sigterm_exits():
         start_output(out, "a report", remove=("index.html", "report.md"))
+        ordered_jobs = _order(jobs, out)
         if workers == 1:
-            for job in jobs:
-                done(_run_one(*job))
+            for job in ordered_jobs:
+                done(job, _run_one(*job))
         else:
-            _run_parallel(jobs, workers, done)
-        ordered = [outcomes[p.stem] for p in paths]
-        total = time.perf_counter() - start
+            _run_parallel(ordered_jobs, workers, done)
+        report = Report([first[p.stem] for p in paths], second,
+                        next(iter(second.values())).vehicle if second else None,
+                        time.perf_counter() - start)
         atomic_write_text(out / "timings.json", json.dumps(
-            {"total_s": round(total, 1), "quick": quick, "workers": workers,
-             "studies": {o.name: round(o.seconds, 1) for o in ordered}}, indent=1) + "\n")
-        context = _context(quick, total, workers, vehicle)
-        atomic_write_text(out / "report.md", _markdown(ordered, context))
-        atomic_write_text(out / "index.html", _html(ordered, context))
+            {"total_s": round(report.seconds, 1), "quick": quick, "workers": workers,
+             "studies": {o.name: round(o.seconds, 1) for o in report.outcomes},
+             "compared": {o.name: round(o.seconds, 1) for o in second.values()}},
+            indent=1) + "\n")
+        context = _context(quick, report.seconds, workers, vehicle, compare)
+        atomic_write_text(out / "report.md", _markdown(report, context))
+        atomic_write_text(out / "index.html", _html(report, context))
         finish_output(out)
-    return ordered, total
+    return report
 
 
 # -- stopping: SIGTERM, and workers that cannot outlive the parent ------------------------------
@@ -307,25 +365,25 @@ class _Worker:
             self.job = pending.pop(0)
             self.conn.send(self.job)
 
-    def take(self) -> StudyOutcome:
-        """The finished job's outcome; its exception re-raised, or an error if the worker
-        died (killed, out of memory)."""
+    def take(self) -> tuple:
+        """The finished job and its outcome; its exception re-raised, or an error if the
+        worker died (killed, out of memory)."""
         try:
             kind, *reply = self.conn.recv()
         except (EOFError, OSError):
             self.process.join(_GRACE_S)
             raise RuntimeError(f"the worker running {Path(self.job[0]).stem} ended "
                                f"(exit code {self.process.exitcode})") from None
-        self.job = None
+        job, self.job = self.job, None
         if kind == "error":
             exc, text = reply
             raise exc from _RemoteTraceback(text)
-        return reply[0]
+        return job, reply[0]
 
 
 def _run_parallel(jobs: list, workers: int, done) -> None:
     """Run ``jobs`` in order on ``workers`` spawn processes, each taking the next job when it
-    finishes one, and call ``done`` with each outcome.  Any exception (a study's, Ctrl-C,
+    finishes one, and call ``done`` with each job and its outcome.  Any exception (a study's, Ctrl-C,
     SIGTERM) stops every worker before it propagates.  Plain processes and pipes rather than
     concurrent.futures: no manager thread that a killed worker can leave hanging."""
     pending = list(jobs)
@@ -340,7 +398,7 @@ def _run_parallel(jobs: list, workers: int, done) -> None:
             ready = wait([w.conn for w in busy])
             for worker in busy:
                 if worker.conn in ready:
-                    done(worker.take())
+                    done(*worker.take())
                     worker.give(pending)
     finally:
         _stop(pool)
@@ -390,12 +448,13 @@ def _one_thread_each():
 
 # -- what the report says about its run --------------------------------------------------------
 
-def _context(quick: bool, total: float, workers: int, vehicle: str | None) -> dict:
+def _context(quick: bool, total: float, workers: int, vehicle: str | None,
+             compare: str | None = None) -> dict:
     import importlib.metadata as md
 
     from .bench import hardware_line
     from .vehicle import load_vehicle
-    from .vehicle.io import dump_vehicle
+    from .vehicle.io import differing_fields, dump_vehicle, file_fields, vehicle_to_dict
     from .vehicle.summary import summarise
 
     versions = {"gyrodesign": __version__}
@@ -406,22 +465,97 @@ def _context(quick: bool, total: float, workers: int, vehicle: str | None) -> di
         except md.PackageNotFoundError:
             versions[package] = "not installed"
     reference = load_vehicle(vehicle or "reference")
-    return {"date": datetime.date.today().isoformat(), "hardware": hardware_line(),
-            "versions": versions, "quick": quick, "total": total, "workers": workers,
-            "vehicle_name": reference.name, "vehicle_rows": summarise(reference).rows(),
-            "vehicle_toml": dump_vehicle(reference)}
+    context = {"date": datetime.date.today().isoformat(), "hardware": hardware_line(),
+               "versions": versions, "quick": quick, "total": total, "workers": workers,
+               "vehicle_name": reference.name, "vehicle_rows": summarise(reference).rows(),
+               "vehicle_toml": dump_vehicle(reference), "compare_name": None,
+               "compare_rows": []}
+    if compare:
+        other = load_vehicle(compare)
+        mine, theirs = vehicle_to_dict(reference), vehicle_to_dict(other)
+        flat_mine, flat_theirs = file_fields(mine), file_fields(theirs)
+        context["compare_name"] = other.name
+        context["compare_rows"] = [(key, _value_text(flat_mine.get(key)),
+                                    _value_text(flat_theirs.get(key)))
+                                   for key in differing_fields(mine, theirs)]
+    return context
 
 
-def _paper_claims(outcomes: list[StudyOutcome]) -> list[dict]:
-    """Each paper-notes claim with the checks that test it and how many are met."""
-    by_name = {o.name: o for o in outcomes}
+def _value_text(value) -> str:
+    """A vehicle field's value in six digits (lists element by element)."""
+    if value is None:
+        return "-"
+    if isinstance(value, (list, tuple)):
+        return "[" + ", ".join(_value_text(v) for v in value) + "]"
+    return f"{value:.6g}" if isinstance(value, float) else str(value)
+
+
+def _fitted(compare: str | None, study: str, claim: str) -> bool | None:
+    """Whether a check on the compared vehicle is one of its calibration's targets (None when
+    the report does not know what that vehicle was fitted to)."""
+    if compare not in FITTED_CHECKS:
+        return None
+    return claim in FITTED_CHECKS[compare].get(study, ())
+
+
+def _pairs(report: Report, o: StudyOutcome) -> list[tuple[dict, dict | None]]:
+    """Each check of ``o`` with the same check on the compared vehicle (None if not run)."""
+    other = report.compared.get(o.name)
+    if other is None:
+        return [(c, None) for c in o.checks]
+    return list(zip(o.checks, other.checks, strict=True))
+
+
+def _mark(report: Report, study: str, check: dict) -> str:
+    """met / not met on the compared vehicle, with whether it was fitted there."""
+    fitted = _fitted(report.compare, study, check["claim"])
+    verdict = "met" if check["met"] else "not met"
+    return verdict if fitted is None else f"{verdict} ({'fitted' if fitted else 'held out'})"
+
+
+def _note(c: dict, d: dict | None, second: str | None) -> str:
+    """A check's note, with the compared reading's when it says something else."""
+    if d is None or d["note"] == c["note"]:
+        return c["note"]
+    return f"{c['note']} -- on {second}: {d['note']}" if c["note"] else f"on {second}: {d['note']}"
+
+
+def _compared_counts(report: Report) -> dict:
+    """Claims met on the compared vehicle, all and held out only."""
+    checks = [(o.name, c) for o in report.compared.values() for c in o.checks]
+    held = [c for name, c in checks if _fitted(report.compare, name, c["claim"]) is False]
+    return {"studies": len(report.compared), "claims": len(checks),
+            "met": sum(c["met"] for _, c in checks), "held": len(held),
+            "held_met": sum(c["met"] for c in held)}
+
+
+def _paper_claims(report: Report) -> list[dict]:
+    """Each paper-notes claim with the checks that test it, how many are met on each reading
+    and how many of the compared reading's were its calibration's targets."""
     rows = []
     for claim, refs in PAPER_CLAIMS:
-        checks = [(name, c) for name, prefix in refs if name in by_name
-                  for c in by_name[name].checks if c["claim"].startswith(prefix)]
-        rows.append({"claim": claim, "studies": list(dict.fromkeys(name for name, _ in refs)),
-                     "checks": len(checks), "met": sum(c["met"] for _, c in checks)})
+        row = {"claim": claim, "studies": list(dict.fromkeys(name for name, _ in refs))}
+        for key, outcomes in (("", report.outcomes), ("compared_", report.compared.values())):
+            by_name = {o.name: o for o in outcomes}
+            checks = [(name, c) for name, prefix in refs if name in by_name
+                      for c in by_name[name].checks if c["claim"].startswith(prefix)]
+            row[key + "checks"] = len(checks)
+            row[key + "met"] = sum(c["met"] for _, c in checks)
+            row[key + "fitted"] = sum(bool(_fitted(report.compare, n, c["claim"]))
+                                      for n, c in checks)
+        rows.append(row)
     return rows
+
+
+def _fit_text(row: dict) -> str:
+    """Whether a paper claim's checks on the compared vehicle were fitted or held out."""
+    if not row["compared_checks"]:
+        return "-"
+    if row["compared_fitted"] == 0:
+        return "held out"
+    if row["compared_fitted"] == row["compared_checks"]:
+        return "fitted"
+    return f"{row['compared_fitted']} of {row['compared_checks']} fitted"
 
 
 def _sections(outcomes):
@@ -450,9 +584,24 @@ def _anchor(name: str) -> str:
     return f"{slug}-{hashlib.sha256(name.encode()).hexdigest()[:8]}".lstrip("-")
 
 
-def _file_url(o: StudyOutcome, file: str) -> str:
-    """The relative URL of one of a study's files (name and file URL-quoted)."""
-    return f"studies/{quote(o.name, safe='')}/{quote(file)}"
+def _file_url(o: StudyOutcome, file: str, folder: str = "studies") -> str:
+    """The relative URL of one of a study's files (name and file URL-quoted); the compared
+    reading's are under ``compare/``."""
+    return f"{folder}/{quote(o.name, safe='')}/{quote(file)}"
+
+
+def _headline(report: Report, ctx: dict, text) -> str:
+    """The report's first sentence: the claims met on each reading (``text`` escapes)."""
+    line = (f"{len(report.outcomes)} studies on {text(ctx['vehicle_name'])}, "
+            f"{report.met} of {report.claims} claims met")
+    if report.compared:
+        n = _compared_counts(report)
+        line += (f"; the paper's {n['studies']} figure studies again on "
+                 f"{text(ctx['compare_name'])}, {n['met']} of {n['claims']} met")
+        if report.compare in FITTED_CHECKS:
+            line += (f" ({n['held_met']} of the {n['held']} held out, i.e. not its "
+                     "calibration's targets)")
+    return line
 
 
 # -- Markdown (every user text through mdtext) --------------------------------------------------
@@ -461,55 +610,95 @@ def _resolution(ctx: dict) -> str:
     return "quick (reduced resolution, PNG figures only)" if ctx["quick"] else "full resolution"
 
 
-def _markdown(outcomes: list[StudyOutcome], ctx: dict) -> str:
-    met = sum(o.met for o in outcomes)
-    claims = sum(len(o.checks) for o in outcomes)
+def _markdown(report: Report, ctx: dict) -> str:
+    second = ctx["compare_name"]
     lines = ["# gyrodesign: Lot & Fleming, \"Gyroscopic stabilisers for powered two-wheeled "
              "vehicles\", reproduced", "",
-             f"{len(outcomes)} studies, {met} of {claims} claims met; "
-             f"{_resolution(ctx)}; "
+             f"{_headline(report, ctx, md_text)}; {_resolution(ctx)}; "
              f"{ctx['date']}; {ctx['total']:.0f} s on {ctx['workers']} workers "
-             f"({md_text(ctx['hardware'])}).", "",
-             "## Summary", "", "| study | figure | claims met | time |", "|---|---|---|---|"]
-    for title, group in _sections(outcomes):
+             f"({md_text(ctx['hardware'])}).", ""]
+    if second:
+        lines += [md_text(_READINGS.format(first=ctx["vehicle_name"], second=second)), ""]
+    first = f"on {md_cell(ctx['vehicle_name'])}" if second else "claims met"
+    head = f"| study | figure | {first} |" + (f" on {md_cell(second)} |" if second else "")
+    lines += ["## Summary", "", head + " time |", "|---" * (head.count("|")) + "|"]
+    for title, group in _sections(report.outcomes):
         for o in group:
+            other = report.compared.get(o.name)
             lines.append(f"| [{md_cell(o.title)}](#{_anchor(o.name)}) | "
-                         f"{md_cell(o.figure or '-')} | "
-                         f"{o.met} of {len(o.checks)} | {o.seconds:.0f} s |")
+                         f"{md_cell(o.figure or '-')} | {o.met} of {len(o.checks)} | "
+                         + (f"{other.met} of {len(other.checks)} | " if other else
+                            "- | " if second else "")
+                         + f"{o.seconds:.0f} s |")
+    head = f"| claim | studies | checks met{' ' + first if second else ''} |" + (
+        f" on {md_cell(second)} | fitted or held out |" if second else "")
     lines += ["", "## The paper's claims (paper-notes) and where they are checked", "",
-              "| claim | studies | checks met |", "|---|---|---|"]
-    for row in _paper_claims(outcomes):
+              head, "|---" * (head.count("|") - 1) + "|"]
+    for row in _paper_claims(report):
         lines.append(f"| {md_cell(row['claim'])} | {md_cell(', '.join(row['studies']))} | "
-                     f"{row['met']} of {row['checks']} |")
-    for title, group in _sections(outcomes):
+                     f"{row['met']} of {row['checks']} |"
+                     + (f" {row['compared_met']} of {row['compared_checks']} | "
+                        f"{_fit_text(row)} |" if second else ""))
+    for title, group in _sections(report.outcomes):
         lines += ["", f"## {title}"]
         for o in group:
-            lines += ["", f"### {md_cell(o.title)}", "", f"<a id=\"{_anchor(o.name)}\"></a>",
-                      ""]
-            if o.description:
-                lines += [md_text(o.description), ""]
-            lines += [f"- study {md_code(o.name)}"
-                      + (f" (paper Figure {md_text(o.figure)})" if o.figure else ""),
-                      f"- analysis {md_code(o.kind)}: " + ", ".join(
-                          f"{md_text(k)} = {md_text(v)}" for k, v in o.settings.items()),
-                      "- variants: " + "; ".join(f"{md_text(v['name'])} "
-                                                 f"({md_text(v['stabiliser'])}; "
-                                                 f"{md_text(v['overrides'])})"
-                                                 for v in o.variants), ""]
-            lines += [f"![{md_cell(o.name)} {md_cell(f)}]({_file_url(o, f)})"
-                      for f in _images(o)]
-            lines += ["", "| claim | paper | ours | met | note |", "|---|---|---|---|---|"]
-            lines += [f"| {md_cell(c['claim'])} | {md_cell(c['paper'])} | {md_cell(c['ours'])} "
-                      f"| {'met' if c['met'] else '**not met**'} | {md_cell(c['note'])} |"
-                      for c in o.checks]
-            if o.discussion:
-                lines += ["", md_text(o.discussion)]
+            lines += _markdown_study(report, o, second)
     lines += ["", f"## The vehicle: {md_cell(ctx['vehicle_name'])}", "", "| quantity | value |",
               "|---|---|"]
     lines += [f"| {md_cell(k)} | {md_cell(v)} |" for k, v in ctx["vehicle_rows"]]
-    lines += ["", "```toml", ctx["vehicle_toml"].rstrip(), "```", "", "## Versions", ""]
+    lines += ["", "```toml", ctx["vehicle_toml"].rstrip(), "```"]
+    if second:
+        lines += ["", f"### {md_cell(second)}: the fields that differ", "",
+                  f"| field | {md_cell(ctx['vehicle_name'])} | {md_cell(second)} |",
+                  "|---|---|---|"]
+        lines += [f"| {md_cell(k)} | {md_cell(a)} | {md_cell(b)} |"
+                  for k, a, b in ctx["compare_rows"]]
+    lines += ["", "## Versions", ""]
     lines += [f"- {k} {v}" for k, v in ctx["versions"].items()] + [""]
     return "\n".join(lines)
+
+
+def _markdown_study(report: Report, o: StudyOutcome, second: str | None) -> list[str]:
+    lines = ["", f"### {md_cell(o.title)}", "", f"<a id=\"{_anchor(o.name)}\"></a>", ""]
+    if o.description:
+        lines += [md_text(o.description), ""]
+    lines += [f"- study {md_code(o.name)}"
+              + (f" (paper Figure {md_text(o.figure)})" if o.figure else ""),
+              f"- analysis {md_code(o.kind)}: " + ", ".join(
+                  f"{md_text(k)} = {md_text(v)}" for k, v in o.settings.items()),
+              "- variants: " + "; ".join(f"{md_text(v['name'])} "
+                                         f"({md_text(v['stabiliser'])}; "
+                                         f"{md_text(v['overrides'])})"
+                                         for v in o.variants), ""]
+    lines += [f"![{md_cell(o.name)} {md_cell(f)}]({_file_url(o, f)})" for f in _images(o)]
+    other = report.compared.get(o.name)
+    if other:
+        lines += ["", f"On {md_text(second)}:", ""]
+        lines += [f"![{md_cell(o.name)} {md_cell(f)} (compared)]"
+                  f"({_file_url(other, f, 'compare')})" for f in _images(other)]
+    if other:
+        lines += ["", f"| claim | paper | ours | met | on {md_cell(second)} | met | note |",
+                  "|---|---|---|---|---|---|---|"]
+    else:
+        lines += ["", "| claim | paper | ours | met | note |", "|---|---|---|---|---|"]
+    for c, d in _pairs(report, o):
+        row = (f"| {md_cell(c['claim'])} | {md_cell(c['paper'])} | {md_cell(c['ours'])} "
+               f"| {'met' if c['met'] else '**not met**'} |")
+        if d is not None:
+            mark = _mark(report, o.name, d)
+            row += f" {md_cell(d['ours'])} | {mark if d['met'] else f'**{mark}**'} |"
+        lines.append(row + f" {md_cell(_note(c, d, second))} |")
+    if o.discussion:
+        lines += ["", md_text(o.discussion)]
+    return lines
+
+
+# Why the report has two readings (README, "Two readings of the paper").
+_READINGS = ("Two readings of the paper's motorcycle. {first}: Table 1 with the values it "
+             "leaves open read as stated in the vehicle file (every study). {second}: the same "
+             "with those open values fitted to the paper's section-4 results on the original "
+             "motorcycle (the paper's figure studies). A claim marked held out was not a "
+             "calibration target: it measures whether the model predicts the paper.")
 
 
 # -- HTML ---------------------------------------------------------------------------------------
@@ -549,67 +738,101 @@ def _verdict(met: bool) -> str:
     return '<td class="met">met</td>' if met else '<td class="notmet">not met</td>'
 
 
-def _html(outcomes: list[StudyOutcome], ctx: dict) -> str:
-    met = sum(o.met for o in outcomes)
-    claims = sum(len(o.checks) for o in outcomes)
+def _html(report: Report, ctx: dict) -> str:
+    second = ctx["compare_name"]
     parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
              "<title>gyrodesign: the paper reproduced</title>", f"<style>{_STYLE}</style>",
              "</head><body>",
              "<h1>Lot &amp; Fleming, &ldquo;Gyroscopic stabilisers for powered two-wheeled "
              "vehicles&rdquo;, reproduced by gyrodesign</h1>",
-             f"<p>{len(outcomes)} studies, <b>{met} of {claims} claims met</b>; "
-             f"{_resolution(ctx)}; "
+             f"<p><b>{_headline(report, ctx, _e)}</b>; {_resolution(ctx)}; "
              f"{_e(ctx['date'])}; {ctx['total']:.0f} s on {ctx['workers']} workers "
-             f"({_e(ctx['hardware'])}).</p>",
-             "<h2>Summary</h2><table><tr><th>study</th><th>figure</th><th>claims met</th>"
-             "<th>time</th></tr>"]
-    for title, group in _sections(outcomes):
+             f"({_e(ctx['hardware'])}).</p>"]
+    if second:
+        parts.append(f"<p>{_e(_READINGS.format(first=ctx['vehicle_name'], second=second))}</p>")
+    first = f"on {_e(ctx['vehicle_name'])}" if second else "claims met"
+    parts.append(f"<h2>Summary</h2><table><tr><th>study</th><th>figure</th><th>{first}</th>"
+                 + (f"<th>on {_e(second)}</th>" if second else "") + "<th>time</th></tr>")
+    for title, group in _sections(report.outcomes):
         for o in group:
+            other = report.compared.get(o.name)
             parts.append(f'<tr><td><a href="#{_e(_anchor(o.name))}">{_e(o.title)}</a></td>'
                          f"<td>{_e(o.figure or '-')}</td>{_count(o.met, len(o.checks))}"
-                         f"<td>{o.seconds:.0f} s</td></tr>")
+                         + (_count(other.met, len(other.checks)) if other else
+                            "<td>-</td>" if second else "")
+                         + f"<td>{o.seconds:.0f} s</td></tr>")
     parts.append("</table><h2>The paper's claims (paper-notes) and where they are checked</h2>"
-                 "<table><tr><th>claim</th><th>studies</th><th>checks met</th></tr>")
-    for row in _paper_claims(outcomes):
+                 f"<table><tr><th>claim</th><th>studies</th><th>checks met"
+                 f"{' ' + first if second else ''}</th>"
+                 + (f"<th>on {_e(second)}</th><th>fitted or held out</th>" if second else "")
+                 + "</tr>")
+    for row in _paper_claims(report):
         links = ", ".join(f'<a href="#{_e(_anchor(n))}">{_e(n)}</a>' for n in row["studies"])
         parts.append(f"<tr><td>{_e(row['claim'])}</td><td>{links}</td>"
-                     f"{_count(row['met'], row['checks'])}</tr>")
+                     f"{_count(row['met'], row['checks'])}"
+                     + (f"{_count(row['compared_met'], row['compared_checks'])}"
+                        f"<td>{_e(_fit_text(row))}</td>" if second else "") + "</tr>")
     parts.append("</table>")
-    for title, group in _sections(outcomes):
+    for title, group in _sections(report.outcomes):
         parts.append(f"<h2>{_e(title)}</h2>")
         for o in group:
-            parts.append(f'<section id="{_e(_anchor(o.name))}"><h3>{_e(o.title)}</h3>')
-            if o.description:
-                parts.append(f"<p>{_e(o.description)}</p>")
-            settings = ", ".join(f"{_e(k)} = {_e(v)}" for k, v in o.settings.items())
-            parts.append(f'<p class="settings">study <code>{_e(o.name)}</code>'
-                         + (f" (paper Figure {_e(o.figure)})" if o.figure else "")
-                         + f"; analysis <code>{_e(o.kind)}</code>: {settings}</p>")
-            parts.append("<table><tr><th>variant</th><th>stabiliser</th><th>overrides</th></tr>"
-                         + "".join(f"<tr><td>{_e(v['name'])}</td><td>{_e(v['stabiliser'])}</td>"
-                                   f"<td>{_e(v['overrides'])}</td></tr>" for v in o.variants)
-                         + "</table>")
-            for f in _images(o):
-                src = _file_url(o, f)
-                svg = f[:-4] + ".svg"
-                link = (f' (<a href="{_e(_file_url(o, svg))}">SVG</a>)' if svg in o.files
-                        else "")
-                parts.append(f'<figure><img src="{_e(src)}" alt="{_e(o.name)}: {_e(f)}" '
-                             f'{_IMG_STATUS}><figcaption>{_e(f)}{link}</figcaption></figure>')
-            parts.append("<table><tr><th>claim</th><th>paper</th><th>ours</th><th>met</th>"
-                         "<th>note</th></tr>")
-            parts += [f"<tr><td>{_e(c['claim'])}</td><td>{_e(c['paper'])}</td>"
-                      f"<td>{_e(c['ours'])}</td>{_verdict(c['met'])}<td>{_e(c['note'])}</td></tr>"
-                      for c in o.checks]
-            parts.append("</table>")
-            if o.discussion:
-                parts.append(f"<p>{_e(o.discussion)}</p>")
-            parts.append("</section>")
+            parts += _html_study(report, o, second)
     parts.append(f"<h2>The vehicle: {_e(ctx['vehicle_name'])}</h2><table>"
                  + "".join(f"<tr><td>{_e(k)}</td><td>{_e(v)}</td></tr>"
                            for k, v in ctx["vehicle_rows"])
                  + f"</table><pre>{_e(ctx['vehicle_toml'])}</pre>")
+    if second:
+        parts.append(f"<h3>{_e(second)}: the fields that differ</h3><table><tr><th>field</th>"
+                     f"<th>{_e(ctx['vehicle_name'])}</th><th>{_e(second)}</th></tr>"
+                     + "".join(f"<tr><td>{_e(k)}</td><td>{_e(a)}</td><td>{_e(b)}</td></tr>"
+                               for k, a, b in ctx["compare_rows"]) + "</table>")
     parts.append("<h2>Versions</h2><ul>"
                  + "".join(f"<li>{_e(k)} {_e(v)}</li>" for k, v in ctx["versions"].items())
                  + "</ul></body></html>")
     return "\n".join(parts) + "\n"
+
+
+def _html_figures(o: StudyOutcome, folder: str = "studies") -> list[str]:
+    parts = []
+    for f in _images(o):
+        svg = f[:-4] + ".svg"
+        link = (f' (<a href="{_e(_file_url(o, svg, folder))}">SVG</a>)' if svg in o.files
+                else "")
+        parts.append(f'<figure><img src="{_e(_file_url(o, f, folder))}" '
+                     f'alt="{_e(o.name)}: {_e(f)}" {_IMG_STATUS}>'
+                     f"<figcaption>{_e(f)}{link}</figcaption></figure>")
+    return parts
+
+
+def _html_study(report: Report, o: StudyOutcome, second: str | None) -> list[str]:
+    parts = [f'<section id="{_e(_anchor(o.name))}"><h3>{_e(o.title)}</h3>']
+    if o.description:
+        parts.append(f"<p>{_e(o.description)}</p>")
+    settings = ", ".join(f"{_e(k)} = {_e(v)}" for k, v in o.settings.items())
+    parts.append(f'<p class="settings">study <code>{_e(o.name)}</code>'
+                 + (f" (paper Figure {_e(o.figure)})" if o.figure else "")
+                 + f"; analysis <code>{_e(o.kind)}</code>: {settings}</p>")
+    parts.append("<table><tr><th>variant</th><th>stabiliser</th><th>overrides</th></tr>"
+                 + "".join(f"<tr><td>{_e(v['name'])}</td><td>{_e(v['stabiliser'])}</td>"
+                           f"<td>{_e(v['overrides'])}</td></tr>" for v in o.variants)
+                 + "</table>")
+    parts += _html_figures(o)
+    other = report.compared.get(o.name)
+    if other:
+        parts.append(f"<details><summary>The figures on {_e(second)}</summary>")
+        parts += _html_figures(other, "compare")
+        parts.append("</details>")
+    parts.append("<table><tr><th>claim</th><th>paper</th><th>ours</th><th>met</th>"
+                 + (f"<th>on {_e(second)}</th><th>met</th>" if other else "")
+                 + "<th>note</th></tr>")
+    for c, d in _pairs(report, o):
+        parts.append(f"<tr><td>{_e(c['claim'])}</td><td>{_e(c['paper'])}</td>"
+                     f"<td>{_e(c['ours'])}</td>{_verdict(c['met'])}"
+                     + (f"<td>{_e(d['ours'])}</td><td class=\"{'met' if d['met'] else 'notmet'}"
+                        f"\">{_e(_mark(report, o.name, d))}</td>" if d is not None else "")
+                     + f"<td>{_e(_note(c, d, second))}</td></tr>")
+    parts.append("</table>")
+    if o.discussion:
+        parts.append(f"<p>{_e(o.discussion)}</p>")
+    parts.append("</section>")
+    return parts

@@ -21,7 +21,7 @@ from pathlib import Path
 import pytest
 
 from gyrodesign.mdtext import md_cell
-from gyrodesign.report import PAPER_CLAIMS, run_report, study_paths
+from gyrodesign.report import FITTED_CHECKS, PAPER_CLAIMS, run_report, study_paths
 from gyrodesign.studies import load_study
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -64,6 +64,34 @@ def test_every_paper_claim_is_checked_by_a_shipped_study():
             assert any(c.startswith(prefix) for c in claims[study]), (claim, study, prefix)
 
 
+def test_the_fitted_checks_are_the_calibrations_targets():
+    """The checks the report marks "fitted" on paper_calibrated are, one for one, the targets
+    of the calibration file that made it (same kind, mode, value), and every other check of
+    the paper's studies is held out."""
+    from gyrodesign.files import read_toml
+
+    calibration = read_toml(ROOT / "problems" / "paper_calibrated.toml", "calibration")
+    targets = calibration["target"]
+    fitted = FITTED_CHECKS["paper_calibrated"]
+    checks = [c for study, claims in fitted.items()
+              for c in load_study(ROOT / "studies" / f"{study}.toml").checks
+              if c.claim in claims]
+    assert len(checks) == sum(len(c) for c in fitted.values()) == len(targets) == 4
+
+    def same(check, target) -> bool:
+        p = check.params
+        modes = p.get("modes", [p.get("mode")])
+        if check.type != target["kind"] or not any(target["mode"].startswith(m) for m in modes):
+            return False
+        if check.type == "critical_speed":
+            return p["paper"] == target["value"]
+        if check.type == "frequency_band":
+            return [p["low_hz"], p["high_hz"]] == target["value"]
+        return check.type == "stable"
+    assert all(sum(same(c, t) for t in targets) == 1 for c in checks)
+    assert all(sum(same(c, t) for c in checks) == 1 for t in targets)
+
+
 def test_bad_input_is_refused_before_anything_runs(tmp_path):
     from gyrodesign.errors import ParameterError
 
@@ -76,24 +104,35 @@ def test_bad_input_is_refused_before_anything_runs(tmp_path):
                          cwd=ROOT, timeout=120)
     assert bad.returncode == 2 and "no such study" in bad.stderr
     assert not (tmp_path / "r").exists()
+    bad = subprocess.run([sys.executable, "-m", "gyrodesign", "report", "paper", "--only",
+                          "fig06c_swing_axis", "--compare", "nosuch", "--out",
+                          str(tmp_path / "r")], capture_output=True, text=True, cwd=ROOT,
+                         timeout=120)
+    assert bad.returncode == 2 and "nosuch" in bad.stderr and len(bad.stderr.splitlines()) == 1
+    assert not (tmp_path / "r").exists()
 
 
 @pytest.fixture(scope="module")
 def small_reports(tmp_path_factory):
-    """The same small report run twice at full resolution (two workers: PNG and SVG)."""
+    """The same small report run twice at full resolution (two workers: PNG and SVG), its
+    paper studies compared on paper_calibrated."""
     paths = study_paths(ROOT / "studies", SMALL)
     outs = [tmp_path_factory.mktemp(f"report{k}") for k in range(2)]
-    results = [run_report(out, paths, quick=False, workers=2) for out in outs]
+    results = [run_report(out, paths, quick=False, workers=2, compare="paper_calibrated")
+               for out in outs]
     return outs, results
 
 
 @pytest.mark.slow
 def test_report_pages_carry_every_figure_and_claim(small_reports):
-    (out, _), ((outcomes, _), _) = small_reports
+    (out, _), (report, _) = small_reports
+    outcomes = report.outcomes
     page = (out / "index.html").read_text()
     parser = _Links()
     parser.feed(page)
-    figures = [f"studies/{o.name}/{f}" for o in outcomes for f in o.files if f.endswith(".png")]
+    figures = [f"{folder}/{o.name}/{f}" for folder, group in
+               (("studies", outcomes), ("compare", report.compared.values()))
+               for o in group for f in o.files if f.endswith(".png")]
     assert sorted(parser.images) == sorted(figures) and figures
     for src in parser.images:
         width, height = png_size(out / src)
@@ -110,6 +149,29 @@ def test_report_pages_carry_every_figure_and_claim(small_reports):
 
 
 @pytest.mark.slow
+def test_the_paper_studies_are_judged_on_both_readings(small_reports):
+    """Every study on reference; the paper's figure studies (only) again on paper_calibrated,
+    each of their checks beside the reference's, marked held out (none of these is a
+    calibration target)."""
+    (out, _), (report, _) = small_reports
+    assert [o.vehicle for o in report.outcomes] == ["reference"] * len(SMALL)
+    assert sorted(report.compared) == sorted(o.name for o in report.outcomes if o.figure)
+    assert {o.vehicle for o in report.compared.values()} == {"paper_calibrated"}
+    page, markdown = (out / "index.html").read_text(), (out / "report.md").read_text()
+    for o in report.compared.values():
+        first = next(f for f in report.outcomes if f.name == o.name)
+        assert [c["claim"] for c in o.checks] == [c["claim"] for c in first.checks]
+        for c in o.checks:
+            mark = f"{'met' if c['met'] else 'not met'} (held out)"
+            row = f"| {md_cell(c['ours'])} | {mark if c['met'] else f'**{mark}**'} |"
+            assert row in markdown and html.escape(mark) in page
+    # the fields paper_calibrated moves, with both values
+    assert "<tr><td>aerodynamics.pressure_centre</td><td>[0.7, 0.9]</td><td>[0.7, 0.8" in page
+    assert json.loads((out / "timings.json").read_text())["compared"].keys() == \
+        report.compared.keys()
+
+
+@pytest.mark.slow
 def test_report_data_are_the_same_on_every_run(small_reports):
     outs, _ = small_reports
     files = [sorted(p.relative_to(out) for p in out.rglob("*")
@@ -123,7 +185,7 @@ def test_report_data_are_the_same_on_every_run(small_reports):
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("chromium") is None, reason="Debian's chromium not installed")
 def test_every_figure_loads_in_headless_chromium(small_reports, tmp_path):
-    (out, _), _ = small_reports
+    (out, _), _ = small_reports      # (the compared figures, in a closed <details>, too)
     dom = subprocess.run(
         ["chromium", "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
          "--no-first-run", "--disable-background-networking", "--disable-component-update",
@@ -266,7 +328,8 @@ def test_a_corrupt_timings_file_only_loses_the_order(tmp_path, text, first):
 
     (tmp_path / "timings.json").write_bytes(text.encode("latin-1"))
     paths = study_paths(ROOT / "studies", [FIG5A, CERT])
-    assert _order(paths, tmp_path)[0].stem == first
+    jobs = [(str(p), str(tmp_path / p.stem), True, None) for p in paths]
+    assert Path(_order(jobs, tmp_path)[0][0]).stem == first
 
 
 def test_an_error_in_a_worker_stops_the_others_and_is_raised(tmp_path):
@@ -281,5 +344,5 @@ def test_an_error_in_a_worker_stops_the_others_and_is_raised(tmp_path):
             (str(tmp_path / "missing.toml"), str(tmp_path / "m"), True, None)]
     started = time.time()
     with pytest.raises(ParameterError, match="missing.toml"):
-        _run_parallel(jobs, 2, lambda outcome: None)
+        _run_parallel(jobs, 2, lambda job, outcome: None)
     assert time.time() - started < 30 and not multiprocessing.active_children()

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 from markdown_it import MarkdownIt
 
-from gyrodesign.report import StudyOutcome, _context, _html, _markdown, run_report
+from gyrodesign.report import Report, StudyOutcome, _context, _html, _markdown, run_report
 from gyrodesign.studies import load_study
 from gyrodesign.studies.checks import CheckResult
 from gyrodesign.studies.runner import summary_markdown
@@ -45,7 +45,8 @@ def hostile_outcome() -> StudyOutcome:
                    "overrides": f"overrides {HOSTILE}"}],
         checks=[{"claim": f"claim {HOSTILE}", "paper": f"paper {HOSTILE}",
                  "ours": f"ours {HOSTILE}", "met": False, "note": f"note {HOSTILE}"}],
-        files=[f"{NAME}.png", f"{NAME}.svg", "root_locus.png"], seconds=1.0)
+        files=[f"{NAME}.png", f"{NAME}.svg", "root_locus.png"], seconds=1.0,
+        vehicle=f"vehicle {HOSTILE}")
 
 
 class _Dom(HTMLParser):
@@ -80,7 +81,8 @@ def assert_nothing_injected(html_text: str, quoted_name: str) -> None:
             assert not key.startswith("on") or OWN_HANDLERS.get(key) == value, (tag, attrs)
             assert "javascript:" not in (value or ""), (tag, attrs)
         if tag == "img":
-            assert attrs["src"].startswith(f"studies/{quoted_name}/"), attrs
+            assert attrs["src"].startswith((f"studies/{quoted_name}/",
+                                            f"compare/{quoted_name}/")), attrs
         if tag == "a" and "href" in attrs and attrs["href"].startswith("#"):
             assert set(attrs["href"][1:]) <= set("abcdefghijklmnopqrstuvwxyz"
                                                  "ABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-"), attrs
@@ -98,10 +100,15 @@ def assert_markdown_is_text(markdown: str, quoted_name: str) -> None:
 
 @pytest.fixture(scope="module")
 def pages():
-    """index.html and report.md of a report on the hostile study (its run context real)."""
-    outcomes = [hostile_outcome()]
-    context = _context(True, 1.0, 2, None)
-    return _html(outcomes, context), _markdown(outcomes, context)
+    """index.html and report.md of a report on the hostile study, compared on a vehicle with a
+    hostile name whose checks' notes differ (its run context otherwise real)."""
+    outcome = hostile_outcome()
+    compared = dataclasses.replace(outcome, checks=[{**outcome.checks[0], "met": True,
+                                                     "note": f"other note {HOSTILE}"}])
+    report = Report([outcome], {NAME: compared}, f"compare {HOSTILE}", 1.0)
+    context = {**_context(True, 1.0, 2, None), "compare_name": f"compare {HOSTILE}",
+               "compare_rows": [(f"field {HOSTILE}", f"a {HOSTILE}", f"b {HOSTILE}")]}
+    return _html(report, context), _markdown(report, context)
 
 
 def test_hostile_names_reach_the_html_as_text(pages):

@@ -49,7 +49,7 @@ from ..vehicle.io import vehicle_from_dict, vehicle_to_dict
 from .modes import vehicle_modes
 from .sensitivity import critical_speed_sensitivity, eigen_sensitivity
 
-__all__ = ["Calibration", "Field", "Target", "calibrate", "target_values"]
+__all__ = ["Calibration", "Field", "Target", "calibrate", "field_value", "target_values"]
 
 KINDS = ("eigenvalue", "damping_ratio", "critical_speed", "frequency_band", "stable",
          "unstable")
@@ -151,6 +151,12 @@ def _value(data: dict, name: str) -> float:
         raise ParameterError(f"field {name!r}: not a number of this vehicle (it is "
                              f"{type(value).__name__})")
     return float(value)
+
+
+def field_value(vehicle, name: str) -> float:
+    """The number at file field ``name`` of ``vehicle`` (as a calibration's ``[[field]]``
+    names it)."""
+    return _value(vehicle_to_dict(vehicle), name)
 
 
 def _with(data: dict, fields, values):
@@ -335,6 +341,7 @@ class _Problem:
         self.nonlinear = any(f.name in _NONLINEAR for f in fields)
         self._dp_dq = None
         self.evaluations = 0
+        self._last = None         # (z as bytes, evaluate(z)): evaluate_once
 
     def values(self, z):
         return np.where(self.log, np.exp(z), z)
@@ -363,6 +370,13 @@ class _Problem:
                 cols.append((pu - pd) / (2 * h))
             self._dp_dq = np.array(cols).T
         return self._dp_dq * np.where(self.log, q, 1.0)[None, :]
+
+    def evaluate_once(self, z):
+        """``evaluate(z)`` with its Jacobian, remembered for the last point asked."""
+        key = np.asarray(z, dtype=float).tobytes()
+        if self._last is None or self._last[0] != key:
+            self._last = (key, self.evaluate(z))
+        return self._last[1]
 
     def evaluate(self, z, jacobian=True):
         self.evaluations += 1
@@ -398,6 +412,11 @@ def calibrate(vehicle, fields, targets, *, starts: int = 3, seed: int = 0,
     guesses = [np.clip(problem.z(start), low, high)]
     guesses += [rng.uniform(low, high) for _ in range(max(starts, 1) - 1)]
     best, message = None, ""
+    # exact: the residuals with their Jacobian in one evaluation (the critical speeds'
+    # Newton steps compute the eigenvector sensitivities either way), kept for the jac call
+    # scipy makes at the same point after an accepted step
+    evaluate = problem.evaluate_once if jacobian == "exact" else \
+        (lambda z: problem.evaluate(z, False))
     for k, z0 in enumerate(guesses):
         progress(f"start {k + 1}/{len(guesses)}")
         try:
@@ -405,8 +424,8 @@ def calibrate(vehicle, fields, targets, *, starts: int = 3, seed: int = 0,
             stay = STAY / (high - low)
             z_file = guesses[0]
             fit = scipy.optimize.least_squares(
-                lambda z: np.concatenate([*problem.evaluate(z, False)[0], stay * (z - z_file)]),
-                z0, jac=(lambda z: np.vstack([problem.evaluate(z)[1], np.diag(stay)]))
+                lambda z: np.concatenate([*evaluate(z)[0], stay * (z - z_file)]),
+                z0, jac=(lambda z: np.vstack([evaluate(z)[1], np.diag(stay)]))
                 if jacobian == "exact" else jacobian,
                 bounds=(low, high), method="trf", x_scale="jac", xtol=1e-10, ftol=1e-10,
                 gtol=1e-10, max_nfev=100)

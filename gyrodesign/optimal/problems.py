@@ -134,7 +134,7 @@ def load_problem(path: str | Path, *, method: str | None = None, intervals: int 
 
 def _problem_file(path, kind, data, where, method, intervals, vehicle):
     from ..stabilisers.active import active_vehicle
-    from ..studies.spec import file_vehicle
+    from ..vehicle.overrides import file_vehicle
 
     scenario, rider, gyro, limits, objective, tr = (
         data.get(k, {}) for k in ("scenario", "rider", "gyroscope", "limits", "objective",
@@ -230,7 +230,7 @@ def _disturbance(table, duration) -> Pulse:
 
 
 def _lean_in_file(path, data, method, intervals, vehicle):
-    from ..studies.spec import file_vehicle
+    from ..vehicle.overrides import file_vehicle
 
     configured = vehicle is not None   # a caller's vehicle comes with its stabiliser set up
     if vehicle is None:

@@ -75,7 +75,7 @@ class SynthesisProblem:
 def load_problem(path: str | Path, base_vehicle: str | None = None) -> SynthesisProblem:
     """Read and validate a synthesis problem, with ``base_vehicle`` (a shipped set or file)
     in place of its ``vehicle`` (its overrides still applied); one line on the first error."""
-    from ..studies.spec import file_vehicle
+    from ..vehicle.overrides import file_vehicle
     from ..vehicle.io import vehicle_source
 
     path = Path(path)

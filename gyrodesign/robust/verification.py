@@ -37,7 +37,7 @@ from ..errors import ParameterError
 from ..files import read_json
 from ..stabilisers.active import GainSchedule, active_vehicle
 from ..vehicle import load_vehicle
-from ..vehicle.io import vehicle_from_dict, vehicle_to_dict
+from ..vehicle.io import differing_fields, file_fields, vehicle_from_dict, vehicle_to_dict
 from .lpv import LPVModel, closed_loop_cells, lpv_form
 from .lyapunov import FORMS, Certificate, proved_statement, verify
 
@@ -344,28 +344,12 @@ def _lpv_difference(a: LPVModel, b: LPVModel) -> float:
     return worst
 
 
-def _flat(tree, prefix: str = "") -> dict:
-    if isinstance(tree, dict):
-        return {k: v for key, sub in tree.items()
-                for k, v in _flat(sub, f"{prefix}{key}.").items()}
-    return {prefix.rstrip("."): tree}
-
-
 def _differences(mine: dict, theirs: dict) -> list[str]:
-    """The dotted fields where two vehicles' parameters differ (numbers to 1e-12, relative)."""
-    a, b = _flat(json.loads(json.dumps(mine))), _flat(theirs)
+    """The dotted fields where two vehicles' parameters differ, each with both values."""
+    mine = json.loads(json.dumps(mine))           # tuples as lists, like the file's
+    a, b = file_fields(mine), file_fields(theirs)
     return [f"{key}: file {_short(a.get(key))}, certificate {_short(b.get(key))}"
-            for key in sorted(set(a) | set(b)) if not _same(a.get(key), b.get(key))]
-
-
-def _same(x, y) -> bool:
-    if x == y:
-        return True
-    try:
-        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
-    except (TypeError, ValueError):      # a name, a choice: equal or not
-        return False
-    return x.shape == y.shape and bool(np.allclose(x, y, rtol=1e-12, atol=0))
+            for key in differing_fields(mine, theirs)]
 
 
 def _rebuilt_cells(d: dict, lpv: LPVModel, schedule):

@@ -22,9 +22,9 @@ from ..analysis.design_map import worst_damping
 from ..errors import ParameterError
 from ..stabilisers import critical_damping as _critical_damping
 from ..validate import is_number, shown
-from .spec import CheckSpec, apply_overrides
+from ..vehicle.overrides import with_overrides
 
-__all__ = ["CheckResult", "CHECKS", "validate_check", "evaluate"]
+__all__ = ["CheckResult", "CheckSpec", "CHECKS", "validate_check", "evaluate"]
 
 # A check's parameters are validated against its annotations: ``float`` a finite number (not a
 # bool), ``str``, ``bool``, ``list[str]`` names, ``Speeds`` a [LOW, HIGH] pair of speeds,
@@ -34,6 +34,15 @@ Speeds = tuple[float, float]
 _UNITS = {"speed": "m/s", "speeds": "m/s", "window": "m/s", "except_steady_turns": "m/s",
           "low_hz": "Hz", "high_hz": "Hz", "frequency_hz": "Hz", "paper_hz": "Hz",
           "acceleration": "m/s^2", "margin": "1/s"}
+
+
+@dataclass(frozen=True)
+class CheckSpec:
+    """A claim to check: its text, its type and the type's parameters."""
+
+    claim: str
+    type: str
+    params: dict[str, Any]
 
 
 @dataclass(frozen=True)
@@ -305,7 +314,7 @@ def parameter_threshold(ctx, claim, *, variant: str, field: str, low: float, hig
     grid = np.linspace(speeds[0], speeds[1], 40)
 
     def is_stable(value):
-        sweep = vehicle_modes(apply_overrides(base, {field: float(value)}), grid, refine=False)
+        sweep = vehicle_modes(with_overrides(base, {field: float(value)}), grid, refine=False)
         picked = [m for m in sweep.modes if modes is None or m.label in modes]
         return max(m.eigenvalues.real.max() for m in picked) < 0
 
@@ -412,7 +421,7 @@ def minimum_speed(ctx, claim, *, variant: str, low: float, high: float, paper: s
 def map_point(ctx, claim, *, variant: str, x: float, y: float, paper: str = "stable"):
     """At the design point (x, y) of a map every counted mode is damped (computed, not read off)."""
     m = ctx.measurements[variant]
-    vehicle = apply_overrides(ctx.spec.variant(variant).vehicle, {m.x_field: x, m.y_field: y})
+    vehicle = with_overrides(ctx.spec.variant(variant).vehicle, {m.x_field: x, m.y_field: y})
     zeta, real = worst_damping(vehicle, m.speeds, m.modes == "oscillatory")
     return CheckResult(claim, paper, f"least zeta {zeta:+.3f}, max real part {real:+.3f} 1/s",
                        bool(real < 0), f"{m.x_field} = {x:g}, {m.y_field} = {y:g}, {m.modes} modes "
@@ -568,6 +577,46 @@ def lean_in_cost(ctx, claim, *, variant: str, other: str, at_least: float = 1.0,
     return CheckResult(claim, paper, ours, not failed and ratio >= at_least, "; ".join(failed))
 
 
+def calibration_met(ctx, claim, *, variant: str, paper: str = "every target met"):
+    """Every target of the study's calibration met after the fit (within its tolerance)."""
+    m = ctx.measurements[variant]
+    missed = [t for t, ok in zip(m["targets"], m["met"]) if not ok]
+    ours = f"{sum(m['met'])} of {len(m['met'])} met"
+    return CheckResult(claim, paper, ours, not missed, "not met: " + "; ".join(missed)
+                       if missed else "")
+
+
+def calibration_recovered(ctx, claim, *, variant: str, tolerance: float = 1e-4,
+                          paper: str = "the truth's values"):
+    """Every fitted field within ``tolerance`` (relative) of ``variant``'s value: the fit
+    finds the vehicle whose targets it was given."""
+    m = ctx.measurements[variant]
+    errors = [abs(v - t) / abs(t) if t else abs(v) for v, t in zip(m["values"], m["truth"])]
+    ours = "; ".join(f"{name}: {s:.6g} -> {v:.6g} (truth {t:.6g}, {e:.1e})" for name, s, v, t, e
+                     in zip(m["fields"], m["start"], m["values"], m["truth"], errors))
+    return CheckResult(claim, paper, ours, max(errors) <= tolerance,
+                       f"largest relative error {max(errors):.1e} (allowed {tolerance:g})")
+
+
+def calibration_intervals(ctx, claim, *, variant: str,
+                          paper: str = "each interval holds the truth"):
+    """Every fitted field determined by the targets, its interval (what one tolerance on
+    every target allows) holding ``variant``'s value."""
+    m = ctx.measurements[variant]
+    rows, met = [], True
+    for name, v, iv, t in zip(m["fields"], m["values"], m["intervals"], m["truth"]):
+        if iv is None:
+            rows.append(f"{name}: undetermined (truth {t:.6g})")
+            met = False
+            continue
+        holds = iv[0] <= t <= iv[1]
+        met &= holds
+        rows.append(f"{name}: {iv[0]:.6g}-{iv[1]:.6g} {'holds' if holds else 'misses'} "
+                    f"{t:.6g}")
+    return CheckResult(claim, paper, "; ".join(rows), met,
+                       f"{m['undetermined']} undetermined combinations")
+
+
 def not_evaluated(ctx, claim, *, paper: str, reason: str):
     """A claim this study cannot evaluate yet: always reported as not met, with the reason."""
     return CheckResult(claim, paper, "not evaluated", False, reason)
@@ -580,7 +629,8 @@ CHECKS = {f.__name__: f for f in (critical_speed, frequency_band, stable, unstab
                                    minimum_speed, map_point, peak, final, stable_except_steady_turns,
                                    observer_stable, certified, sizing_bound,
                                    sizing_trend, sizing_pendulum, sizing_lmi, lean_in_cost,
-                                   not_evaluated)}
+                                   calibration_met, calibration_recovered,
+                                   calibration_intervals, not_evaluated)}
 # The kind of study whose measurements a check reads (None: any kind).
 _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stable", "unstable",
                                         "frequency_at", "same_eigenvalues", "modes_present",
@@ -592,7 +642,9 @@ _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stab
                "map_point": "design_map", "peak": "manoeuvre", "final": "manoeuvre",
                "observer_stable": "observer", "certified": "certificate",
                **{c: "sizing" for c in ("sizing_bound", "sizing_trend", "sizing_pendulum",
-                                         "sizing_lmi")}, "lean_in_cost": "lean_in"}
+                                         "sizing_lmi")}, "lean_in_cost": "lean_in",
+               **{c: "calibration" for c in ("calibration_met", "calibration_recovered",
+                                              "calibration_intervals")}}
 
 
 def validate_check(raw: Any, where: str, variants: list[str], kind: str,
@@ -661,7 +713,7 @@ def _check_field(params: dict, vehicle, where: str) -> None:
     """A parameter_threshold's vehicle ``field`` known and its ends valid on the variant."""
     for end in ("low", "high"):
         try:
-            apply_overrides(vehicle, {params["field"]: params[end]})
+            with_overrides(vehicle, {params["field"]: params[end]})
         except ParameterError as exc:
             raise ParameterError(f"{where}: {end}: {exc}") from None
 

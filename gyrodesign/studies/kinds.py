@@ -9,7 +9,7 @@ figures.  ``quick`` lowers the resolution (for CI), never the method.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, Callable
 
 import numpy as np
@@ -26,21 +26,16 @@ from ..model import LATERAL_INPUTS, linearise, vehicle_model
 from ..ranges import parse_range
 from ..stabilisers.active import closed_loop
 from ..validate import number_array, real, shown, whole
-from .spec import apply_overrides, slug
+from ..vehicle.overrides import with_overrides
+from .calibration import run_calibration_study
+from .lean_in import run_lean_in
+from .outputs import KindResult, slug
+from .sizing import run_sizing
 
 __all__ = ["KINDS", "KindResult", "validate_settings", "validate_on_vehicle", "run_kind",
            "progress_steps"]
 
 QUICK_POINTS = 60
-
-
-@dataclass
-class KindResult:
-    """What a kind produced: measurements per variant, data files and figures."""
-
-    measurements: dict[str, Any]
-    data: dict[str, str] = field(default_factory=dict)
-    figures: dict[str, Any] = field(default_factory=dict)
 
 
 def _range(text, key, where, unit="m/s", minimum=0.0, maximum=200.0):
@@ -169,6 +164,9 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
     "lean_in": {
         "problem": ("../problems/optimal_lean_in.toml", _path),
         "intervals": (40, lambda v, k, w: _whole(v, k, w, 5, 2000, "intervals")),
+    },
+    "calibration": {
+        "problem": ("", _path),
     },
     "gyroscopic_torque": {
         "swing_rate": (1.0, lambda v, k, w: _number(v, k, w, 1e-6, 1e3, "rad/s")),
@@ -452,7 +450,7 @@ def _run_design_map(spec, quick: bool, progress) -> KindResult:
     if quick:
         x, y = np.linspace(x[0], x[-1], min(x.size, 7)), np.linspace(y[0], y[-1], min(y.size, 7))
     base = spec.variants[0].vehicle
-    result_map = design_map(lambda xv, yv: apply_overrides(base, {x_field: xv, y_field: yv}),
+    result_map = design_map(lambda xv, yv: with_overrides(base, {x_field: xv, y_field: yv}),
                             x_field, x, y_field, y, speeds,
                             oscillatory_only=s["modes"] == "oscillatory", progress=lambda row: progress(f"row {row} of {y.size}"))
     result = KindResult({spec.variants[0].name: result_map})
@@ -473,7 +471,7 @@ def validate_on_vehicle(kind: str, settings: dict, vehicle, where: str) -> None:
         field_name, grid = settings[key]
         for value in (grid[0], grid[-1]):
             try:
-                apply_overrides(vehicle, {field_name: float(value)})
+                with_overrides(vehicle, {field_name: float(value)})
             except ParameterError as exc:
                 raise ParameterError(f"{where}: settings.{key}: {exc}") from None
 
@@ -548,21 +546,18 @@ def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
 
 # -- trajectory optimisation: ``sizing.py``, ``lean_in.py`` ---------------------------------
 
-def _run_sizing(spec, quick: bool, progress) -> KindResult:
-    from .sizing import run_sizing
-    return run_sizing(spec, quick, progress, KindResult({}))
+# -- calibration: ``calibration.py`` -------------------------------------------------------
 
-
-def _run_lean_in(spec, quick: bool, progress) -> KindResult:
-    from .lean_in import run_lean_in
-    return run_lean_in(spec, quick, progress, KindResult({}))
+def _run_calibration(spec, quick: bool, progress) -> KindResult:
+    # no quick variant: a fit with fewer starts or looser tolerances is another fit
+    return run_calibration_study(spec, progress)
 
 
 _RUNNERS = {"design_map": _run_design_map, "manoeuvre": _run_manoeuvre, "modes": _run_modes,
             "frequency_response": _run_frequency, "observer": _run_observer,
             "certificate": _run_certificate,
             "cornering": _run_cornering, "gyroscopic_torque": _run_gyroscopic_torque,
-            "sizing": _run_sizing, "lean_in": _run_lean_in}
+            "sizing": run_sizing, "lean_in": run_lean_in, "calibration": _run_calibration}
 
 
 def run_kind(spec, quick: bool = False, progress=lambda name: None) -> KindResult:

@@ -10,15 +10,16 @@ import numpy as np
 
 from .. import plots
 from ..files import csv_text
-from .spec import slug
+from .outputs import KindResult, slug
 
 __all__ = ["run_lean_in"]
 
 
-def run_lean_in(spec, quick: bool, progress, result):
-    """Fill ``result`` with each variant's minimum time bracket and its trajectory."""
+def run_lean_in(spec, quick: bool, progress) -> KindResult:
+    """Each variant's minimum time bracket and its trajectory."""
     from ..optimal.problems import load_problem, run_problem
 
+    result = KindResult({})
     s = spec.settings
     base = Path(spec.path).parent if spec.path else Path(".")
     # quick: the same mesh, a looser bracket (the minimum time to 5 % instead of 1 %)

@@ -29,7 +29,7 @@ import numpy as np
 from .. import plots
 from ..errors import ParameterError
 from ..files import csv_text
-from .spec import slug
+from .outputs import KindResult, slug
 
 __all__ = ["SWEEPS", "run_sizing"]
 
@@ -39,8 +39,9 @@ SWEEPS = {"swing_angle_deg": ("min_angular_momentum", "swing-angle limit sigma_m
           "angular_momentum": ("largest_recoverable_roll", "rotor I_g Omega (N m s)")}
 
 
-def run_sizing(spec, quick: bool, progress, result):
-    """Fill ``result`` (a ``KindResult``) with one row per swept value and variant."""
+def run_sizing(spec, quick: bool, progress) -> KindResult:
+    """One row per swept value and variant: measurements, a CSV per variant, the figure."""
+    result = KindResult({})
     s = spec.settings
     base = Path(spec.path).parent if spec.path else Path(".")
     path = (base / s["problem"]).resolve()

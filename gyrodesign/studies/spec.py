@@ -32,8 +32,6 @@ types, variant names or vehicle fields fail with one line naming them.
 
 from __future__ import annotations
 
-import copy
-import math
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -44,12 +42,15 @@ from ..errors import ParameterError
 from ..files import is_file, read_toml
 from ..stabilisers import STABILISERS, with_stabiliser
 from ..vehicle import load_vehicle
-from ..vehicle.io import vehicle_from_dict, vehicle_source, vehicle_to_dict
-from ..vehicle.parameters import SPIN_SPEED_MAX, Vehicle
-from ..validate import number_array, real, shown, text
+from ..vehicle.io import vehicle_source
+from ..vehicle.overrides import with_overrides
+from ..vehicle.parameters import Vehicle
+from ..validate import number_array, shown
+from .checks import CheckSpec, validate_check
+from .kinds import KINDS, validate_on_vehicle, validate_settings
+from .outputs import slug
 
-__all__ = ["Variant", "CheckSpec", "StudySpec", "load_study", "parse_study", "apply_overrides",
-           "file_vehicle", "slug"]
+__all__ = ["Variant", "StudySpec", "load_study", "parse_study"]
 
 _TOP_KEYS = {"title", "figure", "description", "discussion", "kind", "vehicle", "settings",
              "variants", "checks"}
@@ -69,15 +70,6 @@ class Variant:
     vehicle: Vehicle = field(repr=False)
     schedule: Any = field(default=None, repr=False)  # GainSchedule for an active stabiliser
     schedule_source: str = ""
-
-
-@dataclass(frozen=True)
-class CheckSpec:
-    """A claim to check: its text, its type and the type's parameters."""
-
-    claim: str
-    type: str
-    params: dict[str, Any]
 
 
 @dataclass(frozen=True)
@@ -136,8 +128,6 @@ def parse_setting(text: str) -> tuple[str, Any]:
 def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
                 path: str | None = None, design: bool = True) -> StudySpec:
     """Validate a study given as a dict (as read from TOML); ``design``: as ``load_study``."""
-    from .checks import validate_check
-    from .kinds import KINDS, validate_on_vehicle, validate_settings
 
     where = path or name
     if not SAFE_NAME.fullmatch(name):
@@ -177,11 +167,6 @@ def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
                      data.get("discussion", ""))
 
 
-def slug(name: str) -> str:
-    """A variant's name as its data files name it (``modes_<slug>.csv``)."""
-    return "".join(c if c.isalnum() else "_" for c in name).strip("_").lower()
-
-
 def _unique_slugs(names: list[str], where: str) -> None:
     """Variant names unique, also as data file names: "Twin" and "twin" (or "a b" and "a_b")
     would overwrite each other's files."""
@@ -203,52 +188,6 @@ def _base_vehicle(source: str, base_dir: Path | None, where: str) -> Vehicle:
         raise ParameterError(f"{where}: vehicle: {exc}") from None
 
 
-def _set_angular_momentum(data: dict, value) -> None:
-    """I_g Omega (N m s) through the spin speed, keeping the rotor's inertias: at most the
-    rotor's I_g times the largest spin speed."""
-    gyro = data.get("gyroscope")
-    if gyro is None:
-        raise ParameterError("gyroscope.angular_momentum: the vehicle has no [gyroscope] table")
-    largest = gyro["spin_inertia"] * SPIN_SPEED_MAX
-    value = real(value, "gyroscope.angular_momentum", "N m s", 0.0, largest)
-    gyro["spin_speed_rpm"] = value / gyro["spin_inertia"] * 60.0 / (2.0 * math.pi)
-
-
-# Fields that are not in the file but follow from it: name -> setter on the file dict.
-DERIVED_FIELDS = {"gyroscope.angular_momentum": _set_angular_momentum}
-
-
-def apply_overrides(vehicle: Vehicle, overrides: dict[str, Any]) -> Vehicle:
-    """``vehicle`` with dotted file keys replaced (``{"gyroscope.swing_axis_angle_deg": 30}``).
-
-    Besides the file's own keys, ``gyroscope.angular_momentum`` (N m s) sets the spin speed.
-    """
-    if not isinstance(overrides, dict):
-        raise ParameterError(f"overrides = {shown(overrides)}: must be a table of dotted vehicle "
-                             "fields, e.g. { \"gyroscope.layout\" = \"twin\" }")
-    data = copy.deepcopy(vehicle_to_dict(vehicle))
-    for dotted, value in overrides.items():
-        if dotted in DERIVED_FIELDS:
-            DERIVED_FIELDS[dotted](data, value)
-            continue
-        keys = dotted.split(".")
-        node = data
-        for k in keys[:-1]:
-            if not isinstance(node.get(k), dict):
-                raise ParameterError(f"{dotted}: unknown vehicle field ('{k}' is not a table of "
-                                     f"vehicle '{vehicle.name}')")
-            node = node[k]
-        node[keys[-1]] = value  # unknown keys are refused by the validation below
-    return vehicle_from_dict(data)
-
-
-def file_vehicle(data: dict[str, Any]) -> Vehicle:
-    """The vehicle a problem file names (``vehicle``, a shipped set or file; default the
-    reference) with its ``overrides`` applied: the three problem readers' one way to it."""
-    source = text(data, "vehicle", "", "reference")
-    return apply_overrides(load_vehicle(source), data.get("overrides", {}))
-
-
 def _variant(raw: Any, index: int, base: Vehicle, where: str, base_dir: Path | None,
              design: bool = True) -> Variant:
     label = f"{where}: variants[{index}]"
@@ -268,7 +207,7 @@ def _variant(raw: Any, index: int, base: Vehicle, where: str, base_dir: Path | N
     if not isinstance(overrides, dict):
         raise ParameterError(f"{label} '{name}': overrides: must be a table of dotted vehicle fields")
     try:
-        vehicle = with_stabiliser(apply_overrides(base, overrides), stabiliser)
+        vehicle = with_stabiliser(with_overrides(base, overrides), stabiliser)
     except ParameterError as exc:
         raise ParameterError(f"{label} '{name}': overrides: {exc}") from None
     if "schedule" in raw and stabiliser != "active":

@@ -89,6 +89,31 @@ def dump_vehicle(vehicle: Vehicle) -> str:
     return tomli_w.dumps(vehicle_to_dict(vehicle))
 
 
+def file_fields(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    """A vehicle's file representation (``vehicle_to_dict``) as dotted field -> value."""
+    if isinstance(tree, dict):
+        return {k: v for key, sub in tree.items()
+                for k, v in file_fields(sub, f"{prefix}{key}.").items()}
+    return {prefix.rstrip("."): tree}
+
+
+def differing_fields(a: dict[str, Any], b: dict[str, Any]) -> list[str]:
+    """The dotted fields, sorted, where two vehicles' file representations differ (numbers
+    and arrays to 1e-12 relative; names and choices exactly; a field in one only)."""
+    a, b = file_fields(a), file_fields(b)
+    return [key for key in sorted(set(a) | set(b)) if not _same(a.get(key), b.get(key))]
+
+
+def _same(x, y) -> bool:
+    if x == y:
+        return True
+    try:
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+    except (TypeError, ValueError):      # a name, a choice: equal or not
+        return False
+    return x.shape == y.shape and bool(np.allclose(x, y, rtol=1e-12, atol=0))
+
+
 def save_vehicle(vehicle: Vehicle, path: str | Path) -> Path:
     """Write a vehicle to a TOML file atomically."""
     return atomic_write_text(path, dump_vehicle(vehicle))

@@ -4,7 +4,6 @@ whole relaxed lateral force ("total_force") or on its slip-generated part ("slip
 import dataclasses
 
 import numpy as np
-import pytest
 
 from gyrodesign.analysis import vehicle_modes
 from gyrodesign.model import linearise, vehicle_model

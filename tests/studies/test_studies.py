@@ -232,19 +232,21 @@ def test_checks_judge_against_the_published_benchmark(tmp_path):
 @pytest.fixture(scope="module")
 def quick_report(tmp_path_factory):
     """Every shipped study run quick, once, as `gyrodesign report paper --quick` runs them
-    (two workers); the tests below read each study's files from it."""
-    from gyrodesign.report import run_report, study_paths
+    (two workers, the paper's studies also on paper_calibrated); the tests below read each
+    study's files from it."""
+    from gyrodesign.report import COMPARE_DEFAULT, run_report, study_paths
 
     out = tmp_path_factory.mktemp("quick_report")
-    outcomes, _ = run_report(out, study_paths(ROOT / "studies"), quick=True, workers=2)
-    return out, {o.name: o for o in outcomes}
+    report = run_report(out, study_paths(ROOT / "studies"), quick=True, workers=2,
+                        compare=COMPARE_DEFAULT)
+    return out, {o.name: o for o in report.outcomes}, report.compared
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("path", SHIPPED, ids=[p.stem for p in SHIPPED])
 def test_shipped_study_runs_quick(path, quick_report):
     spec = load_study(path)
-    out, outcomes = quick_report
+    out, outcomes, _ = quick_report
     result, folder = outcomes[spec.name], out / "studies" / spec.name
     assert len(result.checks) == len(spec.checks) > 0
     for name in result.files:
@@ -261,6 +263,26 @@ def test_shipped_study_runs_quick(path, quick_report):
         if name.startswith("certificate_"):
             claimed = json.loads((folder / name).read_text())["proved"]
             assert verify_file(folder / name).valid == claimed, name
+
+
+@pytest.mark.slow
+def test_the_paper_studies_run_on_paper_calibrated_and_meet_its_targets(quick_report):
+    """Every figure study runs on paper_calibrated too, each check beside its reference twin;
+    the calibration's critical-speed and stability targets are met there through the studies'
+    own checks (its wobble band was fitted over 40-80 m/s; the study checks 5-80 m/s)."""
+    from gyrodesign.report import FITTED_CHECKS
+
+    out, outcomes, compared = quick_report
+    assert sorted(compared) == sorted(n for n, o in outcomes.items() if o.figure)
+    for name, o in compared.items():
+        assert o.vehicle == "paper_calibrated"
+        assert [c["claim"] for c in o.checks] == [c["claim"] for c in outcomes[name].checks]
+        assert (out / "compare" / name / "summary.md").is_file()
+    fitted = {c["claim"]: c["met"] for c in compared["fig05a_fixed_gyroscope"].checks
+              if c["claim"] in FITTED_CHECKS["paper_calibrated"]["fig05a_fixed_gyroscope"]}
+    assert {k for k, met in fitted.items() if met} == {
+        "capsize stable over the whole range", "weave unstable below about 7.2 m/s",
+        "wobble unstable above about 53 m/s"}
 
 
 @pytest.mark.slow
@@ -319,3 +341,22 @@ def test_study_list_names_every_shipped_study():
                                        timeout=120).stdout)
     assert [item["file"] for item in listed] == [p.name for p in SHIPPED]
     assert all(item["error"] is None and item["claims"] > 0 for item in listed)
+
+
+@pytest.mark.slow
+def test_a_calibration_study_judges_the_fit_against_its_truth(tmp_path):
+    """The shipped synthetic calibration study: met against the reference it was made from,
+    not met against another truth (the rider's lean stiffness 10 % off), whose value its
+    interval then misses too."""
+    source = (ROOT / "studies" / "calibration_synthetic.toml").read_text()
+    text = source.replace('problem = "../problems/', f'problem = "{ROOT}/problems/') \
+        .replace('stabiliser = "passive"', 'stabiliser = "passive"\n'
+                 'overrides = { "rider.lean_stiffness" = 486.0 }') \
+        + '\n[[checks]]\nclaim = "intervals"\ntype = "calibration_intervals"\n' \
+          'variant = "reference"\n'
+    path = tmp_path / "calibration_other_truth.toml"
+    path.write_text(text)
+    result = run_study(load_study(path), tmp_path / "out")
+    assert [c.met for c in result.checks] == [True, False, False]
+    assert "rider.lean_stiffness: 700 -> 441.8 (truth 486" in result.checks[1].ours
+    assert json.loads((tmp_path / "out" / "calibration.json").read_text())["seconds"] is None
