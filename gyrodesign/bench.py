@@ -147,7 +147,7 @@ def _calibration_rows() -> list[BenchRow]:
     from pathlib import Path
 
     from .analysis.calibration import calibrate
-    from .calibration_file import load_calibration
+    from .problems.calibration import load_calibration
 
     path = Path(__file__).resolve().parents[1] / "problems" / "paper_calibrated.toml"
     if not path.is_file():
@@ -211,7 +211,7 @@ def _ocp_rows(intervals: int = 200) -> list[BenchRow]:
     import scipy.optimize
 
     from .optimal.guess import initial_guess
-    from .optimal.problems import load_problem
+    from .problems.ocp import load_problem
     from .optimal.transcription import solve
 
     path = Path(__file__).resolve().parents[1] / "problems" / "standstill_recovery.toml"

@@ -230,7 +230,7 @@ def vehicle_check(
     Example: gyrodesign vehicle check my_bike.toml
     """
     from .vehicle import load_vehicle
-    from .vehicle.summary import summarise
+    from .analysis.summary import summarise
 
     vehicle = load_vehicle(file)
     summary = summarise(vehicle)
@@ -748,7 +748,7 @@ def synthesise(
     Example: gyrodesign synthesise problems/synthesis_limits.toml --out results/synthesis
     """
     from .robust.certificate import certify_schedule
-    from .robust.problem import load_problem
+    from .problems.synthesis import load_problem
     from .robust.synthesis import synthesise as run
 
     folder = _output_folder(out)
@@ -819,7 +819,7 @@ def solve(
     Example: gyrodesign solve problems/standstill_recovery.toml --json
     """
     from .files import read_toml
-    from .optimal.problems import load_problem, run_problem
+    from .problems.ocp import load_problem, run_problem
 
     folder = _output_folder(out or Path("results") / Path(problem).stem)
     _option("intervals", intervals, "", 1.0)
@@ -883,9 +883,9 @@ def _solve_lmi_sizing(problem: str, folder: Path, json_out: bool, quiet: bool,
                       vehicle=None) -> None:
     """``gyrodesign solve`` for kind = "lmi_sizing": bisection over robust syntheses."""
     from .files import atomic_write_text
-    from .optimal.lmi_sizing import minimum_momentum_lmi
+    from .robust.lmi_sizing import minimum_momentum_lmi
     from .optimal.sizing import impulse_capacity
-    from .robust.problem import load_problem
+    from .problems.synthesis import load_problem
 
     spec = load_problem(problem, vehicle)
     start = time.perf_counter()
@@ -957,7 +957,7 @@ def calibrate(
 
     Example: gyrodesign calibrate my_track_tests.toml --out results/calibrated
     """
-    from .calibration_file import load_calibration, run_calibration, summary, unmet
+    from .problems.calibration import load_calibration, run_calibration, summary, unmet
 
     spec = load_calibration(file, vehicle)
     folder = _output_folder(out or f"results/{Path(file).stem}")

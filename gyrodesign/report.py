@@ -455,7 +455,7 @@ def _context(quick: bool, total: float, workers: int, vehicle: str | None,
     from .bench import hardware_line
     from .vehicle import load_vehicle
     from .vehicle.io import differing_fields, dump_vehicle, file_fields, vehicle_to_dict
-    from .vehicle.summary import summarise
+    from .analysis.summary import summarise
 
     versions = {"gyrodesign": __version__}
     for package in ("casadi", "numpy", "scipy", "control", "cvxpy", "clarabel", "scs",

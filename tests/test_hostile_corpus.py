@@ -36,8 +36,8 @@ COMPUTATIONS = [("gyrodesign.analysis", "vehicle_modes"), ("gyrodesign.simulate"
                 ("gyrodesign.simulate", "tune_rider"),
                 ("gyrodesign.robust.certificate", "lpv_form"),   # after its own checks
                 ("gyrodesign.robust.synthesis", "synthesise"),
-                ("gyrodesign.optimal.problems", "run_problem"),
-                ("gyrodesign.optimal.lmi_sizing", "minimum_momentum_lmi"),
+                ("gyrodesign.problems.ocp", "run_problem"),
+                ("gyrodesign.robust.lmi_sizing", "minimum_momentum_lmi"),
                 ("gyrodesign.studies", "run_study"), ("gyrodesign.report", "run_report"),
                 ("gyrodesign.analysis.calibration", "vehicle_modes"),   # after its checks
                 ("gyrodesign.bench", "run_benchmarks")]
@@ -150,7 +150,7 @@ def test_a_bug_is_an_internal_error_not_bad_input(monkeypatch):
     def broken(vehicle):
         raise ZeroDivisionError("a bug")
 
-    monkeypatch.setattr("gyrodesign.vehicle.summary.summarise", broken)
+    monkeypatch.setattr("gyrodesign.analysis.summary.summarise", broken)
     result = CliRunner().invoke(cli.app, ["vehicle", "check", "reference"])
     assert result.exit_code == 3
     assert result.stderr.startswith("error: internal error") and "ZeroDivisionError: a bug" \

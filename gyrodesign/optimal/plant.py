@@ -16,7 +16,7 @@ The position X, Y and the yaw angle are cyclic: no other equation depends on the
 they are left out of the OCP (``reduced_states``) and checked to be so symbolically.
 
 Design variables enter through the parameter vector: ``angular_momentum`` (I_g Omega,
-N m s) rescales the rotor by the sizing law of ``sizing.py``.
+N m s) rescales the rotor by the rotor-scaling law of ``vehicle/rotor.py``.
 """
 
 from __future__ import annotations
@@ -30,6 +30,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..model import vehicle_model
 from ..model.vehicle_model import VehicleModel
+from ..vehicle.rotor import rotor_parameters
 from . import sizing
 
 __all__ = ["Plant", "SteerLaw", "plant", "total_mass", "CYCLIC_STATES", "CONTROLS"]
@@ -159,7 +160,7 @@ def _parameters(model: VehicleModel, design, d) -> ca.SX:
     if "angular_momentum" in design:
         names = model.derivation.parameter_names
         momentum = d[design.index("angular_momentum")]
-        for key, value in sizing.rotor_parameters(model.vehicle.gyroscope, momentum).items():
+        for key, value in rotor_parameters(model.vehicle.gyroscope, momentum).items():
             p[names.index(f"gyroscope.{key}")] = value
     return p
 

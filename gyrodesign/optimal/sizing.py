@@ -1,13 +1,7 @@
-"""Gyroscope sizing: the rotor-scaling law and the impulse bound of eq. (7).
+"""Gyroscope sizing: the impulse bound of eq. (7) and its pendulum companion.
 
-Rotor-sizing law (a stated choice, not from the paper): the rotor is scaled geometrically
-similar to the vehicle file's rotor at the same rim speed v = Omega R, the limit a
-spinning disc's hoop stress sets.  With R scaled by s, I_g = I_g0 s^5, I_d = I_d0 s^5,
-Omega = Omega_0 / s and the unit's mass m_g = m_g0 s^3, so the angular momentum
-H = I_g Omega = H_0 s^4 and, in terms of H,
-
-    I_g = I_g0 (H/H_0)^(5/4),  I_d = I_d0 (H/H_0)^(5/4),  Omega = Omega_0 (H/H_0)^(-1/4),
-    m_g = m_g0 (H/H_0)^(3/4).
+The rotor-scaling law is ``vehicle.rotor`` (one place: the OCPs, the LMI sizing and the
+sizing studies scale the rotor by it).
 
 Impulse bound (eq. 7): the roll torque of a yaw-axis gyroscope is G_x = I_g Omega sigma'
 cos sigma, so while |sigma| <= sigma_max the roll impulse it delivers from sigma_0 = 0 is
@@ -42,24 +36,10 @@ import math
 
 import numpy as np
 
-__all__ = ["DESIGN_VARIABLES", "rotor_parameters", "impulse_capacity", "impulse_check",
+__all__ = ["DESIGN_VARIABLES", "impulse_capacity", "impulse_check",
            "least_impulse", "pendulum_minimum_momentum", "pendulum_largest_roll"]
 
 DESIGN_VARIABLES = ("angular_momentum", "initial_roll")
-
-
-def rotor_parameters(gyroscope, angular_momentum):
-    """Rotor inertias, spin speed and unit mass at ``angular_momentum`` (N m s), by the law above.
-
-    Works on numbers and on CasADi symbols alike.
-    """
-    ratio = angular_momentum / gyroscope.angular_momentum
-    return {
-        "spin_inertia": gyroscope.spin_inertia * ratio ** 1.25,
-        "diametral_inertia": gyroscope.diametral_inertia * ratio ** 1.25,
-        "spin_speed": gyroscope.spin_speed * ratio ** -0.25,
-        "mass": gyroscope.mass * ratio ** 0.75,
-    }
 
 
 def impulse_capacity(angular_momentum: float, swing_limit: float) -> float:

@@ -14,7 +14,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from ..analysis.calibration import field_value
-from ..calibration_file import (calibration_figure, calibration_files, fit_calibration,
+from ..problems.calibration import (calibration_figure, calibration_files, fit_calibration,
                                 load_calibration)
 from .outputs import KindResult
 

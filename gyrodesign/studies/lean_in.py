@@ -17,7 +17,7 @@ __all__ = ["run_lean_in"]
 
 def run_lean_in(spec, quick: bool, progress) -> KindResult:
     """Each variant's minimum time bracket and its trajectory."""
-    from ..optimal.problems import load_problem, run_problem
+    from ..problems.ocp import load_problem, run_problem
 
     result = KindResult({})
     s = spec.settings

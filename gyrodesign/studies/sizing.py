@@ -15,7 +15,7 @@ no rotor smaller than that could have delivered it) and the rigid-pendulum bound
 below it, or no roll beyond it, can work).  With ``settings.lmi_problem`` (a
 ``lmi_sizing`` problem file) and the swing-angle sweep, the robust LMI sizing of the same
 swing-angle limits is drawn too: the two answer different questions (module doc of
-``optimal/lmi_sizing.py``), and the study's discussion says how.
+``robust/lmi_sizing.py``), and the study's discussion says how.
 """
 
 from __future__ import annotations
@@ -71,13 +71,13 @@ def run_sizing(spec, quick: bool, progress) -> KindResult:
 
 def _solve_one(spec, path, s, vehicle, value) -> dict:
     from ..optimal import sizing
-    from ..optimal.lmi_sizing import vehicle_with_momentum
-    from ..optimal.problems import load_problem, pendulum, run_problem
+    from ..vehicle.rotor import with_scaled_rotor
+    from ..problems.ocp import load_problem, pendulum, run_problem
 
     sweep, kind = s["sweep"], SWEEPS[s["sweep"]][0]
     limits = {sweep: value} if sweep != "angular_momentum" else None
     if sweep == "angular_momentum":
-        vehicle = vehicle_with_momentum(vehicle, value)
+        vehicle = with_scaled_rotor(vehicle, value)
     pf = load_problem(path, intervals=s["intervals"], vehicle=vehicle, limits=limits)
     if pf.kind != kind:
         raise ParameterError(f"{spec.path or spec.name}: settings.problem: a sweep of {sweep} "
@@ -113,8 +113,8 @@ def _lmi_sizings(path, variant, angles, quick: bool = False):
     at a tighter limit, valid in principle, met the solver's non-monotone verdicts near
     the boundary -- at 90 deg a failure at 4.18 N m s above a verified 3.89 -- and answered
     4.24 instead of 3.89.)"""
-    from ..optimal.lmi_sizing import minimum_momentum_lmi
-    from ..robust.problem import load_problem
+    from ..robust.lmi_sizing import minimum_momentum_lmi
+    from ..problems.synthesis import load_problem
 
     spec = load_problem(path)
     if spec.kind != "lmi_sizing":

@@ -237,7 +237,7 @@ def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None, design: bool 
     if isinstance(value, dict) and set(value) == {"synthesis"}:
         # LMI synthesis from a problem file (relative to the study): its region and limits,
         # this variant's vehicle.
-        from ..robust.problem import load_problem
+        from ..problems.synthesis import load_problem
         from ..robust.synthesis import synthesise
 
         if not isinstance(value["synthesis"], str):

@@ -4,7 +4,7 @@
 keys (the names ``gyrodesign vehicle show`` prints, file units) and validates the result
 like a file.  Besides the file's own keys, ``gyroscope.angular_momentum`` (N m s) is an
 override: it sets the rotor's spin speed and keeps its inertias (the rotor stays the same
-rotor; the scaled rotor of a sizing sweep is ``optimal.lmi_sizing.vehicle_with_momentum``).
+rotor; the scaled rotor of a sizing sweep is ``vehicle.rotor.with_scaled_rotor``).
 """
 
 from __future__ import annotations

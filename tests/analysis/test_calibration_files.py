@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from gyrodesign.analysis.calibration import _sweep, calibrate
-from gyrodesign.calibration_file import load_calibration
+from gyrodesign.problems.calibration import load_calibration
 from gyrodesign.vehicle import load_vehicle
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gyrodesign.optimal.problems import load_problem, run_problem
+from gyrodesign.problems.ocp import load_problem, run_problem
 
 pytestmark = pytest.mark.slow
 

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from gyrodesign.optimal.problems import load_problem, run_problem
+from gyrodesign.problems.ocp import load_problem, run_problem
 from gyrodesign.optimal.transcription import solve
 from gyrodesign.stabilisers import with_stabiliser
 

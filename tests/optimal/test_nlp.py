@@ -20,7 +20,7 @@ import pytest
 from gyrodesign.optimal import transcription as tr
 from gyrodesign.optimal.guess import initial_guess
 from gyrodesign.optimal.nlp import SparseNLP
-from gyrodesign.optimal.problems import load_problem
+from gyrodesign.problems.ocp import load_problem
 
 PROBLEMS = Path(__file__).resolve().parents[2] / "problems"
 

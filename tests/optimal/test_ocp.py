@@ -28,7 +28,7 @@ import pytest
 
 from gyrodesign.errors import ParameterError
 from gyrodesign.optimal import Collocation, MultipleShooting
-from gyrodesign.optimal.problems import load_problem, run_problem
+from gyrodesign.problems.ocp import load_problem, run_problem
 
 pytestmark = pytest.mark.slow
 
@@ -210,8 +210,8 @@ def test_every_shipped_problem_still_loads():
     """The readers' stricter types and the vehicle bounds accept every shipped problem."""
     import tomllib
 
-    from gyrodesign.calibration_file import load_calibration
-    from gyrodesign.robust.problem import load_problem as load_synthesis
+    from gyrodesign.problems.calibration import load_calibration
+    from gyrodesign.problems.synthesis import load_problem as load_synthesis
 
     for path in sorted((ROOT / "problems").glob("*.toml")):
         kind = tomllib.loads(path.read_text())["kind"]

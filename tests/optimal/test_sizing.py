@@ -6,13 +6,14 @@ import numpy as np
 import pytest
 
 from gyrodesign.optimal import sizing
+from gyrodesign.vehicle.rotor import rotor_parameters
 
 
 @pytest.mark.parametrize("factor", [0.25, 1.0, 3.7])
 def test_rotor_law_gives_the_momentum_at_constant_rim_speed(reference, factor):
     g = reference.gyroscope
     H = factor * g.angular_momentum
-    p = sizing.rotor_parameters(g, H)
+    p = rotor_parameters(g, H)
     assert p["spin_inertia"] * p["spin_speed"] == pytest.approx(H, rel=1e-12)
     # geometric similarity: I ~ m R^2, so R ~ sqrt(I/m); rim speed Omega R unchanged
     rim = p["spin_speed"] * math.sqrt(p["spin_inertia"] / p["mass"])

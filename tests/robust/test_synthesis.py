@@ -25,7 +25,7 @@ import scipy.linalg
 
 from gyrodesign.errors import ParameterError
 from gyrodesign.robust.certificate import certify_schedule
-from gyrodesign.robust.problem import load_problem
+from gyrodesign.problems.synthesis import load_problem
 from gyrodesign.robust.synthesis import RELAXABLE, Limits, Synthesis, synthesise
 from tests.helpers import design_loop, peak_swing_and_torque
 

@@ -6,7 +6,7 @@ from pathlib import Path
 import numpy as np
 
 from gyrodesign.analysis.calibration import target_values
-from gyrodesign.calibration_file import load_calibration
+from gyrodesign.problems.calibration import load_calibration
 from gyrodesign.vehicle import load_vehicle
 from gyrodesign.vehicle.io import vehicle_to_dict
 

@@ -1,7 +1,7 @@
 """Synthesis problem files (``problems/*.toml`` with ``kind = "synthesis"``), validated.
 
 ``kind = "lmi_sizing"`` is the same problem with a [sizing] table: the smallest I_g Omega for
-which it is feasible (``optimal/lmi_sizing.py``, run by ``gyrodesign solve``):
+which it is feasible (``robust/lmi_sizing.py``, run by ``gyrodesign solve``):
 
     [sizing]
     angular_momentum = [5.0, 400.0]             # N m s, the bisection's interval
@@ -39,8 +39,11 @@ from pathlib import Path
 from ..errors import ParameterError
 from ..files import read_toml
 from ..ranges import parse_interval
+from ..robust.lmi_sizing import PassiveSearch
+from ..robust.synthesis import Limits
 from ..validate import check_keys, integer, number, positive_interval, shown, text
-from .synthesis import Limits
+from ..vehicle.io import vehicle_source
+from ..vehicle.overrides import file_vehicle
 
 __all__ = ["SynthesisProblem", "load_problem"]
 
@@ -75,9 +78,6 @@ class SynthesisProblem:
 def load_problem(path: str | Path, base_vehicle: str | None = None) -> SynthesisProblem:
     """Read and validate a synthesis problem, with ``base_vehicle`` (a shipped set or file)
     in place of its ``vehicle`` (its overrides still applied); one line on the first error."""
-    from ..vehicle.overrides import file_vehicle
-    from ..vehicle.io import vehicle_source
-
     path = Path(path)
     data = read_toml(path, "problem")
     if base_vehicle:
@@ -135,8 +135,6 @@ def _gains(design, where) -> bool:
 
 def _passive(table, where):
     """The springs a passive unit's sizing tries, or None (active gains synthesised)."""
-    from ..optimal.lmi_sizing import PassiveSearch
-
     if table is None:
         return None
     try:

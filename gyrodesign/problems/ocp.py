@@ -57,11 +57,16 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..files import read_toml
+from ..optimal import lean_in, sizing
+from ..optimal.guess import initial_guess
+from ..optimal.ocp import FALLEN, DesignVariable, Limit, OptimalControlProblem, Pulse
+from ..optimal.plant import SteerLaw, plant, total_mass
+from ..optimal.replay import replay
+from ..optimal.transcription import Collocation, MultipleShooting, solve
+from ..stabilisers.active import active_vehicle
 from ..validate import check_keys, integer, number, positive_interval, shown, text, whole
-from . import lean_in, sizing
-from .ocp import FALLEN, DesignVariable, Limit, OptimalControlProblem, Pulse
-from .plant import SteerLaw, plant, total_mass
-from .transcription import Collocation, MultipleShooting
+from ..vehicle.io import vehicle_source
+from ..vehicle.overrides import file_vehicle
 
 __all__ = ["KINDS", "ProblemFile", "load_problem", "run_problem"]
 
@@ -106,8 +111,6 @@ def load_problem(path: str | Path, *, method: str | None = None, intervals: int 
     entries of its [limits] table (in the file's units, e.g. ``{"swing_angle_deg": 45.0}``),
     validated like the file's.
     """
-    from ..vehicle.io import vehicle_source
-
     path = Path(path)
     data = read_toml(path, "problem")
     if base_vehicle:
@@ -133,9 +136,6 @@ def load_problem(path: str | Path, *, method: str | None = None, intervals: int 
 
 
 def _problem_file(path, kind, data, where, method, intervals, vehicle):
-    from ..stabilisers.active import active_vehicle
-    from ..vehicle.overrides import file_vehicle
-
     scenario, rider, gyro, limits, objective, tr = (
         data.get(k, {}) for k in ("scenario", "rider", "gyroscope", "limits", "objective",
                                   "transcription"))
@@ -230,8 +230,6 @@ def _disturbance(table, duration) -> Pulse:
 
 
 def _lean_in_file(path, data, method, intervals, vehicle):
-    from ..vehicle.overrides import file_vehicle
-
     configured = vehicle is not None   # a caller's vehicle comes with its stabiliser set up
     if vehicle is None:
         vehicle = file_vehicle(data)
@@ -258,9 +256,6 @@ def _transcription(table, method, intervals):
 
 def run_problem(pf: ProblemFile, **options):
     """Solve, then re-simulate (``replay``) and check eq. (7) (``sizing.impulse_check``)."""
-    from .replay import replay
-    from .transcription import solve
-
     if pf.kind == "optimal_lean_in":
         return _run_lean_in(pf, replay, **options)
     result = solve(pf.problem, pf.transcription, **options)
@@ -284,8 +279,7 @@ def _run_lean_in(pf: ProblemFile, replay, tolerance: float = 0.01):
                                                          math.degrees(roll)) for T, roll in trials],
                    statement="the least horizon reaching the steady turn lies in [lower, upper]: "
                              "bisection on the largest steady roll reachable in a fixed time")
-    if result is None:
-        from .guess import initial_guess   # nothing reached: report the last trial's failure
+    if result is None:   # nothing reached: report the last trial's failure
         failed = dataclasses.replace(initial_guess(pf.problem, pf.transcription.intervals),
                                      status="target roll not reached within max_duration")
         return failed.with_checks(minimum_time=bracket)

@@ -2,7 +2,7 @@
 ``robust/synthesis.py`` finds verified gains over a speed/acceleration region within
 swing-angle and torque limits from an initial roll.
 
-Bisection on log(I_g Omega) with the rotor scaled by ``sizing.rotor_parameters``: each trial
+Bisection on log(I_g Omega) with the rotor scaled by ``vehicle.rotor.rotor_parameters``: each trial
 is a full synthesis whose inequalities are re-checked with numpy (``Synthesis.feasible``); a
 solver error or a failed re-check counts as infeasible (so the answer errs on the large
 side).  The bisection assumes feasibility grows with I_g Omega -- a bigger rotor gives the
@@ -29,18 +29,17 @@ non-linear model at standstill planned with full knowledge of the future.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import ParameterError
-from ..robust.synthesis import Limits, Synthesis, synthesise
 from ..stabilisers.passive import critical_damping
-from .sizing import rotor_parameters
+from ..vehicle.rotor import with_scaled_rotor
+from .synthesis import Limits, Synthesis, synthesise
 
-__all__ = ["LMISizing", "PassiveSearch", "vehicle_with_momentum", "minimum_momentum_lmi"]
+__all__ = ["LMISizing", "PassiveSearch", "minimum_momentum_lmi"]
 
 
 @dataclass(frozen=True)
@@ -85,14 +84,6 @@ class LMISizing:
         return self.synthesis is not None
 
 
-def vehicle_with_momentum(vehicle, angular_momentum: float):
-    """``vehicle`` with its rotor rescaled to ``angular_momentum`` (N m s) by the sizing law."""
-    if vehicle.gyroscope is None:
-        raise ParameterError(f"vehicle '{vehicle.name}' has no [gyroscope] to size")
-    return dataclasses.replace(vehicle, gyroscope=dataclasses.replace(
-        vehicle.gyroscope, **rotor_parameters(vehicle.gyroscope, angular_momentum)))
-
-
 def minimum_momentum_lmi(vehicle, speeds, accelerations, limits: Limits, *,
                          bounds=(5.0, 400.0), tolerance: float = 0.02, nodes: int = 5,
                          decay: float = 0.0, passive: PassiveSearch | None = None,
@@ -107,7 +98,7 @@ def minimum_momentum_lmi(vehicle, speeds, accelerations, limits: Limits, *,
     trials, springs = [], {}   # springs: I_g Omega -> the spring that made it feasible
 
     def trial(H):
-        sized = vehicle_with_momentum(vehicle, H)
+        sized = with_scaled_rotor(vehicle, H)
         candidates = [None] if passive is None else \
             passive.springs(sized.gyroscope.diametral_inertia)
         if springs:  # nearest the stiffness that worked last first: it moves little with H

@@ -6,8 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import geometry
-from .parameters import Vehicle
+from ..model import vehicle_model
+from ..vehicle import geometry
+from ..vehicle.parameters import Vehicle
 
 __all__ = ["VehicleSummary", "summarise"]
 
@@ -49,8 +50,6 @@ class VehicleSummary:
 
 def summarise(vehicle: Vehicle) -> VehicleSummary:
     """Masses and geometry from the parameters; static loads from the model at standstill."""
-    from ..model import vehicle_model  # the model depends on this package, not the reverse
-
     parts = {"rear frame": (vehicle.rear_frame.mass, vehicle.rear_frame.position),
              "front frame": (vehicle.front_frame.mass, vehicle.front_frame.position),
              "rear wheel": (vehicle.rear_wheel.mass, (0.0, vehicle.rear_wheel.radius)),

@@ -15,8 +15,8 @@ from scipy.optimize import linear_sum_assignment
 
 from gyrodesign.errors import ParameterError
 from gyrodesign.model import linearise, vehicle_model
-from gyrodesign.optimal.lmi_sizing import (PassiveSearch, minimum_momentum_lmi,
-                                           vehicle_with_momentum)
+from gyrodesign.robust.lmi_sizing import (PassiveSearch, minimum_momentum_lmi,
+                                           with_scaled_rotor)
 from gyrodesign.robust.synthesis import Limits, synthesise
 from gyrodesign.stabilisers import with_stabiliser
 from gyrodesign.stabilisers.active import active_vehicle, closed_loop
@@ -34,7 +34,7 @@ def test_bisection_brackets_the_smallest_feasible_momentum(paper_like):
     tried = dict((H, ok) for H, ok, _ in r.trials)
     assert tried[r.angular_momentum] and not tried[r.infeasible_below]
     # the rotor the answer stands for has that momentum (sizing law)
-    g = vehicle_with_momentum(paper_like, r.angular_momentum).gyroscope
+    g = with_scaled_rotor(paper_like, r.angular_momentum).gyroscope
     assert g.angular_momentum == pytest.approx(r.angular_momentum, rel=1e-12)
     # the shipped 99.9 N m s unit is feasible for these limits, so the answer is below it
     assert r.angular_momentum < paper_like.gyroscope.angular_momentum
@@ -89,14 +89,14 @@ def test_passive_sizing_needs_at_least_the_active_rotor(paper_like):
                                    tolerance=0.1, nodes=3, passive=search, probes=2)
     assert passive.found and passive.synthesis.feasible and not passive.not_feasible_above
     k_s, c_s = passive.spring
-    g = vehicle_with_momentum(paper_like, passive.angular_momentum).gyroscope
+    g = with_scaled_rotor(paper_like, passive.angular_momentum).gyroscope
     assert np.isclose(k_s, np.geomspace(2.0, 200.0, 3), rtol=1e-12).any()
     assert c_s == pytest.approx(2.0 * math.sqrt(k_s * g.diametral_inertia))
     below = dict((H, (ok, note)) for H, ok, note in passive.trials)[passive.infeasible_below]
     assert not below[0] and "none of 3 springs" in below[1]
     nodes = passive.synthesis.nodes
     for u, (swing, torque) in zip(nodes, peak_swing_and_torque(
-            vehicle_with_momentum(paper_like, passive.angular_momentum),
+            with_scaled_rotor(paper_like, passive.angular_momentum),
             passive.synthesis.schedule, nodes, LIMITS.initial_roll)):
         assert swing <= LIMITS.swing_angle * (1 + 1e-6) and \
             torque <= LIMITS.swing_torque * (1 + 1e-6), u
