@@ -301,8 +301,8 @@ def _simulation_times(vehicle, repeats: int) -> tuple[float, float, float, float
 
     from scipy.integrate import solve_ivp
 
-    from .simulate import RiderGains, cornering, simulate
-    from .simulate.integrate import closed_loop_expressions
+    from .simulation import RiderGains, cornering, simulate
+    from .simulation.integrate import closed_loop_expressions
     from .stabilisers import with_stabiliser
 
     locked = dataclasses.replace(vehicle, rider=dataclasses.replace(vehicle.rider, lean="locked"))

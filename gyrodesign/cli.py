@@ -553,7 +553,7 @@ def simulate(
 
     Example: gyrodesign simulate --manoeuvre braking --stabiliser active --schedule braking --rider none
     """
-    from .simulate import RiderGains, simulate as run, tune_rider
+    from .simulation import RiderGains, simulate as run, tune_rider
 
     folder = _output_folder(out)
     # finite here; the manoeuvre checks each value's range and says it
@@ -603,7 +603,7 @@ def _manoeuvre(manoeuvre: str, given: dict):
     manoeuvre file (which must give every value itself)."""
     import inspect
 
-    from .simulate import MANOEUVRES, resolve_manoeuvre
+    from .simulation import MANOEUVRES, resolve_manoeuvre
 
     if manoeuvre in MANOEUVRES:
         allowed = inspect.signature(MANOEUVRES[manoeuvre]).parameters

@@ -32,8 +32,8 @@ ROOT = Path(tempfile.mkdtemp(prefix="gyrodesign-hostile-"))
 atexit.register(shutil.rmtree, ROOT, True)   # also when every case is deselected
 CASES = corpus(ROOT)
 # the computations a bad input must never reach (module, attribute the CLI imports)
-COMPUTATIONS = [("gyrodesign.analysis", "vehicle_modes"), ("gyrodesign.simulate", "simulate"),
-                ("gyrodesign.simulate", "tune_rider"),
+COMPUTATIONS = [("gyrodesign.analysis", "vehicle_modes"), ("gyrodesign.simulation", "simulate"),
+                ("gyrodesign.simulation", "tune_rider"),
                 ("gyrodesign.robust.certificate", "lpv_form"),   # after its own checks
                 ("gyrodesign.robust.synthesis", "synthesise"),
                 ("gyrodesign.problems.ocp", "run_problem"),

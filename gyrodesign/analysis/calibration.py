@@ -399,7 +399,19 @@ def calibrate(vehicle, fields, targets, *, starts: int = 3, seed: int = 0,
               jacobian: str = "exact", progress=lambda text: None) -> Calibration:
     """Fit ``fields`` of ``vehicle`` to ``targets`` (module doc); bad input raises
     ``ParameterError`` before anything is computed.  ``jacobian = "2-point"`` lets scipy
-    take finite differences instead (the benchmark's alternative)."""
+    take finite differences instead (the benchmark's alternative).
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> from gyrodesign.analysis.calibration import Field, Target
+    >>> bike = gd.with_stabiliser(gd.load_vehicle("reference"), "none")
+    >>> wobble = Target("frequency_band", "wobble", (40.0, 60.0), (7.0, 10.0), 0.1)
+    >>> height = Field("aerodynamics.pressure_centre.1", 0.4, 1.0)
+    >>> fit = gd.calibrate(bike, [height], [wobble], starts=1)
+    >>> fit.success
+    True
+    """
     if jacobian not in ("exact", "2-point"):
         raise ParameterError(f"jacobian = {jacobian!r}: must be exact or 2-point")
     clock = time.perf_counter()

@@ -48,7 +48,16 @@ class FrequencyResponse:
 
 def frequency_response(lin: LinearModel, input_name: str, output_name: str,
                        frequencies_hz) -> FrequencyResponse:
-    """Response from ``input_name`` (N m) to state ``output_name`` at every speed of ``lin``."""
+    """Response from ``input_name`` (N m) to state ``output_name`` at every speed of ``lin``.
+
+    Examples
+    --------
+    >>> import numpy as np, gyrodesign as gd
+    >>> lin = gd.linearise(gd.vehicle_model(gd.load_vehicle("reference")), [15.0])
+    >>> frf = gd.frequency_response(lin, "steer_torque", "roll", np.array([0.5, 1.0]))
+    >>> frf.magnitude.shape                          # (speeds, frequencies)
+    (1, 2)
+    """
     if input_name not in lin.input_names:
         raise ParameterError(f"input = {input_name!r}: must be one of {', '.join(lin.input_names)}")
     if output_name not in lin.state_names:

@@ -193,15 +193,17 @@ def _eig(lin: LinearModel) -> tuple[np.ndarray, np.ndarray]:
 
 def eigen_sweep(linear_at: Callable[[np.ndarray], LinearModel], speeds, wheelbase: float,
                 refine: bool = True) -> ModeSweep:
-    """Tracked, labelled modes of ``linear_at(speeds)`` with refined critical speeds.
+    """Tracked, labelled modes of ``linear_at(speeds)`` with refined critical speeds
+    (``speeds`` one speed or an increasing grid).
 
     ``linear_at`` maps an array of speeds to a :class:`LinearModel` (open or
     closed loop); it is called once for the grid and a few times per critical
     speed during refinement.
     """
     speeds = np.asarray(speeds, dtype=float)
-    if speeds.ndim != 1 or speeds.size < 2 or np.any(np.diff(speeds) <= 0):
-        raise ValueError("speeds must be an increasing sequence of at least two values (m/s)")
+    speeds = np.atleast_1d(speeds)         # one speed: its modes, named, with no crossing
+    if speeds.ndim != 1 or speeds.size < 1 or np.any(np.diff(speeds) <= 0):
+        raise ValueError("speeds must be a speed or an increasing sequence of speeds (m/s)")
     lin = linear_at(speeds)
     vals, vecs = _eig(lin)
     coords = mode_coordinates(lin, vals, vecs, wheelbase)
@@ -285,6 +287,15 @@ def vehicle_modes(vehicle, speeds, acceleration: float = 0.0, refine: bool = Tru
 
     With a gain ``schedule`` (``stabilisers.active.GainSchedule``) the swing torque loop is
     closed: T_sigma = -K(u) x.
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> original = gd.with_stabiliser(gd.load_vehicle("reference"), "none")
+    >>> sweep = gd.vehicle_modes(original, 30.0)        # one speed, or an increasing grid
+    >>> wobble = next(m for m in sweep.modes if m.label == "wobble")
+    >>> round(float(wobble.frequency_hz[0]), 1)
+    7.9
     """
     from ..model import linearise, vehicle_model
 

@@ -100,7 +100,16 @@ def eigen_sensitivity(vehicle, speed: float, acceleration: float = 0.0,
                       parameters=None) -> EigenSensitivity:
     """Every eigenvalue of ``vehicle`` (as configured: its stabiliser is part of it) at
     ``speed`` and its exact derivatives with respect to ``parameters`` (names of p; default
-    all) and to speed (module doc)."""
+    all) and to speed (module doc).
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> bike = gd.load_vehicle("reference")
+    >>> s = gd.eigen_sensitivity(bike, 30.0, parameters=["steering.caster"])
+    >>> s.d_parameters.shape == (len(s.eigenvalues), 1)
+    True
+    """
     model = vehicle_model(vehicle)
     idx = _indices(model, parameters)
     E, A, dEu, dAu, *dp = (np.array(m) for m in _jacobians(model.derivation, bool(idx))(
@@ -140,7 +149,20 @@ def critical_speed_sensitivity(vehicle, critical_speed: float, near: complex,
     ``near`` (e.g. 2j pi f for an oscillation of f Hz, 0 for a real root) crosses the
     imaginary axis, by the implicit-function theorem (module doc).  u* is first refined by
     Newton's method on Re lambda(u) with the exact d lambda/du: at a speed only near u* a
-    real root's sensitivity to an inertia, which acts through lambda dE/dp, is not zero."""
+    real root's sensitivity to an inertia, which acts through lambda dE/dp, is not zero.
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> original = gd.with_stabiliser(gd.load_vehicle("reference"), "none")
+    >>> sweep = gd.vehicle_modes(original, [3.0, 4.0, 5.0, 6.0, 7.0])
+    >>> mode = next(m for m in sweep.modes if m.critical_speeds)       # the weave's
+    >>> u, lam = mode.critical_speeds[0], mode.eigenvalues[2]             # lam at 5 m/s
+    >>> c = gd.critical_speed_sensitivity(original, u, 1j * abs(lam.imag),
+    ...                                   parameters=["steering.caster"])
+    >>> bool(abs(c.speed - u) < 1e-3), sorted(c.d_parameters)
+    (True, ['steering.caster'])
+    """
     speed, target = float(critical_speed), near
     for _ in range(iterations):        # the parameters' derivatives only once u* is found
         s = eigen_sensitivity(vehicle, speed, acceleration, [])

@@ -214,7 +214,16 @@ def _mapped(derivation: Derivation, count: int) -> ca.Function:
 
 
 def linearise(model: VehicleModel, speeds, acceleration: float = 0.0) -> LinearModel:
-    """Descriptor matrices at each speed (m/s) and one longitudinal acceleration (m/s^2)."""
+    """Descriptor matrices at each speed (m/s) and one longitudinal acceleration (m/s^2).
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> model = gd.vehicle_model(gd.load_vehicle("reference"))
+    >>> lin = gd.linearise(model, [5.0, 20.0])
+    >>> lin.A.shape, lin.state_names[:3]
+    ((2, 12, 12), ('lateral_velocity', 'yaw_rate', 'roll_rate'))
+    """
     speeds = np.atleast_1d(np.asarray(speeds, dtype=float))
     count = speeds.size
     names = descriptor_function(model.derivation)[1]

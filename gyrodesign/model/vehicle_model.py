@@ -56,7 +56,15 @@ class VehicleModel:
 
 
 def vehicle_model(vehicle: Vehicle) -> VehicleModel:
-    """Bind a vehicle to the derivation of its configuration (derived once, then cached)."""
+    """Bind a vehicle to the derivation of its configuration (derived once, then cached).
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> model = gd.vehicle_model(gd.load_vehicle("reference"))
+    >>> len(model.state_names) > 12
+    True
+    """
     values = flatten(vehicle)
     derivation = derive(vehicle.configuration, tuple(values))
     return VehicleModel(vehicle, derivation, np.fromiter(values.values(), dtype=float))

@@ -145,6 +145,16 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
     With ``refine`` > 0, a region that is not proved is split and tried again, up to that
     many times: the cells that fail on their own are halved in speed, or every cell when
     none does (a finer P(u) may then join them).
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> paper_like = {"front_tyre.aligning_coefficient": 0.0,     # capsize as the paper's
+    ...               "rear_tyre.aligning_coefficient": 0.0}
+    >>> bike = gd.with_overrides(gd.load_vehicle("reference"), paper_like)
+    >>> cert = gd.certify_schedule(bike, gd.table2_schedule(bike), (20.0, 40.0))
+    >>> cert.proved
+    True
     """
     if form not in ASKED_FORMS:
         raise ParameterError(f"form = {form!r}: must be one of {', '.join(ASKED_FORMS)}")

@@ -145,7 +145,18 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
     ``feasibility`` any), or with ``passive = (k_s, c_s)`` (N m/rad, N m s/rad) the check of
     that spring and damper (module text).  With ``diagnose``, a synthesis that fails is
     re-solved with each limit relaxed to say which binds (``_diagnosis``: a few trials, so
-    off for the sizing's bisection)."""
+    off for the sizing's bisection).
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> paper_like = {"front_tyre.aligning_coefficient": 0.0,     # capsize as the paper's
+    ...               "rear_tyre.aligning_coefficient": 0.0}
+    >>> bike = gd.with_overrides(gd.load_vehicle("reference"), paper_like)
+    >>> result = gd.synthesise(bike, speeds=(20.0, 40.0), nodes=2)
+    >>> result.feasible
+    True
+    """
     trial = functools.partial(_synthesise, vehicle, speeds, accelerations, nodes=nodes,
                               decay=decay, margin=margin, solver=solver, passive=passive,
                               feasibility=feasibility)

@@ -213,7 +213,16 @@ def validated_setpoints(setpoints, acceleration=0.0):
 def design_schedule(vehicle: Vehicle, setpoints, acceleration=0.0,
                     source: str = "") -> GainSchedule:
     """LQR gains at each (speed, q, r) set-point for the active vehicle (eq. 22), designed at
-    the longitudinal ``acceleration`` (m/s^2), or at each of several accelerations."""
+    the longitudinal ``acceleration`` (m/s^2), or at each of several accelerations.
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> setpoints = [(10.0, 1.0, 1.0), (30.0, 1.0, 1.0)]          # (u m/s, q, r)
+    >>> schedule = gd.design_schedule(gd.load_vehicle("reference"), setpoints)
+    >>> schedule.speeds
+    (10.0, 30.0)
+    """
     import control     # here, not at module level: importing it costs about 2 s
 
     setpoints, accelerations = validated_setpoints(setpoints, acceleration)
@@ -242,7 +251,15 @@ def design_schedule(vehicle: Vehicle, setpoints, acceleration=0.0,
 
 
 def table2_schedule(vehicle: Vehicle) -> GainSchedule:
-    """The paper's Table 2 schedule designed for ``vehicle`` (constant speed set-points)."""
+    """The paper's Table 2 schedule designed for ``vehicle`` (constant speed set-points).
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> schedule = gd.table2_schedule(gd.load_vehicle("reference"))
+    >>> schedule.source, schedule.gains.shape[-1]
+    ('paper Table 2', 10)
+    """
     return design_schedule(vehicle, TABLE2, source="paper Table 2")
 
 
@@ -264,7 +281,14 @@ def named_schedule(vehicle: Vehicle, name: str) -> GainSchedule:
 def resolve_schedule(vehicle: Vehicle, name_or_path: str, base_dir: Path | None = None
                      ) -> GainSchedule:
     """A named schedule (``"table2"``, ``"dense"``, ``"braking"``) designed for ``vehicle``, or a
-    JSON file (relative to ``base_dir`` if given)."""
+    JSON file (relative to ``base_dir`` if given).
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> gd.resolve_schedule(gd.load_vehicle("reference"), "table2").source
+    'paper Table 2 set-points, LQR on our model'
+    """
     if name_or_path in NAMED_SETPOINTS:
         return named_schedule(vehicle, name_or_path)
     path = Path(name_or_path) if base_dir is None else Path(base_dir) / name_or_path
@@ -272,7 +296,18 @@ def resolve_schedule(vehicle: Vehicle, name_or_path: str, base_dir: Path | None 
 
 
 def closed_loop(lin: LinearModel, schedule: GainSchedule) -> LinearModel:
-    """The full model with T_sigma = -K(u) x on the controlled states (A - b_sigma K)."""
+    """The full model with T_sigma = -K(u) x on the controlled states (A - b_sigma K).
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> from gyrodesign.stabilisers.active import active_vehicle
+    >>> bike = active_vehicle(gd.load_vehicle("reference"))
+    >>> lin = gd.linearise(gd.vehicle_model(bike), [20.0])
+    >>> loop = gd.closed_loop(lin, gd.table2_schedule(bike))
+    >>> loop.A.shape[0]
+    1
+    """
     missing = [s for s in CONTROLLED_STATES if s not in lin.state_names]
     if missing:
         raise ParameterError(f"closed loop needs the states {', '.join(missing)} in the model")

@@ -21,7 +21,15 @@ STABILISERS = ("none", "fixed", "free", "passive", "active")
 
 
 def with_stabiliser(vehicle: Vehicle, stabiliser: str) -> Vehicle:
-    """``vehicle`` with its gyroscope configured as one of ``STABILISERS``."""
+    """``vehicle`` with its gyroscope configured as one of ``STABILISERS``.
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> original = gd.with_stabiliser(gd.load_vehicle("reference"), "none")
+    >>> original.gyroscope is None
+    True
+    """
     if stabiliser not in STABILISERS:
         raise ParameterError(f"stabiliser = {stabiliser!r}: must be one of {', '.join(STABILISERS)}")
     if stabiliser == "none":
@@ -45,7 +53,14 @@ def with_stabiliser(vehicle: Vehicle, stabiliser: str) -> Vehicle:
 
 
 def critical_damping(swing_stiffness: float, diametral_inertia: float) -> float:
-    """c_s = 2 sqrt(k_s I_d), critical damping of the swing equation's left side (eq. 16)."""
+    """c_s = 2 sqrt(k_s I_d), critical damping of the swing equation's left side (eq. 16).
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> round(gd.critical_damping(160.0, 0.0175), 2)      # k_s (N m/rad), I_d (kg m^2)
+    3.35
+    """
     return 2.0 * math.sqrt(swing_stiffness * diametral_inertia)
 
 

@@ -487,7 +487,7 @@ def progress_steps(spec) -> int:
 
 def _manoeuvre(s):
     """The manoeuvre the settings describe (each kind reads its own settings)."""
-    from ..simulate import braking, cornering, standstill_recovery
+    from ..simulation import braking, cornering, standstill_recovery
 
     if s["manoeuvre"] == "braking":
         return braking(s["speed"], s["deceleration"], s["initial_roll_deg"])
@@ -497,7 +497,7 @@ def _manoeuvre(s):
 
 
 def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
-    from ..simulate import RiderGains, simulate, tune_rider
+    from ..simulation import RiderGains, simulate, tune_rider
 
     s = spec.settings
     man = _manoeuvre(s)

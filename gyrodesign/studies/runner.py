@@ -48,7 +48,17 @@ def shipped_studies_dir() -> Path:
 def run_study(spec: StudySpec, out_dir: str | Path, quick: bool = False,
               progress=lambda name: None, svg: bool = False) -> StudyResult:
     """Run ``spec``, write its files under ``out_dir`` and return the verdicts (``svg``:
-    every figure as SVG too)."""
+    every figure as SVG too).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile, gyrodesign as gd
+    >>> studies = pathlib.Path(gd.__file__).parents[1] / "studies"     # the repository's
+    >>> study = gd.load_study(studies / "fig06c_swing_axis.toml")
+    >>> result = gd.run_study(study, tempfile.mkdtemp(), quick=True)
+    >>> result.all_met
+    True
+    """
     out = Path(out_dir)
     result = run_kind(spec, quick=quick, progress=progress)
     checks = tuple(evaluate(spec, result.measurements))

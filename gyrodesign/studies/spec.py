@@ -101,7 +101,16 @@ def load_study(path: str | Path, settings: dict[str, Any] | None = None,
     ``vehicle`` (a shipped set or a file, relative to the working folder) in place of its
     base vehicle.  ``design=False`` validates an active variant's schedule without
     designing it (its ``schedule`` is None): the report checks every file so before any
-    study runs (the LQR designs and LMI syntheses of the shipped studies took 5 s)."""
+    study runs (the LQR designs and LMI syntheses of the shipped studies took 5 s).
+
+    Examples
+    --------
+    >>> import pathlib, gyrodesign as gd
+    >>> studies = pathlib.Path(gd.__file__).parents[1] / "studies"     # the repository's
+    >>> study = gd.load_study(studies / "fig06c_swing_axis.toml")
+    >>> study.kind, len(study.variants)
+    ('modes', 4)
+    """
     path = Path(path)
     data = read_toml(path, "study")
     own = data.get("settings", {})

@@ -41,14 +41,29 @@ _TRAIL_TOLERANCE = 1e-3  # m: stated and derived trail must agree to a millimetr
 
 
 def shipped_vehicles() -> list[str]:
-    """Names of the parameter sets shipped with gyrodesign."""
+    """Names of the parameter sets shipped with gyrodesign.
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> gd.shipped_vehicles()
+    ['benchmark_bicycle', 'paper_calibrated', 'reference']
+    """
     folder = resources.files("gyrodesign.vehicle") / "vehicles"
     return sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml"))
 
 
 def load_vehicle(name_or_path: str | Path) -> Vehicle:
     """Load a shipped set by name (``"reference"``) or a TOML file by path (read by the one
-    reader of input files, so that a directory or a binary file is one line too)."""
+    reader of input files, so that a directory or a binary file is one line too).
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> bike = gd.load_vehicle("reference")
+    >>> bike.name, bike.gyroscope.layout
+    ('reference', 'single')
+    """
     if not isinstance(name_or_path, (str, Path)):
         raise ParameterError(f"vehicle = {shown(name_or_path)}: must be the name of a shipped "
                              f"set ({', '.join(shipped_vehicles())}) or a file path")
@@ -115,7 +130,16 @@ def _same(x, y) -> bool:
 
 
 def save_vehicle(vehicle: Vehicle, path: str | Path) -> Path:
-    """Write a vehicle to a TOML file atomically."""
+    """Write a vehicle to a TOML file atomically.
+
+    Examples
+    --------
+    >>> import tempfile, pathlib, gyrodesign as gd
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> path = gd.save_vehicle(gd.load_vehicle("reference"), folder / "bike.toml")
+    >>> gd.load_vehicle(path) == gd.load_vehicle("reference")
+    True
+    """
     return atomic_write_text(path, dump_vehicle(vehicle))
 
 

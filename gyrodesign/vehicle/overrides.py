@@ -40,6 +40,13 @@ def with_overrides(vehicle: Vehicle, overrides: dict[str, Any]) -> Vehicle:
     """``vehicle`` with dotted file keys replaced (``{"gyroscope.swing_axis_angle_deg": 30}``).
 
     Besides the file's own keys, ``gyroscope.angular_momentum`` (N m s) sets the spin speed.
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> bike = gd.with_overrides(gd.load_vehicle("reference"), {"steering.damping": 9.0})
+    >>> bike.steering.damping
+    9.0
     """
     if not isinstance(overrides, dict):
         raise ParameterError(f"overrides = {shown(overrides)}: must be a table of dotted vehicle "

@@ -38,7 +38,15 @@ def rotor_parameters(gyroscope, angular_momentum):
 
 
 def with_scaled_rotor(vehicle, angular_momentum: float):
-    """``vehicle`` with its rotor rescaled to ``angular_momentum`` (N m s) by the law above."""
+    """``vehicle`` with its rotor rescaled to ``angular_momentum`` (N m s) by the law above.
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> big = gd.with_scaled_rotor(gd.load_vehicle("reference"), 200.0)
+    >>> round(big.gyroscope.angular_momentum, 6)
+    200.0
+    """
     if vehicle.gyroscope is None:
         raise ParameterError(f"vehicle '{vehicle.name}' has no [gyroscope] to size")
     return dataclasses.replace(vehicle, gyroscope=dataclasses.replace(

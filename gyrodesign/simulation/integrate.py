@@ -240,6 +240,16 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
     ``compiled``: CVODES calls C code compiled from the closed loop (seconds, once per
     configuration, output grid and tolerances in this process; then several times faster),
     worth it for many runs of one set-up.
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> from gyrodesign.simulation import tune_rider
+    >>> bike = gd.load_vehicle("reference")
+    >>> turn = gd.cornering(speed=15.0, roll_deg=10.0, duration=1.0)
+    >>> run = gd.simulate(bike, turn, tune_rider(bike, 15.0), samples_per_second=50)
+    >>> run.stopped_by
+    'completed'
     """
     if samples_per_second < 1:
         raise ParameterError(f"samples_per_second = {samples_per_second}: must be >= 1")

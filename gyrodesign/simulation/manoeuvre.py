@@ -78,7 +78,7 @@ class Manoeuvre:
         return self.deceleration > 0
 
     # The targets read only attributes, so they also work on an object whose fields are CasADi
-    # symbols (simulate/integrate.py makes one, so that one compiled integrator serves many runs).
+    # symbols (simulation/integrate.py makes one, so that one compiled integrator serves many runs).
     def acceleration_target(self, t):
         """a_ref(t) = du_ref/dt (m/s^2): -deceleration between two cosine ramps."""
         if not self.braking:
@@ -121,14 +121,28 @@ def lean_in_profile(t, roll, start, ramp, hold):
 
 
 def cornering(speed: float = 15.0, roll_deg: float = 40.0, duration: float = 5.0) -> Manoeuvre:
-    """The paper's cornering manoeuvre: into ``roll_deg`` in about 1 s, hold 2 s, straighten."""
+    """The paper's cornering manoeuvre: into ``roll_deg`` in about 1 s, hold 2 s, straighten.
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> gd.cornering(speed=15.0, roll_deg=40.0).duration
+    5.0
+    """
     return Manoeuvre("cornering", speed, math.radians(roll_deg), 0.5, 1.0, 2.0, duration)
 
 
 def braking(speed: float = 20.0, deceleration: float = 4.0, initial_roll_deg: float = 1.0
             ) -> Manoeuvre:
     """Upright braking from ``speed`` to a standstill, then 3 s at rest; a small initial roll
-    makes the lateral dynamics take part (a deceleration of 0 would never stop)."""
+    makes the lateral dynamics take part (a deceleration of 0 would never stop).
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> gd.braking(speed=20.0, deceleration=4.0).duration > 5.0
+    True
+    """
     deceleration = real(deceleration, "manoeuvre.deceleration", "m/s^2", 0.01,
                         LIMITS["deceleration"][2])
     speed = real(speed, "manoeuvre.speed", "m/s", *LIMITS["speed"][1:])
@@ -139,7 +153,14 @@ def braking(speed: float = 20.0, deceleration: float = 4.0, initial_roll_deg: fl
 
 def standstill_recovery(speed: float = 0.0, initial_roll_deg: float = 5.0,
                         duration: float = 5.0) -> Manoeuvre:
-    """From an initial roll at standstill (or walking pace), back upright."""
+    """From an initial roll at standstill (or walking pace), back upright.
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> gd.standstill_recovery(initial_roll_deg=2.0).speed
+    0.0
+    """
     return Manoeuvre("standstill recovery", speed, 0.0, 0.0, 1.0, 0.0, duration,
                      initial_roll=math.radians(initial_roll_deg))
 

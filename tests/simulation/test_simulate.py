@@ -15,9 +15,9 @@ from scipy.integrate import solve_ivp
 
 from gyrodesign.errors import ParameterError
 from gyrodesign.model import linearise, vehicle_model
-from gyrodesign.simulate import Manoeuvre, RiderGains, braking, load_manoeuvre, simulate
-from gyrodesign.simulate.integrate import CHUNK_S, _integrate
-from gyrodesign.simulate.rider import close_rider_loop
+from gyrodesign.simulation import Manoeuvre, RiderGains, braking, load_manoeuvre, simulate
+from gyrodesign.simulation.integrate import CHUNK_S, _integrate
+from gyrodesign.simulation.rider import close_rider_loop
 from gyrodesign.stabilisers import with_stabiliser
 
 RIDER = RiderGains(-300.0, -60.0, 0.0)
