@@ -420,9 +420,13 @@ def report_paper(
     Example: gyrodesign report paper --out results/report --quick
     """
     from .report import COMPARE_DEFAULT, paper_studies, run_report, study_paths
+    from .studies.claims import PaperClaims, claims_path, load_claims
 
     _output_folder(out)
     paths = study_paths(folder, only, vehicle)
+    base = paths[0].parent
+    claims = (load_claims(claims_path(base), {p.stem for p in base.glob("*.toml")})
+              if claims_path(base).is_file() else PaperClaims())
     if compare is None:
         compare = None if vehicle else COMPARE_DEFAULT
     elif compare.strip().lower() == "none":
@@ -433,7 +437,7 @@ def report_paper(
     try:
         with _progress(len(paths) + len(twice), quiet, "report") as tick:
             report = run_report(out, paths, quick=quick, workers=workers, progress=tick,
-                                vehicle=vehicle, compare=compare)
+                                vehicle=vehicle, compare=compare, claims=claims)
     except KeyboardInterrupt:  # SIGTERM ends as SystemExit(143) from run_report
         errors.print(_safe(f"interrupted: {out} is incomplete (marked by its INCOMPLETE file)"),
                      highlight=False)

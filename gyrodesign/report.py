@@ -51,58 +51,14 @@ from . import __version__
 from .errors import ParameterError
 from .files import atomic_write_text, finish_output, start_output
 from .mdtext import md_cell, md_code, md_text
+from .studies.claims import PaperClaims
 
-__all__ = ["COMPARE_DEFAULT", "FITTED_CHECKS", "PAPER_CLAIMS", "Report", "StudyOutcome",
+__all__ = ["COMPARE_DEFAULT", "Report", "StudyOutcome",
            "paper_studies", "run_report", "study_paths"]
-
-# The quantitative claims of the paper (``paper-notes.md``), each with the study checks that
-# test it: (study, text the check's claim starts with).
-PAPER_CLAIMS: tuple[tuple[str, tuple[tuple[str, str], ...]], ...] = (
-    ("capsize stable over the whole range, negligible damping at medium and high speed",
-     (("fig05a_fixed_gyroscope", "capsize"),)),
-    ("wobble 7-10 Hz, unstable above about 53 m/s", (("fig05a_fixed_gyroscope", "wobble"),)),
-    ("weave 0-3 Hz, unstable below about 7.2 m/s; coupled to the rider lean, splits in two",
-     (("fig05a_fixed_gyroscope", "weave"),)),
-    ("a fixed gyroscope (100 N m s) stabilises the high-speed weave near 20 rad/s (3.2 Hz)",
-     (("fig05a_fixed_gyroscope", "a fixed gyroscope"),
-      ("fig05a_fixed_gyroscope", "the fixed gyroscope"))),
-    ("a freely swinging gyroscope stabilises weave and wobble at high speed; a new "
-     "non-oscillatory mode appears, unstable at low speed; single and twin give the same "
-     "eigenvalues", (("fig05b_free_precession", ""),)),
-    ("above about 400 N m/rad of swing stiffness the high-speed stabilisation is lost; the "
-     "design uses k_s = 160 N m/rad, c_s = 3.35 N m s/rad (critical)",
-     (("fig06a_swing_stiffness", ""), ("fig06b_swing_damping", "c_s"))),
-    ("swing-axis angle 0, 30, 60 deg keep the high-speed stabilisation, 90 deg loses it",
-     (("fig06c_swing_axis", ""),)),
-    ("a steering damper c = 9 gives wobble damping near 60 m/s like the passive gyroscope, "
-     "but slightly worsens weave",
-     (("fig06d_final_design", "c_delta"), ("fig06d_final_design", "the steering damper"))),
-    ("passive cornering at 15 m/s into 40 deg of roll: peak swing 17 deg with the linear "
-     "spring, 3.3 deg with the non-linear one",
-     (("fig08_passive_cornering", "the original motorcycle reaches 40"),
-      ("fig08_passive_cornering", "peak swing angle"))),
-    ("the Table 2 gain-scheduled LQR stabilises every mode from 0.5 to 80 m/s, also under "
-     "braking at 4 m/s^2 (frozen-time eigenvalues)",
-     (("fig09_active_constant_speed", "Table 2 stabilises"),
-      ("fig10_active_braking", "Table 2 stabilises"))),
-    ("active cornering at 15 m/s: twin gyroscopes leave the response practically unchanged, "
-     "peak swing torque about 80 N m; a single gyroscope needs more steer torque",
-     (("fig12_cornering_active", "a single active gyroscope"),
-      ("fig12_cornering_active", "twin"), ("fig13_active_cornering", "twin"))),
-)
 
 # The second reading the report judges by default: the reference with the values Table 1
 # leaves open calibrated to section 4 (problems/paper_calibrated.toml).
 COMPARE_DEFAULT = "paper_calibrated"
-
-# The checks a compared vehicle was fitted to, per shipped calibrated vehicle: study -> the
-# claims of its checks that are the calibration's targets.  Every other check is held out (a
-# prediction, not a fit).  tests/test_report.py ties this to the calibration file's targets.
-FITTED_CHECKS: dict[str, dict[str, tuple[str, ...]]] = {
-    "paper_calibrated": {"fig05a_fixed_gyroscope": (
-        "capsize stable over the whole range", "weave unstable below about 7.2 m/s",
-        "wobble 7-10 Hz", "wobble unstable above about 53 m/s")},
-}
 
 # Studies known to take longest go first, so two workers finish together (refined by the
 # previous run's timings.json when there is one).
@@ -210,6 +166,7 @@ class Report:
     compared: dict
     compare: str | None      # the compared vehicle's name
     seconds: float
+    paper: PaperClaims = PaperClaims()    # the paper's claims and what was fitted
 
     @property
     def met(self) -> int:
@@ -230,11 +187,12 @@ def paper_studies(paths: list[Path]) -> list[Path]:
 
 def run_report(out_dir: str | Path, paths: list[Path], *, quick: bool = False,
                workers: int = 2, vehicle: str | None = None, compare: str | None = None,
-               progress=lambda name: None) -> Report:
+               claims: PaperClaims = PaperClaims(), progress=lambda name: None) -> Report:
     """Run the studies at ``paths`` on ``workers`` processes (on ``vehicle`` in place of each
     study's own, if given) and, with ``compare`` (a shipped set or vehicle file), the paper's
     studies among them a second time on that vehicle (into ``DIR/compare/<name>/``); write
-    the report with both readings side by side."""
+    the report with both readings side by side, and ``claims`` (``studies.claims``: the
+    paper's claims, what each compared vehicle was fitted to) in its claims table."""
     if not 1 <= workers <= 16:
         raise ParameterError(f"workers = {workers}: must be from 1 to 16 processes")
     out = Path(out_dir)
@@ -265,7 +223,7 @@ def run_report(out_dir: str | Path, paths: list[Path], *, quick: bool = False,
             _run_parallel(ordered_jobs, workers, done)
         report = Report([first[p.stem] for p in paths], second,
                         next(iter(second.values())).vehicle if second else None,
-                        time.perf_counter() - start)
+                        time.perf_counter() - start, claims)
         atomic_write_text(out / "timings.json", json.dumps(
             {"total_s": round(report.seconds, 1), "quick": quick, "workers": workers,
              "studies": {o.name: round(o.seconds, 1) for o in report.outcomes},
@@ -490,14 +448,6 @@ def _value_text(value) -> str:
     return f"{value:.6g}" if isinstance(value, float) else str(value)
 
 
-def _fitted(compare: str | None, study: str, claim: str) -> bool | None:
-    """Whether a check on the compared vehicle is one of its calibration's targets (None when
-    the report does not know what that vehicle was fitted to)."""
-    if compare not in FITTED_CHECKS:
-        return None
-    return claim in FITTED_CHECKS[compare].get(study, ())
-
-
 def _pairs(report: Report, o: StudyOutcome) -> list[tuple[dict, dict | None]]:
     """Each check of ``o`` with the same check on the compared vehicle (None if not run)."""
     other = report.compared.get(o.name)
@@ -508,7 +458,7 @@ def _pairs(report: Report, o: StudyOutcome) -> list[tuple[dict, dict | None]]:
 
 def _mark(report: Report, study: str, check: dict) -> str:
     """met / not met on the compared vehicle, with whether it was fitted there."""
-    fitted = _fitted(report.compare, study, check["claim"])
+    fitted = report.paper.is_fitted(report.compare, study, check["claim"])
     verdict = "met" if check["met"] else "not met"
     return verdict if fitted is None else f"{verdict} ({'fitted' if fitted else 'held out'})"
 
@@ -523,7 +473,8 @@ def _note(c: dict, d: dict | None, second: str | None) -> str:
 def _compared_counts(report: Report) -> dict:
     """Claims met on the compared vehicle, all and held out only."""
     checks = [(o.name, c) for o in report.compared.values() for c in o.checks]
-    held = [c for name, c in checks if _fitted(report.compare, name, c["claim"]) is False]
+    held = [c for name, c in checks
+            if report.paper.is_fitted(report.compare, name, c["claim"]) is False]
     return {"studies": len(report.compared), "claims": len(checks),
             "met": sum(c["met"] for _, c in checks), "held": len(held),
             "held_met": sum(c["met"] for c in held)}
@@ -533,7 +484,7 @@ def _paper_claims(report: Report) -> list[dict]:
     """Each paper-notes claim with the checks that test it, how many are met on each reading
     and how many of the compared reading's were its calibration's targets."""
     rows = []
-    for claim, refs in PAPER_CLAIMS:
+    for claim, refs in report.paper.claims:
         row = {"claim": claim, "studies": list(dict.fromkeys(name for name, _ in refs))}
         for key, outcomes in (("", report.outcomes), ("compared_", report.compared.values())):
             by_name = {o.name: o for o in outcomes}
@@ -541,8 +492,8 @@ def _paper_claims(report: Report) -> list[dict]:
                       for c in by_name[name].checks if c["claim"].startswith(prefix)]
             row[key + "checks"] = len(checks)
             row[key + "met"] = sum(c["met"] for _, c in checks)
-            row[key + "fitted"] = sum(bool(_fitted(report.compare, n, c["claim"]))
-                                      for n, c in checks)
+            row[key + "fitted"] = sum(
+                bool(report.paper.is_fitted(report.compare, n, c["claim"])) for n, c in checks)
         rows.append(row)
     return rows
 
@@ -598,7 +549,7 @@ def _headline(report: Report, ctx: dict, text) -> str:
         n = _compared_counts(report)
         line += (f"; the paper's {n['studies']} figure studies again on "
                  f"{text(ctx['compare_name'])}, {n['met']} of {n['claims']} met")
-        if report.compare in FITTED_CHECKS:
+        if report.compare in report.paper.fitted:
             line += (f" ({n['held_met']} of the {n['held']} held out, i.e. not its "
                      "calibration's targets)")
     return line
@@ -632,8 +583,9 @@ def _markdown(report: Report, ctx: dict) -> str:
                          + f"{o.seconds:.0f} s |")
     head = f"| claim | studies | checks met{' ' + first if second else ''} |" + (
         f" on {md_cell(second)} | fitted or held out |" if second else "")
-    lines += ["", "## The paper's claims (paper-notes) and where they are checked", "",
-              head, "|---" * (head.count("|") - 1) + "|"]
+    if report.paper.claims:         # (a studies folder without a claims file has none)
+        lines += ["", "## The paper's claims (paper-notes) and where they are checked", "",
+                  head, "|---" * (head.count("|") - 1) + "|"]
     for row in _paper_claims(report):
         lines.append(f"| {md_cell(row['claim'])} | {md_cell(', '.join(row['studies']))} | "
                      f"{row['met']} of {row['checks']} |"
@@ -761,18 +713,21 @@ def _html(report: Report, ctx: dict) -> str:
                          + (_count(other.met, len(other.checks)) if other else
                             "<td>-</td>" if second else "")
                          + f"<td>{o.seconds:.0f} s</td></tr>")
-    parts.append("</table><h2>The paper's claims (paper-notes) and where they are checked</h2>"
-                 f"<table><tr><th>claim</th><th>studies</th><th>checks met"
-                 f"{' ' + first if second else ''}</th>"
-                 + (f"<th>on {_e(second)}</th><th>fitted or held out</th>" if second else "")
-                 + "</tr>")
+    parts.append("</table>")
+    if report.paper.claims:         # (a studies folder without a claims file has none)
+        parts.append("<h2>The paper's claims (paper-notes) and where they are checked</h2>"
+                     f"<table><tr><th>claim</th><th>studies</th><th>checks met"
+                     f"{' ' + first if second else ''}</th>"
+                     + (f"<th>on {_e(second)}</th><th>fitted or held out</th>" if second
+                        else "") + "</tr>")
     for row in _paper_claims(report):
         links = ", ".join(f'<a href="#{_e(_anchor(n))}">{_e(n)}</a>' for n in row["studies"])
         parts.append(f"<tr><td>{_e(row['claim'])}</td><td>{links}</td>"
                      f"{_count(row['met'], row['checks'])}"
                      + (f"{_count(row['compared_met'], row['compared_checks'])}"
                         f"<td>{_e(_fit_text(row))}</td>" if second else "") + "</tr>")
-    parts.append("</table>")
+    if report.paper.claims:
+        parts.append("</table>")
     for title, group in _sections(report.outcomes):
         parts.append(f"<h2>{_e(title)}</h2>")
         for o in group:

@@ -21,10 +21,15 @@ from pathlib import Path
 import pytest
 
 from gyrodesign.mdtext import md_cell
-from gyrodesign.report import FITTED_CHECKS, PAPER_CLAIMS, run_report, study_paths
+from gyrodesign.report import run_report, study_paths
+from gyrodesign.studies.claims import claims_path, load_claims
 from gyrodesign.studies import load_study
 
 ROOT = Path(__file__).resolve().parents[1]
+# the shipped claims file, every study it names one of the folder's
+CLAIMS = load_claims(claims_path(ROOT / "studies"),
+                     {p.stem for p in (ROOT / "studies").glob("*.toml")})
+PAPER_CLAIMS, FITTED_CHECKS = CLAIMS.claims, CLAIMS.fitted
 # Three quick studies of different kinds (modes, frequency response, certificate).
 SMALL = ["fig06c_swing_axis", "fig07ab_steer_roll_frf", "certificate_table2"]
 
@@ -92,6 +97,26 @@ def test_the_fitted_checks_are_the_calibrations_targets():
     assert all(sum(same(c, t) for c in checks) == 1 for t in targets)
 
 
+@pytest.mark.parametrize("text, message", [
+    ('[[claim]]\ntext = "x"\nchecks = []\n', "checks: must be a non-empty list"),
+    ('[[claim]]\ntext = 5\nchecks = [{ study = "a", starts_with = "" }]\n', "text = 5"),
+    ('[[claim]]\ntext = "x"\nchecks = [{ study = "nosuch", starts_with = "" }]\n',
+     "study 'nosuch': no such study"),
+    ('[[claim]]\ntxt = "x"\n', "claim[0].txt: unknown key"),
+    ('claim = 3\n', "claim: must be an array of tables"),
+    ('[[fitted]]\nvehicle = "v"\nstudy = "a"\nclaims = "all"\n', "claims = 'all'"),
+    ('[extra]\n', "extra: unknown key"),
+])
+def test_a_bad_claims_file_is_one_line(tmp_path, text, message):
+    from gyrodesign.errors import ParameterError
+
+    path = claims_path(tmp_path)
+    path.parent.mkdir()
+    path.write_text(text)
+    with pytest.raises(ParameterError, match=re.escape(message)):
+        load_claims(path, {"a"})
+
+
 def test_bad_input_is_refused_before_anything_runs(tmp_path):
     from gyrodesign.errors import ParameterError
 
@@ -118,8 +143,8 @@ def small_reports(tmp_path_factory):
     paper studies compared on paper_calibrated."""
     paths = study_paths(ROOT / "studies", SMALL)
     outs = [tmp_path_factory.mktemp(f"report{k}") for k in range(2)]
-    results = [run_report(out, paths, quick=False, workers=2, compare="paper_calibrated")
-               for out in outs]
+    results = [run_report(out, paths, quick=False, workers=2, compare="paper_calibrated",
+                          claims=CLAIMS) for out in outs]
     return outs, results
 
 

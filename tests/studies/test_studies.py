@@ -270,7 +270,9 @@ def test_the_paper_studies_run_on_paper_calibrated_and_meet_its_targets(quick_re
     """Every figure study runs on paper_calibrated too, each check beside its reference twin;
     the calibration's critical-speed and stability targets are met there through the studies'
     own checks (its wobble band was fitted over 40-80 m/s; the study checks 5-80 m/s)."""
-    from gyrodesign.report import FITTED_CHECKS
+    from gyrodesign.studies.claims import claims_path, load_claims
+
+    fitted_checks = load_claims(claims_path(ROOT / "studies")).fitted
 
     out, outcomes, compared = quick_report
     assert sorted(compared) == sorted(n for n, o in outcomes.items() if o.figure)
@@ -279,7 +281,7 @@ def test_the_paper_studies_run_on_paper_calibrated_and_meet_its_targets(quick_re
         assert [c["claim"] for c in o.checks] == [c["claim"] for c in outcomes[name].checks]
         assert (out / "compare" / name / "summary.md").is_file()
     fitted = {c["claim"]: c["met"] for c in compared["fig05a_fixed_gyroscope"].checks
-              if c["claim"] in FITTED_CHECKS["paper_calibrated"]["fig05a_fixed_gyroscope"]}
+              if c["claim"] in fitted_checks["paper_calibrated"]["fig05a_fixed_gyroscope"]}
     assert {k for k, met in fitted.items() if met} == {
         "capsize stable over the whole range", "weave unstable below about 7.2 m/s",
         "wobble unstable above about 53 m/s"}
