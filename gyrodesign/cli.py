@@ -630,16 +630,18 @@ def certify(
     gyro: str = typer.Option(None, help="single | twin (default: the vehicle file's layout)."),
     speeds: str = typer.Option("0.5:80", help="Speed interval LOW:HIGH, m/s."),
     accel: str = typer.Option("0", help="Acceleration interval LOW:HIGH, m/s^2 (u' = a_x)."),
-    form: str = typer.Option("parameter-dependent", help="parameter-dependent (P(u), rate "
-                                                         "bounded by --accel) | quadratic."),
-    pieces: int = typer.Option(4, help="Cells per interval between set-points."),
-    refine: int = typer.Option(0, help="Rounds of splitting failed cells and trying again."),
-    decay: float = typer.Option(0.0, help="Guaranteed decay rate to prove, 1/s."),
+    form: str = typer.Option(None, help="parameter-dependent (P(u), rate bounded by --accel; "
+                             "the default) | quadratic."),
+    pieces: int = typer.Option(None, help="Cells per interval between set-points (default: "
+                               "certify_schedule's, 4)."),
+    refine: int = typer.Option(None, help="Rounds of splitting failed cells and trying again "
+                               "(default none)."),
+    decay: float = typer.Option(None, help="Guaranteed decay rate to prove, 1/s (default 0)."),
     jerk: float = typer.Option(None, help="Jerk bound |a_x'| <= JERK, m/s^3: P may then "
                                            "depend on a_x (needs an --accel interval)."),
-    accel_pieces: int = typer.Option(1, min=1, max=16, help="Cells across the --accel "
-                                                            "interval (with --jerk)."),
-    solver: str = typer.Option("CLARABEL", help="CLARABEL | SCS."),
+    accel_pieces: int = typer.Option(None, min=1, max=16, help="Cells across the --accel "
+                                     "interval (with --jerk; default 1)."),
+    solver: str = typer.Option(None, help="CLARABEL (default) | SCS."),
     polish: bool = typer.Option(False, help="After the proof, solve for the least-conditioned "
                                 "P (min kappa): slower, a better conditioned certificate."),
     out: str = typer.Option(None, help="Write the certificate here (JSON)."),
@@ -676,13 +678,15 @@ def certify(
     if u_range[0] <= 0 or u_range[0] == u_range[1]:
         raise ParameterError(f"speeds = {speeds!r}: need 0 < LOW < HIGH m/s")
     a_range = parse_interval(accel, "accel", "m/s^2", -20.0, 20.0)
-    if solver.upper() not in ("CLARABEL", "SCS"):
+    if solver is not None and solver.upper() not in ("CLARABEL", "SCS"):
         raise ParameterError(f"solver = {solver!r}: must be CLARABEL or SCS")
+    # what is not given takes certify_schedule's own default (one place for each)
+    given = {k: v for k, v in dict(form=form, pieces=pieces, decay=decay, refine=refine,
+                                   accel_pieces=accel_pieces,
+                                   solver=solver and solver.upper()).items() if v is not None}
     with _status(quiet, "solving the Lyapunov LMIs") as status:
-        cert = certify_schedule(base, gains, u_range, a_range, form=form, pieces=pieces,
-                                decay=decay, solver=solver.upper(), refine=refine,
-                                jerk=jerk, accel_pieces=accel_pieces, polish=polish,
-                                progress=status.update)
+        cert = certify_schedule(base, gains, u_range, a_range, jerk=jerk, polish=polish,
+                                progress=status.update, **given)
     if out:
         cert.save(out)
     r = cert.result

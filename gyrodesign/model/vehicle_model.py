@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -11,7 +12,11 @@ from ..vehicle.parameters import Vehicle
 from .assembly import Derivation, derive
 from .parameters import flatten
 
-__all__ = ["VehicleModel", "vehicle_model"]
+__all__ = ["FALLEN_ROLL", "VehicleModel", "vehicle_model"]
+
+# |roll| beyond which the vehicle lies on the ground: the end of the model's range, one rule
+# for the simulator's "fell" event and the OCPs' roll bound
+FALLEN_ROLL = math.radians(60.0)
 
 
 @dataclass(frozen=True)

@@ -33,7 +33,8 @@ import math
 
 from ..errors import ParameterError
 from ..validate import number, shown
-from .ocp import FALLEN, DesignVariable, Limit, OptimalControlProblem
+from ..model import FALLEN_ROLL
+from .ocp import DesignVariable, Limit, OptimalControlProblem
 from .plant import plant
 
 __all__ = ["lean_in_problem", "minimum_time", "KEYS"]
@@ -82,7 +83,7 @@ def lean_in_problem(name: str, data: dict, vehicle, configured: bool = False
     ocp_plant = plant(vehicle, controls=("steer_torque",), steer=None, speed=speed)
     return OptimalControlProblem(
         name=name, plant=ocp_plant, duration=guess, initial={}, final={"roll": roll},
-        limits=(Limit("roll", -FALLEN, FALLEN, "rad", "roll_angle", relaxable=False),
+        limits=(Limit("roll", -FALLEN_ROLL, FALLEN_ROLL, "rad", "roll_angle", relaxable=False),
                 Limit("steer_torque", -torque, torque, "N m", "steer_torque")),
         effort={"steer_torque": 1e-3 * weight} if weight > 0 else {},
         design=(DesignVariable("duration", 0.05 * longest, longest, guess, "s"),),

@@ -29,10 +29,7 @@ import numpy as np
 from ..errors import ParameterError
 from .plant import Plant
 
-__all__ = ["Limit", "Pulse", "DesignVariable", "OptimalControlProblem", "default_scale",
-           "FALLEN"]
-
-FALLEN = math.radians(60.0)  # roll beyond which the vehicle lies on the ground: the model's range
+__all__ = ["Limit", "Pulse", "DesignVariable", "OptimalControlProblem", "default_scale"]
 
 
 @dataclass(frozen=True)

@@ -59,7 +59,8 @@ from ..errors import ParameterError
 from ..files import read_toml
 from ..optimal import lean_in, sizing
 from ..optimal.guess import initial_guess
-from ..optimal.ocp import FALLEN, DesignVariable, Limit, OptimalControlProblem, Pulse
+from ..model import FALLEN_ROLL
+from ..optimal.ocp import DesignVariable, Limit, OptimalControlProblem, Pulse
 from ..optimal.plant import SteerLaw, plant, total_mass
 from ..optimal.replay import replay
 from ..optimal.transcription import Collocation, MultipleShooting, solve
@@ -206,7 +207,7 @@ def _problem_file(path, kind, data, where, method, intervals, vehicle):
         settings = dict(max_deceleration_m_s2=deceleration, disturbance=dataclasses.asdict(pulse))
     problem = OptimalControlProblem(
         name=path.stem, plant=ocp_plant, duration=duration, initial=initial, final=final,
-        limits=(Limit("roll", -FALLEN, FALLEN, "rad", "roll_angle", relaxable=False),
+        limits=(Limit("roll", -FALLEN_ROLL, FALLEN_ROLL, "rad", "roll_angle", relaxable=False),
                 Limit("swing", -swing, swing, "rad", "swing_angle"),
                 Limit("swing_torque", -torque, torque, "N m", "swing_torque"),
                 Limit("swing_rate", -rate, rate, "rad/s", "swing_rate")) + extra,

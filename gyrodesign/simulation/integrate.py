@@ -32,7 +32,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..files import atomic_write_text, csv_text
-from ..model import vehicle_model
+from ..model import FALLEN_ROLL, vehicle_model
 from ..stabilisers.active import CONTROLLED_STATES
 from .manoeuvre import Manoeuvre
 from .rider import RiderGains
@@ -230,7 +230,7 @@ def _integrator(rhs: ca.Function, times: tuple[float, ...], opts_key: tuple, com
 
 def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
              samples_per_second: int = 200, rtol: float = 1e-6, atol: float = 1e-8,
-             fall_limit: float = math.radians(70.0), swing_stop: float = math.radians(85.0),
+             fall_limit: float = FALLEN_ROLL, swing_stop: float = math.radians(85.0),
              saturation: float = 0.98, initial_state=None, compiled: bool = False
              ) -> SimulationResult:
     """Run ``manoeuvre`` on the non-linear model of ``vehicle``.

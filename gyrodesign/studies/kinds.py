@@ -8,6 +8,7 @@ figures.  ``quick`` lowers the resolution (for CI), never the method.
 
 from __future__ import annotations
 
+import inspect
 import json
 from dataclasses import dataclass
 from typing import Any, Callable
@@ -24,6 +25,7 @@ from ..errors import ParameterError
 from ..files import csv_text
 from ..model import LATERAL_INPUTS, linearise, vehicle_model
 from ..ranges import parse_range
+from ..robust.certificate import certify_schedule
 from ..stabilisers.active import closed_loop
 from ..validate import number_array, real, shown, whole
 from ..vehicle.overrides import with_overrides
@@ -99,6 +101,10 @@ def _accelerations(value, key, where):
     return _number_list(value, key, where, -20.0, 20.0, "m/s^2", "accelerations")
 
 
+# certify_schedule's defaults, which a certificate study's settings take (one place for each)
+_CERTIFY = {name: p.default
+            for name, p in inspect.signature(certify_schedule).parameters.items()}
+
 # name -> (default, validator(value, key, where) -> value)
 _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
     "modes": {
@@ -137,17 +143,19 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         "speeds": ("0.5:80:400", lambda v, k, w: (v, _range(v, k, w))),
         "accelerations": ([0.0, -4.0], lambda v, k, w: _accelerations(v, k, w)),
     },
-    "certificate": {
+    "certificate": {     # defaults: certify_schedule's own
         "speeds": ("0.5:80", lambda v, k, w: _interval(v, k, w, "m/s", 0.0, 200.0)),
         "accelerations": ("0", lambda v, k, w: _interval(v, k, w, "m/s^2", -20.0, 20.0)),
-        "form": ("parameter-dependent", lambda v, k, w: _choice(v, k, w, ("parameter-dependent",
-                                                                          "quadratic"))),
-        "pieces": (4, lambda v, k, w: _whole(v, k, w, 1, 64, "cells")),
-        "decay": (0.0, lambda v, k, w: _number(v, k, w, 0.0, 100.0, "1/s")),
+        "form": (_CERTIFY["form"], lambda v, k, w: _choice(v, k, w, ("parameter-dependent",
+                                                                      "quadratic"))),
+        "pieces": (_CERTIFY["pieces"], lambda v, k, w: _whole(v, k, w, 1, 64, "cells")),
+        "decay": (_CERTIFY["decay"], lambda v, k, w: _number(v, k, w, 0.0, 100.0, "1/s")),
         # a jerk bound |a_x'| <= jerk lets P depend on a_x (0: no bound, P(u) only)
         "jerk": (0.0, lambda v, k, w: _number(v, k, w, 0.0, 1000.0, "m/s^3")),
-        "accel_pieces": (1, lambda v, k, w: _whole(v, k, w, 1, 16, "cells")),
-        "solver": ("CLARABEL", lambda v, k, w: _choice(str(v).upper(), k, w, ("CLARABEL", "SCS"))),
+        "accel_pieces": (_CERTIFY["accel_pieces"],
+                         lambda v, k, w: _whole(v, k, w, 1, 16, "cells")),
+        "solver": (_CERTIFY["solver"],
+                   lambda v, k, w: _choice(str(v).upper(), k, w, ("CLARABEL", "SCS"))),
     },
     "sizing": {
         "problem": ("../problems/min_angular_momentum.toml", _path),
@@ -317,8 +325,6 @@ def _run_observer(spec, quick: bool, progress) -> KindResult:
 # -- robust certificates ----------------------------------------------------------------------
 
 def _run_certificate(spec, quick: bool, progress) -> KindResult:
-    from ..robust.certificate import certify_schedule
-
     s = spec.settings
     # No quick variant: fewer cells could change the verdict, not only the resolution.
     certs = {}

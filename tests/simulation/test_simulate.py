@@ -14,7 +14,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from gyrodesign.errors import ParameterError
-from gyrodesign.model import linearise, vehicle_model
+from gyrodesign.model import FALLEN_ROLL, linearise, vehicle_model
 from gyrodesign.simulation import Manoeuvre, RiderGains, braking, load_manoeuvre, simulate
 from gyrodesign.simulation.integrate import CHUNK_S, _integrate
 from gyrodesign.simulation.rider import close_rider_loop
@@ -87,7 +87,7 @@ def test_events_stop_a_run_and_say_why(passive):
     man = Manoeuvre("hands off", 1.0, 0.0, 0.0, 1.0, 0.0, 5.0)
     run = simulate(original, man, RiderGains(0.0, 0.0, 0.0), initial_state=x0)
     assert "fell" in run.stopped_by and run.time[-1] < 5.0
-    assert abs(run.states["roll"][-1]) > math.radians(70.0)
+    assert abs(run.states["roll"][-1]) > FALLEN_ROLL
 
 
 def _scalar_rhs(expression):
