@@ -415,7 +415,8 @@ def report_paper(
     paper's section 4), side by side, each claim marked fitted or held out.
 
     Exit 0 when every study ran and the report is written: a claim not met is a finding the
-    report lists, not a failure of the run.  Exit 2 on bad input.
+    report lists, not a failure of the run.  Exit 1 when a study failed: the report is still
+    written, its section saying why (and the others complete).  Exit 2 on bad input.
 
     Example: gyrodesign report paper --out results/report --quick
     """
@@ -448,18 +449,24 @@ def report_paper(
                      "met": report.met, "seconds": round(report.seconds, 1), "quick": quick,
                      "not_met": [{"study": o.name, "claim": c["claim"], "ours": c["ours"]}
                                  for o in report.outcomes for c in o.checks if not c["met"]],
+                     "failed": [{"study": o.name, "vehicle": o.vehicle, "error": o.error}
+                                for o in report.failed],
                      "compare": report.compare,
                      "compared": {"studies": len(compared),
                                   "claims": sum(len(o.checks) for o in compared),
                                   "met": sum(o.met for o in compared)}})
-        return
+        raise typer.Exit(1 if report.failed else 0)
+    for o in report.failed:     # the report is written; the run still failed
+        errors.print(_safe(f"error: study {o.name} on {o.vehicle}: {o.error}"), highlight=False)
     line = (f"report: {len(report.outcomes)} studies, {report.met} of {report.claims} claims "
-            "met")
+            "met" + (f", {len(report.failed)} failed" if report.failed else ""))
     if compared:
         line += (f"; on {report.compare}, {sum(o.met for o in compared)} of "
                  f"{sum(len(o.checks) for o in compared)}")
     console.print(_safe(f"{line}; {report.seconds:.0f} s; open {out}/index.html"),
                   highlight=False)
+    if report.failed:
+        raise typer.Exit(1)
 
 
 @app.command()

@@ -81,6 +81,7 @@ class StudyOutcome:
     files: list
     seconds: float
     vehicle: str             # the name of the vehicle the study ran on
+    error: str | None = None  # why the study failed, in one line (None: it ran)
 
     @property
     def met(self) -> int:
@@ -93,15 +94,31 @@ def _run_one(path: str, out_dir: str, quick: bool, vehicle: str | None) -> Study
     from .studies.runner import setting_text, variant_row
 
     start = time.perf_counter()
-    spec = load_study(path, vehicle=vehicle)
-    # quick: PNG only (the SVG copies were a third of the quick report's figure time)
-    result = run_study(spec, out_dir, quick=quick, svg=not quick)
+    spec = load_study(path, vehicle=vehicle)     # validated before the run began
+    checks, files, error = [], [], None
+    try:
+        # quick: PNG only (the SVG copies were a third of the quick report's figure time)
+        result = run_study(spec, out_dir, quick=quick, svg=not quick)
+        checks = [dict(c.__dict__) for c in result.checks]
+        files = list(result.files)
+    except Exception as exc:  # noqa: BLE001 - a failed study is its section, not the report's end
+        error = _one_line(exc)
+        atomic_write_text(Path(out_dir) / "error.txt", traceback.format_exc())
+        files = ["error.txt"]
     return StudyOutcome(
         spec.name, spec.title, spec.figure, spec.kind, spec.description.strip(),
         spec.discussion.strip(), {k: setting_text(v) for k, v in spec.settings.items()},
-        [variant_row(v) for v in spec.variants],
-        [dict(c.__dict__) for c in result.checks], list(result.files),
-        time.perf_counter() - start, spec.variants[0].vehicle.name)
+        [variant_row(v) for v in spec.variants], checks, files,
+        time.perf_counter() - start, spec.variants[0].vehicle.name, error)
+
+
+def _one_line(exc: Exception) -> str:
+    """A study's failure as the CLI would say it: bad input as its message, anything else as
+    an internal error naming the exception (the traceback is in the study's error.txt)."""
+    text = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+    if isinstance(exc, ParameterError):
+        return text
+    return f"internal error: {type(exc).__name__}" + (f": {text}" if text else "")
 
 
 def _order(jobs: list[tuple], out: Path) -> list[tuple]:
@@ -175,6 +192,11 @@ class Report:
     @property
     def claims(self) -> int:
         return sum(len(o.checks) for o in self.outcomes)
+
+    @property
+    def failed(self) -> list:
+        """The studies that failed (on either reading), each with its one-line error."""
+        return [o for o in (*self.outcomes, *self.compared.values()) if o.error]
 
 
 def paper_studies(paths: list[Path]) -> list[Path]:
@@ -451,7 +473,7 @@ def _value_text(value) -> str:
 def _pairs(report: Report, o: StudyOutcome) -> list[tuple[dict, dict | None]]:
     """Each check of ``o`` with the same check on the compared vehicle (None if not run)."""
     other = report.compared.get(o.name)
-    if other is None:
+    if other is None or o.error or other.error:   # a failed reading has no checks to pair
         return [(c, None) for c in o.checks]
     return list(zip(o.checks, other.checks, strict=True))
 
@@ -545,6 +567,8 @@ def _headline(report: Report, ctx: dict, text) -> str:
     """The report's first sentence: the claims met on each reading (``text`` escapes)."""
     line = (f"{len(report.outcomes)} studies on {text(ctx['vehicle_name'])}, "
             f"{report.met} of {report.claims} claims met")
+    if report.failed:
+        line += f", {len(report.failed)} failed (see their sections)"
     if report.compared:
         n = _compared_counts(report)
         line += (f"; the paper's {n['studies']} figure studies again on "
@@ -577,8 +601,8 @@ def _markdown(report: Report, ctx: dict) -> str:
         for o in group:
             other = report.compared.get(o.name)
             lines.append(f"| [{md_cell(o.title)}](#{_anchor(o.name)}) | "
-                         f"{md_cell(o.figure or '-')} | {o.met} of {len(o.checks)} | "
-                         + (f"{other.met} of {len(other.checks)} | " if other else
+                         f"{md_cell(o.figure or '-')} | {_met_text(o)} | "
+                         + (f"{_met_text(other)} | " if other else
                             "- | " if second else "")
                          + f"{o.seconds:.0f} s |")
     head = f"| claim | studies | checks met{' ' + first if second else ''} |" + (
@@ -610,6 +634,16 @@ def _markdown(report: Report, ctx: dict) -> str:
     return "\n".join(lines)
 
 
+def _met_text(o: StudyOutcome) -> str:
+    return "**failed**" if o.error else f"{o.met} of {len(o.checks)}"
+
+
+def _failure(o: StudyOutcome, text, folder: str = "studies") -> str:
+    """What a failed study says in its section (``text`` escapes)."""
+    return (f"failed on {text(o.vehicle)}: {text(o.error)} (the traceback: "
+            f"{folder}/{text(o.name)}/error.txt)")
+
+
 def _markdown_study(report: Report, o: StudyOutcome, second: str | None) -> list[str]:
     lines = ["", f"### {md_cell(o.title)}", "", f"<a id=\"{_anchor(o.name)}\"></a>", ""]
     if o.description:
@@ -624,6 +658,9 @@ def _markdown_study(report: Report, o: StudyOutcome, second: str | None) -> list
                                          for v in o.variants), ""]
     lines += [f"![{md_cell(o.name)} {md_cell(f)}]({_file_url(o, f)})" for f in _images(o)]
     other = report.compared.get(o.name)
+    lines += [f"**{_failure(r, md_text, folder)}**" for r, folder in ((o, "studies"),
+                                                                      (other, "compare"))
+              if r is not None and r.error]
     if other:
         lines += ["", f"On {md_text(second)}:", ""]
         lines += [f"![{md_cell(o.name)} {md_cell(f)} (compared)]"
@@ -686,6 +723,11 @@ def _count(met: int, total: int) -> str:
     return f'<td class="{"met" if met == total else "notmet"}">{met} of {total}</td>'
 
 
+def _study_count(o: StudyOutcome) -> str:
+    """A study's claims cell: "k of n", or "failed"."""
+    return '<td class="notmet">failed</td>' if o.error else _count(o.met, len(o.checks))
+
+
 def _verdict(met: bool) -> str:
     return '<td class="met">met</td>' if met else '<td class="notmet">not met</td>'
 
@@ -709,8 +751,8 @@ def _html(report: Report, ctx: dict) -> str:
         for o in group:
             other = report.compared.get(o.name)
             parts.append(f'<tr><td><a href="#{_e(_anchor(o.name))}">{_e(o.title)}</a></td>'
-                         f"<td>{_e(o.figure or '-')}</td>{_count(o.met, len(o.checks))}"
-                         + (_count(other.met, len(other.checks)) if other else
+                         f"<td>{_e(o.figure or '-')}</td>{_study_count(o)}"
+                         + (_study_count(other) if other else
                             "<td>-</td>" if second else "")
                          + f"<td>{o.seconds:.0f} s</td></tr>")
     parts.append("</table>")
@@ -772,6 +814,9 @@ def _html_study(report: Report, o: StudyOutcome, second: str | None) -> list[str
                            f"<td>{_e(v['overrides'])}</td></tr>" for v in o.variants)
                  + "</table>")
     parts += _html_figures(o)
+    parts += [f'<p class="notmet">{_failure(r, _e, folder)}</p>'
+              for r, folder in ((o, "studies"), (report.compared.get(o.name), "compare"))
+              if r is not None and r.error]
     other = report.compared.get(o.name)
     if other:
         parts.append(f"<details><summary>The figures on {_e(second)}</summary>")

@@ -371,3 +371,33 @@ def test_an_error_in_a_worker_stops_the_others_and_is_raised(tmp_path):
     with pytest.raises(ParameterError, match="missing.toml"):
         _run_parallel(jobs, 2, lambda job, outcome: None)
     assert time.time() - started < 30 and not multiprocessing.active_children()
+
+
+def test_a_failing_study_is_its_section_and_the_run_exits_1(tmp_path):
+    """A study that raises while it runs (here: its problem file is missing, which only its
+    run can find) does not take the report with it: the other study completes, the failed
+    one's section and summary row say why in one line, its traceback is in error.txt, the
+    command names it on stderr and exits 1 -- no traceback on the terminal."""
+    folder = tmp_path / "studies"
+    folder.mkdir()
+    shutil.copy(ROOT / "studies" / "fig06c_swing_axis.toml", folder)
+    broken = (ROOT / "studies" / "sizing_swing_torque.toml").read_text().replace(
+        'problem = "../problems/min_angular_momentum.toml"', 'problem = "missing.toml"')
+    assert "missing.toml" in broken
+    (folder / "sizing_broken.toml").write_text(broken)
+    out = tmp_path / "r"
+    run = subprocess.run([sys.executable, "-m", "gyrodesign", "report", "paper", "--quick",
+                          "--quiet", "--folder", str(folder), "--out", str(out),
+                          "--compare", "none"], capture_output=True, text=True, cwd=ROOT,
+                         timeout=300)
+    assert run.returncode == 1, run.stderr
+    assert run.stderr.strip().splitlines() == [
+        f"error: study sizing_broken on reference: problem '{folder / 'missing.toml'}': "
+        "no such file"]
+    assert "Traceback" not in run.stdout + run.stderr
+    markdown, page = (out / "report.md").read_text(), (out / "index.html").read_text()
+    assert "| **failed** |" in markdown and '<td class="notmet">failed</td>' in page
+    assert "failed on reference: problem" in markdown and "failed on reference" in page
+    assert "Traceback" in (out / "studies" / "sizing_broken" / "error.txt").read_text()
+    assert (out / "studies" / "fig06c_swing_axis" / "summary.md").is_file()
+    assert not (out / "INCOMPLETE").exists()
