@@ -21,6 +21,7 @@ from rich.console import Console
 from rich.table import Table
 from typer.core import TyperGroup
 
+from . import __version__
 from .errors import ParameterError
 from .text import plain
 
@@ -101,6 +102,20 @@ def _os_message(exc: OSError) -> str:
 app = typer.Typer(add_completion=False, no_args_is_help=True, cls=_OneLineErrors,
                   pretty_exceptions_enable=False,
                   help="Design gyroscopic stabilisers for motorcycles (Lot & Fleming).")
+
+
+def _version(value: bool) -> None:
+    if value:
+        console.print(f"gyrodesign {__version__}", highlight=False)
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
+                                       help="Print the version and exit.")) -> None:
+    """Design gyroscopic stabilisers for motorcycles (Lot & Fleming)."""
+
+
 vehicle_app = typer.Typer(no_args_is_help=True, help="Check, show and list vehicle parameter sets.")
 app.add_typer(vehicle_app, name="vehicle")
 study_app = typer.Typer(no_args_is_help=True, help="Run and list design studies (studies/*.toml).")

@@ -46,3 +46,9 @@ def test_every_public_name_has_an_example_that_runs(name):
 def test_the_package_docstring_example_runs():
     failures, tried = doctest.testmod(gd, optionflags=doctest.ELLIPSIS)
     assert tried > 0 and failures == 0
+
+
+def test_the_command_line_says_its_version():
+    out = subprocess.run([sys.executable, "-m", "gyrodesign", "--version"], capture_output=True,
+                         text=True, timeout=60, check=True).stdout
+    assert out.strip() == f"gyrodesign {gd.__version__}"
