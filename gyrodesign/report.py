@@ -5,7 +5,12 @@ Each study runs as it would under ``gyrodesign study run`` (its data, figures an
 ``DIR/index.html`` and ``DIR/report.md`` gather, per study, its figures (PNG, with SVG
 beside except in a quick report), its settings and its claims table (claim, the paper's
 value, ours, met / not met, note), under a summary table, the paper-notes claims and where
-each is checked, the reference vehicle's parameters, versions and the date.
+each is checked, the reference vehicle's parameters, versions and the date.  With a
+compared vehicle (``paper_calibrated`` from the command line) the paper's figure studies run
+a second time on it, into ``DIR/compare/<name>/``, and every table shows both readings side
+by side, each compared check marked fitted or held out (``studies/claims.py``).  A study
+that fails while it runs is its section (the one-line error; the traceback in its
+``error.txt``); the others complete.
 
 Every file is written atomically, so an interrupted report leaves no half-written file; the
 data files (CSV, JSON) hold no time stamps or timings, so two runs give identical data.  What
