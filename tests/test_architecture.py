@@ -1,6 +1,7 @@
 """The package's structure (issue 18): the import-linter contracts of pyproject.toml -- two
-storeys, each layer importing only the ones below it, and no circle inside any package --
-hold, and each contract is one that a wrong import breaks (checked on a copy)."""
+storeys, each layer importing only the ones below it, one CLI module per verb group and no
+circle inside any package -- hold, and each contract is one that a wrong import breaks
+(checked on a copy)."""
 
 import shutil
 import subprocess
@@ -22,7 +23,7 @@ def _lint(root: Path) -> subprocess.CompletedProcess:
 def test_the_import_contracts_hold():
     result = _lint(ROOT)
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-2000:]
-    assert "2 kept, 0 broken" in result.stdout
+    assert "3 kept, 0 broken" in result.stdout
 
 
 @pytest.mark.parametrize("file, line, broken", [
@@ -33,6 +34,8 @@ def test_the_import_contracts_hold():
     ("gyrodesign/mdtext.py", "from . import text", ["two storeys, no circles"]),
     # a circle inside the studies package
     ("gyrodesign/studies/outputs.py", "from . import kinds", ["no circles inside a package"]),
+    # one CLI verb group importing another (no circle: a second owner of a command's logic)
+    ("gyrodesign/cli/robust.py", "from . import solve", ["one CLI module per verb group"]),
 ])
 def test_a_wrong_import_breaks_a_contract(tmp_path, file, line, broken):
     copy = tmp_path / "repo"
@@ -45,4 +48,4 @@ def test_a_wrong_import_breaks_a_contract(tmp_path, file, line, broken):
     assert result.returncode != 0
     for name in broken:
         assert f"{name} BROKEN" in result.stdout, result.stdout[-2000:]
-    assert f"{2 - len(broken)} kept, {len(broken)} broken" in result.stdout
+    assert f"{3 - len(broken)} kept, {len(broken)} broken" in result.stdout

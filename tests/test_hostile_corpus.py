@@ -15,6 +15,7 @@ import atexit
 import errno
 import importlib
 import os
+import pkgutil
 import re
 import shutil
 import subprocess
@@ -35,9 +36,9 @@ CASES = corpus(ROOT)
 COMPUTATIONS = [("gyrodesign.analysis", "vehicle_modes"), ("gyrodesign.simulation", "simulate"),
                 ("gyrodesign.simulation", "tune_rider"),
                 ("gyrodesign.robust.certificate", "lpv_form"),   # after its own checks
-                ("gyrodesign.robust.synthesis", "synthesise"),
+                ("gyrodesign.problems.synthesis", "synthesise"),   # as the problem runs call
                 ("gyrodesign.problems.ocp", "run_problem"),
-                ("gyrodesign.robust.lmi_sizing", "minimum_momentum_lmi"),
+                ("gyrodesign.problems.synthesis", "minimum_momentum_lmi"),
                 ("gyrodesign.studies", "run_study"), ("gyrodesign.report", "run_report"),
                 ("gyrodesign.analysis.calibration", "vehicle_modes"),   # after its checks
                 ("gyrodesign.bench", "run_benchmarks")]
@@ -55,6 +56,13 @@ class ReachedComputation(BaseException):
 
 @pytest.fixture
 def no_computation(monkeypatch):
+    # every module imported first: one first imported while a computation is replaced would
+    # keep the replacement in its globals ("from ..analysis import vehicle_modes") for good
+    import gyrodesign
+
+    for info in pkgutil.walk_packages(gyrodesign.__path__, "gyrodesign."):
+        if info.name != "gyrodesign.__main__":     # that one runs the CLI
+            importlib.import_module(info.name)
     for module, name in COMPUTATIONS:
         def reached(*args, _name=name, **kwargs):
             raise ReachedComputation(f"bad input reached {_name}()")

@@ -191,13 +191,13 @@ def test_progress_shows_names_with_markup_as_text(monkeypatch):
 
     from rich.console import Console
 
-    from gyrodesign import cli
+    from gyrodesign.cli import terminal
 
     for name in ("x[/bold]", "[link=file:///etc/passwd]y[/link]"):
         screen = io.StringIO()
-        monkeypatch.setattr(cli, "console", Console(file=screen, force_terminal=True,
-                                                    width=200))
-        with cli._progress(1, False, "report [/bold]") as tick:
+        monkeypatch.setattr(terminal, "console", Console(file=screen, force_terminal=True,
+                                                         width=200))
+        with terminal.progress_bar(1, False, "report [/bold]") as tick:
             tick(name)                               # shown when the bar stops
         assert f"report [/bold]: {name}" in screen.getvalue()
         assert "\x1b]8;" not in screen.getvalue()    # no terminal hyperlink

@@ -93,6 +93,21 @@ class OCPResult:
             "checks": _plain(self.checks), "settings": _plain(self.settings),
         }
 
+    def summary(self) -> dict:
+        """The headline of ``to_dict`` (``gyrodesign solve --json``): the verdict, the design
+        and every check, without the trajectories' peaks and settings."""
+        summary = {"status": self.status, "success": self.success, "message": self.message,
+                   "objective": self.objective, "max_violation": self.max_violation,
+                   "solve_time_s": self.solve_time_s, "iterations": self.iterations,
+                   "binding": self.binding, "design": self.design,
+                   "checks": _plain(self.checks)}
+        if "angular_momentum" in self.design:
+            summary["angular_momentum"] = self.design["angular_momentum"]
+        for key in ("impulse_bound", "minimum_time"):
+            if key in self.checks:
+                summary[key] = _plain(self.checks[key])
+        return summary
+
     def to_csv(self) -> str:
         cols = {"time_s": self.time}
         cols.update(self.states)

@@ -32,20 +32,25 @@ which it is feasible (``robust/lmi_sizing.py``, run by ``gyrodesign solve``):
 
 from __future__ import annotations
 
+import json
 import math
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from ..errors import ParameterError
-from ..files import read_toml
+from ..files import atomic_write_text, read_toml
 from ..ranges import parse_interval
-from ..robust.lmi_sizing import PassiveSearch
-from ..robust.synthesis import Limits
+from ..optimal.sizing import impulse_capacity
+from ..robust.certificate import ScheduleCertificate, certify_schedule
+from ..robust.lmi_sizing import LMISizing, PassiveSearch, minimum_momentum_lmi
+from ..robust.synthesis import Limits, Synthesis, synthesise
 from ..validate import check_keys, integer, number, positive_interval, shown, text
 from ..vehicle.io import vehicle_source
 from ..vehicle.overrides import file_vehicle
 
-__all__ = ["SynthesisProblem", "load_problem"]
+__all__ = ["SizingRun", "SynthesisProblem", "SynthesisRun", "load_problem", "run_lmi_sizing",
+           "run_synthesis"]
 
 _KEYS = {"": {"kind", "vehicle", "overrides", "region", "limits", "design", "title", "sizing",
              "passive"},
@@ -144,3 +149,105 @@ def _passive(table, where):
             number(table, "damping_ratio", f"{where}passive.", 0.0, 10.0, "", 1.0))
     except ParameterError as exc:
         raise ParameterError(f"{where}{exc}") from None
+
+
+@dataclass(frozen=True)
+class SynthesisRun:
+    """A synthesis problem run: the LMI synthesis and, when it found gains, their
+    certificate on the full model (``gyrodesign synthesise``)."""
+
+    problem: SynthesisProblem
+    synthesis: Synthesis
+    certificate: ScheduleCertificate | None
+
+    @property
+    def ok(self) -> bool:
+        """Gains found and certified over the whole region."""
+        return self.certificate is not None and self.certificate.proved
+
+    def to_dict(self) -> dict:
+        syn, cert, lim = self.synthesis, self.certificate, self.problem.limits
+        return {"feasible": syn.feasible, "synthesis_status": syn.status,
+                "verdict": syn.verdict, "binding": syn.binding,
+                "relaxations": list(syn.relaxations), "diagnosis_time_s": syn.diagnosis_time_s,
+                "synthesis_check": list(syn.notes) or "every inequality re-checks",
+                "solve_time_s": syn.solve_time_s, "variables": syn.variables,
+                "lmi_blocks": syn.blocks, "certified": self.ok,
+                "certificate": None if cert is None else cert.statement(),
+                "limits": {"swing_angle_deg": None if lim.swing_angle is None
+                           else math.degrees(lim.swing_angle),
+                           "swing_torque_N_m": lim.swing_torque,
+                           "initial_roll_deg": math.degrees(lim.initial_roll),
+                           "disturbance": lim.disturbance,
+                           "disturbance_to_swing_rad_per_N_m_s05": lim.disturbance_to_swing}}
+
+
+def run_synthesis(spec: SynthesisProblem, folder: str | Path,
+                  progress=lambda text: None) -> SynthesisRun:
+    """Synthesise the gains on the design model; when feasible, write ``schedule.json``,
+    certify the gains on the full model (one refinement round) and write
+    ``certificate.json`` into ``folder``."""
+    folder = Path(folder)
+    syn = synthesise(spec.vehicle, spec.speeds, spec.accelerations, nodes=spec.nodes,
+                     decay=spec.decay, limits=spec.limits, feasibility=not spec.smallest_gains,
+                     diagnose=True)
+    cert = None
+    if syn.feasible:
+        syn.schedule.save(folder / "schedule.json")
+        progress("certifying the gains on the full model")
+        cert = certify_schedule(spec.vehicle, syn.schedule, spec.speeds, spec.accelerations,
+                                pieces=spec.pieces, decay=spec.decay, refine=1)
+        cert.save(folder / "certificate.json")
+    return SynthesisRun(spec, syn, cert)
+
+
+@dataclass(frozen=True)
+class SizingRun:
+    """An lmi_sizing problem run: the bisection over robust syntheses, and its wall time."""
+
+    problem: SynthesisProblem
+    sizing: LMISizing
+    seconds: float
+
+    def to_dict(self) -> dict:
+        """``result.json``: the same top-level keys as an OCP sizing's where they apply."""
+        result, sigma = self.sizing, self.problem.limits.swing_angle
+        H = result.angular_momentum
+        return {
+            "status": "solved" if result.found else "infeasible in the interval",
+            "success": result.found, "objective": H, "angular_momentum": H,
+            "infeasible_below": result.infeasible_below, "tolerance": result.tolerance,
+            "not_feasible_above": list(result.not_feasible_above),
+            **({"swing_stiffness": result.spring[0], "swing_damping": result.spring[1]}
+               if result.spring else {}),
+            "max_violation": None, "verified": result.found,
+            "solve_time_s": self.seconds,
+            "trials": [{"angular_momentum": h, "feasible": ok, "solver": st}
+                       for h, ok, st in result.trials],
+            "impulse_bound": {
+                "capacity_N_m_s": (impulse_capacity(H, sigma) if result.found and sigma
+                                   else None),
+                "statement": "eq. (7) bounds a trajectory's roll impulse; the LMI sizing has "
+                             "no single trajectory, so only the capacity I_g Omega "
+                             "sin(sigma_max) is reported"},
+        }
+
+
+def run_lmi_sizing(spec: SynthesisProblem, folder: str | Path,
+                   progress=lambda text: None) -> SizingRun:
+    """Bisect I_g Omega (one LMI synthesis per trial); write ``result.json`` and, when
+    found, the answer's ``schedule.json`` into ``folder``."""
+    folder = Path(folder)
+    start = time.perf_counter()
+    result = minimum_momentum_lmi(
+        spec.vehicle, spec.speeds, spec.accelerations, spec.limits,
+        bounds=spec.momentum_bounds, tolerance=spec.tolerance, nodes=spec.nodes,
+        decay=spec.decay, passive=spec.passive,
+        progress=lambda H, ok: progress(f"I_g Omega = {H:.2f} N m s: "
+                                        f"{'feasible' if ok else 'infeasible'}"))
+    run = SizingRun(spec, result, time.perf_counter() - start)
+    folder.mkdir(parents=True, exist_ok=True)
+    atomic_write_text(folder / "result.json", json.dumps(run.to_dict(), indent=1) + "\n")
+    if result.found:
+        result.synthesis.schedule.save(folder / "schedule.json")
+    return run
