@@ -21,6 +21,7 @@ The names, by storey (``help(gd.NAME)`` for each; the README's "Python API" list
 - stabilisers: ``table2_schedule``, ``design_schedule``, ``resolve_schedule``,
   ``closed_loop``, ``critical_damping``;
 - simulation: ``simulate``, ``cornering``, ``braking``, ``standstill_recovery``;
+- optimal control: ``solve`` (its problems built by ``gyrodesign.optimal``'s builders);
 - robust control: ``certify_schedule``, ``verify_file``, ``synthesise``;
 - studies (the application storey): ``load_study``, ``run_study``.
 """
@@ -53,6 +54,7 @@ _API = {
     "cornering": "gyrodesign.simulation.manoeuvre",
     "braking": "gyrodesign.simulation.manoeuvre",
     "standstill_recovery": "gyrodesign.simulation.manoeuvre",
+    "solve": "gyrodesign.optimal.transcription",
     "certify_schedule": "gyrodesign.robust.certificate",
     "verify_file": "gyrodesign.robust.verification",
     "synthesise": "gyrodesign.robust.synthesis",

@@ -19,12 +19,23 @@ import control
 import numpy as np
 
 from .analysis import vehicle_modes
+from .analysis.calibration import calibrate
 from .analysis.eig import stacked_eigvals
 from .model import linearise, vehicle_model
 from .model.assembly import derive
 from .model.linearise import descriptor_function
 from .model.parameters import flatten
+from .optimal import Collocation, solve, standstill_recovery
+from .optimal.guess import initial_guess
+from .problems.calibration import load_calibration
+from .robust.lpv import closed_loop_cells, lpv_form
+from .robust.lyapunov import certify
+from .simulation import RiderGains, cornering, simulate
+from .simulation.integrate import closed_loop_expressions
+from .stabilisers import with_stabiliser
+from .stabilisers.active import active_vehicle, table2_schedule
 from .vehicle import load_vehicle
+from .vehicle.overrides import with_rider_lean
 
 __all__ = ["BenchRow", "run_benchmarks", "hardware_line"]
 
@@ -146,9 +157,6 @@ def _calibration_rows() -> list[BenchRow]:
     the same fit with scipy's finite differences."""
     from pathlib import Path
 
-    from .analysis.calibration import calibrate
-    from .problems.calibration import load_calibration
-
     path = Path(__file__).resolve().parents[1] / "problems" / "paper_calibrated.toml"
     if not path.is_file():
         return []
@@ -171,11 +179,6 @@ def _certificate_rows(vehicle) -> list[BenchRow]:
     """Certify Table 2 (paper-like capsize: aligning moment removed) with Clarabel and with
     SCS on the same LMIs: 20-60 m/s braking at up to 0.5 m/s^2, and the robust issue's
     benchmark, 0.5-80 m/s braking at 4 m/s^2 (SCS stopped after SCS_BUDGET seconds)."""
-
-    from .robust.lpv import closed_loop_cells, lpv_form
-    from .robust.lyapunov import certify
-    from .stabilisers.active import active_vehicle, table2_schedule
-
     tyres = {k: dataclasses.replace(getattr(vehicle, k), aligning_coefficient=0.0)
              for k in ("front_tyre", "rear_tyre")}
     active = active_vehicle(dataclasses.replace(vehicle, **tyres))
@@ -202,32 +205,39 @@ def _certificate_rows(vehicle) -> list[BenchRow]:
 
 
 def _ocp_rows(intervals: int = 200) -> list[BenchRow]:
-    """The shipped standstill recovery at ``intervals``: our collocation (build + solve, and
-    a second solve with the NLP kept) against scipy's SLSQP single shooting on the same
-    plant, controls, objective and limits (CVODES over the horizon in one call,
-    finite-difference gradients, the same LQR guess)."""
-    from pathlib import Path
-
-    import scipy.optimize
-
-    from .optimal.guess import initial_guess
-    from .problems.ocp import load_problem
-    from .optimal.transcription import solve
-
-    path = Path(__file__).resolve().parents[1] / "problems" / "standstill_recovery.toml"
-    if not path.is_file():  # an installed package without the repository's problems/
-        return []
-    pf = load_problem(path, intervals=intervals)
-    problem, plant = pf.problem, pf.problem.plant
+    """The standstill recovery of ``problems/standstill_recovery.toml`` (the builder's
+    defaults on the reference motorcycle) at ``intervals``: our collocation (build + solve,
+    and a second solve with the NLP kept) against scipy's SLSQP single shooting on the same
+    plant, controls, objective and limits (``_single_shooting``)."""
+    problem = standstill_recovery(load_vehicle("reference"))
+    transcription = Collocation(intervals, 3)
     start = time.perf_counter()
-    ours = solve(problem, pf.transcription, diagnose=False)
+    ours = solve(problem, transcription, diagnose=False)
     ours_s = time.perf_counter() - start
     # the same NLP kept, new numbers (a 4 deg initial roll): the solve without the build
     other = dataclasses.replace(problem, initial={"roll": math.radians(4.0)})
     start = time.perf_counter()
-    warm = solve(other, pf.transcription, diagnose=False)
+    warm = solve(other, transcription, diagnose=False)
     warm_s = time.perf_counter() - start
+    verdict, alt_s, failed, stopped = _single_shooting(problem, intervals)
+    task = f"standstill recovery OCP, {intervals} intervals (3 s, 5 deg)"
+    alternative = f"SLSQP single shooting, FD gradients ({verdict})"
+    return [BenchRow(task, f"Radau collocation, IPOPT, NLP built and solved ({ours.iterations} "
+                     f"iterations, objective {ours.objective:.4g})", ours_s, alternative, alt_s,
+                     failed, stopped),
+            BenchRow(task.replace("5 deg", "4 deg"), "the same NLP kept, new initial roll "
+                     f"({'solved' if warm.success else 'failed'}, {warm.iterations} iterations)",
+                     warm_s, alternative, alt_s, failed, stopped)]
 
+
+def _single_shooting(problem, intervals: int, budget: float = 60.0):
+    """The obvious alternative to collocation: scipy's SLSQP on the piecewise-constant swing
+    torque, CVODES over the horizon in one call, finite-difference gradients, the same LQR
+    guess; stopped after ``budget`` s (it needs minutes, then falls).  Returns (verdict,
+    seconds, failed, stopped)."""
+    import scipy.optimize
+
+    plant = problem.plant
     h = problem.duration / intervals
     x, c = ca.SX.sym("x", len(plant.state_names)), ca.SX.sym("c", 1)
     lim = {l.quantity: l for l in problem.limits}
@@ -251,8 +261,6 @@ def _ocp_rows(intervals: int = 200) -> list[BenchRow]:
             out = horizon(x0=x0, p=u[None, :])
             cache[key] = np.asarray(out["xf"]), float(np.asarray(out["qf"]).sum())  # per interval
         return cache[key]
-
-    budget = 60.0  # s: the alternative is stopped there (it needs minutes, then falls)
 
     def objective(u):
         if time.perf_counter() - start > budget:
@@ -282,15 +290,7 @@ def _ocp_rows(intervals: int = 200) -> list[BenchRow]:
     except TimeoutError:  # still iterating: its time to converge is at least the budget
         failed, stopped = False, True
         verdict = f"stopped after {budget:g} s, not converged"
-    alt_s = time.perf_counter() - start
-    task = f"standstill recovery OCP, {intervals} intervals (3 s, 5 deg)"
-    alternative = f"SLSQP single shooting, FD gradients ({verdict})"
-    return [BenchRow(task, f"Radau collocation, IPOPT, NLP built and solved ({ours.iterations} "
-                     f"iterations, objective {ours.objective:.4g})", ours_s, alternative, alt_s,
-                     failed, stopped),
-            BenchRow(task.replace("5 deg", "4 deg"), "the same NLP kept, new initial roll "
-                     f"({'solved' if warm.success else 'failed'}, {warm.iterations} iterations)",
-                     warm_s, alternative, alt_s, failed, stopped)]
+    return verdict, time.perf_counter() - start, failed, stopped
 
 
 def _simulation_times(vehicle, repeats: int) -> tuple[float, float, float, float]:
@@ -301,12 +301,7 @@ def _simulation_times(vehicle, repeats: int) -> tuple[float, float, float, float
 
     from scipy.integrate import solve_ivp
 
-    from .simulation import RiderGains, cornering, simulate
-    from .simulation.integrate import closed_loop_expressions
-    from .stabilisers import with_stabiliser
-
-    locked = dataclasses.replace(vehicle, rider=dataclasses.replace(vehicle.rider, lean="locked"))
-    passive = with_stabiliser(locked, "passive")
+    passive = with_stabiliser(with_rider_lean(vehicle, "locked"), "passive")
     man = cornering()
     rider = RiderGains(-500.0, -75.0, 0.0)
     ours = _best(lambda: simulate(passive, man, rider, samples_per_second=100), repeats)
@@ -325,5 +320,3 @@ def _simulation_times(vehicle, repeats: int) -> tuple[float, float, float, float
                   method="BDF", t_eval=grid, rtol=1e-6, atol=1e-8, max_step=man.ramp / 10)
 
     return ours, compiled, compile_s, _best(scipy_run, 1)
-
-

@@ -17,6 +17,7 @@ import numpy as np  # noqa: E402
 
 from .files import atomic_write_bytes  # noqa: E402
 from .text import plain  # noqa: E402
+from .vehicle.io import field_unit  # noqa: E402
 
 __all__ = ["root_locus", "mode_properties", "bode_magnitude", "design_map", "label_axes",
            "save_figure", "new_axes"]
@@ -100,8 +101,6 @@ def design_map(result, ax=None):
     if ax is None:
         _, axes = new_axes()
         ax = axes[0, 0]
-    from .vehicle.io import field_unit
-
     zeta = np.clip(result.worst_damping, -0.15, 0.15)
     mesh = ax.pcolormesh(result.x, result.y, zeta, cmap="RdYlGn", vmin=-0.15, vmax=0.15,
                          shading="nearest")

@@ -53,10 +53,16 @@ from pathlib import Path
 from urllib.parse import quote
 
 from . import __version__
+from .analysis.summary import summarise
+from .bench import hardware_line
 from .errors import ParameterError
 from .files import atomic_write_text, finish_output, start_output
 from .mdtext import md_cell, md_code, md_text
+from .studies import load_study, run_study
 from .studies.claims import PaperClaims
+from .studies.runner import setting_text, variant_row
+from .vehicle import load_vehicle
+from .vehicle.io import differing_fields, dump_vehicle, file_fields, vehicle_to_dict
 
 __all__ = ["COMPARE_DEFAULT", "Report", "StudyOutcome",
            "paper_studies", "run_report", "study_paths"]
@@ -95,9 +101,6 @@ class StudyOutcome:
 
 def _run_one(path: str, out_dir: str, quick: bool, vehicle: str | None) -> StudyOutcome:
     """Run one study file into ``out_dir`` (in a worker process)."""
-    from .studies import load_study, run_study
-    from .studies.runner import setting_text, variant_row
-
     start = time.perf_counter()
     spec = load_study(path, vehicle=vehicle)     # validated before the run began
     checks, files, error = [], [], None
@@ -129,8 +132,6 @@ def _one_line(exc: Exception) -> str:
 def _order(jobs: list[tuple], out: Path) -> list[tuple]:
     """Longest first: the previous run's timings if any (a study takes about as long on
     either reading), else the slow kinds first."""
-    from .studies import load_study
-
     previous = _previous_timings(out / "timings.json")
 
     def weight(path: Path) -> float:
@@ -159,8 +160,6 @@ def study_paths(studies_dir: str | Path | None = None, only: list[str] | None = 
     """The study files of ``studies_dir`` (default ``./studies``), or those named in
     ``only``, each validated (on ``vehicle`` if given: a bad file stops the report before
     anything runs)."""
-    from .studies import load_study
-
     base = Path(studies_dir) if studies_dir else Path.cwd() / "studies"
     if not base.is_dir():
         raise ParameterError(f"folder = '{base}': no such folder of studies (run from the "
@@ -207,8 +206,6 @@ class Report:
 def paper_studies(paths: list[Path]) -> list[Path]:
     """The studies of ``paths`` that reproduce a figure of the paper: those the report also
     runs on the compared vehicle."""
-    from .studies import load_study
-
     return [p for p in paths if load_study(p, design=False).figure]
 
 
@@ -436,11 +433,6 @@ def _one_thread_each():
 def _context(quick: bool, total: float, workers: int, vehicle: str | None,
              compare: str | None = None) -> dict:
     import importlib.metadata as md
-
-    from .bench import hardware_line
-    from .vehicle import load_vehicle
-    from .vehicle.io import differing_fields, dump_vehicle, file_fields, vehicle_to_dict
-    from .analysis.summary import summarise
 
     versions = {"gyrodesign": __version__}
     for package in ("casadi", "numpy", "scipy", "control", "cvxpy", "clarabel", "scs",

@@ -1,8 +1,11 @@
 """The package's structure (issue 18): the import-linter contracts of pyproject.toml -- two
 storeys, each layer importing only the ones below it, one CLI module per verb group and no
 circle inside any package -- hold, and each contract is one that a wrong import breaks
-(checked on a copy)."""
+(checked on a copy); no function is longer than 80 lines; and a function imports the package
+only where that is lazy on purpose, said in a comment or the module's docstring, so that the
+command line's help imports none of the numerics."""
 
+import ast
 import shutil
 import subprocess
 import sys
@@ -49,3 +52,56 @@ def test_a_wrong_import_breaks_a_contract(tmp_path, file, line, broken):
     for name in broken:
         assert f"{name} BROKEN" in result.stdout, result.stdout[-2000:]
     assert f"{3 - len(broken)} kept, {len(broken)} broken" in result.stdout
+
+
+MAX_FUNCTION_LINES = 80   # the issue's bound, the symbolic derivation included
+
+
+def _long_functions(source: str, name: str) -> list[str]:
+    return [f"{name}:{node.lineno} {node.name} ({node.end_lineno - node.lineno + 1} lines)"
+            for node in ast.walk(ast.parse(source))
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+            and node.end_lineno - node.lineno + 1 > MAX_FUNCTION_LINES]
+
+
+def test_no_function_is_longer_than_80_lines():
+    long = [entry for path in sorted((ROOT / "gyrodesign").rglob("*.py"))
+            for entry in _long_functions(path.read_text(), str(path.relative_to(ROOT)))]
+    assert not long, long
+    # the count is the def line to the last line: 81 lines are caught, 80 pass
+    body = "".join(f"    x{k} = {k}\n" for k in range(MAX_FUNCTION_LINES - 1))
+    assert _long_functions("def f():\n" + body, "f") == []
+    assert _long_functions("def f():\n" + body + "    y = 0\n", "f") != []
+
+
+LAZY = "lazy on purpose"
+
+
+def _local_package_imports(path: Path) -> list[str]:
+    """Function-local imports of the package in ``path`` without a word on why."""
+    source = path.read_text()
+    tree, lines = ast.parse(source), source.splitlines()
+    explained = LAZY in (ast.get_docstring(tree) or "")
+    return [f"{path.relative_to(ROOT)}:{node.lineno}: {lines[node.lineno - 1].strip()}"
+            for fn in ast.walk(tree) if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef))
+            for node in ast.walk(fn)
+            if isinstance(node, ast.ImportFrom)
+            and (node.level > 0 or (node.module or "").startswith("gyrodesign"))
+            and not explained and LAZY not in lines[node.lineno - 1]]
+
+
+def test_function_local_imports_are_lazy_on_purpose():
+    unexplained = [entry for path in sorted((ROOT / "gyrodesign").rglob("*.py"))
+                   for entry in _local_package_imports(path)]
+    assert not unexplained, unexplained
+
+
+def test_the_command_lines_help_imports_no_numerics():
+    code = ("import sys; from gyrodesign.cli import app; "
+            "print(' '.join(sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('casadi', 'cvxpy', 'control', 'scipy', 'matplotlib') or m.startswith("
+            "('gyrodesign.model', 'gyrodesign.analysis', 'gyrodesign.robust', "
+            "'gyrodesign.optimal', 'gyrodesign.simulation', 'gyrodesign.studies')))))")
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            timeout=60, check=True).stdout.split()
+    assert loaded == [], loaded

@@ -39,7 +39,9 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..files import csv_text
+from ..model import linearise, vehicle_model
 from ..model.linearise import LinearModel
+from ..stabilisers.active import closed_loop
 from .eig import stacked_eig
 from .tracking import modal_assurance, track_modes
 
@@ -297,15 +299,11 @@ def vehicle_modes(vehicle, speeds, acceleration: float = 0.0, refine: bool = Tru
     >>> round(float(wobble.frequency_hz[0]), 1)
     7.9
     """
-    from ..model import linearise, vehicle_model
-
     model = vehicle_model(vehicle)
     if schedule is None:
         def linear_at(s):
             return linearise(model, s, acceleration)
     else:
-        from ..stabilisers.active import closed_loop
-
         def linear_at(s):
             return closed_loop(linearise(model, s, acceleration), schedule)
     return eigen_sweep(linear_at, speeds, vehicle.steering.wheelbase, refine=refine)

@@ -59,7 +59,7 @@ def summarise(vehicle: Vehicle) -> VehicleSummary:
         parts["rider upper body"] = (vehicle.rider.mass, vehicle.rider.position)
     if vehicle.gyroscope is not None:
         parts["gyroscope unit"] = (vehicle.gyroscope.mass, vehicle.gyroscope.position)
-    total = sum(m for m, _ in parts.values())
+    total = vehicle.total_mass
     com = tuple(sum(m * pos[k] for m, pos in parts.values()) / total for k in range(2))
     s, R_f = vehicle.steering, vehicle.front_wheel.radius
     model = vehicle_model(vehicle)

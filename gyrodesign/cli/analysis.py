@@ -142,7 +142,8 @@ def simulate(
         if "swing" in result.states:
             peak.update(swing_deg=math.degrees(result.peak("swing")),
                         swing_torque_N_m=result.peak("swing_torque"))
-        print_json({"manoeuvre": man.name, "stopped_by": result.stopped_by,
+        print_json({"manoeuvre": man.name, "stop": result.stop.value,
+                    "stopped_by": result.stopped_by,
                     "end_time_s": float(result.time[-1]), "peaks": peak,
                     "rider": {"k_p": steer.proportional, "k_d": steer.derivative},
                     "out": str(folder)})
@@ -154,7 +155,7 @@ def simulate(
     if not json_out:
         console.print(safe(f"{result.stopped_by} at {result.time[-1]:.2f} s; "
                            + "; ".join(peaks) + f"; results in {folder}/"), highlight=False)
-    if result.stopped_by != "completed":
+    if not result.completed:
         raise typer.Exit(1)
 
 
@@ -177,4 +178,3 @@ def _manoeuvre(manoeuvre: str, given: dict):
         raise ParameterError(f"manoeuvre file '{manoeuvre}': give every value in the file, "
                              f"not as options ({', '.join(given)})")
     return resolve_manoeuvre(manoeuvre)
-

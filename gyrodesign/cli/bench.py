@@ -1,4 +1,7 @@
-"""gyrodesign bench: our paths against the obvious alternatives, side by side."""
+"""gyrodesign bench: our paths against the obvious alternatives, side by side.
+
+The benchmarks are imported inside the command (lazy on purpose: ``gyrodesign --help`` stays
+under a second)."""
 
 from __future__ import annotations
 

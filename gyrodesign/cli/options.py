@@ -1,5 +1,8 @@
 """Options checked before any computation: numbers finite and in range, output paths
-writable, and the vehicle with its stabiliser."""
+writable, and the vehicle with its stabiliser.
+
+The library is imported inside each function (lazy on purpose: ``gyrodesign --help`` stays
+under a second)."""
 
 from __future__ import annotations
 

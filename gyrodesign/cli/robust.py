@@ -82,27 +82,28 @@ def certify(
         cert.save(out)
     r = cert.result
     if json_out:
-        print_json({"proved": cert.proved, "statement": cert.statement(),
-                    "segments": cert.segments(), "solver_status": r.status,
-                    "formulation": r.formulation,
-                    "solve_time_s": r.solve_time_s, "variables": r.variables,
-                    "lmi_blocks": r.blocks})
+        print_json(cert.summary())
     else:
-        table = Table(title=safe(f"{base.name}: {gains.source}"))
-        for col in ("speeds (m/s)", "verdict", "margin"):
-            table.add_column(col)
-        for seg in cert.segments():
-            verdict = "proved" if seg["proved"] else ("fails alone" if seg["fails_alone"]
-                                                      else "not proved")
-            margin = "" if seg["margin"] is None else f"{seg['margin']:.3g}"
-            table.add_row(f"{seg['speeds'][0]:g}-{seg['speeds'][1]:g}", verdict, margin)
         if not quiet:
-            console.print(table)
+            console.print(_segment_table(cert, safe(f"{base.name}: {gains.source}")))
         console.print(safe(f"{cert.statement()}; {r.variables} variables, {r.blocks} LMI "
                            f"blocks, {r.solver} ({r.formulation}) {r.solve_time_s:.1f} s"
                            + (f"; written to {out}" if out else "")), highlight=False)
     if not cert.proved:
         raise typer.Exit(1)
+
+
+def _segment_table(cert, title: str) -> Table:
+    """Each speed segment's verdict and margin (the worst coefficient eigenvalue)."""
+    table = Table(title=title)
+    for col in ("speeds (m/s)", "verdict", "margin"):
+        table.add_column(col)
+    for seg in cert.segments():
+        verdict = "proved" if seg["proved"] else ("fails alone" if seg["fails_alone"]
+                                                  else "not proved")
+        margin = "" if seg["margin"] is None else f"{seg['margin']:.3g}"
+        table.add_row(f"{seg['speeds'][0]:g}-{seg['speeds'][1]:g}", verdict, margin)
+    return table
 
 
 @app.command()
@@ -170,4 +171,3 @@ def synthesise(
             console.print(safe(f"{cert.statement()}; files in {folder}/"), highlight=False)
     if not run.ok:
         raise typer.Exit(1)
-

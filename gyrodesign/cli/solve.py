@@ -163,4 +163,3 @@ def calibrate(
             console.print(safe(f"  not met: {line}"), highlight=False)
     if missed:
         raise typer.Exit(1)
-

@@ -171,4 +171,3 @@ def report_paper(
                   highlight=False)
     if report.failed:
         raise typer.Exit(1)
-

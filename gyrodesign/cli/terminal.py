@@ -35,11 +35,9 @@ def toml_safe(text: str) -> str:
     return "".join(f"\\u{ord(ch):04x}" if 0x80 <= ord(ch) < 0xA0 else ch for ch in text)
 
 
-
 def error_line(message) -> None:
     """One line on stderr, ``error: <message>``: the form every failure of the CLI takes."""
     errors.print(f"[bold red]error:[/] {safe(message)}", highlight=False)
-
 
 
 class _Silent:
@@ -98,4 +96,3 @@ def progress_bar(total: int, quiet: bool, description: str):
             self.progress.stop()
 
     return _Bar()
-

@@ -81,4 +81,3 @@ def vehicle_list(
         return
     for name, description in sets.items():
         console.print(f"[bold]{safe(name)}[/]: {safe(description)}", highlight=False)
-

@@ -3,10 +3,11 @@
 from .assembly import INPUT_NAMES, Derivation, derive
 from .linearise import (LATERAL_INPUTS, LATERAL_STATES, LinearModel, linearise,
                         straight_running_point)
-from .vehicle_model import FALLEN_ROLL, VehicleModel, vehicle_model
+from .vehicle_model import FALLEN_ROLL, SPEED_GAIN, VehicleModel, vehicle_model
 
 __all__ = [
     "FALLEN_ROLL",
+    "SPEED_GAIN",
     "INPUT_NAMES",
     "LATERAL_INPUTS",
     "LATERAL_STATES",

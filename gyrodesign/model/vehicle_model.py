@@ -12,11 +12,14 @@ from ..vehicle.parameters import Vehicle
 from .assembly import Derivation, derive
 from .parameters import flatten
 
-__all__ = ["FALLEN_ROLL", "VehicleModel", "vehicle_model"]
+__all__ = ["FALLEN_ROLL", "SPEED_GAIN", "VehicleModel", "vehicle_model"]
 
 # |roll| beyond which the vehicle lies on the ground: the end of the model's range, one rule
 # for the simulator's "fell" event and the OCPs' roll bound
 FALLEN_ROLL = math.radians(60.0)
+# 1/s: the bandwidth with which the longitudinal force F_x holds the speed, one rule for the
+# simulator's speed law and the OCP plant's
+SPEED_GAIN = 1.0
 
 
 @dataclass(frozen=True)

@@ -28,7 +28,7 @@ import casadi as ca
 import numpy as np
 
 from ..errors import ParameterError
-from ..model import vehicle_model
+from ..model import SPEED_GAIN, vehicle_model
 from ..model.vehicle_model import VehicleModel
 from ..vehicle.rotor import rotor_parameters
 from . import sizing
@@ -39,7 +39,6 @@ CYCLIC_STATES = ("X", "Y", "yaw")
 # inputs an OCP may decide (or fix to a known profile, ``OptimalControlProblem.known``);
 # the others follow the laws of the module doc
 CONTROLS = ("swing_torque", "steer_torque", "longitudinal_force", "lean_torque")
-SPEED_GAIN = 1.0  # 1/s, the speed-hold bandwidth of ``simulate``
 
 
 @dataclass(frozen=True)

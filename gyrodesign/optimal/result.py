@@ -126,7 +126,7 @@ class OCPResult:
 
     def plot(self, path=None):
         """Roll, swing angle and rate, swing torque (and steer when present)."""
-        from .. import plots
+        from .. import plots   # lazy on purpose: matplotlib only when a figure is drawn
 
         fig, axes = plots.new_axes(2, 2, size=(5.5, 2.6))
         t = self.time

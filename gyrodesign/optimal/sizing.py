@@ -36,8 +36,8 @@ import math
 
 import numpy as np
 
-__all__ = ["DESIGN_VARIABLES", "impulse_capacity", "impulse_check",
-           "least_impulse", "pendulum_minimum_momentum", "pendulum_largest_roll"]
+__all__ = ["DESIGN_VARIABLES", "impulse_capacity", "impulse_check", "recovery_impulse",
+           "pendulum", "least_impulse", "pendulum_minimum_momentum", "pendulum_largest_roll"]
 
 DESIGN_VARIABLES = ("angular_momentum", "initial_roll")
 
@@ -111,3 +111,31 @@ def pendulum_largest_roll(H, swing_limit, swing_rate_limit, pendulum) -> float:
     return float(scipy.optimize.brentq(
         lambda phi: capacity - min(least_impulse(phi, stiffness, inertia, U), 1e12),
         1e-12, hold * (1 - 1e-12), xtol=1e-12, rtol=1e-12))
+
+
+def pendulum(problem):
+    """H -> (k, I): the plant's roll equation at rest upright, read from its exact Jacobians.
+
+    k = -dr_roll/dphi is the gravity roll stiffness, the paper's a(3,7) = m g h - rho_r N_r -
+    rho_f N_f; I = dr_roll/dphi'' the roll inertia about the ground line (the other
+    coordinates held), with the rotor scaled to H when H is a design variable.
+    """
+    plant_ = problem.plant
+    row, roll = plant_.index("roll_rate"), plant_.index("roll")
+
+    def at(H):
+        design = [H if problem.design[k].name == "angular_momentum" else problem.design[k].guess
+                  for k in problem.plant_design]
+        E, A, _ = (np.asarray(m) for m in plant_.jacobians(plant_.reference_state, 0, 0, design))
+        return float(-A[row, roll]), float(E[row, row])
+    return at
+
+
+def recovery_impulse(problem, result) -> dict:
+    """Eq. (7) on a solved recovery (``impulse_check``): the roll impulse its trajectory
+    needed against I_g Omega sin sigma_max, at the designed I_g Omega if it was designed."""
+    H = result.design.get("angular_momentum",
+                          problem.plant.model.vehicle.gyroscope.angular_momentum)
+    k_roll, _ = pendulum(problem)(H)
+    return impulse_check(result.time, result.states["roll"], k_roll, H,
+                         problem.limit("swing").upper)

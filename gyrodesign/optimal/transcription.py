@@ -36,6 +36,7 @@ import casadi as ca
 import numpy as np
 
 from .collocation import Collocation
+from .guess import initial_guess, linear_plant
 from .nlp import SparseNLP
 from .ocp import OptimalControlProblem
 from .result import OCPResult
@@ -63,10 +64,26 @@ def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=
     """Transcribe, solve with IPOPT and return the result (never raises on a failed solve).
 
     ``guess`` is an ``OCPResult`` (or None for a forward simulation of the plant under an
-    LQR stabiliser, ``guess.py``).
-    """
-    from .guess import initial_guess
+    LQR stabiliser, ``guess.py``).  Problems are built by ``gyrodesign.optimal``'s
+    builders (``standstill_recovery``, ``minimum_angular_momentum``,
+    ``largest_recoverable_roll``, ``braking_to_stop``, ``lean_in``) or read from a
+    problem file (``gyrodesign.problems.ocp.load_problem``).
 
+    Examples
+    --------
+    Right the reference motorcycle from 5 deg at rest with the swing torque alone (the
+    paper's low-speed use, §4), on a coarse mesh:
+
+    >>> import math
+    >>> import gyrodesign as gd
+    >>> from gyrodesign.optimal import Collocation, standstill_recovery
+    >>> bike = gd.load_vehicle("reference")
+    >>> r = gd.solve(standstill_recovery(bike, roll=math.radians(5.0)), Collocation(20, 3))
+    >>> r.success, bool(abs(r.states["roll"][-1]) < 1e-8)   # ends upright
+    (True, True)
+    >>> bool(abs(r.states["swing"]).max() <= math.radians(60.0) + 1e-9)   # within the limit
+    True
+    """
     start = time.perf_counter()
     nlp = _transcribed(problem, transcription)
     nlp.set_guess(guess if guess is not None else initial_guess(
@@ -94,8 +111,6 @@ def solve(problem: OptimalControlProblem, transcription=Collocation(), *, guess=
 
 def fastest_rate(problem: OptimalControlProblem) -> float:
     """Largest |lambda| (1/s) of the plant linearised at its reference state."""
-    from .guess import linear_plant
-
     a, _ = linear_plant(problem)
     return float(np.abs(np.linalg.eigvals(a)).max())
 

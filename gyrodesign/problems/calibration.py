@@ -137,7 +137,7 @@ def load_calibration(path: str | Path, vehicle: str | None = None) -> Calibratio
 def run_calibration(spec: CalibrationSpec, out: str | Path, command: str = "",
                     progress=lambda text: None) -> Calibration:
     """Fit, then write vehicle.toml, calibration.json and calibration.png into ``out``."""
-    from .. import plots
+    from .. import plots   # lazy on purpose: matplotlib only when a figure is drawn
 
     fit = fit_calibration(spec, progress)
     folder = Path(out)
@@ -167,7 +167,7 @@ def calibration_files(spec: CalibrationSpec, fit: Calibration, command: str = ""
 
 def calibration_figure(spec: CalibrationSpec, fit: Calibration):
     """Each target's largest scaled residual before and after the fit (log scale)."""
-    from .. import plots
+    from .. import plots   # lazy on purpose: matplotlib only when a figure is drawn
 
     fig, axes = plots.new_axes(1, 1, size=(6.4, 1.2 + 0.35 * len(spec.targets)))
     ax = axes[0, 0]

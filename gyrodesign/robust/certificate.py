@@ -35,7 +35,7 @@ from ..stabilisers.active import GainSchedule, active_vehicle
 from ..vehicle import Vehicle
 from ..vehicle.io import vehicle_to_dict
 from .lpv import LPVModel, balancing, closed_loop_cells, lpv_form, speed_edges
-from .lyapunov import Certificate, certify, proved_statement, region_text
+from .lyapunov import Certificate, Verdict, certify, proved_statement, region_text
 from .verification import FORMAT, parameters_digest
 
 __all__ = ["ScheduleCertificate", "certify_schedule"]
@@ -63,6 +63,10 @@ class ScheduleCertificate:
         return self.result.proved
 
     @property
+    def verdict(self) -> Verdict:
+        return self.result.verdict
+
+    @property
     def vehicle_name(self) -> str:
         return self.vehicle.name
 
@@ -77,7 +81,7 @@ class ScheduleCertificate:
             cells = ", ".join(f"{c[0]:g}-{c[1]:g} m/s x [{c[2]:g}, {c[3]:g}] m/s^2"
                               for c in unique[:6]) + (" ..." if len(unique) > 6 else "")
             why += f"; cells that fail on their own: {cells}"
-        elif self.result.P is None and "unknown" not in why:
+        elif self.result.P is None and self.verdict is not Verdict.UNKNOWN:
             why += ("; every cell passes on its own, but no continuous P joins them"
                     + ("" if self.result.jerk is not None else
                        " (with a_x varying, a jerk bound lets P depend on it: --jerk)"))
@@ -96,6 +100,15 @@ class ScheduleCertificate:
             if w is not None:
                 entry["margin"] = -w if entry["margin"] is None else min(entry["margin"], -w)
         return list(out.values())
+
+    def summary(self) -> dict:
+        """The verdict in brief (``gyrodesign certify --json``)."""
+        r = self.result
+        return {"proved": self.proved, "verdict": self.verdict.value,
+                "statement": self.statement(),
+                "segments": self.segments(), "solver_status": r.status,
+                "formulation": r.formulation, "solve_time_s": r.solve_time_s,
+                "variables": r.variables, "lmi_blocks": r.blocks}
 
     def to_dict(self, timing: bool = True) -> dict:
         """The certificate file's content (``timing`` False: no solve time, for study data

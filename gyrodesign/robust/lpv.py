@@ -36,7 +36,7 @@ import scipy.linalg
 
 from ..errors import ParameterError
 from ..model import vehicle_model
-from ..model.linearise import model_coordinates
+from ..model.linearise import model_coordinates, operating_point_function
 from ..stabilisers.active import CONTROLLED_STATES
 from . import bernstein
 from .lyapunov import Cell
@@ -132,8 +132,6 @@ def _fit(function, du: int, da: int, accels) -> np.ndarray:
 
 def lpv_form(vehicle) -> LPVModel:
     """The exact piecewise-polynomial form of ``vehicle``'s lateral model (standard form)."""
-    from ..model.linearise import operating_point_function
-
     model = vehicle_model(vehicle)
     fn, names = model_coordinates(model.derivation)
     u, a = ca.SX.sym("u"), ca.SX.sym("a")

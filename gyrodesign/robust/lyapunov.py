@@ -52,6 +52,7 @@ eigenvalue 0.999991 with Clarabel on one thread).
 
 from __future__ import annotations
 
+import enum
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -62,7 +63,7 @@ from ..errors import ParameterError
 from . import bernstein
 from .unknowns import Unknowns
 
-__all__ = ["FORMS", "Cell", "Certificate", "certify", "lmi_blocks", "proved_statement",
+__all__ = ["FORMS", "Cell", "Certificate", "Verdict", "certify", "lmi_blocks", "proved_statement",
            "region_text", "verify"]
 
 FORMS = ("quadratic", "parameter-dependent", "jerk-bounded", "frozen-speed")
@@ -95,6 +96,22 @@ class Cell:
     scale: np.ndarray | None = None   # its coordinates z = D^-1 x, D = diag(scale); None: I
 
 
+class Verdict(str, enum.Enum):
+    """A certificate's outcome (``Certificate.verdict``).
+
+    There is no "refuted": infeasible LMIs show only that no Lyapunov function of the form
+    tried exists on those cells, not that the loop is unstable (``statement`` says which
+    cells fail on their own)."""
+
+    PROVED = "proved"            # P found and every inequality re-checked by numpy
+    NOT_PROVED = "not proved"    # infeasible, or a P the re-check refuses
+    UNKNOWN = "unknown"          # the solver stopped without deciding (error, limit)
+
+
+# the solver's words for "stopped without deciding"
+_UNDECIDED = ("not solved", "user_limit", "solver_error")
+
+
 @dataclass
 class Certificate:
     """What was tried, what the solver said, and what the independent check found."""
@@ -122,6 +139,14 @@ class Certificate:
     @property
     def proved(self) -> bool:
         return self.P is not None and self.verified
+
+    @property
+    def verdict(self) -> Verdict:
+        if self.proved:
+            return Verdict.PROVED
+        if self.status.startswith("unknown") or self.status in _UNDECIDED:
+            return Verdict.UNKNOWN
+        return Verdict.NOT_PROVED
 
 
 def region_text(speeds, accelerations) -> str:
@@ -219,7 +244,7 @@ def lmi_blocks(cell: Cell, Pa, Pb, decay: float, quadratic: bool):
 
 def jerk_blocks(cell: Cell, P, decay: float, jerk: float):
     """Bernstein coefficients of A^T P + P A + a_x dP/du + j dP/da + 2 alpha P on ``cell``
-    for P bilinear from its corners P[i][k] (i: u_a, u_b; k: a_lo, a_hi), at j = -jerk and
+    for P bilinear from its corners ``P[i][k]`` (i: u_a, u_b; k: a_lo, a_hi), at j = -jerk and
     j = +jerk; numpy arrays, batched over leading axes."""
     C = cell.coefficients
     du, da = C.shape[0] - 1, C.shape[1] - 1
@@ -273,27 +298,7 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
     form = "quadratic" if quadratic else "parameter-dependent" if jerk is None else "jerk-bounded"
     cert = Certificate(form, decay, margin, nodes, list(cells), solver=solver, jerk=jerk)
     eye = np.eye(n)
-    if jerk is not None:
-        if jerk < 0 or any(c.accelerations[0] == c.accelerations[1] for c in cells):
-            raise ParameterError(f"jerk = {jerk:g} m/s^3: needs jerk >= 0 and an acceleration "
-                                 "interval (a_min < a_max)")
-        cert.accel_nodes = np.unique(np.concatenate([c.accelerations for c in cells]))
-        count, width = nodes.size * cert.accel_nodes.size, cert.accel_nodes.size
-
-        def all_blocks(*Ps):
-            grid = [Ps[i * width:(i + 1) * width] for i in range(nodes.size)]
-            return [b for cell, corners in zip(cells, _corners(grid, cells, nodes,
-                                                                cert.accel_nodes))
-                    for b in jerk_blocks(cell, corners, decay, jerk)]
-    else:
-        if quadratic and len({None if c.scale is None else c.scale.tobytes() for c in cells}) > 1:
-            raise ParameterError("quadratic stability: one P needs one balancing for all cells")
-        count = 1 if quadratic else nodes.size
-
-        def all_blocks(*Ps):
-            return [b for cell, (Pa, Pb) in zip(cells, _ends(
-                list(Ps) * nodes.size if quadratic else Ps, cells, nodes))
-                for b in lmi_blocks(cell, Pa, Pb, decay, quadratic)]
+    count, all_blocks = _block_function(cert, cells, nodes, quadratic, decay, jerk)
     unknowns = Unknowns([(n, n, True)] * count)
     P, blocks = unknowns.matrices, unknowns.affine(all_blocks, stacked=True)
     first_order = solver.upper() in FIRST_ORDER
@@ -344,6 +349,33 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
             cert.P, cert.formulation = proof, "feasibility"
             verify(cert)
     return cert
+
+
+def _block_function(cert: Certificate, cells, nodes, quadratic: bool, decay: float, jerk):
+    """(the number of P's, Ps -> every Bernstein block of the decrease condition): one P
+    (quadratic), one per speed node, or with ``jerk`` one per (speed, acceleration) node
+    (``cert.accel_nodes``)."""
+    if jerk is not None:
+        if jerk < 0 or any(c.accelerations[0] == c.accelerations[1] for c in cells):
+            raise ParameterError(f"jerk = {jerk:g} m/s^3: needs jerk >= 0 and an acceleration "
+                                 "interval (a_min < a_max)")
+        cert.accel_nodes = np.unique(np.concatenate([c.accelerations for c in cells]))
+        width = cert.accel_nodes.size
+
+        def all_blocks(*Ps):
+            grid = [Ps[i * width:(i + 1) * width] for i in range(nodes.size)]
+            return [b for cell, corners in zip(cells, _corners(grid, cells, nodes,
+                                                                cert.accel_nodes))
+                    for b in jerk_blocks(cell, corners, decay, jerk)]
+        return nodes.size * width, all_blocks
+    if quadratic and len({None if c.scale is None else c.scale.tobytes() for c in cells}) > 1:
+        raise ParameterError("quadratic stability: one P needs one balancing for all cells")
+
+    def all_blocks(*Ps):
+        return [b for cell, (Pa, Pb) in zip(cells, _ends(
+            list(Ps) * nodes.size if quadratic else Ps, cells, nodes))
+            for b in lmi_blocks(cell, Pa, Pb, decay, quadratic)]
+    return 1 if quadratic else nodes.size, all_blocks
 
 
 def _solve(cert: Certificate, problem, unknowns, solver: str, options: dict, nodes,

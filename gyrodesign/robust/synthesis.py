@@ -52,6 +52,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..stabilisers.active import CONTROLLED_STATES, GainSchedule, active_vehicle
+from ..vehicle.overrides import with_rider_lean
 from .bernstein import elevate
 from .lpv import closed_loop_cells, closed_loop_matrix, lpv_form
 from .lyapunov import Cell, lmi_blocks, solver_defaults
@@ -175,111 +176,18 @@ def _synthesise(vehicle, speeds, accelerations, limits: Limits, *, nodes, decay,
     ``limits`` carry the value the gains found reach (so the re-check holds it to that)."""
     import cvxpy as cp
 
-    if not 2 <= nodes <= 65:
-        raise ParameterError(f"nodes = {nodes}: must be from 2 to 65 speeds")
-    locked = dataclasses.replace(vehicle, rider=dataclasses.replace(vehicle.rider, lean="locked")) \
-        if vehicle.rider is not None else vehicle
-    design = active_vehicle(locked)
-    lpv = lpv_form(design)
-    if lpv.state_names != CONTROLLED_STATES:
-        raise ParameterError(f"synthesis needs the states {', '.join(CONTROLLED_STATES)}")
-    edges = np.linspace(*speeds, nodes)
-    j = lpv.input_names.index("swing_torque")
-    scale = _balancing(lpv, speeds, accelerations, j)      # one for the region: Q(u) and Y(u)
-    cells = closed_loop_cells(lpv, None, tuple(speeds), tuple(accelerations), edges=edges,
-                                 scale=scale)
-    n = len(lpv.state_names)
-    b = (lpv.B[:, j] / scale)[:, None]                         # balanced: z = D^-1 x
-    # Q(u) and Y(u) at the nodes, one vector of unknowns (``unknowns.py``)
-    unknowns = Unknowns([(n, n, True)] * len(edges)
-                        + ([(1, n, False)] * len(edges) if passive is None else []))
-    if passive is not None:  # T = -K x, K = (k_s, c_s) on (sigma, sigma'); balanced: K D
-        k_balanced = _passive_gain(lpv, passive, edges, accelerations) * scale
-
-    def split(*M):
-        """(Q's, Y's) of the unknowns (numpy, batched, or cvxpy)."""
-        Qs = list(M[:len(edges)])
-        return Qs, (list(M[len(edges):]) if passive is None
-                    else [k_balanced[None, :] @ q for q in Qs])
-    Q, Y = split(*unknowns.matrices)
-    b_w = _disturbance_column(lpv, limits, scale)
-    eye = np.eye(n)
-
-    def stability_blocks(Qs, Ys):
-        """Every Bernstein block of the decrease condition (numpy, batched over leading
-        axes), with the disturbance's column beside it when there is one (module text)."""
-        out = []
-        for cell in cells:
-            ia = int(np.searchsorted(edges, cell.speeds[0]))
-            ib = int(np.searchsorted(edges, cell.speeds[1]))
-            # A Q + Q A^T - a Q' + 2 alpha Q: the analysis blocks with A^T and -a_x ...
-            dual = Cell(cell.speeds, (-cell.accelerations[0], -cell.accelerations[1]),
-                        np.swapaxes(cell.coefficients, -1, -2), cell.piece)
-            blocks = lmi_blocks(dual, Qs[ia], Qs[ib], decay, quadratic=False)
-            du, da = cell.coefficients.shape[0], max(cell.coefficients.shape[1] - 1, 1)
-            Rt = elevate(1, du)
-            for m in range(du + 1):
-                # ... minus b Y + Y^T b^T, affine in speed, constant in a_x.
-                BY = sum(Rt[m, i] * (b @ (Ys[ia], Ys[ib])[i]) for i in range(2))
-                out += [blocks[m * (da + 1) + k] - BY - np.swapaxes(BY, -1, -2)
-                        for k in range(da + 1)]
-        if b_w is None:
-            return out
-        return [_bordered(blk, b_w) for blk in out]
-
-    strict = np.eye(n if b_w is None else n + 1)
-    decrease = unknowns.affine(lambda *M: stability_blocks(*split(*M)), stacked=True)
-    constraints = [decrease << -margin * strict]
-    index = {s: k for k, s in enumerate(lpv.state_names)}
-    x0 = np.zeros(n)
-    x0[index["roll"]] = limits.initial_roll / scale[index["roll"]]
-    c_sigma = np.zeros(n)
-    c_sigma[index["swing"]] = scale[index["swing"]]
+    lmis = _SynthesisLMIs.of(vehicle, speeds, accelerations, limits, nodes=nodes, decay=decay,
+                             margin=margin, passive=passive)
+    Q, Y = lmis.split(*lmis.unknowns.matrices)
+    decrease = lmis.unknowns.affine(lambda *M: lmis.stability_blocks(*lmis.split(*M)),
+                                    stacked=True)
+    constraints = [decrease << -margin * np.eye(lmis.n if lmis.b_w is None else lmis.n + 1)]
     # each limit's squared bound: a number, or for the relaxed one the variable minimised
     square = {name: getattr(limits, name) ** 2 for name in RELAXABLE
               if getattr(limits, name) is not None}
     if relax is not None:
         square[relax] = cp.Variable(nonneg=True)
-    for q, y in zip(Q, Y):
-        if limits.initial_roll > 0:
-            constraints.append(cp.bmat([[np.ones((1, 1)), x0[None, :]], [x0[:, None], q]]) >> 0)
-        elif limits.disturbance is not None:  # Q's scale is the disturbance's: no normalising
-            constraints.append(q >> margin * eye)
-        else:  # the conditions are homogeneous in (Q, Y): Q >= I only fixes the scale
-            constraints.append(q >> eye)
-        for name in ("swing_angle", "disturbance_to_swing"):
-            if name in square:
-                constraints.append(c_sigma @ q @ c_sigma <= square[name])
-        if "swing_torque" in square:
-            corner = cp.reshape(square["swing_torque"], (1, 1), order="C")
-            constraints.append(cp.bmat([[corner, y], [y.T, q]]) >> 0)
-
-    def check(Qs, Ys, limits) -> list[str]:
-        """The synthesis inequalities re-checked with numpy (stated tolerances)."""
-        notes = []
-        worst = max(np.linalg.eigvalsh(0.5 * (m + m.T)).max() for m in stability_blocks(Qs, Ys))
-        if worst > -0.5 * margin:
-            notes.append(f"decrease condition: a block has eigenvalue {worst:+.3g}")
-        for u, q, y in zip(edges, Qs, Ys):
-            q = 0.5 * (q + q.T)
-            low = np.linalg.eigvalsh(q).min()
-            if limits.initial_roll > 0:
-                inside = x0 @ np.linalg.solve(q, x0)
-                if low <= 0 or inside > 1 + 1e-6:
-                    notes.append(f"{u:g} m/s: the initial roll is outside the ellipsoid "
-                                 f"({inside:.6g} > 1)")
-            elif low < (margin if limits.disturbance is not None else 1) * (1 - 1e-6):
-                notes.append(f"{u:g} m/s: Q is not positive definite enough ({low:.6g})")
-            if limits.swing_angle is not None and c_sigma @ q @ c_sigma > \
-                    limits.swing_angle ** 2 * (1 + 1e-6):
-                notes.append(f"{u:g} m/s: the swing-angle bound fails")
-            if limits.disturbance_to_swing is not None and c_sigma @ q @ c_sigma > \
-                    limits.disturbance_to_swing ** 2 * (1 + 1e-6):
-                notes.append(f"{u:g} m/s: the disturbance-to-swing bound fails")
-            if limits.swing_torque is not None and \
-                    (y @ np.linalg.solve(q, y.T)).item() > limits.swing_torque ** 2 * (1 + 1e-6):
-                notes.append(f"{u:g} m/s: the torque bound fails")
-        return notes
+    constraints += lmis.limit_constraints(Q, Y, limits, square)
     # the smallest gains that meet the limits, or any (sizing asks only whether they exist:
     # without the objective's pull to the boundary Clarabel ends accurate more often)
     small = passive is None and not feasibility
@@ -295,33 +203,164 @@ def _synthesise(vehicle, speeds, accelerations, limits: Limits, *, nodes, decay,
     except cp.error.SolverError as exc:
         status = f"unknown (solver error: {str(exc).splitlines()[0]})"
     elapsed = time.perf_counter() - start
-    result = Synthesis(None, status, elapsed, unknowns.size,
-                       decrease.shape[0] + len(constraints) - 1, edges, decay, limits)
+    result = Synthesis(None, status, elapsed, lmis.unknowns.size,
+                       decrease.shape[0] + len(constraints) - 1, lmis.edges, decay, limits)
     if status not in _SOLVED:
         return result
-    Qv, Yv = split(*unknowns.values())
-    result.reached = _reached(Qv, Yv, c_sigma, limits)
+    Qv, Yv = lmis.split(*lmis.unknowns.values())
+    result.reached = _reached(Qv, Yv, lmis.c_sigma, limits)
     if relax is not None:
         reached = max(result.reached[relax], 1e-300)   # Limits refuses 0
         result.limits = dataclasses.replace(limits, **{relax: reached})
-    result.notes = tuple(check(Qv, Yv, result.limits))
+    result.notes = tuple(lmis.check(Qv, Yv, result.limits))
     result.verified = not result.notes
-    # K = Y Q^-1 in balanced model coordinates -> model -> the paper's coordinates at each
-    # node and acceleration end (T depends on the normal loads, so on a_x).
-    accels = sorted(set(accelerations))
-    table = []
-    for a_x in accels:
-        row = []
-        for u, q, y in zip(edges, Qv, Yv):
-            k_model = (y @ np.linalg.inv(q)).ravel() / scale
-            row.append(k_model @ np.linalg.inv(lpv.coordinates(u, a_x)))
-        table.append(row)
-    gains = np.array(table[0]) if len(accels) == 1 else np.array(table)
-    result.schedule = GainSchedule(tuple(float(u) for u in edges), gains, (),
-                                   f"LMI synthesis over {speeds[0]:g}-{speeds[1]:g} m/s, a_x "
-                                   f"{accelerations[0]:g}..{accelerations[1]:g} m/s^2",
-                                   tuple(accels))
+    result.schedule = lmis.schedule(Qv, Yv, speeds, accelerations)
     return result
+
+
+@dataclass(frozen=True)
+class _SynthesisLMIs:
+    """The data of the synthesis inequalities on one region (module text), in balanced
+    coordinates z = D^-1 x: the design model, its cells, the unknowns Q(u), Y(u) at the
+    speed nodes, and the vectors the limits are written with."""
+
+    lpv: object
+    edges: np.ndarray
+    cells: tuple
+    scale: np.ndarray            # D
+    b: np.ndarray                # the swing-torque column, balanced
+    b_w: np.ndarray | None       # the disturbance's column, balanced
+    unknowns: Unknowns
+    k_balanced: np.ndarray | None   # a passive unit's fixed gain K D
+    x0: np.ndarray               # the initial roll
+    c_sigma: np.ndarray          # sigma = c_sigma^T z
+    decay: float
+    margin: float
+
+    @property
+    def n(self) -> int:
+        return len(self.lpv.state_names)
+
+    @classmethod
+    def of(cls, vehicle, speeds, accelerations, limits, *, nodes, decay, margin, passive):
+        if not 2 <= nodes <= 65:
+            raise ParameterError(f"nodes = {nodes}: must be from 2 to 65 speeds")
+        lpv = lpv_form(active_vehicle(with_rider_lean(vehicle, "locked")))
+        if lpv.state_names != CONTROLLED_STATES:
+            raise ParameterError(f"synthesis needs the states {', '.join(CONTROLLED_STATES)}")
+        edges = np.linspace(*speeds, nodes)
+        j = lpv.input_names.index("swing_torque")
+        scale = _balancing(lpv, speeds, accelerations, j)   # one for the region: Q(u) and Y(u)
+        cells = closed_loop_cells(lpv, None, tuple(speeds), tuple(accelerations), edges=edges,
+                                  scale=scale)
+        n = len(lpv.state_names)
+        # Q(u) and Y(u) at the nodes, one vector of unknowns (``unknowns.py``)
+        unknowns = Unknowns([(n, n, True)] * len(edges)
+                            + ([(1, n, False)] * len(edges) if passive is None else []))
+        # T = -K x, K = (k_s, c_s) on (sigma, sigma'); balanced: K D
+        k_balanced = None if passive is None else \
+            _passive_gain(lpv, passive, edges, accelerations) * scale
+        index = {s: k for k, s in enumerate(lpv.state_names)}
+        x0, c_sigma = np.zeros(n), np.zeros(n)
+        x0[index["roll"]] = limits.initial_roll / scale[index["roll"]]
+        c_sigma[index["swing"]] = scale[index["swing"]]
+        return cls(lpv, edges, tuple(cells), scale, (lpv.B[:, j] / scale)[:, None],
+                   _disturbance_column(lpv, limits, scale), unknowns, k_balanced, x0, c_sigma,
+                   decay, margin)
+
+    def split(self, *M):
+        """(Q's, Y's) of the unknowns (numpy, batched, or cvxpy)."""
+        Qs = list(M[:len(self.edges)])
+        return Qs, (list(M[len(self.edges):]) if self.k_balanced is None
+                    else [self.k_balanced[None, :] @ q for q in Qs])
+
+    def stability_blocks(self, Qs, Ys):
+        """Every Bernstein block of the decrease condition (numpy, batched over leading
+        axes), with the disturbance's column beside it when there is one (module text)."""
+        out = []
+        for cell in self.cells:
+            ia = int(np.searchsorted(self.edges, cell.speeds[0]))
+            ib = int(np.searchsorted(self.edges, cell.speeds[1]))
+            # A Q + Q A^T - a Q' + 2 alpha Q: the analysis blocks with A^T and -a_x ...
+            dual = Cell(cell.speeds, (-cell.accelerations[0], -cell.accelerations[1]),
+                        np.swapaxes(cell.coefficients, -1, -2), cell.piece)
+            blocks = lmi_blocks(dual, Qs[ia], Qs[ib], self.decay, quadratic=False)
+            du, da = cell.coefficients.shape[0], max(cell.coefficients.shape[1] - 1, 1)
+            Rt = elevate(1, du)
+            for m in range(du + 1):
+                # ... minus b Y + Y^T b^T, affine in speed, constant in a_x.
+                BY = sum(Rt[m, i] * (self.b @ (Ys[ia], Ys[ib])[i]) for i in range(2))
+                out += [blocks[m * (da + 1) + k] - BY - np.swapaxes(BY, -1, -2)
+                        for k in range(da + 1)]
+        if self.b_w is None:
+            return out
+        return [_bordered(blk, self.b_w) for blk in out]
+
+    def limit_constraints(self, Q, Y, limits: Limits, square: dict) -> list:
+        """At each node: the initial set inside E(u) (or Q's scale fixed), and the
+        swing-angle, disturbance-to-swing and torque bounds (``square``: their squares)."""
+        import cvxpy as cp
+
+        eye, x0, c_sigma, constraints = np.eye(self.n), self.x0, self.c_sigma, []
+        for q, y in zip(Q, Y):
+            if limits.initial_roll > 0:
+                constraints.append(cp.bmat([[np.ones((1, 1)), x0[None, :]],
+                                            [x0[:, None], q]]) >> 0)
+            elif limits.disturbance is not None:  # Q's scale is the disturbance's: as is
+                constraints.append(q >> self.margin * eye)
+            else:  # the conditions are homogeneous in (Q, Y): Q >= I only fixes the scale
+                constraints.append(q >> eye)
+            for name in ("swing_angle", "disturbance_to_swing"):
+                if name in square:
+                    constraints.append(c_sigma @ q @ c_sigma <= square[name])
+            if "swing_torque" in square:
+                corner = cp.reshape(square["swing_torque"], (1, 1), order="C")
+                constraints.append(cp.bmat([[corner, y], [y.T, q]]) >> 0)
+        return constraints
+
+    def check(self, Qs, Ys, limits: Limits) -> list[str]:
+        """The synthesis inequalities re-checked with numpy (stated tolerances)."""
+        notes, x0, c_sigma = [], self.x0, self.c_sigma
+        worst = max(np.linalg.eigvalsh(0.5 * (m + m.T)).max()
+                    for m in self.stability_blocks(Qs, Ys))
+        if worst > -0.5 * self.margin:
+            notes.append(f"decrease condition: a block has eigenvalue {worst:+.3g}")
+        for u, q, y in zip(self.edges, Qs, Ys):
+            q = 0.5 * (q + q.T)
+            low = np.linalg.eigvalsh(q).min()
+            if limits.initial_roll > 0:
+                inside = x0 @ np.linalg.solve(q, x0)
+                if low <= 0 or inside > 1 + 1e-6:
+                    notes.append(f"{u:g} m/s: the initial roll is outside the ellipsoid "
+                                 f"({inside:.6g} > 1)")
+            elif low < (self.margin if limits.disturbance is not None else 1) * (1 - 1e-6):
+                notes.append(f"{u:g} m/s: Q is not positive definite enough ({low:.6g})")
+            swing = c_sigma @ q @ c_sigma
+            if limits.swing_angle is not None and swing > limits.swing_angle ** 2 * (1 + 1e-6):
+                notes.append(f"{u:g} m/s: the swing-angle bound fails")
+            if limits.disturbance_to_swing is not None and \
+                    swing > limits.disturbance_to_swing ** 2 * (1 + 1e-6):
+                notes.append(f"{u:g} m/s: the disturbance-to-swing bound fails")
+            if limits.swing_torque is not None and \
+                    (y @ np.linalg.solve(q, y.T)).item() > limits.swing_torque ** 2 * (1 + 1e-6):
+                notes.append(f"{u:g} m/s: the torque bound fails")
+        return notes
+
+    def schedule(self, Qv, Yv, speeds, accelerations) -> GainSchedule:
+        """K = Y Q^-1 in balanced model coordinates -> model -> the paper's coordinates at
+        each node and acceleration end (T depends on the normal loads, so on a_x)."""
+        accels = sorted(set(accelerations))
+        table = []
+        for a_x in accels:
+            row = []
+            for u, q, y in zip(self.edges, Qv, Yv):
+                k_model = (y @ np.linalg.inv(q)).ravel() / self.scale
+                row.append(k_model @ np.linalg.inv(self.lpv.coordinates(u, a_x)))
+            table.append(row)
+        gains = np.array(table[0]) if len(accels) == 1 else np.array(table)
+        return GainSchedule(tuple(float(u) for u in self.edges), gains, (),
+                            f"LMI synthesis over {speeds[0]:g}-{speeds[1]:g} m/s, a_x "
+                            f"{accelerations[0]:g}..{accelerations[1]:g} m/s^2", tuple(accels))
 
 
 def _diagnosis(trial, limits: Limits) -> tuple[tuple[dict, ...], tuple]:

@@ -22,6 +22,7 @@ singular, and nothing after the first event is kept).
 
 from __future__ import annotations
 
+import enum
 import functools
 import math
 import types
@@ -32,14 +33,22 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..files import atomic_write_text, csv_text
-from ..model import FALLEN_ROLL, vehicle_model
+from ..model import FALLEN_ROLL, SPEED_GAIN, vehicle_model
 from ..stabilisers.active import CONTROLLED_STATES
 from .manoeuvre import Manoeuvre
 from .rider import RiderGains
 
-__all__ = ["SimulationResult", "simulate", "closed_loop_expressions"]
+__all__ = ["SimulationResult", "Stop", "simulate", "closed_loop_expressions"]
 
-SPEED_GAIN = 1.0  # 1/s: the longitudinal force corrects speed errors with this bandwidth
+
+class Stop(str, enum.Enum):
+    """Why a run ended (``SimulationResult.stop``; its ``stop_detail`` gives the numbers)."""
+
+    COMPLETED = "completed"
+    FELL = "fell"                      # |roll| beyond the fall limit
+    SWING_STOP = "swing_stop"          # |sigma| beyond the gimbal's stop
+    TYRE_SATURATED = "tyre_saturated"  # |Y| beyond the saturation fraction of N D
+    SOLVER_FAILED = "solver_failed"    # CVODES gave up
 
 
 @dataclass(frozen=True)
@@ -53,8 +62,19 @@ class SimulationResult:
     inputs: dict[str, np.ndarray]
     outputs: dict[str, np.ndarray]
     roll_target: np.ndarray
-    stopped_by: str
+    stop: Stop
+    stop_detail: str                   # the event with its limit, "" when completed
     settings: dict = field(default_factory=dict)
+
+    @property
+    def completed(self) -> bool:
+        """The run reached the manoeuvre's end."""
+        return self.stop is Stop.COMPLETED
+
+    @property
+    def stopped_by(self) -> str:
+        """Why it ended, in words ("completed", or the event and its limit)."""
+        return self.stop_detail or self.stop.value
 
     def peak(self, name: str) -> float:
         """Largest absolute value of a state, input or scalar output."""
@@ -80,7 +100,7 @@ class SimulationResult:
 
     def plot(self, path=None, title: str | None = None):
         """Roll (and target), steer angle and torque, swing angle, torque and power."""
-        from .. import plots
+        from .. import plots   # lazy on purpose: matplotlib only when a figure is drawn
 
         fig, axes = plots.new_axes(3, 2, size=(5.5, 2.6))
         t = self.time
@@ -184,7 +204,7 @@ def _gains(grid, values, per_state: int, u, a):
 def _theta(vehicle, model, manoeuvre: Manoeuvre, rider: RiderGains, schedule) -> np.ndarray:
     """The numbers of one run, in the layout of ``_parametric_loop``."""
     parts = [np.asarray(model.p, dtype=float).ravel(), [rider.proportional, rider.derivative],
-             [float(getattr(manoeuvre, f)) for f in _MANOEUVRE_FIELDS], [_total_mass(vehicle)]]
+             [float(getattr(manoeuvre, f)) for f in _MANOEUVRE_FIELDS], [vehicle.total_mass]]
     if schedule is not None:
         # Per controlled state, the (n_a, n_u) table with speed running fastest (CasADi's order).
         parts += [schedule.table[:, :, j].ravel() for j in range(len(CONTROLLED_STATES))]
@@ -284,28 +304,19 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
     target = target.ravel()
     outputs = {k: (v.T if v.shape[0] > 1 else v[0]) for k, v in zip(loop.output_names, O)}
 
-    stop, reason = _first_event(traj, idx, outputs, vehicle, fall_limit, swing_stop, saturation)
-    if failure and not reason:
-        reason = failure
-    end = count if stop is None else stop + 1
+    first, stop, detail = _first_event(traj, idx, outputs, vehicle, fall_limit, swing_stop,
+                                       saturation)
+    if failure and stop is Stop.COMPLETED:
+        stop, detail = Stop.SOLVER_FAILED, failure
+    end = count if first is None else first + 1
     states = {name: traj[i, :end] for name, i in idx.items()}
     return SimulationResult(
         vehicle.name, manoeuvre, grid[:end], states,
         {name: W[j, :end] for j, name in enumerate(d.input_names)},
-        {k: v[:end] for k, v in outputs.items()}, target[:end], reason or "completed",
+        {k: v[:end] for k, v in outputs.items()}, target[:end], stop, detail,
         dict(rider=rider, schedule=None if schedule is None else schedule.source,
              integrator="CVODES (BDF)" + (", compiled" if compiled else ""), rtol=rtol,
              atol=atol, samples_per_second=samples_per_second))
-
-
-def _total_mass(vehicle) -> float:
-    masses = [vehicle.rear_frame.mass, vehicle.front_frame.mass, vehicle.rear_wheel.mass,
-              vehicle.front_wheel.mass]
-    if vehicle.rider is not None:
-        masses.append(vehicle.rider.mass)
-    if vehicle.gyroscope is not None:
-        masses.append(vehicle.gyroscope.mass)
-    return float(sum(masses))
 
 
 def _integrate(rhs, theta, grid, x0, opts, compiled, limits):
@@ -345,20 +356,21 @@ def _integrate(rhs, theta, grid, x0, opts, compiled, limits):
 
 
 def _first_event(traj, idx, outputs, vehicle, fall_limit, swing_stop, saturation):
-    """Index and description of the first grid point past an event, or (None, "")."""
-    checks = [(np.abs(traj[idx["roll"]]) > fall_limit,
+    """(index, ``Stop``, description) of the first grid point past an event, or
+    (None, ``Stop.COMPLETED``, "")."""
+    checks = [(np.abs(traj[idx["roll"]]) > fall_limit, Stop.FELL,
                f"the vehicle fell (|roll| > {math.degrees(fall_limit):.0f} deg)")]
     if "swing" in idx:
-        checks.append((np.abs(traj[idx["swing"]]) > swing_stop,
+        checks.append((np.abs(traj[idx["swing"]]) > swing_stop, Stop.SWING_STOP,
                        f"the swing reached its stop (|sigma| > {math.degrees(swing_stop):.0f} deg)"))
     normal, lateral = outputs["normal_load"], outputs["lateral_force"]
     for k, tyre in enumerate((vehicle.rear_tyre, vehicle.front_tyre)):
         ratio = np.abs(lateral[:, k]) / np.maximum(tyre.peak_factor * normal[:, k], 1e-9)
-        checks.append((ratio > saturation, f"the {('rear', 'front')[k]} tyre saturated "
-                                            f"(|Y| > {saturation:.0%} of N D)"))
-    first, reason = None, ""
-    for flags, text in checks:
+        checks.append((ratio > saturation, Stop.TYRE_SATURATED,
+                       f"the {('rear', 'front')[k]} tyre saturated (|Y| > {saturation:.0%} of N D)"))
+    first, stop, detail = None, Stop.COMPLETED, ""
+    for flags, kind, text in checks:
         hits = np.nonzero(flags)[0]
         if hits.size and (first is None or hits[0] < first):
-            first, reason = int(hits[0]), text
-    return first, reason
+            first, stop, detail = int(hits[0]), kind, text
+    return first, stop, detail

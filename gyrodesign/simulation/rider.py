@@ -17,6 +17,7 @@ import numpy as np
 from ..analysis.eig import stacked_eigvals
 from ..model import linearise, vehicle_model
 from ..model.linearise import LinearModel
+from ..stabilisers.active import closed_loop
 
 __all__ = ["RiderGains", "tune_rider", "close_rider_loop"]
 
@@ -43,8 +44,6 @@ def close_rider_loop(lin: LinearModel, gains: RiderGains) -> LinearModel:
 
 def tune_rider(vehicle, speed: float, schedule=None) -> RiderGains:
     """PD gains that make the linear closed loop at ``speed`` decay fastest (grid search)."""
-    from ..stabilisers.active import closed_loop
-
     lin = linearise(vehicle_model(vehicle), [speed])
     if schedule is not None:
         lin = closed_loop(lin, schedule)

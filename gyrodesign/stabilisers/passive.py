@@ -14,6 +14,7 @@ import math
 
 from ..errors import ParameterError
 from ..vehicle.parameters import Vehicle
+from .active import active_vehicle
 
 __all__ = ["STABILISERS", "with_stabiliser", "critical_damping", "natural_frequency"]
 
@@ -35,8 +36,6 @@ def with_stabiliser(vehicle: Vehicle, stabiliser: str) -> Vehicle:
     if stabiliser == "none":
         return dataclasses.replace(vehicle, gyroscope=None)
     if stabiliser == "active":  # the gimbal driven by its actuator (stabilisers/active.py)
-        from .active import active_vehicle
-
         return active_vehicle(vehicle)
     gyro = vehicle.gyroscope
     if gyro is None:

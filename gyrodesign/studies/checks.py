@@ -19,6 +19,7 @@ from scipy.optimize import linear_sum_assignment
 
 from ..analysis import vehicle_modes
 from ..analysis.design_map import worst_damping
+from ..analysis.steady_turn import steady_turn_speeds
 from ..errors import ParameterError
 from ..stabilisers import critical_damping as _critical_damping
 from ..validate import is_number, shown
@@ -185,8 +186,6 @@ def stable_except_steady_turns(ctx, claim, *, variant: str, window: float = 5.0,
     clamped-gyroscope vehicle has a torque-free steady turn, where no swing-torque feedback
     can stabilise (analysis/steady_turn.py).  The note names those speeds and the unstable
     intervals."""
-    from ..analysis.steady_turn import steady_turn_speeds
-
     sweep = ctx.sweep(variant)
     vehicle = ctx.spec.variant(variant).vehicle
     turns = np.array(steady_turn_speeds(vehicle, sweep.speeds, sweep.acceleration))
@@ -455,7 +454,7 @@ def final(ctx, claim, *, variant: str, quantity: str, paper: float, tolerance: f
     if quantity not in series:
         return _missing(claim, f"{paper:g} {unit}", f"no quantity '{quantity}' in '{variant}'")
     value = float(series[quantity][-1]) * (180.0 / np.pi if degrees else 1.0)
-    completed = run.stopped_by == "completed"
+    completed = run.completed
     note = (f"{quantity} at t = {run.time[-1]:.2f} s, final speed {run.states['speed'][-1]:.2f} "
             f"m/s; {run.stopped_by}")
     return CheckResult(claim, f"{paper:g} {unit}", f"{value:.3g} {unit}",
@@ -468,8 +467,6 @@ def observer_stable(ctx, claim, *, variant: str, acceleration: float, speeds: Sp
     ``acceleration`` (except within ``except_steady_turns`` m/s of a torque-free steady turn,
     where no feedback can stabilise); ours also gives the least damping ratio of the
     oscillatory roots with the observer against full-state feedback (the loss)."""
-    from ..analysis.steady_turn import steady_turn_speeds
-
     m = ctx.measurements[variant]
     if acceleration not in m.accelerations:
         return _missing(claim, paper, f"acceleration {acceleration:g} m/s^2 not in the study "

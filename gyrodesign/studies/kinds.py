@@ -24,9 +24,12 @@ from ..analysis.frequency import frequency_response
 from ..errors import ParameterError
 from ..files import csv_text
 from ..model import LATERAL_INPUTS, linearise, vehicle_model
-from ..ranges import parse_range
+from ..ranges import parse_interval, parse_range
 from ..robust.certificate import certify_schedule
+from ..simulation import (RiderGains, braking, cornering, simulate, standstill_recovery,
+                          tune_rider)
 from ..stabilisers.active import closed_loop
+from ..stabilisers.observer import design_observer, observer_closed_loop
 from ..validate import number_array, real, shown, whole
 from ..vehicle.overrides import with_overrides
 from .calibration import run_calibration_study
@@ -92,8 +95,6 @@ def _axis(value, key, where):
 
 
 def _interval(value, key, where, unit, lo, hi):
-    from ..ranges import parse_interval
-
     return parse_interval(value, f"{where}: settings.{key}", unit, lo, hi)
 
 
@@ -277,8 +278,6 @@ def _margins(lin) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _run_observer(spec, quick: bool, progress) -> KindResult:
-    from ..stabilisers.observer import design_observer, observer_closed_loop
-
     speeds = _grid(spec.settings["speeds"], quick)
     accels = tuple(spec.settings["accelerations"])
     margins = {}
@@ -493,8 +492,6 @@ def progress_steps(spec) -> int:
 
 def _manoeuvre(s):
     """The manoeuvre the settings describe (each kind reads its own settings)."""
-    from ..simulation import braking, cornering, standstill_recovery
-
     if s["manoeuvre"] == "braking":
         return braking(s["speed"], s["deceleration"], s["initial_roll_deg"])
     if s["manoeuvre"] == "standstill_recovery":
@@ -503,8 +500,6 @@ def _manoeuvre(s):
 
 
 def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
-    from ..simulation import RiderGains, simulate, tune_rider
-
     s = spec.settings
     man = _manoeuvre(s)
     rate = min(s["samples_per_second"], 50) if quick else s["samples_per_second"]
@@ -569,5 +564,3 @@ _RUNNERS = {"design_map": _run_design_map, "manoeuvre": _run_manoeuvre, "modes":
 def run_kind(spec, quick: bool = False, progress=lambda name: None) -> KindResult:
     """Run the study's analysis on every variant."""
     return _RUNNERS[spec.kind](spec, quick, progress)
-
-

@@ -1,5 +1,5 @@
 """The ``lean_in`` study kind: the minimum-time lean-in of each variant (the handling cost
-of a stabiliser, ``optimal/lean_in.py``), with the trajectories drawn side by side."""
+of a stabiliser, ``optimal/cornering.py``), with the trajectories drawn side by side."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ import numpy as np
 
 from .. import plots
 from ..files import csv_text
+from ..problems.ocp import load_problem, run_problem
 from .outputs import KindResult, slug
 
 __all__ = ["run_lean_in"]
@@ -17,8 +18,6 @@ __all__ = ["run_lean_in"]
 
 def run_lean_in(spec, quick: bool, progress) -> KindResult:
     """Each variant's minimum time bracket and its trajectory."""
-    from ..problems.ocp import load_problem, run_problem
-
     result = KindResult({})
     s = spec.settings
     base = Path(spec.path).parent if spec.path else Path(".")

@@ -29,6 +29,12 @@ import numpy as np
 from .. import plots
 from ..errors import ParameterError
 from ..files import csv_text
+from ..optimal import sizing
+from ..problems.ocp import load_problem as load_ocp
+from ..problems.ocp import run_problem
+from ..problems.synthesis import load_problem as load_synthesis
+from ..robust.lmi_sizing import minimum_momentum_lmi
+from ..vehicle.rotor import with_scaled_rotor
 from .outputs import KindResult, slug
 
 __all__ = ["SWEEPS", "run_sizing"]
@@ -70,15 +76,11 @@ def run_sizing(spec, quick: bool, progress) -> KindResult:
 
 
 def _solve_one(spec, path, s, vehicle, value) -> dict:
-    from ..optimal import sizing
-    from ..vehicle.rotor import with_scaled_rotor
-    from ..problems.ocp import load_problem, pendulum, run_problem
-
     sweep, kind = s["sweep"], SWEEPS[s["sweep"]][0]
     limits = {sweep: value} if sweep != "angular_momentum" else None
     if sweep == "angular_momentum":
         vehicle = with_scaled_rotor(vehicle, value)
-    pf = load_problem(path, intervals=s["intervals"], vehicle=vehicle, limits=limits)
+    pf = load_ocp(path, intervals=s["intervals"], vehicle=vehicle, limits=limits)
     if pf.kind != kind:
         raise ParameterError(f"{spec.path or spec.name}: settings.problem: a sweep of {sweep} "
                              f"needs a {kind} problem, not {pf.kind}")
@@ -89,10 +91,10 @@ def _solve_one(spec, path, s, vehicle, value) -> dict:
     roll = r.design.get("initial_roll", problem.initial.get("roll", math.nan))
     if kind == "min_angular_momentum":
         limit = sizing.pendulum_minimum_momentum(roll, pf.swing_limit, pf.swing_rate_limit,
-                                                 pendulum(problem))
+                                                 sizing.pendulum(problem))
     else:
-        limit = math.degrees(sizing.pendulum_largest_roll(H, pf.swing_limit,
-                                                          pf.swing_rate_limit, pendulum(problem)))
+        limit = math.degrees(sizing.pendulum_largest_roll(
+            H, pf.swing_limit, pf.swing_rate_limit, sizing.pendulum(problem)))
     return dict(value=value, kind=kind, solved=r.success, message=r.message,
                 angular_momentum=H if r.success else math.nan,
                 initial_roll_deg=math.degrees(roll) if r.success else math.nan,
@@ -113,10 +115,7 @@ def _lmi_sizings(path, variant, angles, quick: bool = False):
     at a tighter limit, valid in principle, met the solver's non-monotone verdicts near
     the boundary -- at 90 deg a failure at 4.18 N m s above a verified 3.89 -- and answered
     4.24 instead of 3.89.)"""
-    from ..robust.lmi_sizing import minimum_momentum_lmi
-    from ..problems.synthesis import load_problem
-
-    spec = load_problem(path)
+    spec = load_synthesis(path)
     if spec.kind != "lmi_sizing":
         raise ParameterError(f"{path}: settings.lmi_problem must be an lmi_sizing problem")
     tolerance = min(4 * spec.tolerance, 0.5) if quick else spec.tolerance

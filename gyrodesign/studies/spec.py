@@ -40,12 +40,16 @@ from typing import Any
 
 from ..errors import ParameterError
 from ..files import is_file, read_toml
+from ..problems.synthesis import load_problem
+from ..robust.synthesis import synthesise
 from ..stabilisers import STABILISERS, with_stabiliser
+from ..stabilisers.active import (NAMED_SETPOINTS, design_schedule, resolve_schedule,
+                                  validated_setpoints)
+from ..validate import number_array, shown
 from ..vehicle import load_vehicle
 from ..vehicle.io import vehicle_source
 from ..vehicle.overrides import with_overrides
 from ..vehicle.parameters import Vehicle
-from ..validate import number_array, shown
 from .checks import CheckSpec, validate_check
 from .kinds import KINDS, validate_on_vehicle, validate_settings
 from .outputs import slug
@@ -235,9 +239,6 @@ def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None, design: bool 
     """A schedule name (``"table2"``, ``"dense"``, ``"braking"``), a JSON file, or
     ``{ setpoints = [[u, q, r], ...], design_acceleration = a or [a, ...] }``; ``design``
     False: the input validated (the synthesis problem read, not solved), (None, "")."""
-    from ..stabilisers.active import (NAMED_SETPOINTS, design_schedule, resolve_schedule,
-                                      validated_setpoints)
-
     if isinstance(value, str):
         if not design and value in NAMED_SETPOINTS:
             return None, ""
@@ -246,8 +247,6 @@ def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None, design: bool 
     if isinstance(value, dict) and set(value) == {"synthesis"}:
         # LMI synthesis from a problem file (relative to the study): its region and limits,
         # this variant's vehicle.
-        from ..problems.synthesis import load_problem
-        from ..robust.synthesis import synthesise
 
         if not isinstance(value["synthesis"], str):
             raise ParameterError(f"synthesis = {shown(value['synthesis'])}: must be the path of "

@@ -10,6 +10,7 @@ rotor; the scaled rotor of a sizing sweep is ``vehicle.rotor.with_scaled_rotor``
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 from typing import Any
 
@@ -18,7 +19,8 @@ from ..validate import real, shown, text
 from .io import load_vehicle, vehicle_from_dict, vehicle_to_dict
 from .parameters import SPIN_SPEED_MAX, Vehicle
 
-__all__ = ["DERIVED_FIELDS", "file_vehicle", "set_angular_momentum", "with_overrides"]
+__all__ = ["DERIVED_FIELDS", "file_vehicle", "set_angular_momentum", "with_overrides",
+           "with_rider_lean"]
 
 
 def set_angular_momentum(data: dict, value) -> None:
@@ -65,6 +67,16 @@ def with_overrides(vehicle: Vehicle, overrides: dict[str, Any]) -> Vehicle:
             node = node[k]
         node[keys[-1]] = value  # unknown keys are refused by the validation below
     return vehicle_from_dict(data)
+
+
+def with_rider_lean(vehicle: Vehicle, lean: str) -> Vehicle:
+    """The vehicle with its rider's upper body ``lean`` = 'locked' or 'free' (one without a
+    rider is returned as it is): the design models lock it (the lean is not measured)."""
+    if vehicle.rider is None:
+        return vehicle
+    if lean not in ("locked", "free"):
+        raise ParameterError(f"rider.lean = {shown(lean)}: must be 'locked' or 'free'")
+    return dataclasses.replace(vehicle, rider=dataclasses.replace(vehicle.rider, lean=lean))
 
 
 def file_vehicle(data: dict[str, Any]) -> Vehicle:

@@ -265,6 +265,14 @@ class Vehicle:
                                                                      optional=True))
 
     @property
+    def total_mass(self) -> float:
+        """The whole mass m (kg): frames, wheels, rider's upper body and gyroscope unit (the
+        rider's lower body is in the rear frame's)."""
+        parts = (self.rear_frame, self.front_frame, self.rear_wheel, self.front_wheel,
+                 self.rider, self.gyroscope)
+        return float(sum(part.mass for part in parts if part is not None))
+
+    @property
     def configuration(self) -> tuple[str, ...]:
         """The structural key of the model: what changes its states, not its numbers."""
         rider = "no-rider" if self.rider is None else f"rider-{self.rider.lean}"

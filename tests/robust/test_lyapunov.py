@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from gyrodesign.robust import bernstein
-from gyrodesign.robust.lyapunov import Cell, _rescale, certify, verify
+from gyrodesign.robust.lyapunov import Cell, Verdict, _rescale, certify, verify
 
 
 def cells_for(f, u_lo, u_hi, pieces, du, accel=(0.0, 0.0), da=0):
@@ -53,6 +53,11 @@ def test_scalar_stability_region():
     assert certify(cells_for(f, 0.1, 0.9, 4, 1)).proved
     beyond = certify(cells_for(f, 0.1, 1.1, 4, 1))
     assert not beyond.proved and beyond.status == "infeasible"
+    assert certify(cells_for(f, 0.1, 0.9, 4, 1)).verdict is Verdict.PROVED
+    assert beyond.verdict is Verdict.NOT_PROVED      # no such P: not a proof of instability
+    # a solver stopped by its iteration limit has decided nothing
+    stopped = certify(cells_for(f, 0.1, 0.9, 4, 1), solver_options={"max_iter": 1})
+    assert not stopped.proved and stopped.verdict is Verdict.UNKNOWN, stopped.status
     # Each cell alone: only the one that reaches u = 1 fails.
     failing = [c.speeds for c in cells_for(f, 0.1, 1.1, 4, 1) if not certify([c]).proved]
     assert failing == [pytest.approx((0.85, 1.1))]

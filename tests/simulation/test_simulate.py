@@ -16,7 +16,7 @@ from scipy.integrate import solve_ivp
 from gyrodesign.errors import ParameterError
 from gyrodesign.model import FALLEN_ROLL, linearise, vehicle_model
 from gyrodesign.simulation import Manoeuvre, RiderGains, braking, load_manoeuvre, simulate
-from gyrodesign.simulation.integrate import CHUNK_S, _integrate
+from gyrodesign.simulation.integrate import CHUNK_S, Stop, _integrate
 from gyrodesign.simulation.rider import close_rider_loop
 from gyrodesign.stabilisers import with_stabiliser
 
@@ -57,7 +57,7 @@ def test_small_manoeuvres_follow_the_linear_model(passive):
     for roll_deg in (0.5, 2.0):
         man = small_turn(roll_deg)
         run = simulate(passive, man, RIDER, samples_per_second=100)
-        assert run.stopped_by == "completed"
+        assert run.completed and run.stop is Stop.COMPLETED and run.stopped_by == "completed"
         lin = linear_roll(passive, man, run.time)
         errors.append(np.abs(run.states["roll"] - lin).max() / np.abs(lin).max())
     assert errors[0] < 2e-3                 # within 0.2 % of the linear response at 0.5 deg
@@ -86,6 +86,7 @@ def test_events_stop_a_run_and_say_why(passive):
     x0[model.index("roll")] = 0.05
     man = Manoeuvre("hands off", 1.0, 0.0, 0.0, 1.0, 0.0, 5.0)
     run = simulate(original, man, RiderGains(0.0, 0.0, 0.0), initial_state=x0)
+    assert run.stop is Stop.FELL and not run.completed
     assert "fell" in run.stopped_by and run.time[-1] < 5.0
     assert abs(run.states["roll"][-1]) > FALLEN_ROLL
 

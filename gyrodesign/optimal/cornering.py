@@ -1,29 +1,12 @@
 """The optimal lean-in problem: reach a steady turn at a given roll in minimum time.
 
-    kind = "optimal_lean_in"
-    title = "..."
-    vehicle = "reference"
-    stabiliser = "passive"         # none | fixed | free | passive (stabilisers/passive.py)
-    [scenario]
-    speed = 15.0                   # m/s, held by the longitudinal force
-    target_roll_deg = 40.0         # the steady turn's roll
-    duration = 1.0                 # s, the first horizon tried
-    max_duration = 6.0             # s, the longest
-    [rider]
-    lean = "locked"                # or "free"
-    [limits]
-    steer_torque = 50.0            # N m, the rider's steer torque
-    [objective]
-    steer_torque = 1.0             # weight of (T_delta / T_max)^2, times 1e-3: a regulariser
-    [transcription]                # as in problems.py
-
 From straight running upright, the rider's steer torque is decided and the end is a steady
 turn (the plant's equilibrium under the last steer torque) at the target roll, reached in
-the least time T.  The problem states T as a design variable (``lean_in_problem``), but it is
+the least time T.  The problem states T as a design variable (``lean_in``), but it is
 solved by bisection on fixed horizons (``minimum_time``: the free-horizon NLP has local
-optima here).  The stabiliser keeps the vehicle file's spring and damper (passive): the
-study ``lean_in_cost`` solves it with and without the gyroscope, and the ratio of the two
-times is the stabiliser's handling cost.
+optima here).  The study ``lean_in_cost`` solves it with and without the gyroscope, and
+the ratio of the two times is the stabiliser's handling cost; its file format
+(``kind = "optimal_lean_in"``) is read by ``gyrodesign.problems.ocp``.
 """
 
 from __future__ import annotations
@@ -32,66 +15,50 @@ import dataclasses
 import math
 
 from ..errors import ParameterError
-from ..validate import number, shown
 from ..model import FALLEN_ROLL
+from ..vehicle.overrides import with_rider_lean
 from .ocp import DesignVariable, Limit, OptimalControlProblem
 from .plant import plant
+from .transcription import solve
 
-__all__ = ["lean_in_problem", "minimum_time", "KEYS"]
+__all__ = ["lean_in", "minimum_time"]
 
 OVERSHOOT = math.radians(10.0)  # the roll cap of the reach problems above the target
 # A solution is a warm start for horizons within this ratio of its own (stretched onto the
 # new horizon it is then near the answer); further away the LQR guess is the better start
 # (quick study: the original's 1 -> 0.55 s step 240 iterations warm, 12 cold)
 WARM_RATIO = 1.5
-KEYS = {"": {"kind", "title", "vehicle", "overrides", "stabiliser", "scenario", "rider", "limits",
-             "objective", "transcription"},
-        "scenario": {"speed", "target_roll_deg", "duration", "max_duration"},
-        "rider": {"lean"},
-        "limits": {"steer_torque"},
-        "objective": {"steer_torque"},
-        "transcription": {"method", "intervals", "degree", "steps", "stages"}}
 
 
-def lean_in_problem(name: str, data: dict, vehicle, configured: bool = False
-                    ) -> OptimalControlProblem:
-    """The OCP of a validated ``optimal_lean_in`` table on ``vehicle``, its gyroscope set up
-    as the table's ``stabiliser`` says (unless ``configured``: a study's variant is)."""
-    from ..stabilisers import STABILISERS, with_stabiliser
+def lean_in(vehicle, *, speed: float = 15.0, target_roll: float = math.radians(40.0),
+            duration: float = 2.0, max_duration: float = 6.0, steer_torque: float = 50.0,
+            weight: float = 1.0, rider_lean: str = "locked", stabiliser: str = "as configured",
+            name: str = "optimal_lean_in") -> OptimalControlProblem:
+    """From straight running at ``speed`` (m/s) to a steady turn at ``target_roll`` (rad) in
+    least time, the rider's steer torque (|T_delta| <= ``steer_torque``, N m) decided.
 
-    scenario, rider, limits, objective = (data.get(k, {}) for k in ("scenario", "rider",
-                                                                     "limits", "objective"))
-    stabiliser = data.get("stabiliser", "passive")
-    if stabiliser not in STABILISERS or stabiliser == "active":
-        raise ParameterError(f"stabiliser = {shown(stabiliser)}: must be one of none, fixed, free, "
-                             "passive")
-    if configured:
-        stabiliser = "as configured" if vehicle.gyroscope is not None else "none"
-    elif vehicle.gyroscope is not None:
-        vehicle = with_stabiliser(vehicle, stabiliser)
-    lean = rider.get("lean", "locked")
-    if vehicle.rider is not None:
-        if lean not in ("locked", "free"):
-            raise ParameterError(f"rider.lean = {shown(lean)}: must be 'locked' or 'free'")
-        vehicle = dataclasses.replace(vehicle, rider=dataclasses.replace(vehicle.rider, lean=lean))
-    speed = number(scenario, "speed", "scenario.", 1.0, 80.0, "m/s", 15.0)
-    roll = math.radians(number(scenario, "target_roll_deg", "scenario.", 1.0, 55.0, "deg", 40.0))
-    longest = number(scenario, "max_duration", "scenario.", 0.2, 60.0, "s", 6.0)
-    guess = number(scenario, "duration", "scenario.", 0.1, longest, "s", min(2.0, longest))
-    torque = number(limits, "steer_torque", "limits.", 1e-3, 1e4, "N m", 50.0)
-    weight = number(objective, "steer_torque", "objective.", 0.0, 1e6, "", 1.0)
+    ``duration`` (s) is the first horizon tried, ``max_duration`` the longest; ``weight``
+    that of (T_delta / T_max)^2, times 1e-3 (a regulariser).  The vehicle's gyroscope is
+    taken as set up (``stabiliser`` only labels it in the settings); solve with
+    ``minimum_time``.
+    """
+    vehicle = with_rider_lean(vehicle, rider_lean)
+    if not 0 < duration <= max_duration:
+        raise ParameterError(f"duration = {duration!r} s: must be > 0 and at most "
+                             f"max_duration = {max_duration!r} s")
     ocp_plant = plant(vehicle, controls=("steer_torque",), steer=None, speed=speed)
     return OptimalControlProblem(
-        name=name, plant=ocp_plant, duration=guess, initial={}, final={"roll": roll},
+        name=name, plant=ocp_plant, duration=duration, initial={}, final={"roll": target_roll},
         limits=(Limit("roll", -FALLEN_ROLL, FALLEN_ROLL, "rad", "roll_angle", relaxable=False),
-                Limit("steer_torque", -torque, torque, "N m", "steer_torque")),
+                Limit("steer_torque", -steer_torque, steer_torque, "N m", "steer_torque")),
         effort={"steer_torque": 1e-3 * weight} if weight > 0 else {},
-        design=(DesignVariable("duration", 0.05 * longest, longest, guess, "s"),),
+        design=(DesignVariable("duration", 0.05 * max_duration, max_duration, duration, "s"),),
         design_objective={"duration": 1.0}, steady_end=True,
         settings=dict(kind="optimal_lean_in", vehicle=vehicle.name, stabiliser=stabiliser
                       if vehicle.gyroscope is not None else "none", speed_m_s=speed,
-                      target_roll_deg=math.degrees(roll), steer_torque_limit_N_m=torque,
-                      max_duration_s=longest, rider_lean=lean))
+                      target_roll_deg=math.degrees(target_roll),
+                      steer_torque_limit_N_m=steer_torque, max_duration_s=max_duration,
+                      rider_lean=rider_lean))
 
 
 def minimum_time(problem: OptimalControlProblem, transcription, *, tolerance: float = 0.01,
@@ -115,8 +82,6 @@ def minimum_time(problem: OptimalControlProblem, transcription, *, tolerance: fl
     that reaches the cap has reached the target; the vehicle lying on its side is not an
     answer worth solving for).
     """
-    from .transcription import solve
-
     k = problem.free_duration
     target = problem.final["roll"]
     lo, longest, hi = problem.design[k].lower, problem.design[k].upper, problem.design[k].guess
