@@ -1,10 +1,16 @@
 """What the CLI prints and how: the Rich consoles, user text made safe, spinners and
-progress bars, the --json output."""
+progress bars, the --json output.
+
+Where no bar can be drawn (a pipe, a CI log, ssh without a terminal) progress goes to
+stderr as lines instead: one per step, or per tenth of the steps when there are more than
+ten, and a spinner's latest text at most every ``QUIET_INTERVAL_S`` seconds, so that a long
+command is never silent and stdout keeps only the result (``--json`` stays one document)."""
 
 from __future__ import annotations
 
 import contextlib
 import json
+import time
 
 from rich.console import Console
 
@@ -13,6 +19,7 @@ from ..text import plain
 __all__ = ["console", "errors", "error_line", "print_json", "progress_bar", "safe", "spinner",
            "toml_safe"]
 
+QUIET_INTERVAL_S = 10.0   # s between a spinner's progress lines when not on a terminal
 # emoji off: a name with ":warning:" is text; user text goes through safe before printing
 console = Console(emoji=False)
 errors = Console(stderr=True, soft_wrap=True, emoji=False)  # one line per error, however long
@@ -58,12 +65,39 @@ class _Spinner:
         self.status.update(safe(text))
 
 
+class _Lines:
+    """Progress where no spinner or bar can be drawn: lines on stderr (module text)."""
+
+    def __init__(self, description: str, total: int | None = None):
+        self.description, self.total, self.done = description, total, 0
+        self.last = time.monotonic()
+
+    def _line(self, text: str) -> None:
+        errors.print(safe(text), highlight=False)
+        self.last = time.monotonic()
+
+    def update(self, text: str) -> None:
+        """A spinner's progress text: shown when ``QUIET_INTERVAL_S`` have passed."""
+        if time.monotonic() - self.last >= QUIET_INTERVAL_S:
+            self._line(f"{self.description}: {text}")
+
+    def __call__(self, name) -> None:
+        """A progress bar's step ``name`` done: a line per step, or per tenth of them."""
+        self.done += 1
+        total = max(self.total or 1, 1)
+        if total <= 10 or self.done * 10 // total > (self.done - 1) * 10 // total:
+            self._line(f"{self.description}: {self.done}/{total} {name}")
+
+
 @contextlib.contextmanager
 def spinner(quiet: bool, text: str):
-    """A Rich spinner showing ``text`` (``.update(text)`` shows progress), or with --quiet
-    nothing."""
+    """A Rich spinner showing ``text`` (``.update(text)`` shows progress), progress lines on
+    stderr when not on a terminal, or with --quiet nothing."""
     if quiet:
         yield _Silent()
+        return
+    if not console.is_terminal:
+        yield _Lines(text)
         return
     with console.status(safe(text)) as status:
         yield _Spinner(status)
@@ -75,14 +109,17 @@ def print_json(data) -> None:
 
 
 def progress_bar(total: int, quiet: bool, description: str):
-    """A Rich progress bar on a terminal; silent with --quiet or when not a TTY.  The
-    description and the names shown are escaped: a study's "[/bold]" is text, not markup."""
+    """A Rich progress bar on a terminal, progress lines on stderr when not, nothing with
+    --quiet.  The description and the names shown are escaped: a study's "[/bold]" is text,
+    not markup."""
     from contextlib import nullcontext
 
     from rich.progress import Progress
 
-    if quiet or not console.is_terminal:
+    if quiet:
         return nullcontext(lambda name: None)
+    if not console.is_terminal:
+        return nullcontext(_Lines(description, total))
 
     class _Bar:
         def __enter__(self):
