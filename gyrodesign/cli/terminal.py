@@ -36,7 +36,7 @@ def safe(text) -> str:
 
 
 def toml_safe(text: str) -> str:
-    """TOML text with the C1 control characters tomli_w writes raw (U+0080-U+009F: a terminal
+    """TOML text with the C1 control characters tomlkit writes raw (U+0080-U+009F: a terminal
     may take U+009B for CSI) as \\u escapes: the same string to a TOML reader, since they can
     only occur inside its basic strings."""
     return "".join(f"\\u{ord(ch):04x}" if 0x80 <= ord(ch) < 0xA0 else ch for ch in text)

@@ -51,18 +51,19 @@ def vehicle_show(
 
     Example: gyrodesign vehicle show reference --out my_bike.toml
     """
-    from ..vehicle import dump_vehicle, load_vehicle
+    from ..files import atomic_write_text
+    from ..vehicle.io import dump_vehicle, parse_vehicle, vehicle_text
 
     if out:
         output_file(out)
-    vehicle = load_vehicle(name)
+    text = vehicle_text(name)
+    vehicle = parse_vehicle(text, source=str(name))
+    shown_text = toml_safe(dump_vehicle(vehicle, template=text))   # its comments kept
     if out:
-        from ..files import atomic_write_text
-
-        atomic_write_text(out, toml_safe(dump_vehicle(vehicle)))
+        atomic_write_text(out, shown_text)
         console.print(safe(f"{vehicle.name} written to {out}"), highlight=False)
     else:
-        sys.stdout.write(toml_safe(dump_vehicle(vehicle)))
+        sys.stdout.write(shown_text)
 
 
 @vehicle_app.command("list")

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomli_w
+import tomlkit
 
 from ..errors import ParameterError
 from ..files import atomic_write_text, is_file, parse_text, read_text
@@ -29,6 +29,7 @@ __all__ = [
     "load_vehicle",
     "parse_vehicle",
     "dump_vehicle",
+    "vehicle_text",
     "save_vehicle",
     "shipped_vehicles",
     "vehicle_from_dict",
@@ -64,15 +65,19 @@ def load_vehicle(name_or_path: str | Path) -> Vehicle:
     >>> bike.name, bike.gyroscope.layout
     ('reference', 'single')
     """
+    return parse_vehicle(vehicle_text(name_or_path), source=str(name_or_path))
+
+
+def vehicle_text(name_or_path: str | Path) -> str:
+    """The TOML text of a shipped set (by name) or of a vehicle file (by path)."""
     if not isinstance(name_or_path, (str, Path)):
         raise ParameterError(f"vehicle = {shown(name_or_path)}: must be the name of a shipped "
                              f"set ({', '.join(shipped_vehicles())}) or a file path")
-    text_path = Path(name_or_path)
     if str(name_or_path) in shipped_vehicles():
         resource = resources.files("gyrodesign.vehicle") / "vehicles" / f"{name_or_path}.toml"
-        return parse_vehicle(resource.read_text(encoding="utf-8"), source=str(name_or_path))
+        return resource.read_text(encoding="utf-8")
     hint = f" and not a shipped set (shipped: {', '.join(shipped_vehicles())})"
-    return parse_vehicle(read_text(text_path, "vehicle", hint), source=str(text_path))
+    return read_text(Path(name_or_path), "vehicle", hint)
 
 
 def vehicle_source(name_or_path: str) -> str:
@@ -99,9 +104,42 @@ def vehicle_to_dict(vehicle: Vehicle) -> dict[str, Any]:
     return _dump_section(vehicle)
 
 
-def dump_vehicle(vehicle: Vehicle) -> str:
-    """TOML text of a vehicle; ``parse_vehicle(dump_vehicle(v)) == v`` up to round-off."""
-    return tomli_w.dumps(vehicle_to_dict(vehicle))
+def dump_vehicle(vehicle: Vehicle, template: str | None = None) -> str:
+    """TOML text of a vehicle; ``parse_vehicle(dump_vehicle(v)) == v`` up to round-off.
+
+    Written to be read: arrays on one line, a matrix one row to a line.  With ``template``
+    (the text of a vehicle file, e.g. the one it was read from) that file's comments and
+    layout are kept and only what differs is rewritten (tomlkit keeps what tomllib drops).
+    """
+    document = tomlkit.parse(template) if template is not None else tomlkit.document()
+    _merge(document, vehicle_to_dict(vehicle))
+    return tomlkit.dumps(document)
+
+
+def _merge(table, data: dict) -> None:
+    """``table`` (tomlkit) made to hold ``data``: equal values keep their text and comments."""
+    for key in [k for k in table if k not in data]:
+        del table[key]
+    for key, value in data.items():
+        if isinstance(value, dict):
+            if not isinstance(table.get(key), dict):
+                table[key] = tomlkit.table()
+            _merge(table[key], value)
+        elif key not in table or _plain(table[key]) != value:
+            table[key] = _item(value)
+
+
+def _plain(item):
+    return item.unwrap() if hasattr(item, "unwrap") else item
+
+
+def _item(value):
+    """A value as tomlkit writes it readably: a matrix one row to a line."""
+    if isinstance(value, list) and value and all(isinstance(row, list) for row in value):
+        rows = tomlkit.array()
+        rows.extend(value)
+        return rows.multiline(True)
+    return value
 
 
 def file_fields(tree: dict[str, Any], prefix: str = "") -> dict[str, Any]:

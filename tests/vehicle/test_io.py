@@ -1,6 +1,7 @@
 """Vehicle files: shipped sets load, round-trip, and bad input fails with one clear line."""
 
 import json
+import dataclasses
 import math
 import re
 import subprocess
@@ -11,6 +12,7 @@ import tomli_w
 
 from gyrodesign.errors import ParameterError
 from gyrodesign.vehicle import dump_vehicle, load_vehicle, parse_vehicle, shipped_vehicles
+from gyrodesign.vehicle.io import vehicle_text
 from gyrodesign.vehicle.io import vehicle_to_dict
 
 
@@ -32,6 +34,37 @@ def test_round_trip(name):
     v = load_vehicle(name)
     again = parse_vehicle(dump_vehicle(v))
     assert again == v or vehicle_to_dict(again) == pytest.approx(vehicle_to_dict(v))
+
+
+@pytest.mark.parametrize("name", ["reference", "paper_calibrated", "benchmark_bicycle"])
+def test_a_shipped_file_shown_keeps_its_comments_and_values(name):
+    """``vehicle show`` (issue 19, item 8): the file it was read from is the template, so
+    every comment line of it stays, in order, and the text reads back to the same vehicle."""
+    text = vehicle_text(name)
+    v = parse_vehicle(text)
+    shown = dump_vehicle(v, template=text)
+    comments = [line for line in text.splitlines() if line.lstrip().startswith("#")]
+    kept = [line for line in shown.splitlines() if line.lstrip().startswith("#")]
+    assert comments and kept == comments
+    assert parse_vehicle(shown) == v
+
+
+def test_a_changed_value_is_rewritten_and_the_rest_kept():
+    text = vehicle_text("reference")
+    heavier = dataclasses.replace(load_vehicle("reference"), rear_frame=dataclasses.replace(
+        load_vehicle("reference").rear_frame, mass=250.0))
+    shown = dump_vehicle(heavier, template=text)
+    assert "mass = 250.0" in shown and "mass = 216.2" not in shown
+    assert "# m_r = 216.2 kg is taken to include the rear wheel" in shown   # its comment stays
+    assert parse_vehicle(shown) == heavier
+
+
+def test_a_matrix_is_written_one_row_to_a_line():
+    text = dump_vehicle(load_vehicle("reference"))       # no template: written afresh
+    rows = re.findall(r"^ {4}\[[^\[\]\n]+\],$", text, flags=re.M)
+    inertias = text.count("inertia = [\n")
+    assert inertias >= 3 and len(rows) == 3 * inertias
+    assert "position = [0.522, 0.538]" in text              # a vector on one line
 
 
 def reference_dict():
