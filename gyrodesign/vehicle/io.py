@@ -111,7 +111,12 @@ def dump_vehicle(vehicle: Vehicle, template: str | None = None) -> str:
     (the text of a vehicle file, e.g. the one it was read from) that file's comments and
     layout are kept and only what differs is rewritten (tomlkit keeps what tomllib drops).
     """
-    document = tomlkit.parse(template) if template is not None else tomlkit.document()
+    document = tomlkit.document()
+    if template is not None:
+        try:
+            document = tomlkit.parse(template)
+        except tomlkit.exceptions.TOMLKitError:   # read by tomllib but not tomlkit: afresh
+            pass
     _merge(document, vehicle_to_dict(vehicle))
     return tomlkit.dumps(document)
 
