@@ -44,10 +44,14 @@ from .lyapunov import Cell
 __all__ = ["LPVModel", "balancing", "lpv_form", "closed_loop_cells"]
 
 # Nodes and probes on each side of the kink: X > 0 for a_x >= 0 at any speed > 0, and X < 0
-# for a_x <= -8 m/s^2 up to 80 m/s on any road vehicle whose drag deceleration there is
-# below 8 m/s^2 (checked when the form is built).
+# for a_x <= -8 m/s^2 up to 80 m/s on a vehicle whose drag deceleration there is below
+# 8 m/s^2; a draggier one (a light scooter with C_D A 0.45 m^2) has its braking nodes moved
+# down by BRAKING_STEP until X < 0 at every probe (``_braking_accelerations``).  Each piece
+# is one polynomial on its whole side, so where on the side its nodes lie does not matter.
 _SIDES = {"driving": (0.5, 3.0), "braking": (-12.0, -8.0)}
 _SPEEDS = (1.0, 80.0)
+_PROBE_SPEEDS = (3.7, 33.0, 77.0)
+BRAKING_STEP = 8.0   # m/s^2
 
 
 @dataclass(frozen=True)
@@ -130,6 +134,18 @@ def _fit(function, du: int, da: int, accels) -> np.ndarray:
     return np.einsum("ik,jl,kl...->ij...", np.linalg.inv(Vu), np.linalg.inv(Va), values)
 
 
+def _braking_accelerations(force, steps: int = 6) -> tuple[float, float]:
+    """The braking piece's node accelerations (m/s^2): ``_SIDES``'s, moved down by
+    ``BRAKING_STEP`` while the longitudinal force ``force(u, a)`` (N) is not negative at
+    every probe speed (drag outweighing the braking there); at most ``steps`` times."""
+    low, high = _SIDES["braking"]
+    for _ in range(steps):
+        if all(force(u, a) < 0 for u in _PROBE_SPEEDS for a in (low, high)):
+            break
+        low, high = low - BRAKING_STEP, high - BRAKING_STEP
+    return low, high
+
+
 def lpv_form(vehicle) -> LPVModel:
     """The exact piecewise-polynomial form of ``vehicle``'s lateral model (standard form)."""
     model = vehicle_model(vehicle)
@@ -141,8 +157,9 @@ def lpv_form(vehicle) -> LPVModel:
     E0, _, B0, _, _ = (np.array(x) for x in numeric(10.0, 0.0))
     E_inv = np.linalg.inv(E0)
     pieces, errors = {}, []
-    for side, accels in _SIDES.items():
-        probes = [(uu, aa) for uu in (3.7, 33.0, 77.0) for aa in accels]
+    sides = dict(_SIDES, braking=_braking_accelerations(lambda uu, aa: float(numeric(uu, aa)[4])))
+    for side, accels in sides.items():
+        probes = [(uu, aa) for uu in _PROBE_SPEEDS for aa in accels]
         sign = np.sign([float(numeric(*q)[4]) for q in probes])
         if np.any(sign != (1 if side == "driving" else -1)):
             raise ParameterError(f"LPV form: the longitudinal force does not keep its sign at "

@@ -39,6 +39,32 @@ def test_lpv_form_is_exact_and_matches_the_linearisation(setup):
         np.testing.assert_allclose(mine, theirs, rtol=1e-8, atol=1e-8)
 
 
+def test_a_draggy_light_vehicle_has_an_lpv_form_and_a_certificate():
+    """Issue 19, item 3: a 150 kg scooter with C_D A = 0.45 m^2 (its drag outweighs 8 m/s^2
+    of braking at 77 m/s) was refused whatever region was asked.  Its braking nodes now lie
+    lower, and the form matches the linearisation at braking points of the asked region."""
+    from gyrodesign.vehicle.overrides import with_overrides
+    from gyrodesign.vehicle import load_vehicle
+
+    scooter = active_vehicle(with_overrides(load_vehicle("reference"), {
+        "name": "scooter", "rear_frame.mass": 95.0, "front_frame.mass": 18.0,
+        "rider.mass": 30.0, "gyroscope.mass": 7.0, "aerodynamics.drag_area": 0.45}))
+    lpv = lpv_form(scooter)
+    assert lpv.residual < 1e-12
+    schedule = table2_schedule(scooter)
+    model = vehicle_model(scooter)
+    for u, a in ((12.0, -3.0), (40.0, -6.0), (25.0, 0.0)):
+        force = float(lpv.matrix(lpv.force, u, a)[0])
+        piece = "driving" if force >= 0 else "braking"
+        mine = np.sort_complex(np.linalg.eigvals(closed_loop_matrix(lpv, schedule, u, a,
+                                                                    piece)[0]))
+        ref = closed_loop(linearise(model, [u], a), schedule).standard_form()[0][0]
+        np.testing.assert_allclose(mine, np.sort_complex(np.linalg.eigvals(ref)),
+                                   rtol=1e-8, atol=1e-8)
+    cert = certify_schedule(scooter, schedule, (10.0, 40.0), diagnose=False)
+    assert cert.result.status != "not solved"      # the LMIs were built and solved
+
+
 def test_certificate_proves_verifies_and_catches_tampering(paper_like, setup, tmp_path):
     _, schedule, _ = setup
     cert = certify_schedule(paper_like, schedule, (20.0, 40.0), (-0.5, 0.0), pieces=2)
