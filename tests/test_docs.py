@@ -27,8 +27,7 @@ def test_the_site_builds_strict_without_a_warning(tmp_path):
     api = (tmp_path / "site" / "api" / "index.html").read_text()
     # the reference is generated from the docstrings: every public name has its entry
     import gyrodesign as gd
-    missing = [name for name in gd._API if f'id="gyrodesign.' not in api or
-               f".{name}\"" not in api]
+    missing = [name for name, module in gd._API.items() if f'id="{module}.{name}"' not in api]
     assert not missing, missing
 
 
