@@ -58,7 +58,7 @@ from .bench import hardware_line
 from .errors import ParameterError
 from .files import atomic_write_text, finish_output, start_output
 from .mdtext import md_cell, md_code, md_text
-from .studies import load_study, run_study
+from .studies import load_study, run_study, shipped_studies_dir
 from .studies.claims import PaperClaims
 from .studies.runner import setting_text, variant_row
 from .vehicle import load_vehicle
@@ -157,13 +157,12 @@ def _previous_timings(path: Path) -> dict[str, float]:
 
 def study_paths(studies_dir: str | Path | None = None, only: list[str] | None = None,
                 vehicle: str | None = None) -> list:
-    """The study files of ``studies_dir`` (default ``./studies``), or those named in
+    """The study files of ``studies_dir`` (default ``shipped_studies_dir()``), or those named in
     ``only``, each validated (on ``vehicle`` if given: a bad file stops the report before
     anything runs)."""
-    base = Path(studies_dir) if studies_dir else Path.cwd() / "studies"
+    base = Path(studies_dir) if studies_dir else shipped_studies_dir()
     if not base.is_dir():
-        raise ParameterError(f"folder = '{base}': no such folder of studies (run from the "
-                             "repository root, or give --folder)")
+        raise ParameterError(f"folder = '{base}': no such folder of studies (give --folder)")
     paths = sorted(base.glob("*.toml"))
     if only:
         unknown = sorted(set(only) - {p.stem for p in paths})

@@ -18,7 +18,8 @@ from .terminal import console, print_json, safe, spinner
 
 @app.command()
 def solve(
-    problem: str = typer.Argument(..., help="An optimal-control problem file (problems/*.toml)."),
+    problem: str = typer.Argument(..., help="An optimal-control problem file, or a shipped "
+                                  "problem's name (problems/*.toml)."),
     out: str = typer.Option(None, help="Output folder (default results/<problem name>)."),
     method: str = typer.Option(None, help="Transcription: collocation or multiple_shooting (overrides the file)."),
     intervals: int = typer.Option(None, help="Mesh intervals (overrides the file)."),
@@ -38,7 +39,9 @@ def solve(
     """
     from ..files import read_toml
     from ..problems.ocp import load_problem, run_problem
+    from ..studies import shipped_file
 
+    problem = shipped_file(problem, "problems")
     folder = output_folder(out or Path("results") / Path(problem).stem)
     checked("intervals", intervals, "", 1.0)
     kind = read_toml(problem, "problem").get("kind")

@@ -18,7 +18,8 @@ from .terminal import console, errors, print_json, progress_bar, safe
 
 @study_app.command("run")
 def study_run(
-    file: str = typer.Argument(..., help="A study TOML file (see studies/)."),
+    file: str = typer.Argument(..., help="A study TOML file, or a shipped study's name "
+                               "(gyrodesign study list)."),
     out: str = typer.Option(None, help="Output folder (default results/<study name>)."),
     quick: bool = typer.Option(False, help="Reduced resolution (for CI); same methods."),
     quiet: bool = typer.Option(False, help="No progress bar."),
@@ -34,12 +35,12 @@ def study_run(
 
     Example: gyrodesign study run studies/fig05a_fixed_gyroscope.toml --out results/fig5a
     """
-    from ..studies import load_study, run_study
+    from ..studies import load_study, run_study, shipped_file
     from ..studies.kinds import progress_steps
     from ..studies.spec import parse_setting
 
     out_dir = output_folder(out) if out else None   # the default needs the study's name
-    spec = load_study(file, dict(parse_setting(text) for text in set_ or []), vehicle)
+    spec = load_study(shipped_file(file, "studies"), dict(parse_setting(text) for text in set_ or []), vehicle)
     out_dir = out_dir or output_folder(Path("results") / spec.name)
     with progress_bar(progress_steps(spec), quiet, spec.name) as tick:
         result = run_study(spec, out_dir, quick=quick, progress=tick)
@@ -66,7 +67,7 @@ def study_run(
 
 @study_app.command("list")
 def study_list(
-    folder: str = typer.Option(None, help="Folder of studies (default: ./studies)."),
+    folder: str = typer.Option(None, help="Folder of studies (default: ./studies, else the shipped ones)."),
     json_out: bool = typer.Option(False, "--json", help="Print the list as JSON."),
 ) -> None:
     """List the studies with one line each.
@@ -77,8 +78,7 @@ def study_list(
 
     base = Path(folder) if folder else shipped_studies_dir()
     if not base.is_dir():
-        raise ParameterError(f"folder = '{base}': no such folder of studies (run from the "
-                             "repository root, or give --folder)")
+        raise ParameterError(f"folder = '{base}': no such folder of studies (give --folder)")
     listed = []
     for path in sorted(base.glob("*.toml")):
         try:
@@ -105,7 +105,7 @@ def report_paper(
     json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
     workers: int = typer.Option(2, min=1, max=16, help="Studies run at once (processes)."),
     only: list[str] = typer.Option(None, "--only", help="Run only this study (repeatable)."),
-    folder: str = typer.Option(None, help="Folder of studies (default: ./studies)."),
+    folder: str = typer.Option(None, help="Folder of studies (default: ./studies, else the shipped ones)."),
     vehicle: str = typer.Option(None, help="Shipped set name or vehicle TOML file in place of "
                                 "every study's base vehicle (default: each study's own)."),
     compare: str = typer.Option(None, help="Also run the paper's figure studies on this "

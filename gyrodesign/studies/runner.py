@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from importlib import resources
 from pathlib import Path
 
 from .. import __version__
@@ -23,7 +24,7 @@ from .checks import CheckResult, evaluate
 from .kinds import run_kind
 from .spec import StudySpec
 
-__all__ = ["StudyResult", "run_study", "shipped_studies_dir"]
+__all__ = ["StudyResult", "run_study", "shipped_file", "shipped_studies_dir"]
 
 
 @dataclass(frozen=True)
@@ -41,8 +42,24 @@ class StudyResult:
 
 
 def shipped_studies_dir() -> Path:
-    """``./studies``: studies are project files (the repository's ``studies/``), not package data."""
-    return Path.cwd() / "studies"
+    """``./studies`` when the working folder has one (a checkout, or a user's own folder),
+    else the studies shipped in the package (``gyrodesign/shipped/studies``: the
+    repository's ``studies/``, their problem files beside them), so that ``study list`` and
+    ``report paper`` work in any folder of an installed wheel."""
+    local = Path.cwd() / "studies"
+    if local.is_dir():
+        return local
+    return Path(str(resources.files("gyrodesign") / "shipped" / "studies"))
+
+
+def shipped_file(name_or_path: str, folder: str) -> str:
+    """``name_or_path`` when it is a file, else the shipped study or problem of that name
+    (``folder``: "studies" or "problems", beside ``shipped_studies_dir()``), else itself (for
+    the reader to refuse naming it)."""
+    if Path(name_or_path).is_file():
+        return name_or_path
+    shipped = shipped_studies_dir().parent / folder / f"{name_or_path}.toml"
+    return str(shipped) if shipped.is_file() else name_or_path
 
 
 def run_study(spec: StudySpec, out_dir: str | Path, quick: bool = False,
