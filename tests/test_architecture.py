@@ -3,7 +3,8 @@ storeys, each layer importing only the ones below it, one CLI module per verb gr
 circle inside any package -- hold, and each contract is one that a wrong import breaks
 (checked on a copy); no function is longer than 80 lines; and a function imports the package
 only where that is lazy on purpose, said in a comment or the module's docstring, so that the
-command line's help imports none of the numerics."""
+command line's help imports none of the numerics; and every progress callback is one
+protocol, ``progress(text)``."""
 
 import ast
 import shutil
@@ -105,3 +106,32 @@ def test_the_command_lines_help_imports_no_numerics():
     loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                             timeout=60, check=True).stdout.split()
     assert loaded == [], loaded
+
+
+def test_every_progress_callback_takes_one_text():
+    """One protocol for long work (issue 18): a library function's ``progress`` is called
+    with one string; its default must accept exactly that (a two-argument default such as
+    ``lambda H, ok: None`` was a second protocol)."""
+    import importlib
+    import inspect
+    import pkgutil
+
+    import gyrodesign
+
+    found, wrong = 0, []
+    for info in pkgutil.walk_packages(gyrodesign.__path__, "gyrodesign."):
+        if info.name.startswith(("gyrodesign.cli", "gyrodesign.__main__")):
+            continue
+        module = importlib.import_module(info.name)
+        for name, fn in inspect.getmembers(module, inspect.isfunction):
+            if fn.__module__ != info.name or "progress" not in inspect.signature(fn).parameters:
+                continue
+            default = inspect.signature(fn).parameters["progress"].default
+            if default is inspect.Parameter.empty:     # the caller's own, passed on
+                continue
+            found += 1
+            try:
+                inspect.signature(default).bind("text")
+            except TypeError:
+                wrong.append(f"{info.name}.{name}")
+    assert found >= 8 and not wrong, (found, wrong)

@@ -67,14 +67,14 @@ def worst_damping(vehicle: Vehicle, speeds, oscillatory_only: bool = True) -> tu
 
 
 def design_map(make_vehicle, x_field: str, x, y_field: str, y, speeds,
-               oscillatory_only: bool = True, progress=lambda done: None) -> DesignMap:
-    """Evaluate ``make_vehicle(xv, yv)`` on the grid; ``progress`` is called after each row."""
+               oscillatory_only: bool = True, progress=lambda text: None) -> DesignMap:
+    """Evaluate ``make_vehicle(xv, yv)`` on the grid; ``progress(text)`` after each row."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     zeta = np.empty((y.size, x.size))
     real = np.empty_like(zeta)
     for j, yv in enumerate(y):
         for i, xv in enumerate(x):
             zeta[j, i], real[j, i] = worst_damping(make_vehicle(xv, yv), speeds, oscillatory_only)
-        progress(j + 1)
+        progress(f"row {j + 1} of {len(y)}")
     return DesignMap(x_field, y_field, x, y, np.asarray(speeds, float), zeta, real,
                      "oscillatory" if oscillatory_only else "all")

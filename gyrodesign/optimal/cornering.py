@@ -62,7 +62,7 @@ def lean_in(vehicle, *, speed: float = 15.0, target_roll: float = math.radians(4
 
 
 def minimum_time(problem: OptimalControlProblem, transcription, *, tolerance: float = 0.01,
-                 progress=lambda T, roll: None):
+                 progress=lambda text: None):
     """The least horizon that reaches the target steady turn, bracketed by bisection.
 
     Minimising the free horizon directly has several local optima here (a lazy roll-in
@@ -100,7 +100,8 @@ def minimum_time(problem: OptimalControlProblem, transcription, *, tolerance: fl
                   guess=guess if near else None, diagnose=False)
         roll = float(r.states["roll"][-1]) if r.success else math.nan
         trials.append((T, roll))
-        progress(T, roll)
+        progress(f"horizon {T:.3g} s: " + ("not solved" if math.isnan(roll) else
+                                           f"roll {math.degrees(roll):.1f} deg reached"))
         if r.success:
             guess = r              # the next solve starts from the last one
             if roll >= target:

@@ -243,8 +243,7 @@ def run_lmi_sizing(spec: SynthesisProblem, folder: str | Path,
         spec.vehicle, spec.speeds, spec.accelerations, spec.limits,
         bounds=spec.momentum_bounds, tolerance=spec.tolerance, nodes=spec.nodes,
         decay=spec.decay, passive=spec.passive,
-        progress=lambda H, ok: progress(f"I_g Omega = {H:.2f} N m s: "
-                                        f"{'feasible' if ok else 'infeasible'}"))
+        progress=progress)
     run = SizingRun(spec, result, time.perf_counter() - start)
     folder.mkdir(parents=True, exist_ok=True)
     atomic_write_text(folder / "result.json", json.dumps(run.to_dict(), indent=1) + "\n")

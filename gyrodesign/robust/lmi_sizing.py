@@ -87,9 +87,10 @@ class LMISizing:
 def minimum_momentum_lmi(vehicle, speeds, accelerations, limits: Limits, *,
                          bounds=(5.0, 400.0), tolerance: float = 0.02, nodes: int = 5,
                          decay: float = 0.0, passive: PassiveSearch | None = None,
-                         probes: int = 3, progress=lambda H, ok: None) -> LMISizing:
+                         probes: int = 3, progress=lambda text: None) -> LMISizing:
     """Bisect I_g Omega in ``bounds`` (N m s) to a relative ``tolerance``, the gains
-    synthesised or (``passive``) a spring searched (see module doc)."""
+    synthesised or (``passive``) a spring searched (see module doc); ``progress(text)``
+    after each trial."""
     lo, hi = (float(b) for b in bounds)
     if not 0 < lo < hi:
         raise ParameterError(f"bounds = {bounds!r} N m s: need 0 < LOW < HIGH")
@@ -115,7 +116,7 @@ def minimum_momentum_lmi(vehicle, speeds, accelerations, limits: Limits, *,
         if syn.feasible and passive is not None:
             springs[H] = spring
         trials.append((H, syn.feasible, status))
-        progress(H, syn.feasible)
+        progress(f"I_g Omega = {H:.2f} N m s: {'feasible' if syn.feasible else 'infeasible'}")
         return syn
 
     best = trial(hi)

@@ -457,7 +457,7 @@ def _run_design_map(spec, quick: bool, progress) -> KindResult:
     base = spec.variants[0].vehicle
     result_map = design_map(lambda xv, yv: with_overrides(base, {x_field: xv, y_field: yv}),
                             x_field, x, y_field, y, speeds,
-                            oscillatory_only=s["modes"] == "oscillatory", progress=lambda row: progress(f"row {row} of {y.size}"))
+                            oscillatory_only=s["modes"] == "oscillatory", progress=progress)
     result = KindResult({spec.variants[0].name: result_map})
     result.data["design_map.csv"] = result_map.to_csv()
     fig, axes = plots.new_axes(1, 1, size=(7.0, 5.2))

@@ -28,8 +28,13 @@ pytestmark = pytest.mark.slow
 
 
 def test_bisection_brackets_the_smallest_feasible_momentum(paper_like):
-    r = minimum_momentum_lmi(paper_like, (5.0, 60.0), (0.0, 0.0), LIMITS, tolerance=0.05)
+    said = []
+    r = minimum_momentum_lmi(paper_like, (5.0, 60.0), (0.0, 0.0), LIMITS, tolerance=0.05,
+                             progress=said.append)
     assert r.found and r.synthesis.feasible and r.synthesis.verified
+    # one line of text per trial (the progress protocol: progress(text))
+    assert len(said) == len(r.trials) and all(isinstance(t, str) for t in said)
+    assert said[-1].startswith(f"I_g Omega = {r.trials[-1][0]:.2f} N m s: ")
     assert r.angular_momentum / r.infeasible_below <= 1.05
     tried = dict((H, ok) for H, ok, _ in r.trials)
     assert tried[r.angular_momentum] and not tried[r.infeasible_below]
