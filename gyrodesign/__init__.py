@@ -22,7 +22,7 @@ The names, by storey (``help(gd.NAME)`` for each; the README's "Python API" list
   ``closed_loop``, ``critical_damping``;
 - simulation: ``simulate``, ``cornering``, ``braking``, ``standstill_recovery``;
 - optimal control: ``solve`` (its problems built by ``gyrodesign.optimal``'s builders);
-- robust control: ``certify_schedule``, ``verify_file``, ``synthesise``;
+- robust control: ``Region``, ``certify_schedule``, ``verify_file``, ``synthesise``;
 - studies (the application storey): ``load_study``, ``run_study``.
 """
 
@@ -55,7 +55,7 @@ _API = {
     "braking": "gyrodesign.simulation.manoeuvre",
     "standstill_recovery": "gyrodesign.simulation.manoeuvre",
     "solve": "gyrodesign.optimal.transcription",
-    "certify_schedule": "gyrodesign.robust.certificate",
+    "certify_schedule": "gyrodesign.robust.certificate", "Region": "gyrodesign.robust.region",
     "verify_file": "gyrodesign.robust.verification",
     "synthesise": "gyrodesign.robust.synthesis",
     "load_study": "gyrodesign.studies.spec", "run_study": "gyrodesign.studies.runner",

@@ -30,6 +30,7 @@ from .optimal.guess import initial_guess
 from .problems.calibration import load_calibration
 from .robust.lpv import closed_loop_cells, lpv_form
 from .robust.lyapunov import certify
+from .robust.region import Region
 from .simulation import RiderGains, cornering, simulate
 from .simulation.integrate import closed_loop_expressions
 from .stabilisers import with_stabiliser
@@ -187,7 +188,7 @@ def _certificate_rows(vehicle) -> list[BenchRow]:
     for speeds, accelerations, label in (((20.0, 60.0), (-0.5, 0.0), "a_x -0.5..0"),
                                          ((0.5, 80.0), (-4.0, -4.0), "a_x = -4 m/s^2")):
         start = time.perf_counter()
-        cells = closed_loop_cells(lpv, schedule, speeds, accelerations, 2)
+        cells = closed_loop_cells(lpv, schedule, Region(speeds, accelerations), 2)
         build = time.perf_counter() - start
         ours = certify(cells, solver="CLARABEL")
         alt = certify(cells, solver="SCS", solver_options={"time_limit_secs": SCS_BUDGET})

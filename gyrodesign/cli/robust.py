@@ -49,6 +49,7 @@ def certify(
     import dataclasses
     from ..ranges import parse_interval
     from ..robust.certificate import certify_schedule
+    from ..robust.region import Region
     from ..stabilisers.active import active_vehicle, resolve_schedule
     from ..vehicle import load_vehicle
 
@@ -69,6 +70,7 @@ def certify(
     if u_range[0] <= 0 or u_range[0] == u_range[1]:
         raise ParameterError(f"speeds = {speeds!r}: need 0 < LOW < HIGH m/s")
     a_range = parse_interval(accel, "accel", "m/s^2", -20.0, 20.0)
+    region = Region(u_range, a_range, jerk)
     if solver is not None and solver.upper() not in ("CLARABEL", "SCS"):
         raise ParameterError(f"solver = {solver!r}: must be CLARABEL or SCS")
     # what is not given takes certify_schedule's own default (one place for each)
@@ -76,7 +78,7 @@ def certify(
                                    accel_pieces=accel_pieces,
                                    solver=solver and solver.upper()).items() if v is not None}
     with spinner(quiet, "solving the Lyapunov LMIs") as status:
-        cert = certify_schedule(base, gains, u_range, a_range, jerk=jerk, polish=polish,
+        cert = certify_schedule(base, gains, region, polish=polish,
                                 progress=status.update, **given)
     if out:
         cert.save(out)

@@ -43,6 +43,7 @@ from ..files import atomic_write_text, read_toml
 from ..ranges import parse_interval
 from ..optimal.sizing import impulse_capacity
 from ..robust.certificate import ScheduleCertificate, certify_schedule
+from ..robust.region import Region
 from ..robust.lmi_sizing import LMISizing, PassiveSearch, minimum_momentum_lmi
 from ..robust.synthesis import Limits, Synthesis, synthesise
 from ..validate import check_keys, integer, number, positive_interval, shown, text
@@ -67,8 +68,7 @@ class SynthesisProblem:
     path: Path
     title: str
     vehicle: object
-    speeds: tuple[float, float]
-    accelerations: tuple[float, float]
+    region: Region
     limits: Limits
     nodes: int
     decay: float
@@ -108,6 +108,7 @@ def load_problem(path: str | Path, base_vehicle: str | None = None) -> Synthesis
                              "0 < LOW < HIGH")
     accels = parse_interval(region.get("accelerations", "0"), f"{where}region.accelerations",
                             "m/s^2", -20.0, 20.0)
+    region = Region(speeds, accels)
     angle = number(limits, "swing_angle_deg", f"{where}limits.", 0.1, 90.0, "deg")
     roll = number(limits, "initial_roll_deg", f"{where}limits.", 0.0, 60.0, "deg", 0.0)
     try:
@@ -123,7 +124,7 @@ def load_problem(path: str | Path, base_vehicle: str | None = None) -> Synthesis
         vehicle = file_vehicle(data)
     except ParameterError as exc:
         raise ParameterError(f"{where}{exc}") from None
-    return SynthesisProblem(path, title, vehicle, speeds, accels, lim,
+    return SynthesisProblem(path, title, vehicle, region, lim,
                             integer(design, "nodes", f"{where}design.", 2, 65, "nodes", 5),
                             number(design, "decay", f"{where}design.", 0.0, 100.0, "1/s", 0.0),
                             integer(design, "pieces", f"{where}design.", 1, 16, "cells", 2),
@@ -188,14 +189,14 @@ def run_synthesis(spec: SynthesisProblem, folder: str | Path,
     certify the gains on the full model (one refinement round) and write
     ``certificate.json`` into ``folder``."""
     folder = Path(folder)
-    syn = synthesise(spec.vehicle, spec.speeds, spec.accelerations, nodes=spec.nodes,
+    syn = synthesise(spec.vehicle, spec.region, nodes=spec.nodes,
                      decay=spec.decay, limits=spec.limits, feasibility=not spec.smallest_gains,
                      diagnose=True)
     cert = None
     if syn.feasible:
         syn.schedule.save(folder / "schedule.json")
         progress("certifying the gains on the full model")
-        cert = certify_schedule(spec.vehicle, syn.schedule, spec.speeds, spec.accelerations,
+        cert = certify_schedule(spec.vehicle, syn.schedule, spec.region,
                                 pieces=spec.pieces, decay=spec.decay, refine=1)
         cert.save(folder / "certificate.json")
     return SynthesisRun(spec, syn, cert)
@@ -240,7 +241,7 @@ def run_lmi_sizing(spec: SynthesisProblem, folder: str | Path,
     folder = Path(folder)
     start = time.perf_counter()
     result = minimum_momentum_lmi(
-        spec.vehicle, spec.speeds, spec.accelerations, spec.limits,
+        spec.vehicle, spec.region, spec.limits,
         bounds=spec.momentum_bounds, tolerance=spec.tolerance, nodes=spec.nodes,
         decay=spec.decay, passive=spec.passive,
         progress=progress)

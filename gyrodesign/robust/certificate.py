@@ -5,8 +5,8 @@ closed loop with the schedule on cells of the region, solves the Lyapunov LMIs
 (``lyapunov.py``) and verifies the answer with numpy.  When the whole region is not
 proved, every cell is tried alone (its own P at its two ends) so the result names the
 cells that fail by themselves; if each passes alone, what fails is joining them with one
-continuous P(u), and the result says so.  With a jerk bound (``jerk``) P may depend on
-a_x as well (``lyapunov.jerk_blocks``), on ``accel_pieces`` cells across the acceleration
+continuous P(u), and the result says so.  With a jerk bound (``Region.jerk``) P may depend
+on a_x as well (``lyapunov.jerk_blocks``), on ``accel_pieces`` cells across the acceleration
 interval.
 
 At constant speed (u' = a_x = 0 throughout) each speed is a time-invariant system of its
@@ -24,7 +24,7 @@ that it can recompute.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -35,7 +35,8 @@ from ..stabilisers.active import GainSchedule, active_vehicle
 from ..vehicle import Vehicle
 from ..vehicle.io import vehicle_to_dict
 from .lpv import LPVModel, balancing, closed_loop_cells, lpv_form, speed_edges
-from .lyapunov import Certificate, Verdict, certify, proved_statement, region_text
+from .lyapunov import Certificate, Check, Verdict, certify, proved_statement
+from .region import Region
 from .verification import FORMAT, parameters_digest
 
 __all__ = ["ScheduleCertificate", "certify_schedule"]
@@ -43,19 +44,19 @@ __all__ = ["ScheduleCertificate", "certify_schedule"]
 ASKED_FORMS = ("quadratic", "parameter-dependent")   # what a caller chooses between
 
 
-@dataclass
+@dataclass(frozen=True)
 class ScheduleCertificate:
     """A certificate attempt for one schedule on one vehicle and region."""
 
     vehicle: Vehicle
     schedule: GainSchedule
-    speeds: tuple[float, float]
-    accelerations: tuple[float, float]
+    region: Region
     pieces: int
     lpv: LPVModel
     scaling: np.ndarray
     result: Certificate
-    failing_alone: list[tuple[float, float, float, float]] = field(default_factory=list)
+    # (u_a, u_b, a_lo, a_hi) of each cell not proved on its own (diagnosis)
+    failing_alone: tuple[tuple[float, float, float, float], ...] = ()
     accel_pieces: int = 1         # cells across the acceleration interval
 
     @property
@@ -73,8 +74,8 @@ class ScheduleCertificate:
     def statement(self) -> str:
         """What was proved, in one sentence."""
         if self.proved:
-            return proved_statement(self.result, self.speeds, self.accelerations)
-        region = region_text(self.speeds, self.accelerations)
+            return proved_statement(self.result, self.region)
+        region = self.region.text()
         why = self.result.status
         if self.failing_alone:
             unique = list(dict.fromkeys(self.failing_alone))
@@ -92,7 +93,7 @@ class ScheduleCertificate:
         out = {}
         worst = self.result.worst or [None] * len(self.result.cells)
         for cell, w in zip(self.result.cells, worst):
-            key = cell.speeds
+            key = cell.speed_range
             failed = any(c[0] == key[0] and c[1] == key[1] for c in self.failing_alone)
             entry = out.setdefault(key, {"speeds": list(key), "proved": self.proved,
                                          "margin": None, "fails_alone": False})
@@ -121,8 +122,8 @@ class ScheduleCertificate:
             "vehicle": self.vehicle_name, "vehicle_sha256": parameters_digest(parameters),
             "vehicle_parameters": parameters,
             "proved": self.proved, "statement": self.statement(),
-            "region": {"speeds_m_s": list(self.speeds),
-                       "accelerations_m_s2": list(self.accelerations)},
+            "region": {"speeds_m_s": list(self.region.speed_range),
+                       "accelerations_m_s2": list(self.region.acceleration_range)},
             "form": r.form, "decay_rate_1_s": r.decay, "margin": r.margin,
             "pieces": self.pieces, "acceleration_pieces": self.accel_pieces,
             "solver": r.solver, "solver_status": r.status,
@@ -133,7 +134,7 @@ class ScheduleCertificate:
             "jerk_m_s3": r.jerk,
             "acceleration_nodes_m_s2": None if r.accel_nodes is None else r.accel_nodes.tolist(),
             "P": None if r.P is None else np.asarray(r.P).tolist(),
-            "cells": [{"speeds": list(c.speeds), "accelerations": list(c.accelerations),
+            "cells": [{"speeds": list(c.speed_range), "accelerations": list(c.acceleration_range),
                        "piece": c.piece} for c in r.cells],
             "segments": self.segments(), "verification_notes": r.notes,
             "schedule": self.schedule.to_dict(), "lpv": self.lpv.to_dict(),
@@ -143,14 +144,13 @@ class ScheduleCertificate:
         return atomic_write_text(path, json.dumps(self.to_dict(), indent=1) + "\n")
 
 
-def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
-                     accelerations=(0.0, 0.0), *, form: str = "parameter-dependent",
-                     pieces: int = 4, decay: float = 0.0, margin: float = 1e-3,
-                     solver: str = "CLARABEL", diagnose: bool = True, refine: int = 0,
-                     jerk: float | None = None, accel_pieces: int = 1,
-                     polish: bool = False,
+def certify_schedule(vehicle, schedule: GainSchedule, region: Region = Region((0.5, 80.0)), *,
+                     form: str = "parameter-dependent", pieces: int = 4, decay: float = 0.0,
+                     margin: float = 1e-3, solver: str = "CLARABEL", diagnose: bool = True,
+                     refine: int = 0, accel_pieces: int = 1, polish: bool = False,
                      progress=lambda text: None) -> ScheduleCertificate:
-    """Try to prove ``schedule`` stabilises ``vehicle`` (active) over the region.
+    """Try to prove ``schedule`` stabilises ``vehicle`` (active) over ``region`` (with its
+    jerk bound, P may depend on a_x too).
 
     The verdict comes from the LMIs as a feasibility problem; ``polish`` also solves the
     least-conditioned one for a better conditioned P (``lyapunov.certify``).
@@ -165,7 +165,7 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
     >>> paper_like = {"front_tyre.aligning_coefficient": 0.0,     # capsize as the paper's
     ...               "rear_tyre.aligning_coefficient": 0.0}
     >>> bike = gd.with_overrides(gd.load_vehicle("reference"), paper_like)
-    >>> cert = gd.certify_schedule(bike, gd.table2_schedule(bike), (20.0, 40.0))
+    >>> cert = gd.certify_schedule(bike, gd.table2_schedule(bike), gd.Region((20.0, 40.0)))
     >>> cert.proved
     True
     """
@@ -179,42 +179,45 @@ def certify_schedule(vehicle, schedule: GainSchedule, speeds=(0.5, 80.0),
         raise ParameterError(f"refine = {refine}: must be from 0 to 6 rounds")
     if not 1 <= accel_pieces <= 16:
         raise ParameterError(f"accel_pieces = {accel_pieces}: must be from 1 to 16 cells")
+    if not isinstance(region, Region):
+        raise ParameterError(f"region = {region!r}: must be a Region(speed_range, "
+                             "acceleration_range, jerk)")
     lpv = lpv_form(active_vehicle(vehicle))
     quadratic = form == "quadratic"
-    frozen = not quadratic and jerk is None and tuple(accelerations) == (0.0, 0.0)
-    edges = speed_edges(schedule, tuple(speeds), pieces)
+    frozen = not quadratic and region.frozen
+    jerk = region.jerk
+    edges = speed_edges(schedule, region.speed_range, pieces)
     for round_ in range(refine + 1):
+        failing = []
         if frozen:
             result, scaling, failing = _certify_frozen(lpv, schedule, edges, decay, margin,
                                                        solver, progress, polish)
         else:
             progress(f"{len(edges) - 1} speed cells: solving")
             # one P needs one balancing; P(u) is carried across differently balanced cells
-            one = balancing(lpv, schedule, np.mean(speeds), np.mean(accelerations)) \
-                if quadratic else None
-            cells = closed_loop_cells(lpv, schedule, tuple(speeds), tuple(accelerations),
-                                         edges=edges, accel_pieces=accel_pieces, scale=one)
+            one = balancing(lpv, schedule, np.mean(region.speed_range),
+                            np.mean(region.acceleration_range)) if quadratic else None
+            cells = closed_loop_cells(lpv, schedule, region, edges=edges,
+                                      accel_pieces=accel_pieces, scale=one)
             scaling = np.array([c.scale for c in cells])
             result = certify(cells, quadratic=quadratic, decay=decay, margin=margin,
                              solver=solver, jerk=jerk, polish=polish)
-        cert = ScheduleCertificate(vehicle, schedule, tuple(speeds), tuple(accelerations),
-                                   pieces, lpv, scaling, result, accel_pieces=accel_pieces)
-        if frozen:      # every cell was tried alone already
-            cert.failing_alone = failing
+        cert = ScheduleCertificate(vehicle, schedule, region, pieces, lpv, scaling, result,
+                                   tuple(failing), accel_pieces=accel_pieces)
         if result.proved or not (diagnose or round_ < refine):
             return cert
-        if frozen:
-            split = {c[:2] for c in failing}
-            edges = np.unique(np.concatenate([edges, [0.5 * (a + b) for a, b in split]]))
-            continue
-        for k, cell in enumerate(cells):
-            progress(f"not proved jointly; cell {k + 1}/{len(cells)} alone: "
-                     f"{cell.speeds[0]:g}-{cell.speeds[1]:g} m/s")
-            alone = certify([cell], quadratic=quadratic, decay=decay, margin=margin,
-                            solver=solver, jerk=jerk)
-            if not alone.proved:
-                cert.failing_alone.append(cell.speeds + cell.accelerations)
-        split = {c[:2] for c in cert.failing_alone} or set(zip(edges[:-1], edges[1:]))
+        if not frozen:      # every cell alone (the frozen form tried them so already)
+            for k, cell in enumerate(cells):
+                progress(f"not proved jointly; cell {k + 1}/{len(cells)} alone: "
+                         f"{cell.speed_range[0]:g}-{cell.speed_range[1]:g} m/s")
+                alone = certify([cell], quadratic=quadratic, decay=decay, margin=margin,
+                                solver=solver, jerk=jerk)
+                if not alone.proved:
+                    failing.append(cell.speed_range + cell.acceleration_range)
+            cert = replace(cert, failing_alone=tuple(failing))
+        split = {c[:2] for c in failing}
+        if not split and not frozen:
+            split = set(zip(edges[:-1], edges[1:]))
         edges = np.unique(np.concatenate([edges, [0.5 * (a + b) for a, b in split]]))
     return cert
 
@@ -226,19 +229,20 @@ def _certify_frozen(lpv, schedule, edges, decay, margin, solver, progress, polis
     parts, count = [], len(edges) - 1
     for k, (ua, ub) in enumerate(zip(edges[:-1], edges[1:])):
         progress(f"speed cell {k + 1}/{count}: {ua:g}-{ub:g} m/s")
-        cells = closed_loop_cells(lpv, schedule, (ua, ub), (0.0, 0.0), edges=np.array([ua, ub]))
+        cells = closed_loop_cells(lpv, schedule, Region((ua, ub)), edges=np.array([ua, ub]))
         parts.append(certify(cells, decay=decay, margin=margin, solver=solver, polish=polish))
-    cert = Certificate("frozen-speed", decay, margin, np.asarray(edges, float),
-                       [c for p in parts for c in p.cells], solver=solver)
-    cert.status = "; ".join(dict.fromkeys(p.status for p in parts))
-    cert.formulation = ", ".join(dict.fromkeys(p.formulation for p in parts))
-    cert.solve_time_s = sum(p.solve_time_s for p in parts)
-    cert.variables = sum(p.variables for p in parts)
-    cert.blocks = sum(p.blocks for p in parts)
-    cert.worst = [w for p in parts for w in (p.worst or [np.inf] * len(p.cells))]
-    cert.notes = [note for p in parts for note in p.notes]
-    if all(p.P is not None for p in parts):
-        cert.P = np.array([p.P for p in parts for _ in p.cells])
-    cert.verified = all(p.proved for p in parts)
-    failing = [c.speeds + c.accelerations for p in parts if not p.proved for c in p.cells]
+    cells = tuple(c for p in parts for c in p.cells)
+    cert = Certificate(
+        "frozen-speed", decay, margin, np.asarray(edges, float), cells, solver=solver,
+        P=np.array([p.P for p in parts for _ in p.cells])
+        if all(p.P is not None for p in parts) else None,
+        status="; ".join(dict.fromkeys(p.status for p in parts)),
+        formulation=", ".join(dict.fromkeys(p.formulation for p in parts)),
+        solve_time_s=sum(p.solve_time_s for p in parts),
+        variables=sum(p.variables for p in parts), blocks=sum(p.blocks for p in parts),
+        check=Check(all(p.proved for p in parts),
+                    tuple(w for p in parts for w in (p.worst or [np.inf] * len(p.cells))),
+                    tuple(note for p in parts for note in p.notes)))
+    failing = [c.speed_range + c.acceleration_range for p in parts if not p.proved
+               for c in p.cells]
     return cert, np.array([c.scale for c in cert.cells]), failing

@@ -37,6 +37,7 @@ import numpy as np
 from ..errors import ParameterError
 from ..stabilisers.passive import critical_damping
 from ..vehicle.rotor import with_scaled_rotor
+from .region import Region
 from .synthesis import Limits, Synthesis, synthesise
 
 __all__ = ["LMISizing", "PassiveSearch", "minimum_momentum_lmi"]
@@ -84,11 +85,11 @@ class LMISizing:
         return self.synthesis is not None
 
 
-def minimum_momentum_lmi(vehicle, speeds, accelerations, limits: Limits, *,
+def minimum_momentum_lmi(vehicle, region: Region, limits: Limits, *,
                          bounds=(5.0, 400.0), tolerance: float = 0.02, nodes: int = 5,
                          decay: float = 0.0, passive: PassiveSearch | None = None,
                          probes: int = 3, progress=lambda text: None) -> LMISizing:
-    """Bisect I_g Omega in ``bounds`` (N m s) to a relative ``tolerance``, the gains
+    """Bisect I_g Omega in ``bounds`` (N m s) to a relative ``tolerance`` over ``region``, the gains
     synthesised or (``passive``) a spring searched (see module doc); ``progress(text)``
     after each trial."""
     lo, hi = (float(b) for b in bounds)
@@ -106,7 +107,7 @@ def minimum_momentum_lmi(vehicle, speeds, accelerations, limits: Limits, *,
             k_last = next(reversed(springs.values()))[0]
             candidates.sort(key=lambda spring: abs(math.log(spring[0] / k_last)))
         for spring in candidates:
-            syn = synthesise(sized, speeds, accelerations, nodes=nodes, decay=decay,
+            syn = synthesise(sized, region, nodes=nodes, decay=decay,
                              limits=limits, passive=spring, feasibility=True)
             if syn.feasible:
                 break

@@ -40,6 +40,7 @@ from ..model.linearise import model_coordinates, operating_point_function
 from ..stabilisers.active import CONTROLLED_STATES
 from . import bernstein
 from .lyapunov import Cell
+from .region import Region
 
 __all__ = ["LPVModel", "balancing", "lpv_form", "closed_loop_cells"]
 
@@ -205,33 +206,29 @@ def closed_loop_matrix(lpv: LPVModel, schedule, u, a, piece: str) -> np.ndarray:
     return A - lpv.B[None, :, j:j + 1] * np.einsum("mc,mcn->mn", K, T)[:, None, :]
 
 
-def speed_edges(schedule, speeds: tuple[float, float], pieces: int = 1) -> np.ndarray:
-    """Cell edges in speed: the region's ends and the schedule's set-points inside it (the
+def speed_edges(schedule, speed_range: tuple[float, float], pieces: int = 1) -> np.ndarray:
+    """Cell edges in speed: the interval's ends and the schedule's set-points inside it (the
     gains are linear between set-points), each interval then cut into ``pieces``."""
-    u_lo, u_hi = speeds
+    u_lo, u_hi = speed_range
     inside = [] if schedule is None else [u for u in schedule.speeds if u_lo < u < u_hi]
     edges = np.array([u_lo, *inside, u_hi])
     return np.unique(np.concatenate([np.linspace(x, y, pieces + 1)
                                      for x, y in zip(edges[:-1], edges[1:])]))
 
 
-def closed_loop_cells(lpv: LPVModel, schedule, speeds: tuple[float, float],
-                      accelerations: tuple[float, float], pieces: int = 1, edges=None,
+def closed_loop_cells(lpv: LPVModel, schedule, region: Region, pieces: int = 1, edges=None,
                       scale=None, accel_pieces: int = 1) -> list[Cell]:
-    """Cells of the region (at ``edges`` in speed, by default ``speed_edges``) with the
+    """Cells of ``region`` (at ``edges`` in speed, by default ``speed_edges``) with the
     Bernstein coefficients of the balanced closed loop, one cell per polynomial piece that
     governs part of it, each with its balancing D = diag(scale) (coordinates z = D^-1 x).
     ``scale``: one vector for every cell, one per speed interval (rows), or None: each speed
     interval balanced at its own middle (a closed loop whose fast and slow states trade
     places over 0.5-80 m/s is poorly balanced anywhere by one D; the Lyapunov function is
     carried from cell to cell by ``lyapunov.in_cell``)."""
-    u_lo, u_hi = speeds
-    a_lo, a_hi = accelerations
-    if not (0 < u_lo < u_hi) or a_lo > a_hi:
-        raise ParameterError(f"region: speeds {u_lo:g}..{u_hi:g} m/s and accelerations "
-                             f"{a_lo:g}..{a_hi:g} m/s^2: need 0 < u_min < u_max, a_min <= a_max")
+    u_lo, u_hi = region.speed_range
+    a_lo, a_hi = region.acceleration_range
     if edges is None:
-        edges = speed_edges(schedule, speeds, pieces)
+        edges = speed_edges(schedule, region.speed_range, pieces)
     knots = set(schedule.speeds) if schedule is not None else set()
     if any(lo < k < hi for k in knots for lo, hi in zip(edges[:-1], edges[1:])):
         raise ParameterError("cell edges must include every set-point inside the region")

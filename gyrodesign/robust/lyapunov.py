@@ -55,16 +55,17 @@ from __future__ import annotations
 import enum
 import time
 import warnings
-from dataclasses import dataclass, field
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..errors import ParameterError
 from . import bernstein
+from .region import Region
 from .unknowns import Unknowns
 
-__all__ = ["FORMS", "Cell", "Certificate", "Verdict", "certify", "lmi_blocks", "proved_statement",
-           "region_text", "verify"]
+__all__ = ["FORMS", "Cell", "Certificate", "Check", "Verdict", "certify", "lmi_blocks",
+           "proved_statement", "verify"]
 
 FORMS = ("quadratic", "parameter-dependent", "jerk-bounded", "frozen-speed")
 
@@ -89,8 +90,8 @@ def solver_defaults(solver: str) -> dict:
 class Cell:
     """A region cell and the Bernstein coefficients (d_u+1, d_a+1, n, n) of A on it."""
 
-    speeds: tuple[float, float]
-    accelerations: tuple[float, float]
+    speed_range: tuple[float, float]          # m/s
+    acceleration_range: tuple[float, float]   # m/s^2
     coefficients: np.ndarray
     piece: str = ""                   # which polynomial piece of the model (robust/lpv.py)
     scale: np.ndarray | None = None   # its coordinates z = D^-1 x, D = diag(scale); None: I
@@ -112,7 +113,23 @@ class Verdict(str, enum.Enum):
 _UNDECIDED = ("not solved", "user_limit", "solver_error")
 
 
-@dataclass
+@dataclass(frozen=True)
+class Check:
+    """What ``verify`` found: every inequality holds (``ok``), the largest coefficient
+    eigenvalue per cell (``worst``), and why not (``notes``)."""
+
+    ok: bool = False
+    worst: tuple[float, ...] = ()
+    notes: tuple[str, ...] = ()
+
+    def noted(self, note: str) -> "Check":
+        return replace(self, notes=(*self.notes, note))
+
+
+UNCHECKED = Check()
+
+
+@dataclass(frozen=True)
 class Certificate:
     """What was tried, what the solver said, and what the independent check found."""
 
@@ -120,16 +137,14 @@ class Certificate:
     decay: float
     margin: float
     nodes: np.ndarray                          # speed nodes of P(u)
-    cells: list[Cell]
+    cells: tuple[Cell, ...]
     P: np.ndarray | None = None                # (len(nodes), n, n), or None if no solution
     status: str = "not solved"                 # solver status or the reason for "unknown"
     solver: str = ""
     solve_time_s: float = 0.0
     variables: int = 0
     blocks: int = 0
-    verified: bool = False
-    worst: list[float] = field(default_factory=list)     # per cell: largest coefficient eig
-    notes: list[str] = field(default_factory=list)
+    check: Check = UNCHECKED                   # ``verify``'s finding on P
     jerk: float | None = None                  # J, m/s^3: P(u, a_x) (form "jerk-bounded")
     accel_nodes: np.ndarray | None = None      # acceleration nodes of P(u, a_x)
     # the problem that gave P: "feasibility", "least-conditioned" (min kappa) or
@@ -137,8 +152,20 @@ class Certificate:
     formulation: str = ""
 
     @property
+    def verified(self) -> bool:
+        return self.check.ok
+
+    @property
+    def worst(self) -> tuple[float, ...]:
+        return self.check.worst
+
+    @property
+    def notes(self) -> tuple[str, ...]:
+        return self.check.notes
+
+    @property
     def proved(self) -> bool:
-        return self.P is not None and self.verified
+        return self.P is not None and self.check.ok
 
     @property
     def verdict(self) -> Verdict:
@@ -149,17 +176,8 @@ class Certificate:
         return Verdict.NOT_PROVED
 
 
-def region_text(speeds, accelerations) -> str:
-    """The region a certificate speaks of, in words (u' = a_x)."""
-    (u0, u1), (a0, a1) = speeds, accelerations
-    if a0 == a1:
-        return (f"every constant speed in {u0:g}-{u1:g} m/s (u' = 0)" if a0 == 0 else
-                f"every speed in {u0:g}-{u1:g} m/s with u' = a_x = {a0:g} m/s^2 throughout")
-    return f"every speed in {u0:g}-{u1:g} m/s with u' = a_x in [{a0:g}, {a1:g}] m/s^2"
-
-
-def proved_statement(cert: "Certificate", speeds, accelerations) -> str:
-    """What a proved ``cert`` over the region proves, in one sentence: written from its form,
+def proved_statement(cert: "Certificate", region: Region) -> str:
+    """What a proved ``cert`` over ``region`` proves, in one sentence: written from its form,
     decay rate, jerk bound and cells, so a reader can regenerate it from checked contents."""
     rate = f"exponentially with rate {cert.decay:g} 1/s" if cert.decay else "asymptotically"
     kinds = {
@@ -172,7 +190,7 @@ def proved_statement(cert: "Certificate", speeds, accelerations) -> str:
         "parameter-dependent": "a Lyapunov function P(u) continuous and piecewise affine in speed",
     }
     return (f"proved: the closed loop is stable {rate} for "
-            f"{region_text(speeds, accelerations)}, by {kinds[cert.form]}, checked by numpy on "
+            f"{region.text()}, by {kinds[cert.form]}, checked by numpy on "
             f"{len(cert.cells)} cells")
 
 
@@ -181,9 +199,9 @@ def node_scales(cells, nodes) -> list:
     there (of the last cell, for the region's end); None where the cells have none."""
     out = [None] * len(nodes)
     for cell in reversed(cells):
-        out[int(np.searchsorted(nodes, cell.speeds[1]))] = cell.scale
+        out[int(np.searchsorted(nodes, cell.speed_range[1]))] = cell.scale
     for cell in reversed(cells):
-        out[int(np.searchsorted(nodes, cell.speeds[0]))] = cell.scale
+        out[int(np.searchsorted(nodes, cell.speed_range[0]))] = cell.scale
     return out
 
 
@@ -198,8 +216,7 @@ def in_cell(P, node_scale, cell: Cell):
 
 
 def _node_indices(cells, nodes):
-    return [(int(np.searchsorted(nodes, c.speeds[0])), int(np.searchsorted(nodes, c.speeds[1])))
-            for c in cells]
+    return [tuple(int(np.searchsorted(nodes, u)) for u in c.speed_range) for c in cells]
 
 
 def _t(M):
@@ -218,7 +235,7 @@ def lmi_blocks(cell: Cell, Pa, Pb, decay: float, quadratic: bool):
     Rs = bernstein.elevate(da, DA)
     Rt1, Rs1 = bernstein.elevate(1, DU), bernstein.elevate(1, DA)
     P = (Pa, Pb)
-    (u_a, u_b), (a_lo, a_hi) = cell.speeds, cell.accelerations
+    (u_a, u_b), (a_lo, a_hi) = cell.speed_range, cell.acceleration_range
     dP = 0 if quadratic else (Pb - Pa) / (u_b - u_a)
     blocks = []
     for m in range(DU + 1):
@@ -249,7 +266,7 @@ def jerk_blocks(cell: Cell, P, decay: float, jerk: float):
     C = cell.coefficients
     du, da = C.shape[0] - 1, C.shape[1] - 1
     DU, DS = du + 1, max(da + 1, 2)
-    (u_a, u_b), (a_lo, a_hi) = cell.speeds, cell.accelerations
+    (u_a, u_b), (a_lo, a_hi) = cell.speed_range, cell.acceleration_range
     wu, ws, w11 = bernstein.product_weights(du, 1), bernstein.product_weights(da, 1), \
         bernstein.product_weights(1, 1)
     Ru1, Rs = bernstein.elevate(1, DU), {q: bernstein.elevate(q, DS) for q in (0, 1, 2, da + 1)}
@@ -293,12 +310,19 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
     it does when the feasible answer fails the re-check."""
     import cvxpy as cp
 
-    nodes = np.unique(np.concatenate([c.speeds for c in cells]))
+    nodes = np.unique(np.concatenate([c.speed_range for c in cells]))
     n = cells[0].coefficients.shape[-1]
     form = "quadratic" if quadratic else "parameter-dependent" if jerk is None else "jerk-bounded"
-    cert = Certificate(form, decay, margin, nodes, list(cells), solver=solver, jerk=jerk)
+    if jerk is not None and (jerk < 0 or any(c.acceleration_range[0] == c.acceleration_range[1]
+                                             for c in cells)):
+        raise ParameterError(f"jerk = {jerk:g} m/s^3: needs jerk >= 0 and an acceleration "
+                             "interval (a_min < a_max)")
+    accel_nodes = None if jerk is None else \
+        np.unique(np.concatenate([c.acceleration_range for c in cells]))
+    cert = Certificate(form, decay, margin, nodes, tuple(cells), solver=solver, jerk=jerk,
+                       accel_nodes=accel_nodes)
     eye = np.eye(n)
-    count, all_blocks = _block_function(cert, cells, nodes, quadratic, decay, jerk)
+    count, all_blocks = _block_function(cert, quadratic)
     unknowns = Unknowns([(n, n, True)] * count)
     P, blocks = unknowns.matrices, unknowns.affine(all_blocks, stacked=True)
     first_order = solver.upper() in FIRST_ORDER
@@ -308,26 +332,27 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
         t, kappa = cp.Variable(), cp.Parameter(nonneg=True)
         constraints = [blocks << -t * eye] + [p << kappa * eye for p in P]
         objective, spreads = cp.Maximize(t), SPREADS
-        cert.formulation = "maximum-margin"
+        formulation = "maximum-margin"
     else:                  # feasibility first; the least-conditioned problem if needed
         spread = cp.Variable()
         feasible = [blocks << -margin * eye] + [p >> eye for p in P]
-        cert.variables, cert.blocks = unknowns.size, blocks.shape[0] + len(P)
-        _solve(cert, cp.Problem(cp.Minimize(0), feasible), unknowns, solver, dict(options),
-               nodes, quadratic, jerk)
+        cert = replace(cert, variables=unknowns.size, blocks=blocks.shape[0] + len(P),
+                       formulation="feasibility")
+        cert = _solve(cert, cp.Problem(cp.Minimize(0), feasible), unknowns, dict(options),
+                      quadratic)
         # infeasible decides (min kappa has the same feasible set); a proof ends it unless
         # the well-conditioned P is asked for
-        cert.formulation = "feasibility"
         if cert.status in ("infeasible", "infeasible_inaccurate") or (cert.proved and
                                                                        not polish):
             return cert
         proof = cert.P if cert.proved else None
-        cert.P, cert.verified = None, False
+        cert = replace(cert, P=None, check=replace(cert.check, ok=False))
         constraints = [blocks << -margin * eye] + [p << spread * eye for p in P]
         objective, spreads = cp.Minimize(spread), (None,)
+        formulation = "least-conditioned"
     constraints += [p >> eye for p in P]
-    cert.variables = unknowns.size + 1
-    cert.blocks = blocks.shape[0] + 2 * len(P)
+    cert = replace(cert, variables=unknowns.size + 1, blocks=blocks.shape[0] + 2 * len(P),
+                   formulation=formulation)
     problem = cp.Problem(objective, constraints)
     budget = options.pop("time_limit_secs", None)     # SCS: one budget for all the kappas
     for value in spreads:
@@ -338,28 +363,25 @@ def certify(cells: list[Cell], *, quadratic: bool = False, decay: float = 0.0,
         if first_order:
             kappa.value = value
             tried.append(value)
-        if _solve(cert, problem, unknowns, solver, options, nodes, quadratic, jerk):
+        cert = _solve(cert, problem, unknowns, options, quadratic)
+        if cert.proved:
             break
     if tried:
         margin_found = "" if cert.proved or t.value is None else f", best margin {t.value:.3g}"
-        cert.status += f" (kappa = {tried[-1]:g}{margin_found})"
-    elif not first_order:
-        cert.formulation = "least-conditioned"
-        if not cert.proved and proof is not None:      # the polish failed: the proof stands
-            cert.P, cert.formulation = proof, "feasibility"
-            verify(cert)
+        cert = replace(cert, status=cert.status + f" (kappa = {tried[-1]:g}{margin_found})")
+    elif not first_order and not cert.proved and proof is not None:
+        # the polish failed: the proof stands
+        cert = replace(cert, P=proof, formulation="feasibility")
+        cert = replace(cert, check=verify(cert))
     return cert
 
 
-def _block_function(cert: Certificate, cells, nodes, quadratic: bool, decay: float, jerk):
+def _block_function(cert: Certificate, quadratic: bool):
     """(the number of P's, Ps -> every Bernstein block of the decrease condition): one P
-    (quadratic), one per speed node, or with ``jerk`` one per (speed, acceleration) node
+    (quadratic), one per speed node, or with a jerk bound one per (speed, acceleration) node
     (``cert.accel_nodes``)."""
+    cells, nodes, decay, jerk = cert.cells, cert.nodes, cert.decay, cert.jerk
     if jerk is not None:
-        if jerk < 0 or any(c.accelerations[0] == c.accelerations[1] for c in cells):
-            raise ParameterError(f"jerk = {jerk:g} m/s^3: needs jerk >= 0 and an acceleration "
-                                 "interval (a_min < a_max)")
-        cert.accel_nodes = np.unique(np.concatenate([c.accelerations for c in cells]))
         width = cert.accel_nodes.size
 
         def all_blocks(*Ps):
@@ -378,28 +400,30 @@ def _block_function(cert: Certificate, cells, nodes, quadratic: bool, decay: flo
     return 1 if quadratic else nodes.size, all_blocks
 
 
-def _solve(cert: Certificate, problem, unknowns, solver: str, options: dict, nodes,
-           quadratic: bool, jerk) -> bool:
-    """Solve ``problem`` into ``cert`` (status, time, P) and verify the answer (rescaled if
-    need be); True if it is a proof."""
+def _solve(cert: Certificate, problem, unknowns, options: dict, quadratic: bool) -> Certificate:
+    """``cert`` with ``problem`` solved: its status and time, and for a solution its P and
+    the check of it (rescaled if need be: ``_rescale``)."""
     import cvxpy as cp
 
     start = time.perf_counter()
     try:
         with warnings.catch_warnings():   # "may be inaccurate": verify decides
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=solver, **options)
-        cert.status = problem.status
+            problem.solve(solver=cert.solver, **options)
+        status = problem.status
     except cp.error.SolverError as exc:
-        cert.status = f"unknown (solver error: {str(exc).splitlines()[0]})"
-    cert.solve_time_s += time.perf_counter() - start
+        status = f"unknown (solver error: {str(exc).splitlines()[0]})"
+    cert = replace(cert, status=status,
+                   solve_time_s=cert.solve_time_s + time.perf_counter() - start)
     if problem.status not in ("optimal", "optimal_inaccurate"):
-        return False
-    values, n = unknowns.values(), cert.cells[0].coefficients.shape[-1]
-    cert.P = (np.array(values).reshape(nodes.size, len(cert.accel_nodes), n, n)
-              if jerk is not None else np.array(values if not quadratic
+        return cert
+    values, n, nodes = unknowns.values(), cert.cells[0].coefficients.shape[-1], cert.nodes
+    P = (np.array(values).reshape(nodes.size, len(cert.accel_nodes), n, n)
+         if cert.jerk is not None else np.array(values if not quadratic
                                                 else values * nodes.size))
-    return verify(cert) or _rescale(cert)
+    cert = replace(cert, P=P)
+    cert = replace(cert, check=verify(cert))
+    return cert if cert.proved else (_rescale(cert) or cert)
 
 
 def _ends(P, cells, nodes):
@@ -414,8 +438,8 @@ def _corners(grid, cells, nodes, accel_nodes):
     scales = node_scales(cells, nodes)
     out = []
     for cell in cells:
-        iu = [int(np.searchsorted(nodes, u)) for u in cell.speeds]
-        ia = [int(np.searchsorted(accel_nodes, a)) for a in cell.accelerations]
+        iu = [int(np.searchsorted(nodes, u)) for u in cell.speed_range]
+        ia = [int(np.searchsorted(accel_nodes, a)) for a in cell.acceleration_range]
         out.append([[in_cell(grid[i][k], scales[i], cell) for k in ia] for i in iu])
     return out
 
@@ -424,43 +448,39 @@ def _symmetric(P: np.ndarray) -> np.ndarray:
     return 0.5 * (P + _t(P))
 
 
-def _rescale(cert: Certificate) -> bool:
-    """Scale P by the constant that brings it to P >= I and its blocks to <= -margin I (every
-    inequality but P >= I is homogeneous in P), then re-verify; False if no scale can."""
+def _rescale(cert: Certificate) -> Certificate | None:
+    """``cert`` with P scaled by the constant that brings it to P >= I and its blocks to
+    <= -margin I (every inequality but P >= I is homogeneous in P), and checked again; None
+    if no scale can."""
     P = _symmetric(cert.P)
     low, worst = np.linalg.eigvalsh(P).min(), max(cert.worst, default=0.0)
     if low <= 0 or worst >= 0:
-        return False
+        return None
     scale = max(1 / low, cert.margin / -worst, 1.0)
-    cert.P = P * scale
-    ok = verify(cert)
-    cert.notes.append(f"P scaled by {scale:.6g} (homogeneous inequalities, module doc)")
-    return ok
+    scaled = replace(cert, P=P * scale)
+    return replace(scaled, check=verify(scaled).noted(
+        f"P scaled by {scale:.6g} (homogeneous inequalities, module doc)"))
 
 
-def verify(cert: Certificate, grid: int = 25) -> bool:
+def verify(cert: Certificate, grid: int = 25) -> Check:
     """Re-check every inequality of ``cert`` with numpy: P(u) >= I (1e-6) at every node, every
     Bernstein coefficient block <= -margin/2 (the proof), and the inequality itself on a
-    ``grid`` x 3 sample of each cell (a sanity check of the proof's algebra)."""
-    cert.notes, cert.worst = [], []
-    cert.verified = False
+    ``grid`` x 3 sample of each cell (a sanity check of the proof's algebra).  A pure
+    function: the certificate is not changed (``replace(cert, check=verify(cert))``)."""
     if cert.P is None:
-        return False
+        return UNCHECKED
     P = np.asarray(cert.P, dtype=float)
     terms = _terms_problems(cert, P)
     if terms:
-        cert.notes += terms
-        return False
-    ok = True
+        return Check(False, (), tuple(terms))
+    notes, worsts = [], []
     asym = np.abs(P - _t(P)).max()
     if asym > 1e-9 * max(np.abs(P).max(), 1.0):
-        cert.notes.append(f"P is not symmetric (by {asym:.1e})")
-        ok = False
+        notes.append(f"P is not symmetric (by {asym:.1e})")
     Ps = _symmetric(P)
     low = np.linalg.eigvalsh(Ps).min()
     if low < 1 - 1e-6:
-        cert.notes.append(f"P(u) >= I fails: smallest eigenvalue {low:.6g}")
-        ok = False
+        notes.append(f"P(u) >= I fails: smallest eigenvalue {low:.6g}")
     quadratic = cert.form == "quadratic"
     if cert.jerk is not None:                        # P(u, a_x) at each cell's corners
         ends = _corners(Ps, cert.cells, cert.nodes, cert.accel_nodes)
@@ -478,28 +498,24 @@ def verify(cert: Certificate, grid: int = 25) -> bool:
             blocks = jerk_blocks(cell, corners, cert.decay, cert.jerk)
             sides = _bilinear_sides(cell, corners, cert.decay, cert.jerk)
         worst = max(np.linalg.eigvalsh(0.5 * (b + b.T)).max() for b in blocks)
-        cert.worst.append(float(worst))
+        worsts.append(float(worst))
         # below round-off no eigenvalue is known to be negative, whatever margin is claimed
         needed = max(0.5 * cert.margin,
                      ROUND_OFF * np.abs(at).max() * np.abs(cell.coefficients).max())
         if worst > -needed:
-            ok = False
-            cert.notes.append(f"cell {cell.speeds[0]:g}-{cell.speeds[1]:g} m/s, a_x "
-                              f"{cell.accelerations[0]:g}..{cell.accelerations[1]:g}: a "
-                              f"coefficient block has eigenvalue {worst:+.3g} > "
-                              f"-{needed:.3g}")
+            notes.append(f"cell {cell.speed_range[0]:g}-{cell.speed_range[1]:g} m/s, a_x "
+                         f"{cell.acceleration_range[0]:g}..{cell.acceleration_range[1]:g}: a "
+                         f"coefficient block has eigenvalue {worst:+.3g} > -{needed:.3g}")
         # Sample the inequality itself (independent of the Bernstein algebra).
         t = np.repeat(np.linspace(0, 1, grid), 3)
         s = np.tile([0.0, 0.5, 1.0], grid)
         A = bernstein.evaluate(cell.coefficients, t, s)
-        u_a, u_b = cell.speeds
+        u_a, u_b = cell.speed_range
         for tk, sk, Ak in zip(t, s, A):
             if any(np.linalg.eigvalsh(0.5 * (L + L.T)).max() >= 0 for L in sides(tk, sk, Ak)):
-                ok = False
-                cert.notes.append(f"sampled inequality fails at u = {u_a + tk * (u_b - u_a):.4g}")
+                notes.append(f"sampled inequality fails at u = {u_a + tk * (u_b - u_a):.4g}")
                 break
-    cert.verified = ok
-    return ok
+    return Check(not notes, tuple(worsts), tuple(notes))
 
 
 def _terms_problems(cert: Certificate, P: np.ndarray) -> list[str]:
@@ -525,7 +541,7 @@ def _terms_problems(cert: Certificate, P: np.ndarray) -> list[str]:
 
 def _affine_sides(cell: Cell, Pa, Pb, decay: float, quadratic: bool):
     """(t, s, A) -> the left side A^T P + P A + a_x P' + 2 alpha P there (P affine in u)."""
-    (u_a, u_b), (a_lo, a_hi) = cell.speeds, cell.accelerations
+    (u_a, u_b), (a_lo, a_hi) = cell.speed_range, cell.acceleration_range
     dP = 0 if quadratic else (Pb - Pa) / (u_b - u_a)
 
     def sides(t, s, A):
@@ -536,7 +552,7 @@ def _affine_sides(cell: Cell, Pa, Pb, decay: float, quadratic: bool):
 
 def _bilinear_sides(cell: Cell, corners, decay: float, jerk: float):
     """(t, s, A) -> the left sides at a_x' = -jerk and +jerk there (P bilinear)."""
-    (u_a, u_b), (a_lo, a_hi) = cell.speeds, cell.accelerations
+    (u_a, u_b), (a_lo, a_hi) = cell.speed_range, cell.acceleration_range
     (P00, P01), (P10, P11) = corners
 
     def sides(t, s, A):

@@ -56,6 +56,7 @@ from ..vehicle.overrides import with_rider_lean
 from .bernstein import elevate
 from .lpv import closed_loop_cells, closed_loop_matrix, lpv_form
 from .lyapunov import Cell, lmi_blocks, solver_defaults
+from .region import Region
 from .unknowns import Unknowns
 
 __all__ = ["Limits", "Synthesis", "synthesise"]
@@ -95,7 +96,7 @@ class Limits:
                                  "rad/(N m s^0.5): must be > 0")
 
 
-@dataclass
+@dataclass(frozen=True)
 class Synthesis:
     """The result: the schedule (or None), the solver's word, the problem size."""
 
@@ -138,11 +139,11 @@ class Synthesis:
         return _verdict(self.status, self.relaxations, self.binding)
 
 
-def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: int = 5,
+def synthesise(vehicle, region: Region = Region((5.0, 60.0)), *, nodes: int = 5,
                decay: float = 0.0, limits: Limits = Limits(), margin: float = 1e-3,
                solver: str = "CLARABEL", passive: tuple[float, float] | None = None,
                feasibility: bool = False, diagnose: bool = False) -> Synthesis:
-    """Gains K(u) for ``vehicle``'s active gyroscope over the region (the smallest, or with
+    """Gains K(u) for ``vehicle``'s active gyroscope over ``region`` (the smallest, or with
     ``feasibility`` any), or with ``passive = (k_s, c_s)`` (N m/rad, N m s/rad) the check of
     that spring and damper (module text).  With ``diagnose``, a synthesis that fails is
     re-solved with each limit relaxed to say which binds (``_diagnosis``: a few trials, so
@@ -154,29 +155,36 @@ def synthesise(vehicle, speeds=(5.0, 60.0), accelerations=(0.0, 0.0), *, nodes: 
     >>> paper_like = {"front_tyre.aligning_coefficient": 0.0,     # capsize as the paper's
     ...               "rear_tyre.aligning_coefficient": 0.0}
     >>> bike = gd.with_overrides(gd.load_vehicle("reference"), paper_like)
-    >>> result = gd.synthesise(bike, speeds=(20.0, 40.0), nodes=2)
+    >>> result = gd.synthesise(bike, gd.Region((20.0, 40.0)), nodes=2)
     >>> result.feasible
     True
     """
-    trial = functools.partial(_synthesise, vehicle, speeds, accelerations, nodes=nodes,
+    if not isinstance(region, Region):
+        raise ParameterError(f"region = {region!r}: must be a Region(speed_range, "
+                             "acceleration_range)")
+    if region.jerk is not None:
+        raise ParameterError(f"region.jerk = {region.jerk:g} m/s^3: the synthesis has no jerk "
+                             "bound (Q(u) depends on speed only); certify its gains with one")
+    trial = functools.partial(_synthesise, vehicle, region, nodes=nodes,
                               decay=decay, margin=margin, solver=solver, passive=passive,
                               feasibility=feasibility)
     result = trial(limits)
     if diagnose and not result.feasible:
         start = time.perf_counter()
-        result.relaxations, result.witnesses = _diagnosis(trial, limits)
-        result.diagnosis_time_s = time.perf_counter() - start
+        relaxations, witnesses = _diagnosis(trial, limits)
+        result = dataclasses.replace(result, relaxations=relaxations, witnesses=witnesses,
+                                     diagnosis_time_s=time.perf_counter() - start)
     return result
 
 
-def _synthesise(vehicle, speeds, accelerations, limits: Limits, *, nodes, decay, margin,
+def _synthesise(vehicle, region: Region, limits: Limits, *, nodes, decay, margin,
                 solver, passive, feasibility, relax: str | None = None) -> Synthesis:
     """One synthesis (``synthesise``); with ``relax`` (a name of ``RELAXABLE``) that limit's
     squared bound is a variable, minimised with the other limits kept, and the result's
     ``limits`` carry the value the gains found reach (so the re-check holds it to that)."""
     import cvxpy as cp
 
-    lmis = _SynthesisLMIs.of(vehicle, speeds, accelerations, limits, nodes=nodes, decay=decay,
+    lmis = _SynthesisLMIs.of(vehicle, region, limits, nodes=nodes, decay=decay,
                              margin=margin, passive=passive)
     Q, Y = lmis.split(*lmis.unknowns.matrices)
     decrease = lmis.unknowns.affine(lambda *M: lmis.stability_blocks(*lmis.split(*M)),
@@ -208,14 +216,13 @@ def _synthesise(vehicle, speeds, accelerations, limits: Limits, *, nodes, decay,
     if status not in _SOLVED:
         return result
     Qv, Yv = lmis.split(*lmis.unknowns.values())
-    result.reached = _reached(Qv, Yv, lmis.c_sigma, limits)
-    if relax is not None:
-        reached = max(result.reached[relax], 1e-300)   # Limits refuses 0
-        result.limits = dataclasses.replace(limits, **{relax: reached})
-    result.notes = tuple(lmis.check(Qv, Yv, result.limits))
-    result.verified = not result.notes
-    result.schedule = lmis.schedule(Qv, Yv, speeds, accelerations)
-    return result
+    reached = _reached(Qv, Yv, lmis.c_sigma, limits)
+    if relax is not None:         # the re-check holds the gains to what they reach
+        limits = dataclasses.replace(limits, **{relax: max(reached[relax], 1e-300)})  # not 0
+    notes = tuple(lmis.check(Qv, Yv, limits))
+    return dataclasses.replace(result, limits=limits, reached=reached, notes=notes,
+                               verified=not notes,
+                               schedule=lmis.schedule(Qv, Yv, region))
 
 
 @dataclass(frozen=True)
@@ -242,24 +249,23 @@ class _SynthesisLMIs:
         return len(self.lpv.state_names)
 
     @classmethod
-    def of(cls, vehicle, speeds, accelerations, limits, *, nodes, decay, margin, passive):
+    def of(cls, vehicle, region: Region, limits, *, nodes, decay, margin, passive):
         if not 2 <= nodes <= 65:
             raise ParameterError(f"nodes = {nodes}: must be from 2 to 65 speeds")
         lpv = lpv_form(active_vehicle(with_rider_lean(vehicle, "locked")))
         if lpv.state_names != CONTROLLED_STATES:
             raise ParameterError(f"synthesis needs the states {', '.join(CONTROLLED_STATES)}")
-        edges = np.linspace(*speeds, nodes)
+        edges = np.linspace(*region.speed_range, nodes)
         j = lpv.input_names.index("swing_torque")
-        scale = _balancing(lpv, speeds, accelerations, j)   # one for the region: Q(u) and Y(u)
-        cells = closed_loop_cells(lpv, None, tuple(speeds), tuple(accelerations), edges=edges,
-                                  scale=scale)
+        scale = _balancing(lpv, region, j)   # one for the region: Q(u) and Y(u)
+        cells = closed_loop_cells(lpv, None, region, edges=edges, scale=scale)
         n = len(lpv.state_names)
         # Q(u) and Y(u) at the nodes, one vector of unknowns (``unknowns.py``)
         unknowns = Unknowns([(n, n, True)] * len(edges)
                             + ([(1, n, False)] * len(edges) if passive is None else []))
         # T = -K x, K = (k_s, c_s) on (sigma, sigma'); balanced: K D
         k_balanced = None if passive is None else \
-            _passive_gain(lpv, passive, edges, accelerations) * scale
+            _passive_gain(lpv, passive, edges, region.acceleration_range) * scale
         index = {s: k for k, s in enumerate(lpv.state_names)}
         x0, c_sigma = np.zeros(n), np.zeros(n)
         x0[index["roll"]] = limits.initial_roll / scale[index["roll"]]
@@ -279,11 +285,12 @@ class _SynthesisLMIs:
         axes), with the disturbance's column beside it when there is one (module text)."""
         out = []
         for cell in self.cells:
-            ia = int(np.searchsorted(self.edges, cell.speeds[0]))
-            ib = int(np.searchsorted(self.edges, cell.speeds[1]))
+            ia = int(np.searchsorted(self.edges, cell.speed_range[0]))
+            ib = int(np.searchsorted(self.edges, cell.speed_range[1]))
             # A Q + Q A^T - a Q' + 2 alpha Q: the analysis blocks with A^T and -a_x ...
-            dual = Cell(cell.speeds, (-cell.accelerations[0], -cell.accelerations[1]),
-                        np.swapaxes(cell.coefficients, -1, -2), cell.piece)
+            a_lo, a_hi = cell.acceleration_range
+            dual = Cell(cell.speed_range, (-a_lo, -a_hi), np.swapaxes(cell.coefficients, -1, -2),
+                        cell.piece)
             blocks = lmi_blocks(dual, Qs[ia], Qs[ib], self.decay, quadratic=False)
             du, da = cell.coefficients.shape[0], max(cell.coefficients.shape[1] - 1, 1)
             Rt = elevate(1, du)
@@ -346,9 +353,10 @@ class _SynthesisLMIs:
                 notes.append(f"{u:g} m/s: the torque bound fails")
         return notes
 
-    def schedule(self, Qv, Yv, speeds, accelerations) -> GainSchedule:
+    def schedule(self, Qv, Yv, region: Region) -> GainSchedule:
         """K = Y Q^-1 in balanced model coordinates -> model -> the paper's coordinates at
         each node and acceleration end (T depends on the normal loads, so on a_x)."""
+        (u0, u1), accelerations = region.speed_range, region.acceleration_range
         accels = sorted(set(accelerations))
         table = []
         for a_x in accels:
@@ -359,7 +367,7 @@ class _SynthesisLMIs:
             table.append(row)
         gains = np.array(table[0]) if len(accels) == 1 else np.array(table)
         return GainSchedule(tuple(float(u) for u in self.edges), gains, (),
-                            f"LMI synthesis over {speeds[0]:g}-{speeds[1]:g} m/s, a_x "
+                            f"LMI synthesis over {u0:g}-{u1:g} m/s, a_x "
                             f"{accelerations[0]:g}..{accelerations[1]:g} m/s^2", tuple(accels))
 
 
@@ -510,7 +518,7 @@ def _passive_gain(lpv, passive, edges, accelerations) -> np.ndarray:
     return gains[0]
 
 
-def _balancing(lpv, speeds, accelerations, j) -> np.ndarray:
+def _balancing(lpv, region: Region, j) -> np.ndarray:
     """The diagonal balancing of the design model closed by an LQR (Q = I, R = 1) at the
     region's middle.  Not the open loop's: there the swing angle is an integrator the
     dynamics hardly feel (its column is zero or nearly), and the open-loop balancing gave it
@@ -518,7 +526,8 @@ def _balancing(lpv, speeds, accelerations, j) -> np.ndarray:
     (measured: verified 26 and 50 N m s, "infeasible" 45 N m s)."""
     import scipy.linalg
 
-    u, a = 0.5 * (speeds[0] + speeds[1]), 0.5 * (accelerations[0] + accelerations[1])
+    (u0, u1), (a0, a1) = region.speed_range, region.acceleration_range
+    u, a = 0.5 * (u0 + u1), 0.5 * (a0 + a1)
     A = closed_loop_matrix(lpv, None, u, a, lpv.piece_at(u, a))[0]
     b = lpv.B[:, [j]]
     P = scipy.linalg.solve_continuous_are(A, b, np.eye(len(A)), np.eye(1))

@@ -28,7 +28,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -40,6 +40,7 @@ from ..vehicle import load_vehicle
 from ..vehicle.io import differing_fields, file_fields, vehicle_from_dict, vehicle_to_dict
 from .lpv import LPVModel, closed_loop_cells, lpv_form
 from .lyapunov import FORMS, Certificate, proved_statement, verify
+from .region import Region
 
 __all__ = ["FORMAT", "Verification", "parameters_digest", "read_certificate", "verify_file"]
 
@@ -70,7 +71,7 @@ def parameters_digest(parameters: dict) -> str:
     return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
-@dataclass
+@dataclass(frozen=True)
 class Verification:
     """What ``verify_file`` checked and found."""
 
@@ -82,7 +83,7 @@ class Verification:
     form: str
     decay: float
     cells: int
-    notes: list[str] = field(default_factory=list)
+    notes: tuple[str, ...] = ()
 
     def summary(self) -> str:
         """One line: the verdict and what it covers."""
@@ -98,7 +99,7 @@ class Verification:
         return {"valid": self.valid, "statement": self.statement, "vehicle": self.vehicle,
                 "vehicle_sha256": self.digest, "speeds_m_s": [u0, u1],
                 "accelerations_m_s2": [a0, a1], "form": self.form,
-                "decay_rate_1_s": self.decay, "cells": self.cells, "notes": self.notes}
+                "decay_rate_1_s": self.decay, "cells": self.cells, "notes": list(self.notes)}
 
 
 # -- the strict reader ---------------------------------------------------------------------
@@ -241,21 +242,21 @@ def read_certificate(path: str | Path) -> dict:
 
 # -- the checks ----------------------------------------------------------------------------
 
-def tiling_problem(cells, speeds, accelerations) -> str | None:
-    """None if ``cells`` ((speeds), (accelerations), piece) tile speeds x accelerations
+def tiling_problem(cells, speed_range, acceleration_range) -> str | None:
+    """None if ``cells`` ((speeds), (accelerations), piece) tile speed_range x acceleration_range
     exactly: speed intervals contiguous from u_min to u_max, and on each of them acceleration
     intervals contiguous from a_min to a_max; else what is wrong."""
     by_speed: dict = {}
     for s, a, _ in cells:
         by_speed.setdefault(s, set()).add(a)
     intervals = sorted(by_speed)
-    ends = [speeds[0]] + [u for iv in intervals for u in iv] + [speeds[1]]
+    ends = [speed_range[0]] + [u for iv in intervals for u in iv] + [speed_range[1]]
     # [u_min, a, b, b, c, ..., z, u_max]: every consecutive pair must meet
     if any(x != y for x, y in zip(ends[::2], ends[1::2])) \
             or any(lo >= hi for lo, hi in intervals):
-        return (f"the cells' speed intervals do not tile {speeds[0]:g}-{speeds[1]:g} m/s "
+        return (f"the cells' speed intervals do not tile {speed_range[0]:g}-{speed_range[1]:g} m/s "
                 f"exactly (they are {', '.join(f'{lo:g}-{hi:g}' for lo, hi in intervals)})")
-    a_min, a_max = accelerations
+    a_min, a_max = acceleration_range
     for iv in intervals:
         accels = sorted(by_speed[iv])
         if a_min == a_max:
@@ -352,18 +353,17 @@ def _differences(mine: dict, theirs: dict) -> list[str]:
             for key in differing_fields(mine, theirs)]
 
 
-def _rebuilt_cells(d: dict, lpv: LPVModel, schedule):
+def _rebuilt_cells(d: dict, lpv: LPVModel, schedule, region: Region):
     """The cells as the schedule and the LPV matrices make them, in the file's balancing."""
-    (speeds, accels) = d["region"]
     intervals = list(dict.fromkeys(c[0] for c in d["cells"]))
     scales = {}
     for cell, row in zip(d["cells"], d["scaling"]):
         scales.setdefault(cell[0], row)
     if d["form"] == "frozen-speed":
         return [cell for iv in intervals
-                for cell in closed_loop_cells(lpv, schedule, iv, (0.0, 0.0),
+                for cell in closed_loop_cells(lpv, schedule, Region(iv),
                                               edges=np.array(iv), scale=scales[iv])]
-    return closed_loop_cells(lpv, schedule, speeds, accels, edges=d["nodes_m_s"],
+    return closed_loop_cells(lpv, schedule, region, edges=d["nodes_m_s"],
                              scale=np.array([scales[iv] for iv in intervals]),
                              accel_pieces=d["acceleration_pieces"])
 
@@ -379,19 +379,24 @@ def verify_file(path: str | Path, vehicle=None) -> Verification:
     ...               "rear_tyre.aligning_coefficient": 0.0}
     >>> bike = gd.with_overrides(gd.load_vehicle("reference"), paper_like)
     >>> path = pathlib.Path(tempfile.mkdtemp()) / "cert.json"
-    >>> _ = gd.certify_schedule(bike, gd.table2_schedule(bike), (20.0, 40.0)).save(path)
+    >>> _ = gd.certify_schedule(bike, gd.table2_schedule(bike), gd.Region((20.0, 40.0))).save(path)
     >>> gd.verify_file(path).valid
     True
     """
     d = read_certificate(path)
+    statement, notes = _checked(d, vehicle)
+    return Verification(not notes, statement, d["vehicle"], d["vehicle_sha256"], d["region"],
+                        d["form"], float(d["decay_rate_1_s"]), len(d["cells"]), tuple(notes))
+
+
+def _checked(d: dict, vehicle) -> tuple[str, list[str]]:
+    """(the statement regenerated from the checked contents, or "", and why the certificate
+    is not valid: empty if it is)."""
     lpv, schedule, (speeds, accels) = d["lpv"], d["schedule"], d["region"]
     n = len(lpv.state_names)
-    report = Verification(False, "", d["vehicle"], d["vehicle_sha256"], d["region"], d["form"],
-                          float(d["decay_rate_1_s"]), len(d["cells"]))
-    notes = report.notes
-    notes += _terms_problems(d)
+    notes = _terms_problems(d)
     if d["form"] not in FORMS:
-        return report
+        return "", notes
     notes += _vehicle_problems(d, vehicle)
     tiling = tiling_problem(d["cells"], speeds, accels)
     if tiling:
@@ -407,26 +412,24 @@ def verify_file(path: str | Path, vehicle=None) -> Verification:
         notes.append(f"P has shape {d['P'].shape}: form {d['form']} on these cells needs "
                      f"{_expected_P_shape(d, n)}")
     if notes:
-        return report
+        return "", notes
     try:
-        cells = _rebuilt_cells(d, lpv, schedule)
+        region = Region(speeds, accels)
+        cells = _rebuilt_cells(d, lpv, schedule, region)
     except ParameterError as exc:
-        notes.append(f"the cells cannot be rebuilt from the schedule: {exc}")
-        return report
-    if [(c.speeds, c.accelerations, c.piece) for c in cells] != d["cells"]:
-        notes.append("the cells listed are not those the schedule and the model make of the "
-                     "region (set-points, acceleration cells or polynomial pieces)")
-        return report
-    accel_nodes = d["acceleration_nodes_m_s2"]
-    cert = Certificate(d["form"], float(d["decay_rate_1_s"]), float(d["margin"]), nodes, cells,
-                       P=d["P"], jerk=d["jerk_m_s3"], accel_nodes=accel_nodes)
-    ok = verify(cert)
-    notes += cert.notes
-    report.statement = proved_statement(cert, speeds, accels)
-    if ok and d["statement"] != report.statement:
+        return "", [f"the cells cannot be rebuilt from the schedule: {exc}"]
+    if [(c.speed_range, c.acceleration_range, c.piece) for c in cells] != d["cells"]:
+        return "", ["the cells listed are not those the schedule and the model make of the "
+                    "region (set-points, acceleration cells or polynomial pieces)"]
+    cert = Certificate(d["form"], float(d["decay_rate_1_s"]), float(d["margin"]), nodes,
+                       tuple(cells), P=d["P"], jerk=d["jerk_m_s3"],
+                       accel_nodes=d["acceleration_nodes_m_s2"])
+    check = verify(cert)
+    notes += check.notes
+    statement = proved_statement(cert, region)
+    if check.ok and d["statement"] != statement:
         notes.append("the statement in the file is not what its contents prove "
-                     f"(they prove: {report.statement})")
-    if ok and not d["proved"]:
+                     f"(they prove: {statement})")
+    if check.ok and not d["proved"]:
         notes.append("the inequalities hold although the file says not proved")
-    report.valid = ok and not notes
-    return report
+    return statement, notes

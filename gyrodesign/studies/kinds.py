@@ -26,6 +26,7 @@ from ..files import csv_text
 from ..model import LATERAL_INPUTS, linearise, vehicle_model
 from ..ranges import parse_interval, parse_range
 from ..robust.certificate import certify_schedule
+from ..robust.region import Region
 from ..simulation import (RiderGains, braking, cornering, simulate, standstill_recovery,
                           tune_rider)
 from ..stabilisers.active import closed_loop
@@ -331,10 +332,10 @@ def _run_certificate(spec, quick: bool, progress) -> KindResult:
         if variant.schedule is None:
             raise ParameterError(f"{spec.path or spec.name}: variant '{variant.name}': the "
                                  "certificate kind needs stabiliser = 'active'")
-        certs[variant.name] = certify_schedule(variant.vehicle, variant.schedule, s["speeds"],
-                                               s["accelerations"], form=s["form"],
+        region = Region(s["speeds"], s["accelerations"], s["jerk"] or None)
+        certs[variant.name] = certify_schedule(variant.vehicle, variant.schedule, region,
+                                               form=s["form"],
                                                pieces=s["pieces"], decay=s["decay"],
-                                               jerk=s["jerk"] or None,
                                                accel_pieces=s["accel_pieces"],
                                                solver=s["solver"])
         progress(variant.name)

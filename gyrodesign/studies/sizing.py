@@ -121,7 +121,7 @@ def _lmi_sizings(path, variant, angles, quick: bool = False):
     tolerance = min(4 * spec.tolerance, 0.5) if quick else spec.tolerance
     for angle in angles:
         limits = dataclasses.replace(spec.limits, swing_angle=math.radians(angle))
-        r = minimum_momentum_lmi(spec.vehicle, spec.speeds, spec.accelerations, limits,
+        r = minimum_momentum_lmi(spec.vehicle, spec.region, limits,
                                  bounds=spec.momentum_bounds, tolerance=tolerance,
                                  nodes=spec.nodes, decay=spec.decay, probes=1 if quick else 3)
         yield dict(lmi_angular_momentum=r.angular_momentum, lmi_found=r.found,

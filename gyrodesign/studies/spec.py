@@ -255,7 +255,7 @@ def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None, design: bool 
         problem = load_problem(path if base_dir is None else Path(base_dir) / path)
         if not design:
             return None, ""
-        result = synthesise(vehicle, problem.speeds, problem.accelerations, nodes=problem.nodes,
+        result = synthesise(vehicle, problem.region, nodes=problem.nodes,
                             decay=problem.decay, limits=problem.limits)
         if not result.feasible:
             raise ParameterError(f"synthesis from {path}: no gains ({result.status}"

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from gyrodesign.model import linearise, vehicle_model
+from gyrodesign.robust.region import Region
 from gyrodesign.robust.certificate import certify_schedule
 from gyrodesign.robust.verification import verify_file
 from gyrodesign.robust.lpv import closed_loop_matrix, lpv_form
@@ -61,13 +62,13 @@ def test_a_draggy_light_vehicle_has_an_lpv_form_and_a_certificate():
         ref = closed_loop(linearise(model, [u], a), schedule).standard_form()[0][0]
         np.testing.assert_allclose(mine, np.sort_complex(np.linalg.eigvals(ref)),
                                    rtol=1e-8, atol=1e-8)
-    cert = certify_schedule(scooter, schedule, (10.0, 40.0), diagnose=False)
+    cert = certify_schedule(scooter, schedule, Region((10.0, 40.0)), diagnose=False)
     assert cert.result.status != "not solved"      # the LMIs were built and solved
 
 
 def test_certificate_proves_verifies_and_catches_tampering(paper_like, setup, tmp_path):
     _, schedule, _ = setup
-    cert = certify_schedule(paper_like, schedule, (20.0, 40.0), (-0.5, 0.0), pieces=2)
+    cert = certify_schedule(paper_like, schedule, Region((20.0, 40.0), (-0.5, 0.0)), pieces=2)
     assert cert.proved, cert.statement()
     assert "proved: the closed loop is stable" in cert.statement()
     path = cert.save(tmp_path / "cert.json")
@@ -83,7 +84,7 @@ def test_certificate_proves_verifies_and_catches_tampering(paper_like, setup, tm
 def test_destabilising_schedule_is_refused_with_the_failing_cells(paper_like, setup):
     _, schedule, _ = setup
     wrong = dataclasses.replace(schedule, gains=-schedule.gains, source="negated Table 2")
-    cert = certify_schedule(paper_like, wrong, (20.0, 40.0), (0.0, 0.0), pieces=1)
+    cert = certify_schedule(paper_like, wrong, Region((20.0, 40.0)), pieces=1)
     assert not cert.proved
     assert cert.failing_alone and "cells that fail on their own: 20-40 m/s" in cert.statement()
 
@@ -122,22 +123,23 @@ def test_adaptive_splitting_finds_a_proof_the_coarse_cells_miss(paper_like, setu
     """One cell over 20-60 m/s is too coarse for the Bernstein bound; halving it (the cell fails
     alone, so it is the one split) proves the region."""
     _, schedule, _ = setup
-    coarse = certify_schedule(paper_like, schedule, (20.0, 60.0), (-0.5, 0.0), pieces=1,
+    coarse = certify_schedule(paper_like, schedule, Region((20.0, 60.0), (-0.5, 0.0)), pieces=1,
                               diagnose=False)
-    refined = certify_schedule(paper_like, schedule, (20.0, 60.0), (-0.5, 0.0), pieces=1,
+    refined = certify_schedule(paper_like, schedule, Region((20.0, 60.0), (-0.5, 0.0)), pieces=1,
                                refine=2)
     assert not coarse.proved and refined.proved
-    assert sorted({c.speeds for c in refined.result.cells}) == [(20.0, 40.0), (40.0, 60.0)]
+    assert sorted({c.speed_range for c in refined.result.cells}) == [(20.0, 40.0), (40.0, 60.0)]
 
 
 def test_a_jerk_bound_proves_braking_where_p_of_speed_alone_cannot(paper_like, setup, tmp_path):
     # at about 40 m/s the loops at a_x = 0 and -4 m/s^2 share no quadratic Lyapunov function,
     # so with a_x free to switch nothing is provable; with |a_x'| <= 1 m/s^3 P(u, a_x) exists
     _, schedule, _ = setup
-    region = ((36.0, 44.0), (-4.0, 0.0))
-    assert not certify_schedule(paper_like, schedule, *region, pieces=1, diagnose=False).proved
-    cert = certify_schedule(paper_like, schedule, *region, pieces=1, diagnose=False, jerk=1.0,
-                            accel_pieces=2)
+    braking = ((36.0, 44.0), (-4.0, 0.0))
+    assert not certify_schedule(paper_like, schedule, Region(*braking), pieces=1,
+                                diagnose=False).proved
+    cert = certify_schedule(paper_like, schedule, Region(*braking, jerk=1.0), pieces=1,
+                            diagnose=False, accel_pieces=2)
     assert cert.proved and "|a_x'| <= 1 m/s^3" in cert.statement()
     path = cert.save(tmp_path / "jerk.json")
     assert verify_file(path).valid
@@ -154,12 +156,13 @@ def test_constant_speed_cells_are_certified_alone_by_either_solver(paper_like, s
     SCS give the same verdict, the file re-checks, and a tampered P, a tampered balancing or a
     missing cell is caught."""
     _, schedule, _ = setup
-    certs = {solver: certify_schedule(paper_like, schedule, (3.0, 13.0), (0.0, 0.0), pieces=1,
+    certs = {solver: certify_schedule(paper_like, schedule, Region((3.0, 13.0)), pieces=1,
                                       solver=solver) for solver in ("CLARABEL", "SCS")}
     for solver, cert in certs.items():
         assert cert.proved and cert.result.form == "frozen-speed", (solver, cert.statement())
         assert "every constant speed in 3-13 m/s" in cert.statement()
-        assert [c.speeds for c in cert.result.cells] == [(3.0, 4.0), (4.0, 13.0)]  # set-point 4
+        # cut at the set-point 4 m/s
+        assert [c.speed_range for c in cert.result.cells] == [(3.0, 4.0), (4.0, 13.0)]
     path = certs["SCS"].save(tmp_path / "frozen.json")
     assert verify_file(path).valid
     data = json.loads(path.read_text())

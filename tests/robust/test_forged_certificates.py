@@ -17,6 +17,7 @@ from typer.testing import CliRunner
 
 from gyrodesign.cli import app
 from gyrodesign.errors import ParameterError
+from gyrodesign.robust.region import Region
 from gyrodesign.robust.certificate import certify_schedule
 from gyrodesign.robust.verification import parameters_digest, read_certificate, verify_file
 from gyrodesign.stabilisers.active import active_vehicle, table2_schedule
@@ -26,7 +27,7 @@ from gyrodesign.vehicle.io import save_vehicle, vehicle_to_dict
 @pytest.fixture(scope="module")
 def genuine(paper_like, tmp_path_factory):
     schedule = table2_schedule(active_vehicle(paper_like))
-    cert = certify_schedule(paper_like, schedule, (20.0, 40.0), (-0.5, 0.0), pieces=2)
+    cert = certify_schedule(paper_like, schedule, Region((20.0, 40.0), (-0.5, 0.0)), pieces=2)
     assert cert.proved, cert.statement()
     path = cert.save(tmp_path_factory.mktemp("cert") / "genuine.json")
     return json.loads(path.read_text())

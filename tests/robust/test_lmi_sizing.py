@@ -15,6 +15,7 @@ from scipy.optimize import linear_sum_assignment
 
 from gyrodesign.errors import ParameterError
 from gyrodesign.model import linearise, vehicle_model
+from gyrodesign.robust.region import Region
 from gyrodesign.robust.lmi_sizing import (PassiveSearch, minimum_momentum_lmi,
                                            with_scaled_rotor)
 from gyrodesign.robust.synthesis import Limits, synthesise
@@ -29,7 +30,7 @@ pytestmark = pytest.mark.slow
 
 def test_bisection_brackets_the_smallest_feasible_momentum(paper_like):
     said = []
-    r = minimum_momentum_lmi(paper_like, (5.0, 60.0), (0.0, 0.0), LIMITS, tolerance=0.05,
+    r = minimum_momentum_lmi(paper_like, Region((5.0, 60.0)), LIMITS, tolerance=0.05,
                              progress=said.append)
     assert r.found and r.synthesis.feasible and r.synthesis.verified
     # one line of text per trial (the progress protocol: progress(text))
@@ -47,7 +48,7 @@ def test_bisection_brackets_the_smallest_feasible_momentum(paper_like):
 
 def test_bad_bounds_fail_with_one_line(paper_like):
     with pytest.raises(ParameterError, match=r"bounds = \(50, 10\) N m s"):
-        minimum_momentum_lmi(paper_like, (5.0, 60.0), (0.0, 0.0), Limits(), bounds=(50, 10))
+        minimum_momentum_lmi(paper_like, Region((5.0, 60.0)), Limits(), bounds=(50, 10))
 
 
 def test_cli_solves_an_lmi_sizing_problem(tmp_path):
@@ -72,7 +73,7 @@ def test_cli_solves_an_lmi_sizing_problem(tmp_path):
 
 def test_fixed_passive_gains_are_the_passive_unit(paper_like):
     k_s, c_s = 100.0, 2.65
-    syn = synthesise(paper_like, (10.0, 60.0), (0.0, 0.0), nodes=3, limits=LIMITS,
+    syn = synthesise(paper_like, Region((10.0, 60.0)), nodes=3, limits=LIMITS,
                      passive=(k_s, c_s))
     assert syn.feasible, syn.notes
     speeds = [10.0, 35.0, 60.0]
@@ -90,7 +91,7 @@ def test_fixed_passive_gains_are_the_passive_unit(paper_like):
 def test_passive_sizing_needs_at_least_the_active_rotor(paper_like):
     # 6.5-60 m/s: the bare motorcycle's weave is unstable below 7.8 m/s, so the unit must act
     search = PassiveSearch((2.0, 200.0), 3, 1.0)
-    passive = minimum_momentum_lmi(paper_like, (6.5, 60.0), (0.0, 0.0), LIMITS,
+    passive = minimum_momentum_lmi(paper_like, Region((6.5, 60.0)), LIMITS,
                                    tolerance=0.1, nodes=3, passive=search, probes=2)
     assert passive.found and passive.synthesis.feasible and not passive.not_feasible_above
     k_s, c_s = passive.spring
@@ -105,7 +106,7 @@ def test_passive_sizing_needs_at_least_the_active_rotor(paper_like):
             passive.synthesis.schedule, nodes, LIMITS.initial_roll)):
         assert swing <= LIMITS.swing_angle * (1 + 1e-6) and \
             torque <= LIMITS.swing_torque * (1 + 1e-6), u
-    active = minimum_momentum_lmi(paper_like, (6.5, 60.0), (0.0, 0.0), LIMITS,
+    active = minimum_momentum_lmi(paper_like, Region((6.5, 60.0)), LIMITS,
                                   tolerance=0.1, nodes=3, probes=2)
     assert active.found and not active.not_feasible_above
     assert active.angular_momentum <= passive.angular_momentum * 1.1

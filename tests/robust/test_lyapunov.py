@@ -2,6 +2,8 @@
 stability region, the best decay rate of an LTI system, a polytope stable at every frozen
 point but not quadratically stable, solver independence, and tampering caught by verify."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -59,7 +61,7 @@ def test_scalar_stability_region():
     stopped = certify(cells_for(f, 0.1, 0.9, 4, 1), solver_options={"max_iter": 1})
     assert not stopped.proved and stopped.verdict is Verdict.UNKNOWN, stopped.status
     # Each cell alone: only the one that reaches u = 1 fails.
-    failing = [c.speeds for c in cells_for(f, 0.1, 1.1, 4, 1) if not certify([c]).proved]
+    failing = [c.speed_range for c in cells_for(f, 0.1, 1.1, 4, 1) if not certify([c]).proved]
     assert failing == [pytest.approx((0.85, 1.1))]
 
 
@@ -98,10 +100,12 @@ def test_solvers_agree_and_tampering_is_caught():
     cells = cells_for(f, 0.0, 1.5, 3, 1)
     clarabel, scs = certify(cells, solver="CLARABEL"), certify(cells, solver="SCS")
     assert clarabel.proved and scs.proved
-    assert verify(clarabel)
-    clarabel.P = clarabel.P.copy()
-    clarabel.P[1] = -clarabel.P[1]
-    assert not verify(clarabel) and clarabel.notes
+    assert verify(clarabel).ok
+    tampered = clarabel.P.copy()
+    tampered[1] = -tampered[1]
+    check = verify(dataclasses.replace(clarabel, P=tampered))
+    assert not check.ok and check.notes
+    assert clarabel.proved and verify(clarabel).ok          # checking changed nothing
 
 
 def test_an_answer_just_outside_p_above_i_is_scaled_back_and_rechecked():
@@ -112,13 +116,16 @@ def test_an_answer_just_outside_p_above_i_is_scaled_back_and_rechecked():
     cert = certify(cells_for(f, 0.0, 1.5, 3, 1))
     assert cert.proved
     low = np.linalg.eigvalsh(cert.P).min()
-    cert.P = cert.P * (0.99999 / low)
-    assert not verify(cert) and "P(u) >= I fails" in cert.notes[0]
-    assert _rescale(cert) and cert.proved and np.linalg.eigvalsh(cert.P).min() >= 1 - 1e-9
-    assert any("scaled" in note for note in cert.notes)
+    short = dataclasses.replace(cert, P=cert.P * (0.99999 / low))
+    short = dataclasses.replace(short, check=verify(short))
+    assert not short.proved and "P(u) >= I fails" in short.notes[0]
+    scaled = _rescale(short)
+    assert scaled.proved and np.linalg.eigvalsh(scaled.P).min() >= 1 - 1e-9
+    assert any("scaled" in note for note in scaled.notes)
     unstable = certify(cells_for(lambda u, a: np.array([[0.1, u], [0.0, -2.0]]), 0.0, 1.5, 3, 1))
-    unstable.P = np.array([np.eye(2)] * 4)
-    assert not verify(unstable) and not _rescale(unstable)
+    unstable = dataclasses.replace(unstable, P=np.array([np.eye(2)] * 4))
+    unstable = dataclasses.replace(unstable, check=verify(unstable))
+    assert not unstable.proved and _rescale(unstable) is None
 
 
 def _cells_in_acceleration(f, pieces):
@@ -140,9 +147,10 @@ def test_a_jerk_bound_lets_p_depend_on_the_acceleration():
     assert not certify(cells, margin=1e-6, jerk=1e3).proved
     # the proof's algebra, sampled: V' < 0 along a trajectory whose a_x ramps at the bound
     # is what the blocks say; tampering with one corner is caught
-    slow.P = slow.P.copy()
-    slow.P[0, 4] = -slow.P[0, 4]
-    assert not verify(slow) and slow.notes
+    tampered = slow.P.copy()
+    tampered[0, 4] = -tampered[0, 4]
+    check = verify(dataclasses.replace(slow, P=tampered))
+    assert not check.ok and check.notes
 
 
 def test_no_claimed_margin_turns_round_off_into_a_proof():
@@ -157,7 +165,8 @@ def test_no_claimed_margin_turns_round_off_into_a_proof():
         cells = cells_for(lambda u, a: A, 1.0, 2.0, 1, 0)
         cert = Certificate("parameter-dependent", 0.0, margin, np.array([1.0, 2.0]), cells,
                            P=np.array([np.eye(2), np.eye(2)]))
-        return verify(cert), cert.notes
+        check = verify(cert)
+        return check.ok, check.notes
 
     assert attempt(1e-2, 1e-3)[0] and attempt(1e-2, 1e-300)[0]
     for margin in (1e-3, 1e-300):
@@ -169,4 +178,5 @@ def test_no_claimed_margin_turns_round_off_into_a_proof():
     cert = Certificate("parameter-dependent", -1000.0, 1e-3, np.array([1.0, 2.0]),
                        cells_for(lambda u, a: np.eye(2), 1.0, 2.0, 1, 0),
                        P=np.array([np.eye(2), np.eye(2)]))
-    assert not verify(cert) and cert.notes[0].startswith("decay rate -1000")
+    check = verify(cert)
+    assert not check.ok and check.notes[0].startswith("decay rate -1000")

@@ -24,6 +24,7 @@ import pytest
 import scipy.linalg
 
 from gyrodesign.errors import ParameterError
+from gyrodesign.robust.region import Region
 from gyrodesign.robust.certificate import certify_schedule
 from gyrodesign.problems.synthesis import load_problem
 from gyrodesign.robust.synthesis import RELAXABLE, Limits, Synthesis, synthesise
@@ -36,12 +37,12 @@ TIGHT = {"swing_angle": math.radians(0.2), "swing_torque": 0.01}   # issue 16, i
 
 @pytest.fixture(scope="module")
 def synthesis(paper_like):
-    return synthesise(paper_like, (5.0, 60.0), (0.0, 0.0), nodes=5, limits=LIMITS)
+    return synthesise(paper_like, Region((5.0, 60.0)), nodes=5, limits=LIMITS)
 
 
 def test_synthesised_gains_respect_the_limits_and_are_certified(paper_like, synthesis):
     assert synthesis.feasible, synthesis.notes
-    cert = certify_schedule(paper_like, synthesis.schedule, (5.0, 60.0), (0.0, 0.0), pieces=2,
+    cert = certify_schedule(paper_like, synthesis.schedule, Region((5.0, 60.0)), pieces=2,
                             refine=1)
     assert cert.proved, cert.statement()
     for u, (swing, torque) in zip(synthesis.nodes, peak_swing_and_torque(
@@ -52,7 +53,7 @@ def test_synthesised_gains_respect_the_limits_and_are_certified(paper_like, synt
 
 def test_an_impossible_torque_limit_is_refused(paper_like):
     tight = Limits(math.radians(20.0), 0.05, math.radians(2.0))
-    result = synthesise(paper_like, (20.0, 40.0), (0.0, 0.0), nodes=3, limits=tight)
+    result = synthesise(paper_like, Region((20.0, 40.0)), nodes=3, limits=tight)
     assert not result.feasible and result.schedule is None
 
 
@@ -70,17 +71,17 @@ def _energy_to_peak(vehicle, schedule, speeds, disturbance="steer_torque"):
 def test_disturbance_to_swing_bound_holds_frozen(paper_like):
     gamma = 0.1   # rad per N m s^0.5: a 10 N m, 0.5 s steer push swings at most 0.71 rad
     limits = dataclasses.replace(LIMITS, disturbance="steer_torque", disturbance_to_swing=gamma)
-    syn = synthesise(paper_like, (5.0, 60.0), (0.0, 0.0), nodes=3, limits=limits,
+    syn = synthesise(paper_like, Region((5.0, 60.0)), nodes=3, limits=limits,
                      feasibility=True)
     assert syn.feasible, syn.notes
     speeds = [5.0, 12.0, 20.0, 32.5, 47.0, 60.0]
     gains = _energy_to_peak(paper_like, syn.schedule, speeds)
     assert (gains <= gamma).all(), gains
     # the bound binds somewhere (the same synthesis without it gives 0.15-0.16 rad/(N m s^0.5))
-    free = synthesise(paper_like, (5.0, 60.0), (0.0, 0.0), nodes=3, limits=LIMITS)
+    free = synthesise(paper_like, Region((5.0, 60.0)), nodes=3, limits=LIMITS)
     assert _energy_to_peak(paper_like, free.schedule, speeds).max() > gamma
     tight = dataclasses.replace(limits, disturbance_to_swing=1e-3)
-    assert not synthesise(paper_like, (5.0, 60.0), (0.0, 0.0), nodes=3, limits=tight,
+    assert not synthesise(paper_like, Region((5.0, 60.0)), nodes=3, limits=tight,
                           feasibility=True).feasible
 
 
@@ -92,7 +93,7 @@ def test_disturbance_to_swing_bound_holds_frozen(paper_like):
 ])
 def test_bad_disturbance_fails_with_one_line(paper_like, disturbance, gamma, message):
     with pytest.raises(ParameterError, match=message):
-        synthesise(paper_like, (5.0, 60.0), (0.0, 0.0), nodes=3,
+        synthesise(paper_like, Region((5.0, 60.0)), nodes=3,
                    limits=Limits(disturbance=disturbance, disturbance_to_swing=gamma))
 
 
@@ -136,7 +137,7 @@ def shipped():
 
 
 def _synthesise(spec, limits, **options):
-    return synthesise(spec.vehicle, spec.speeds, spec.accelerations, nodes=spec.nodes,
+    return synthesise(spec.vehicle, spec.region, nodes=spec.nodes,
                       decay=spec.decay, limits=limits, feasibility=not spec.smallest_gains,
                       **options)
 
