@@ -56,7 +56,7 @@ def solve(
     spec = load_problem(problem, method=method, intervals=intervals, base_vehicle=vehicle)
     with spinner(quiet, f"solving {spec.path.name} ({spec.transcription.name})"):
         result = run_problem(spec)
-    result.save(folder)
+    result.save_files(folder)
     if json_out:
         print_json(result.summary())
     else:

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from ..files import atomic_write_text, csv_text
+from ..results import Result, array, arrays, plain
 
 __all__ = ["OCPResult"]
 
@@ -18,10 +18,10 @@ _SOLVED = ("Solve_Succeeded", "Solved_To_Acceptable_Level")
 
 
 @dataclass(frozen=True)
-class OCPResult:
+class OCPResult(Result):
     """States on the mesh (``time``), controls per interval, design values, solver figures.
 
-    ``success`` is IPOPT's verdict; ``violations`` are the largest excess over each named
+    ``success`` (``ok``) is IPOPT's verdict; ``violations`` are the largest excess over each named
     limit and final condition (in the limit's unit), ``binding`` the limits the L1
     diagnosis of a failed solve had to relax (and by how much), ``checks`` what was
     verified afterwards (re-simulation, eq. 7).
@@ -80,18 +80,37 @@ class OCPResult:
                 for k, v in self.binding.items())
         return text
 
+    @property
+    def ok(self) -> bool:
+        return self.success
+
     def to_dict(self) -> dict:
+        """``result.json``: the verdict, the figures and the trajectories (``message`` and
+        ``peaks`` are derived, for a reader of the file)."""
         return {
             "problem": self.problem, "transcription": self.transcription,
             "status": self.status, "success": self.success, "message": self.message,
-            "objective": self.objective, "iterations": self.iterations,
-            "max_violation": self.max_violation, "violations": self.violations,
-            "binding": self.binding, "solve_time_s": self.solve_time_s,
-            "build_time_s": self.build_time_s, "design": self.design,
+            "objective": plain(self.objective), "iterations": self.iterations,
+            "max_violation": plain(self.max_violation), "violations": plain(self.violations),
+            "binding": plain(self.binding), "units": self.units,
+            "diagnosis_status": self.diagnosis_status, "solve_time_s": self.solve_time_s,
+            "build_time_s": self.build_time_s, "design": plain(self.design),
             "peaks": {n: self.peak(n) for n in (*self.controls, "swing", "swing_rate", "roll")
                       if n in self.controls or n in self.states},
-            "checks": _plain(self.checks), "settings": _plain(self.settings),
+            "checks": plain(self.checks), "settings": plain(self.settings),
+            "time_s": plain(self.time), "states": plain(self.states),
+            "controls": plain(self.controls),
         }
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "OCPResult":
+        number = lambda v: float(v) if isinstance(v, str) else v        # noqa: E731 "nan"
+        return cls(data["problem"], data["transcription"], data["status"], data["success"],
+                   data["iterations"], data["build_time_s"], data["solve_time_s"],
+                   number(data["objective"]), array(data["time_s"]), arrays(data["states"]),
+                   arrays(data["controls"]), data["design"], number(data["max_violation"]),
+                   data["violations"], data["binding"], data["units"],
+                   data["diagnosis_status"], data["checks"], data["settings"])
 
     def summary(self) -> dict:
         """The headline of ``to_dict`` (``gyrodesign solve --json``): the verdict, the design
@@ -100,12 +119,12 @@ class OCPResult:
                    "objective": self.objective, "max_violation": self.max_violation,
                    "solve_time_s": self.solve_time_s, "iterations": self.iterations,
                    "binding": self.binding, "design": self.design,
-                   "checks": _plain(self.checks)}
+                   "checks": plain(self.checks)}
         if "angular_momentum" in self.design:
             summary["angular_momentum"] = self.design["angular_momentum"]
         for key in ("impulse_bound", "minimum_time"):
             if key in self.checks:
-                summary[key] = _plain(self.checks[key])
+                summary[key] = plain(self.checks[key])
         return summary
 
     def to_csv(self) -> str:
@@ -115,8 +134,9 @@ class OCPResult:
         cols.update({n: np.append(v, v[-1]) for n, v in self.controls.items()})
         return csv_text(cols)
 
-    def save(self, directory) -> Path:
-        """result.json, trajectory.csv and trajectory.png in ``directory`` (atomic writes)."""
+    def save_files(self, directory) -> Path:
+        """result.json (``to_dict``: ``OCPResult.load`` reads it back), trajectory.csv and
+        trajectory.png in ``directory`` (atomic writes)."""
         out = Path(directory)
         out.mkdir(parents=True, exist_ok=True)
         atomic_write_text(out / "result.json", json.dumps(self.to_dict(), indent=2) + "\n")
@@ -149,18 +169,3 @@ class OCPResult:
         if path is not None:
             plots.save_figure(fig, path, f"{self.problem}: {self.message}")
         return fig
-
-
-def _plain(value):
-    """JSON-ready copy (numpy scalars and arrays to Python numbers and lists)."""
-    if isinstance(value, dict):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return str(value)
-    return value

@@ -23,21 +23,19 @@ that it can recompute.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, replace
-from pathlib import Path
 
 import numpy as np
 
 from ..errors import ParameterError
-from ..files import atomic_write_text
+from ..results import Result
 from ..stabilisers.active import GainSchedule, active_vehicle
 from ..vehicle import Vehicle
-from ..vehicle.io import vehicle_to_dict
+from ..vehicle.io import vehicle_from_dict, vehicle_to_dict
 from .lpv import LPVModel, balancing, closed_loop_cells, lpv_form, speed_edges
 from .lyapunov import Certificate, Check, Verdict, certify, proved_statement
 from .region import Region
-from .verification import FORMAT, parameters_digest
+from .verification import FORMAT, certificate_fields, checked, parameters_digest, rebuilt_cells
 
 __all__ = ["ScheduleCertificate", "certify_schedule"]
 
@@ -45,8 +43,9 @@ ASKED_FORMS = ("quadratic", "parameter-dependent")   # what a caller chooses bet
 
 
 @dataclass(frozen=True)
-class ScheduleCertificate:
-    """A certificate attempt for one schedule on one vehicle and region."""
+class ScheduleCertificate(Result):
+    """A certificate attempt for one schedule on one vehicle and region (``ok``: proved;
+    ``save`` writes the certificate file, ``load`` reads one and checks its proof again)."""
 
     vehicle: Vehicle
     schedule: GainSchedule
@@ -62,6 +61,10 @@ class ScheduleCertificate:
     @property
     def proved(self) -> bool:
         return self.result.proved
+
+    @property
+    def ok(self) -> bool:
+        return self.proved
 
     @property
     def verdict(self) -> Verdict:
@@ -126,7 +129,7 @@ class ScheduleCertificate:
                        "accelerations_m_s2": list(self.region.acceleration_range)},
             "form": r.form, "decay_rate_1_s": r.decay, "margin": r.margin,
             "pieces": self.pieces, "acceleration_pieces": self.accel_pieces,
-            "solver": r.solver, "solver_status": r.status,
+            "solver": r.solver, "solver_status": r.status, "formulation": r.formulation,
             "solve_time_s": r.solve_time_s if timing else None,
             "variables": r.variables, "lmi_blocks": r.blocks,
             "scaling": self.scaling.tolist(),
@@ -136,12 +139,41 @@ class ScheduleCertificate:
             "P": None if r.P is None else np.asarray(r.P).tolist(),
             "cells": [{"speeds": list(c.speed_range), "accelerations": list(c.acceleration_range),
                        "piece": c.piece} for c in r.cells],
-            "segments": self.segments(), "verification_notes": r.notes,
+            "segments": self.segments(), "verification_notes": list(r.notes),
+            "worst_per_cell": list(r.worst), "failing_alone": [list(c) for c in self.failing_alone],
             "schedule": self.schedule.to_dict(), "lpv": self.lpv.to_dict(),
         }
 
-    def save(self, path: str | Path) -> Path:
-        return atomic_write_text(path, json.dumps(self.to_dict(), indent=1) + "\n")
+    @classmethod
+    def from_dict(cls, data: dict) -> "ScheduleCertificate":
+        """A certificate's content back, trusting nothing that can be recomputed: it is
+        proved only if every check of ``verification.verify_file`` holds on it (the cells
+        rebuilt from its LPV matrices and schedule, which must be its vehicle's; every
+        inequality re-checked).  When the re-check agrees with the file, the file's notes
+        of its solve stand; when not, the loaded certificate says why."""
+        d = certificate_fields(data)
+        region = Region(*d["region"], d["jerk_m_s3"])
+        statement, problems, check = checked(d)
+        cells = tuple(rebuilt_cells(d, d["lpv"], d["schedule"], region))
+        if check is None:           # no P to check (or the file fails before): not proved
+            check = Check(False, tuple(data.get("worst_per_cell", ())),
+                          tuple(data.get("verification_notes", ())) if d["P"] is None
+                          else tuple(problems))
+        else:
+            check = Check(not problems, check.worst,
+                          tuple(data.get("verification_notes", ())) if
+                          (not problems) == d["proved"] else tuple(problems))
+        result = Certificate(d["form"], float(d["decay_rate_1_s"]), float(d["margin"]),
+                             d["nodes_m_s"], cells, P=d["P"], status=d["solver_status"],
+                             solver=d["solver"], solve_time_s=d.get("solve_time_s") or 0.0,
+                             variables=d.get("variables", 0), blocks=d.get("lmi_blocks", 0),
+                             check=check, jerk=d["jerk_m_s3"],
+                             accel_nodes=d["acceleration_nodes_m_s2"],
+                             formulation=d.get("formulation", ""))
+        return cls(vehicle_from_dict(d["vehicle_parameters"]), d["schedule"], region,
+                   d["pieces"], d["lpv"], d["scaling"], result,
+                   tuple(tuple(c) for c in data.get("failing_alone", ())),
+                   d["acceleration_pieces"])
 
 
 def certify_schedule(vehicle, schedule: GainSchedule, region: Region = Region((0.5, 80.0)), *,

@@ -51,6 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from ..results import Result, array, plain
 from ..stabilisers.active import CONTROLLED_STATES, GainSchedule, active_vehicle
 from ..vehicle.overrides import with_rider_lean
 from .bernstein import elevate
@@ -97,8 +98,9 @@ class Limits:
 
 
 @dataclass(frozen=True)
-class Synthesis:
-    """The result: the schedule (or None), the solver's word, the problem size."""
+class Synthesis(Result):
+    """The result: the schedule (or None), the solver's word, the problem size (``ok``:
+    feasible; ``save``/``load``: ``results.Result``)."""
 
     schedule: GainSchedule | None
     status: str
@@ -119,6 +121,34 @@ class Synthesis:
     def feasible(self) -> bool:
         """Gains found and every synthesis inequality re-checked with numpy."""
         return self.schedule is not None and self.verified
+
+    @property
+    def ok(self) -> bool:
+        return self.feasible
+
+    def to_dict(self) -> dict:
+        return {"schedule": None if self.schedule is None else self.schedule.to_dict(),
+                "status": self.status, "verdict": self.verdict,
+                "solve_time_s": self.solve_time_s, "variables": self.variables,
+                "lmi_blocks": self.blocks, "nodes_m_s": plain(self.nodes),
+                "decay_rate_1_s": self.decay, "limits": plain(self.limits),
+                "verified": self.verified, "notes": list(self.notes),
+                "reached": plain(self.reached), "relaxations": plain(self.relaxations),
+                "witnesses": [None if w is None else w.to_dict() for w in self.witnesses],
+                "diagnosis_time_s": self.diagnosis_time_s}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "Synthesis":
+        k = data["schedule"]
+        schedule = None if k is None else GainSchedule(
+            tuple(k["speeds"]), np.asarray(k["gains"], dtype=float),
+            tuple(map(tuple, k["weights"])), k["source"], tuple(k["accelerations"]))
+        return cls(schedule, data["status"], data["solve_time_s"], data["variables"],
+                   data["lmi_blocks"], array(data["nodes_m_s"]), data["decay_rate_1_s"],
+                   Limits(**data["limits"]), data["verified"], tuple(data["notes"]),
+                   data["reached"], tuple(data["relaxations"]),
+                   tuple(None if w is None else cls.from_dict(w) for w in data["witnesses"]),
+                   data["diagnosis_time_s"])
 
     @property
     def binding(self) -> list[dict]:

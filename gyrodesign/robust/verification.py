@@ -39,10 +39,11 @@ from ..stabilisers.active import GainSchedule, active_vehicle
 from ..vehicle import load_vehicle
 from ..vehicle.io import differing_fields, file_fields, vehicle_from_dict, vehicle_to_dict
 from .lpv import LPVModel, closed_loop_cells, lpv_form
-from .lyapunov import FORMS, Certificate, proved_statement, verify
+from .lyapunov import FORMS, Certificate, Check, proved_statement, verify
 from .region import Region
 
-__all__ = ["FORMAT", "Verification", "parameters_digest", "read_certificate", "verify_file"]
+__all__ = ["FORMAT", "Verification", "certificate_fields", "parameters_digest",
+           "read_certificate", "verify_file"]
 
 FORMAT = "gyrodesign certificate 2"
 LPV_TOLERANCE = 1e-9     # relative: the rebuilt LPV matrices against the file's (residual ~1e-15)
@@ -60,6 +61,8 @@ _KEYS = {
     "jerk_m_s3": ((*_NUMBER, type(None)), True),
     "acceleration_nodes_m_s2": ((list, type(None)), True), "P": ((list, type(None)), True),
     "cells": (list, True), "segments": (list, False), "verification_notes": (list, False),
+    "failing_alone": (list, False), "worst_per_cell": (list, False),
+    "formulation": (str, False),
     "schedule": (dict, True), "lpv": (dict, True),
 }
 
@@ -182,9 +185,11 @@ def _schedule(data) -> GainSchedule:
     if not isinstance(data, dict):
         raise _bad("schedule", "must be a table")
     try:
+        weights = data.get("weights") or []
         return GainSchedule(tuple(_array(data["speeds"], "schedule.speeds", 1)),
                             _array(data["gains"], "schedule.gains"),
-                            (), str(data.get("source", "")),
+                            tuple(map(tuple, _array(weights, "schedule.weights").tolist())),
+                            str(data.get("source", "")),
                             tuple(_array(data.get("accelerations", [0.0]),
                                          "schedule.accelerations", 1)))
     except KeyError as exc:
@@ -207,14 +212,19 @@ def _cells(listed) -> list[tuple]:
 
 
 def read_certificate(path: str | Path) -> dict:
-    """The certificate file's contents, typed and shaped (numpy arrays, an ``LPVModel``, a
-    ``GainSchedule``, cells as tuples), or ``ParameterError`` naming what is wrong."""
-    data = read_json(path, "certificate")
+    """The certificate file's contents, typed and shaped (``certificate_fields``)."""
+    return certificate_fields(read_json(path, "certificate"), f"certificate '{path}'")
+
+
+def certificate_fields(data, what: str = "certificate") -> dict:
+    """A certificate's content (``ScheduleCertificate.to_dict``) typed and shaped: numpy
+    arrays, an ``LPVModel``, a ``GainSchedule``, cells as tuples; or ``ParameterError``
+    naming what is wrong."""
     if not isinstance(data, dict) or not isinstance(data.get("format"), str) \
             or not data["format"].startswith("gyrodesign certificate"):
-        raise ParameterError(f"certificate '{path}': not a gyrodesign certificate")
+        raise ParameterError(f"{what}: not a gyrodesign certificate")
     if data["format"] != FORMAT:
-        raise ParameterError(f"certificate '{path}': format {data['format']!r} (this gyrodesign "
+        raise ParameterError(f"{what}: format {data['format']!r} (this gyrodesign "
                              f"reads {FORMAT!r}, which carries the vehicle's parameters): "
                              "certify again")
     _typed(data, _KEYS, "")
@@ -353,7 +363,7 @@ def _differences(mine: dict, theirs: dict) -> list[str]:
             for key in differing_fields(mine, theirs)]
 
 
-def _rebuilt_cells(d: dict, lpv: LPVModel, schedule, region: Region):
+def rebuilt_cells(d: dict, lpv: LPVModel, schedule, region: Region):
     """The cells as the schedule and the LPV matrices make them, in the file's balancing."""
     intervals = list(dict.fromkeys(c[0] for c in d["cells"]))
     scales = {}
@@ -384,19 +394,20 @@ def verify_file(path: str | Path, vehicle=None) -> Verification:
     True
     """
     d = read_certificate(path)
-    statement, notes = _checked(d, vehicle)
+    statement, notes, _ = checked(d, vehicle)
     return Verification(not notes, statement, d["vehicle"], d["vehicle_sha256"], d["region"],
                         d["form"], float(d["decay_rate_1_s"]), len(d["cells"]), tuple(notes))
 
 
-def _checked(d: dict, vehicle) -> tuple[str, list[str]]:
-    """(the statement regenerated from the checked contents, or "", and why the certificate
-    is not valid: empty if it is)."""
+def checked(d: dict, vehicle=None) -> tuple[str, list[str], Check | None]:
+    """Every check of the module doc on the fields ``d`` (``certificate_fields``): (the
+    statement regenerated from the checked contents, or "", why the certificate is not
+    valid -- empty if it is --, and the re-check of its inequalities, if it got so far)."""
     lpv, schedule, (speeds, accels) = d["lpv"], d["schedule"], d["region"]
     n = len(lpv.state_names)
     notes = _terms_problems(d)
     if d["form"] not in FORMS:
-        return "", notes
+        return "", notes, None
     notes += _vehicle_problems(d, vehicle)
     tiling = tiling_problem(d["cells"], speeds, accels)
     if tiling:
@@ -412,15 +423,15 @@ def _checked(d: dict, vehicle) -> tuple[str, list[str]]:
         notes.append(f"P has shape {d['P'].shape}: form {d['form']} on these cells needs "
                      f"{_expected_P_shape(d, n)}")
     if notes:
-        return "", notes
+        return "", notes, None
     try:
         region = Region(speeds, accels)
-        cells = _rebuilt_cells(d, lpv, schedule, region)
+        cells = rebuilt_cells(d, lpv, schedule, region)
     except ParameterError as exc:
-        return "", [f"the cells cannot be rebuilt from the schedule: {exc}"]
+        return "", [f"the cells cannot be rebuilt from the schedule: {exc}"], None
     if [(c.speed_range, c.acceleration_range, c.piece) for c in cells] != d["cells"]:
         return "", ["the cells listed are not those the schedule and the model make of the "
-                    "region (set-points, acceleration cells or polynomial pieces)"]
+                    "region (set-points, acceleration cells or polynomial pieces)"], None
     cert = Certificate(d["form"], float(d["decay_rate_1_s"]), float(d["margin"]), nodes,
                        tuple(cells), P=d["P"], jerk=d["jerk_m_s3"],
                        accel_nodes=d["acceleration_nodes_m_s2"])
@@ -432,4 +443,4 @@ def _checked(d: dict, vehicle) -> tuple[str, list[str]]:
                      f"(they prove: {statement})")
     if check.ok and not d["proved"]:
         notes.append("the inequalities hold although the file says not proved")
-    return statement, notes
+    return statement, notes, check

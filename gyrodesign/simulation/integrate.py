@@ -33,6 +33,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..files import atomic_write_text, csv_text
+from ..results import Result, array, arrays, plain
 from ..model import FALLEN_ROLL, SPEED_GAIN, vehicle_model
 from ..stabilisers.active import CONTROLLED_STATES
 from .manoeuvre import Manoeuvre
@@ -52,8 +53,9 @@ class Stop(str, enum.Enum):
 
 
 @dataclass(frozen=True)
-class SimulationResult:
-    """Time series of every state, input and output of a run, and why it stopped."""
+class SimulationResult(Result):
+    """Time series of every state, input and output of a run, and why it stopped (``ok``:
+    it completed; ``save``/``load``: ``results.Result``)."""
 
     vehicle_name: str
     manoeuvre: Manoeuvre
@@ -70,6 +72,24 @@ class SimulationResult:
     def completed(self) -> bool:
         """The run reached the manoeuvre's end."""
         return self.stop is Stop.COMPLETED
+
+    @property
+    def ok(self) -> bool:
+        return self.completed
+
+    def to_dict(self) -> dict:
+        return {"vehicle": self.vehicle_name, "manoeuvre": plain(self.manoeuvre),
+                "stop": self.stop.value, "stop_detail": self.stop_detail,
+                "settings": plain(self.settings), "time_s": plain(self.time),
+                "roll_target_rad": plain(self.roll_target), "states": plain(self.states),
+                "inputs": plain(self.inputs), "outputs": plain(self.outputs)}
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "SimulationResult":
+        return cls(data["vehicle"], Manoeuvre(**data["manoeuvre"]), array(data["time_s"]),
+                   arrays(data["states"]), arrays(data["inputs"]), arrays(data["outputs"]),
+                   array(data["roll_target_rad"]), Stop(data["stop"]), data["stop_detail"],
+                   data["settings"])
 
     @property
     def stopped_by(self) -> str:
