@@ -50,8 +50,9 @@ def root_locus(sweep, ax=None, label: str | None = None, style: str = "-", colou
             i = int(np.argmin(np.abs(sweep.speeds - speed)))
             if abs(sweep.speeds[i] - speed) <= 0.5 * max(np.diff(sweep.speeds).max(), 1e-9):
                 ax.plot(ev.real[i], abs(ev.imag[i]), marker, color=c, ms=5, mfc="none")
-        if annotate:
-            j = int(np.argmax(np.abs(ev.imag))) if np.abs(ev.imag).max() > 0 else len(ev) - 1
+        if annotate:        # NaN where the track is another's conjugate (analysis.modes)
+            own = np.nonzero(~np.isnan(ev))[0]
+            j = int(own[np.argmax(np.abs(ev.imag[own]))]) if own.size else 0
             ax.annotate(mode.label, (ev.real[j], abs(ev.imag[j])), fontsize=8, color=c,
                         xytext=(3, 3), textcoords="offset points")
     ax.axvline(0.0, color="0.4", lw=0.8)

@@ -245,6 +245,16 @@ class _Missing(ParameterError):
     """A target's mode or crossing is not there for the present values."""
 
 
+def _own(mode, sweep, k: int, t: Target) -> complex:
+    """``mode``'s eigenvalue at sweep point ``k``, where it must be a mode of its own (not
+    the conjugate of another track's eigenvalue: NaN, ``analysis.modes``)."""
+    lam = mode.eigenvalues[k]
+    if np.isnan(lam):
+        raise _Missing(f"{t.label()}: at {sweep.speeds[k]:g} m/s {mode.label!r} is not a mode "
+                       "of its own (its eigenvalue there is another mode's conjugate)")
+    return lam
+
+
 def _residual(vehicle, sweep, t: Target, names, jacobian: bool):
     """Scaled residuals of one target and (``jacobian``) their derivatives in the model's
     parameters ``names``."""
@@ -252,7 +262,7 @@ def _residual(vehicle, sweep, t: Target, names, jacobian: bool):
     scale = t.weight / t.tolerance
     if t.kind in ("eigenvalue", "damping_ratio"):
         k = int(np.argmin(np.abs(sweep.speeds - t.speed)))
-        lam = mode.eigenvalues[k]
+        lam = _own(mode, sweep, k, t)
         s = eigen_sensitivity(vehicle, t.speed, parameters=names) if jacobian else None
         d = s.d_parameters[s.nearest(lam)] if jacobian else None
         if s is not None:
@@ -276,7 +286,7 @@ def _residual(vehicle, sweep, t: Target, names, jacobian: bool):
         if not found:
             return _no_crossing(vehicle, sweep, mode, t, names, jacobian)
         u = min(found, key=lambda x: abs(x - float(t.value)))
-        near = mode.eigenvalues[int(np.argmin(np.abs(sweep.speeds - u)))]
+        near = _own(mode, sweep, int(np.argmin(np.abs(sweep.speeds - u))), t)
         c = critical_speed_sensitivity(vehicle, u, 1j * near.imag, parameters=names)
         r = np.array([c.speed - float(t.value)]) * scale
         return r, (np.array([[c.d_parameters[n] for n in names]]) * scale if jacobian else None)
@@ -285,7 +295,7 @@ def _residual(vehicle, sweep, t: Target, names, jacobian: bool):
     inside = np.nonzero((sweep.speeds >= lo) & (sweep.speeds <= hi))[0]
     rs, Js = [], []
     for k in inside:
-        lam = mode.eigenvalues[k]
+        lam = _own(mode, sweep, k, t)
         if t.kind == "frequency_band":
             f = abs(lam.imag) / (2 * np.pi)
             band = np.asarray(t.value, dtype=float)
@@ -313,7 +323,7 @@ def _no_crossing(vehicle, sweep, mode, t: Target, names, jacobian: bool):
     never met (> 1) and its gradient drives the real part there to zero, where the crossing
     then appears."""
     k = int(np.argmin(np.abs(sweep.speeds - float(t.value))))
-    lam = mode.eigenvalues[k]
+    lam = _own(mode, sweep, k, t)
     r = np.array([t.weight * (1.0 + abs(lam.real) / CROSSING_SCALE)])
     if not jacobian:
         return r, None

@@ -21,8 +21,24 @@ eigenvector similarity.  Modes are labelled by the physical rules of
   front tyre's lateral compliance: a vehicle on rigid tyres has no wobble);
 * ``weave``: any other oscillation up to 15 Hz (the track's majority decides
   where it is real at walking pace);
-* ``capsize``: real, slow (|lambda| < 15 1/s) and dominated by roll;
+* ``capsize``: real, slow (|lambda| < 15 1/s) and dominated by roll, the slowest such root
+  at its speed (with a passive gyroscope a second, faster one coexists);
+* ``castering``: real and dominated by steer (the front assembly trailing its contact,
+  Meijaard et al. 2007);
 * anything else is ``other``.
+
+A track is named by the rules' majority over the speeds where it is a mode of its own.  A
+complex pair is one mode: its lower member is the conjugate of another track's eigenvalue,
+and a track's eigenvalues are NaN where it is that (in JSON, null); a track that is only
+ever that is dropped.  Where two real roots meet and become a pair, the tracker hands the
+upper member to either; it goes to the better-named track (a named mode before a tyre mode
+before "other"), so that capsize does not vanish where it pairs with another's real root.
+The names capsize, weave, wobble, weave-lean, swing and castering go to one track at most,
+by the assignment that keeps the most votes (a scooter's weave, above 4.5 Hz at speed,
+votes "wobble" there, but the wobble proper holds that name at more speeds), and only to a
+track whose own speeds give it at a third of them; a tyre mode is named by the tyre whose
+slip carries more of it (``tyre-rear``, ``tyre-front``); repeated tyre and other names are
+numbered.
 
 Critical speeds are where a tracked mode's real part changes sign between
 grid points, refined by Brent's method on the same mode (re-linearised,
@@ -36,7 +52,7 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-from scipy.optimize import brentq
+from scipy.optimize import brentq, linear_sum_assignment
 
 from ..files import csv_text
 from ..model import linearise, vehicle_model
@@ -54,6 +70,10 @@ CAPSIZE_MAX_RATE = 15.0   # 1/s
 WOBBLE_MIN_TYRE_SHARE = 0.2
 CRITICAL_SPEED_TOLERANCE = 1e-4  # m/s
 _REAL_TOLERANCE = 1e-9
+# the names one mode at most may have (``_assigned``); tyre modes and "other" are numbered
+UNIQUE = ("capsize", "weave", "wobble", "weave-lean", "swing", "castering")
+UNIQUE_MIN_SHARE = 1 / 3
+MAX_TRACKING_STEP = 0.5   # m/s (``_bridged``)
 
 COORDINATES = ("lateral", "yaw", "roll", "steer", "swing", "lean", "rear_tyre", "front_tyre")
 # Path coordinates say where the vehicle goes, not what shape the mode has: they are used to
@@ -109,8 +129,9 @@ class ModeSweep:
             "vehicle": self.vehicle_name,
             "acceleration": self.acceleration,
             "speeds": self.speeds.tolist(),
-            "modes": {m.label: {"real": m.eigenvalues.real.tolist(),
-                                "imag": m.eigenvalues.imag.tolist()} for m in self.modes},
+            # null where the track is the conjugate of another mode's eigenvalue
+            "modes": {m.label: {"real": _nullable(m.eigenvalues.real),
+                                "imag": _nullable(m.eigenvalues.imag)} for m in self.modes},
             "critical_speeds": {m.label: list(m.critical_speeds) for m in self.modes},
             "method": "batched exact linearisation, numpy.linalg.eig, eigenvector-MAC "
                       "assignment tracking, Brent refinement to 1e-4 m/s",
@@ -159,6 +180,11 @@ def mode_coordinates(lin: LinearModel, eigenvalues: np.ndarray, eigenvectors: np
                      get("roll"), get("steer"), swing, get("lean"), *tyres], axis=1)
 
 
+def _nullable(values: np.ndarray) -> list:
+    """A list for JSON with None (null) for NaN."""
+    return [None if np.isnan(x) else float(x) for x in values]
+
+
 def shares(coords: np.ndarray) -> dict[str, np.ndarray]:
     """Share of each shape coordinate in each mode (tyre slips summed as ``tyres``)."""
     energy = np.abs(coords[..., [COORDINATES.index(c) for c in _SHAPE], :]) ** 2
@@ -183,9 +209,29 @@ def classify(eigenvalues: np.ndarray, share: dict[str, np.ndarray]) -> np.ndarra
         ("wobble", oscillatory & (hz >= WEAVE_WOBBLE_BOUNDARY_HZ) & (hz <= WOBBLE_MAX_HZ)
          & (rest["steer"] >= rest["roll"]) & (rest["tyres"] >= WOBBLE_MIN_TYRE_SHARE)),
         ("weave", oscillatory & (hz <= WOBBLE_MAX_HZ)),
-        ("capsize", ~oscillatory & (np.abs(lam) < CAPSIZE_MAX_RATE) & (rest["roll"] >= largest)),
+    ]
+    # capsize: the slowest of the real, roll-led roots no rule above has named (a neutral
+    # free swing, lambda = 0, is the swing's)
+    named = np.any([cond for _, cond in rules], axis=0)
+    rules += [
+        ("capsize", _slowest(lam, ~named & ~oscillatory & (np.abs(lam) < CAPSIZE_MAX_RATE)
+                             & (rest["roll"] >= largest))),
+        ("castering", ~oscillatory & (rest["steer"] >= largest)),
     ]
     return np.select([cond for _, cond in rules], [name for name, _ in rules], "other")
+
+
+def _slowest(lam: np.ndarray, candidates: np.ndarray) -> np.ndarray:
+    """Of the ``candidates`` at each speed (the last axis: the modes), only the one of
+    smallest |lambda|: with a
+    passive gyroscope two roll-led real roots coexist, and the capsize is the slow one."""
+    if lam.ndim == 0:
+        return candidates
+    size = np.where(candidates, np.abs(lam), np.inf)
+    first = np.argmin(size, axis=-1)
+    out = np.zeros_like(candidates)
+    np.put_along_axis(out, first[..., None], True, axis=-1)
+    return out & candidates
 
 
 def _eig(lin: LinearModel) -> tuple[np.ndarray, np.ndarray]:
@@ -206,40 +252,129 @@ def eigen_sweep(linear_at: Callable[[np.ndarray], LinearModel], speeds, wheelbas
     speeds = np.atleast_1d(speeds)         # one speed: its modes, named, with no crossing
     if speeds.ndim != 1 or speeds.size < 1 or np.any(np.diff(speeds) <= 0):
         raise ValueError("speeds must be a speed or an increasing sequence of speeds (m/s)")
-    lin = linear_at(speeds)
+    # Tracked on a grid no coarser than MAX_TRACKING_STEP, so that names stay with their
+    # eigenvalues however coarse the grid asked for (``at``: its points in it).
+    grid, at = _bridged(speeds)
+    lin = linear_at(grid)
     vals, vecs = _eig(lin)
     coords = mode_coordinates(lin, vals, vecs, wheelbase)
     vals, coords = track_modes(vals, coords)
+    # Name the tracks, give each complex pair's upper member to the better-named track of
+    # the two, and name them again on the result (``_owned_pairs``).
+    named = _named_tracks(vals, coords)[1]
+    rank = {j: (2, -UNIQUE.index(label)) if label in UNIQUE else
+            (1 if label.startswith("tyre") else 0, 0) for j, label in named.items()}
+    vals, coords = _owned_pairs(vals, coords, rank)
+    mirror, named = _named_tracks(vals, coords)
     share = shares(coords)
-    labels = classify(vals, share)  # (n, k)
-
-    oscillating = np.abs(vals.imag) > _REAL_TOLERANCE * np.maximum(1.0, np.abs(vals))
-    upper = np.sum(np.where(oscillating, np.sign(vals.imag), 0.0), axis=0) >= 0
-    keep = list(np.nonzero(upper)[0])
-    # Drop the lower half of a complex pair only where it is the mirror image of a kept track
-    # at every speed; a track that is a distinct real root somewhere stays (else an unstable
-    # real root could vanish from the named modes).
-    for j in np.nonzero(~upper)[0]:
-        mismatch = np.abs(vals[:, [j]] - np.conj(vals[:, keep])).max(axis=0)
-        if mismatch.min() > 1e-6 * (1.0 + np.abs(vals[:, j]).max()):
-            keep.append(j)
-    keep = np.array(sorted(keep))
-    votes = {}
-    for j in keep:
-        names, counts = np.unique(labels[:, j], return_counts=True)
-        votes[j] = (str(names[np.argmax(counts)]), int(counts.max()))
-    named = _unique_labels(votes)
-
+    # A track that is somewhere a mode of its own is kept; where it is the lower member of
+    # a complex pair (the conjugate of another track's eigenvalue) it is not a mode, and its
+    # eigenvalues there are NaN (module doc).
     modes = []
-    for j in keep:
-        crit = _critical_speeds(linear_at, speeds, vals[:, j], coords[:, :, j], wheelbase, refine)
-        part = {c: float(v[:, j].mean()) for c, v in share.items()}
-        modes.append(Mode(named[j], vals[:, j].copy(), crit, part))
+    for j in sorted(named):
+        track = np.where(mirror[:, j], np.nan + 1j * np.nan, vals[:, j])
+        crit = _critical_speeds(linear_at, grid, track, coords[:, :, j], wheelbase, refine)
+        if np.all(np.isnan(track[at])) and not crit:
+            continue       # a mode of its own only between the speeds asked for
+        part = {c: float(v[~mirror[:, j], j].mean()) for c, v in share.items()}
+        modes.append(Mode(named[j], track[at], crit, part))
     modes.sort(key=lambda m: _ORDER.get(m.label.split("-")[0], 9))
-    return ModeSweep(lin.vehicle_name, speeds, lin.acceleration, tuple(modes), vals)
+    return ModeSweep(lin.vehicle_name, speeds, lin.acceleration, tuple(modes), vals[at])
 
 
-_ORDER = {"capsize": 0, "weave": 1, "wobble": 2, "swing": 3, "tyre": 5, "other": 6}
+def _bridged(speeds: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``speeds`` with points inserted where two are more than MAX_TRACKING_STEP apart, and
+    the indices of ``speeds`` in the result.  On a 3 m/s grid two real roots that have just
+    split from a pair (the reference at 3 m/s) were matched the wrong way round."""
+    parts = np.maximum(np.ceil(np.diff(speeds) / MAX_TRACKING_STEP), 1).astype(int)
+    if speeds.size < 2 or parts.max() == 1:
+        return speeds, np.arange(speeds.size)
+    grid = np.concatenate([np.linspace(a, b, k + 1)[:-1]
+                           for a, b, k in zip(speeds[:-1], speeds[1:], parts)] + [speeds[-1:]])
+    grid[np.concatenate([[0], np.cumsum(parts)])] = speeds     # the asked speeds exactly
+    return grid, np.concatenate([[0], np.cumsum(parts)])
+
+
+_ORDER = {"capsize": 0, "weave": 1, "wobble": 2, "swing": 3, "castering": 4, "tyre": 5, "other": 6}
+
+
+def _oscillating(vals: np.ndarray) -> np.ndarray:
+    return np.abs(vals.imag) > _REAL_TOLERANCE * np.maximum(1.0, np.abs(vals))
+
+
+def _mirrors(vals: np.ndarray) -> np.ndarray:
+    """(n, k): the lower member of a complex pair, whose upper conjugate is another track's
+    (the spectrum of a real matrix holds both)."""
+    return _oscillating(vals) & (vals.imag < 0)
+
+
+def _named_tracks(vals: np.ndarray, coords: np.ndarray) -> tuple[np.ndarray, dict[int, str]]:
+    """(the mirror mask, {track: name} of every track that is a mode of its own somewhere):
+    the rules of ``classify`` at every speed, tallied over the speeds where the track is its
+    own mode, names assigned by ``_assigned`` and numbered by ``_unique_labels``."""
+    mirror = _mirrors(vals)
+    labels = classify(vals, shares(coords))
+    tallies = {}
+    for j in np.nonzero((~mirror).any(axis=0))[0]:
+        names, counts = np.unique(labels[~mirror[:, j], j], return_counts=True)
+        tallies[int(j)] = {str(k): int(c) for k, c in zip(names, counts)}
+    return mirror, _unique_labels(_tyre_names(_assigned(tallies), coords, mirror))
+
+
+def _owned_pairs(vals: np.ndarray, coords: np.ndarray, rank: dict[int, tuple[int, int]]):
+    """Give the upper member of each complex pair to the track of higher ``rank`` (a named
+    mode, in the order of ``UNIQUE``, before a tyre mode before "other"; then the one that is
+    a mode of its own at more speeds).  Where two real roots meet and become a pair, which track the tracker hands the
+    upper member is arbitrary (their eigenvectors coincide there): without this a mode such
+    as capsize would vanish, as the lower member, where it pairs with another's real root."""
+    own = (~_mirrors(vals)).sum(axis=0)
+    score = {j: (*rank.get(j, (-1, 0)), int(own[j])) for j in range(vals.shape[1])}
+    vals, coords = vals.copy(), coords.copy()
+    for i, j in zip(*np.nonzero(_mirrors(vals))):
+        partner = int(np.argmin(np.abs(vals[i] - np.conj(vals[i, j]))))
+        if partner != j and score[j] > score[partner]:
+            vals[i, [j, partner]] = vals[i, [partner, j]]
+            coords[i, :, [j, partner]] = coords[i, :, [partner, j]]
+    return vals, coords
+
+
+def _assigned(tallies: dict[int, dict]) -> dict[int, tuple[str, int]]:
+    """Each track's name and the speeds that vote for it: a name of ``UNIQUE`` goes to one
+    track at most, the assignment that keeps the most votes (``linear_sum_assignment``), so
+    that where two tracks both look like the wobble at some speeds (a scooter's weave rises
+    above 4.5 Hz), the one that is the wobble at more speeds is, and the other takes the name
+    its own speeds give next -- if they give it at a third of them at least
+    (``UNIQUE_MIN_SHARE``).  A track left without one is named by its repeatable votes
+    (tyre) or "other"."""
+    tracks = list(tallies)
+    generic = []
+    for j in tracks:
+        counts = {k: int(v) for k, v in tallies[j].items() if k not in UNIQUE}
+        best = max(counts, key=counts.get) if counts else "other"
+        generic.append((best, counts.get(best, 0)))
+    forbidden = 10 * (1 + max((int(c) for t in tallies.values() for c in t.values()), default=0))
+    cost = np.full((len(tracks), len(UNIQUE) + len(tracks)), 0.0)
+    for r, j in enumerate(tracks):
+        least = max(1, UNIQUE_MIN_SHARE * sum(int(c) for c in tallies[j].values()))
+        cost[r, :len(UNIQUE)] = [-tallies[j][k] if tallies[j].get(k, 0) >= least else forbidden
+                                 for k in UNIQUE]
+        cost[r, len(UNIQUE):] = -generic[r][1]
+    rows, cols = linear_sum_assignment(cost)
+    return {tracks[r]: ((UNIQUE[c], int(tallies[tracks[r]][UNIQUE[c]])) if c < len(UNIQUE)
+                        else generic[r]) for r, c in zip(rows, cols)}
+
+
+def _tyre_names(votes: dict[int, tuple[str, int]], coords, mirror) -> dict[int, tuple[str, int]]:
+    """A tyre mode named by the tyre whose slip carries more of it: tyre-rear, tyre-front."""
+    rear, front = (COORDINATES.index(c) for c in ("rear_tyre", "front_tyre"))
+    out = dict(votes)
+    for j, (label, count) in votes.items():
+        if label == "tyre":
+            own = ~mirror[:, j]
+            energy = np.abs(coords[own][:, [rear, front], j]) ** 2
+            share_rear = (energy[:, 0] / np.maximum(energy.sum(axis=1), 1e-300)).mean()
+            out[j] = ("tyre-rear" if share_rear >= 0.5 else "tyre-front", count)
+    return out
 
 
 def _unique_labels(best: dict[int, tuple[str, int]]) -> dict[int, str]:

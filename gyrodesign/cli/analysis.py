@@ -36,6 +36,8 @@ def modes(
 
     Example: gyrodesign modes --stabiliser active --schedule dense --accel -4 --json
     """
+    import numpy as np
+
     from ..analysis import vehicle_modes
     from ..ranges import parse_range
 
@@ -66,8 +68,9 @@ def modes(
     for mode in sweep.modes:
         hz = mode.frequency_hz
         crit = ", ".join(f"{c:.4f}" for c in mode.critical_speeds) or "none"
-        table.add_row(safe(mode.label), f"{hz.min():.2f} - {hz.max():.2f}",
-                      f"{mode.eigenvalues.real.max():+.3f}", crit)
+        # NaN where the track is the conjugate of another's eigenvalue (analysis.modes)
+        table.add_row(safe(mode.label), f"{np.nanmin(hz):.2f} - {np.nanmax(hz):.2f}",
+                      f"{np.nanmax(mode.eigenvalues.real):+.3f}", crit)
     if not quiet:
         console.print(table)
     stable = sweep.is_stable()

@@ -107,7 +107,8 @@ def critical_speed(ctx, claim, *, variant: str, modes: list[str], paper: float,
         label = m.label
         for c in m.critical_speeds:
             i = int(np.searchsorted(sweep.speeds, c)) - 1
-            kind = "destabilising" if m.eigenvalues.real[max(i, 0)] < 0 else "stabilising"
+            before = m.eigenvalues.real[:max(i, 0) + 1]
+            kind = "destabilising" if before[~np.isnan(before)][-1:].sum() < 0 else "stabilising"
             listed.append(f"{label} {c:.2f} ({kind})")
             if direction in ("any", kind):
                 candidates.append((c, kind, label))
@@ -294,7 +295,7 @@ def less_damped(ctx, claim, *, variant: str, other: str, mode: str, speeds: Spee
     if ma is None or mb is None:
         return _missing(claim, "less damped", why_a or why_b)
     mask, lo, hi = _window(ctx.sweep(variant), speeds)
-    za, zb = ma.damping_ratio[mask].min(), mb.damping_ratio[mask].min()
+    za, zb = np.nanmin(ma.damping_ratio[mask]), np.nanmin(mb.damping_ratio[mask])
     return CheckResult(claim, "less damped", f"least zeta {za:.3f} vs {zb:.3f}", bool(za < zb),
                        f"{mode} over {lo:g}-{hi:g} m/s, '{variant}' vs '{other}'")
 
@@ -315,7 +316,7 @@ def parameter_threshold(ctx, claim, *, variant: str, field: str, low: float, hig
     def is_stable(value):
         sweep = vehicle_modes(with_overrides(base, {field: float(value)}), grid, refine=False)
         picked = [m for m in sweep.modes if modes is None or m.label in modes]
-        return max(m.eigenvalues.real.max() for m in picked) < 0
+        return max(np.nanmax(m.eigenvalues.real) for m in picked) < 0
 
     s_lo, s_hi = is_stable(low), is_stable(high)
     paper_text = f"{paper:g}"

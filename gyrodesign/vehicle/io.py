@@ -48,7 +48,7 @@ def shipped_vehicles() -> list[str]:
     --------
     >>> import gyrodesign as gd
     >>> gd.shipped_vehicles()
-    ['benchmark_bicycle', 'paper_calibrated', 'reference']
+    ['benchmark_bicycle', 'paper_calibrated', 'reference', 'scooter', 'touring']
     """
     folder = resources.files("gyrodesign.vehicle") / "vehicles"
     return sorted(p.name.removesuffix(".toml") for p in folder.iterdir() if p.name.endswith(".toml"))

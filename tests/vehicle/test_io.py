@@ -270,7 +270,8 @@ def test_cli_check_and_show(tmp_path):
     assert shown.returncode == 0
     assert parse_vehicle(shown.stdout) == load_vehicle("reference")
     listed = json.loads(run_cli("vehicle", "list", "--json").stdout)
-    assert set(listed) == {"reference", "paper_calibrated", "benchmark_bicycle"}
+    assert set(listed) == {"reference", "paper_calibrated", "benchmark_bicycle", "scooter",
+                           "touring"}
     written = run_cli("vehicle", "show", "reference", "--out", str(tmp_path / "b.toml"))
     assert written.returncode == 0, written.stderr
     assert load_vehicle(tmp_path / "b.toml") == load_vehicle("reference")
