@@ -139,6 +139,12 @@ def simulate(
     if "swing" in result.states:
         peaks += [f"peak swing {math.degrees(result.peak('swing')):.1f} deg",
                   f"peak swing torque {result.peak('swing_torque'):.1f} N m"]
+    limits = {k: v for k, v in result.settings["actuator"].items() if v is not None}
+    at_limits = result.time_at_limits()
+    if limits:
+        peaks += [f"{at_limits['torque']:.2f} s at the torque limit, {at_limits['rate']:.2f} s "
+                  "at the rate limit (" + ", ".join(f"{k} = {v:g}" for k, v in limits.items())
+                  + ")"]
     if json_out:
         peak = {"roll_deg": math.degrees(result.peak("roll")),
                 "steer_torque_N_m": result.peak("steer_torque")}
@@ -148,6 +154,7 @@ def simulate(
         print_json({"manoeuvre": man.name, "stop": result.stop.value,
                     "stopped_by": result.stopped_by,
                     "end_time_s": float(result.time[-1]), "peaks": peak,
+                    "actuator": result.settings["actuator"], "time_at_limits_s": at_limits,
                     "rider": {"k_p": steer.proportional, "k_d": steer.derivative},
                     "out": str(folder)})
     elif not quiet:

@@ -91,6 +91,8 @@ def certify(
         console.print(safe(f"{cert.statement()}; {r.variables} variables, {r.blocks} LMI "
                            f"blocks, {r.solver} ({r.formulation}) {r.solve_time_s:.1f} s"
                            + (f"; written to {out}" if out else "")), highlight=False)
+        if not quiet:
+            console.print(safe(f"assumes {cert.assumptions()}"), highlight=False)
     if not cert.proved:
         raise typer.Exit(1)
 
@@ -169,6 +171,7 @@ def synthesise(
         if not syn.feasible:
             console.print(safe(f"  {syn.verdict} (diagnosis {syn.diagnosis_time_s:.1f} s)"),
                           highlight=False)
+        console.print(safe(f"  assumes {syn.assumptions()}"), highlight=False)
         if cert is not None:
             console.print(safe(f"{cert.statement()}; files in {folder}/"), highlight=False)
     if not run.ok:

@@ -26,7 +26,9 @@ from ..vehicle.parameters import Vehicle
 
 __all__ = ["flatten", "SymbolicParameters", "front_inertia_body_axes"]
 
-_SKIP = {"steering.normal_trail"}  # stated value, checked at load time only
+# stated value, checked at load time only; the actuator's limits (the simulation's)
+_SKIP = {"steering.normal_trail", "gyroscope.max_swing_torque",
+         "gyroscope.max_swing_torque_rate", "gyroscope.actuator_time_constant"}
 
 
 def front_inertia_body_axes(vehicle: Vehicle) -> np.ndarray:

@@ -105,11 +105,23 @@ class ScheduleCertificate(Result):
                 entry["margin"] = -w if entry["margin"] is None else min(entry["margin"], -w)
         return list(out.values())
 
+    def assumptions(self) -> str:
+        """What the proof takes for granted: the loop is the linear one, with the actuator
+        unsaturated; the vehicle's actuator limits, if it states any, are not part of it."""
+        g = self.vehicle.gyroscope
+        limits = [f"{text} {value:g} {unit}" for text, value, unit in (
+            ("|T_sigma| <=", g and g.max_swing_torque, "N m"),
+            ("|dT_sigma/dt| <=", g and g.max_swing_torque_rate, "N m/s")) if value]
+        return ("the linearised closed loop with the swing torque, its rate and the swing "
+                "angle unsaturated" + (f"; the actuator's limits ({', '.join(limits)}) are not "
+                                       "part of the proof: a simulation shows what they do"
+                                       if limits else ""))
+
     def summary(self) -> dict:
         """The verdict in brief (``gyrodesign certify --json``)."""
         r = self.result
         return {"proved": self.proved, "verdict": self.verdict.value,
-                "statement": self.statement(),
+                "statement": self.statement(), "assumes": self.assumptions(),
                 "segments": self.segments(), "solver_status": r.status,
                 "formulation": r.formulation, "solve_time_s": r.solve_time_s,
                 "variables": r.variables, "lmi_blocks": r.blocks}

@@ -157,6 +157,18 @@ class Synthesis(Result):
         return [r for r in self.relaxations if r["feasible_without"] and r["least"] is not None
                 and r["least"] ** 2 > r["asked"] ** 2 * (1 + 1e-6)]   # the re-check's tolerance
 
+    def assumptions(self) -> str:
+        """What the synthesis takes for granted and which limits its gains hold (module
+        text): the linear design model, and the limits on the invariant ellipsoid of the
+        initial rolls, so for every trajectory from them."""
+        lim = self.limits
+        held = [f"{text} {value:g} {unit}" for text, value, unit in (
+            ("|sigma| <=", lim.swing_angle and np.degrees(lim.swing_angle), "deg"),
+            ("|T_sigma| <=", lim.swing_torque, "N m")) if value]
+        return ("the linear design model (rider lean locked), with no saturation and no rate "
+                "limit" + (f"; its gains hold {', '.join(held)} from every initial roll up to "
+                           f"{np.degrees(lim.initial_roll):g} deg" if held else ""))
+
     @property
     def verdict(self) -> str:
         """One line: feasible, or infeasible naming what binds, or unknown (solver error)

@@ -12,6 +12,13 @@ with its step bounded by a tenth of the roll ramp so that it cannot stride over 
 target; the measured alternative, scipy's ``solve_ivp`` on the same right-hand side, is in
 ``gyrodesign bench``.
 
+The active loop's actuator may be limited (the gyroscope table's ``max_swing_torque``,
+``max_swing_torque_rate``, ``actuator_time_constant``): the commanded torque is saturated at
+T_max, and with a rate limit the applied torque is a state of its own, a first-order servo
+T' = clip((T_sat - T) / tau, -R, R) starting at rest; the output ``swing_torque_command``
+keeps what the gains asked for, and ``SimulationResult.time_at_limits`` how long either
+limit held.  Without limits nothing changes (fmin/fmax against infinity are exact).
+
 Events stop a run and say so: the vehicle falls (|roll| beyond ``fall_limit``), the swing
 reaches its stop (|sigma| beyond ``swing_stop``), a tyre saturates (|Y| beyond
 ``saturation`` of its peak N D).  They are detected on the output grid; the result ends at
@@ -77,6 +84,22 @@ class SimulationResult(Result):
     def ok(self) -> bool:
         return self.completed
 
+    def time_at_limits(self) -> dict[str, float]:
+        """Seconds the active loop spent at its actuator's limits (``gyroscope.
+        max_swing_torque``, ``max_swing_torque_rate``; 0 without one): samples where the
+        commanded torque exceeds T_max, or the applied torque moves at the rate limit."""
+        limits = self.settings.get("actuator") or {}
+        step = float(self.time[1] - self.time[0]) if self.time.size > 1 else 0.0
+        applied = self.inputs["swing_torque"]
+        out = {"torque": 0.0, "rate": 0.0}
+        if limits.get("max_swing_torque") is not None:
+            command = self.outputs["swing_torque_command"]
+            out["torque"] = step * int(np.sum(np.abs(command) > limits["max_swing_torque"]))
+        if limits.get("max_swing_torque_rate") is not None and applied.size > 1:
+            rate = np.abs(np.diff(applied)) / step
+            out["rate"] = step * int(np.sum(rate >= 0.999 * limits["max_swing_torque_rate"]))
+        return out
+
     def to_dict(self) -> dict:
         return {"vehicle": self.vehicle_name, "manoeuvre": plain(self.manoeuvre),
                 "stop": self.stop.value, "stop_detail": self.stop_detail,
@@ -107,7 +130,10 @@ class SimulationResult(Result):
         cols = {"time_s": self.time, "roll_target_rad": self.roll_target}
         cols.update({k: v for k, v in self.states.items()})
         cols.update({k: v for k, v in self.inputs.items()})
+        limited = any(v is not None for v in (self.settings.get("actuator") or {}).values())
         for k, v in self.outputs.items():
+            if k == "swing_torque_command" and not limited:
+                continue       # the applied swing torque itself, an input column already
             if v.ndim == 1:
                 cols[k] = v
             else:
@@ -159,18 +185,24 @@ class _Loop:
 
 
 @functools.lru_cache(maxsize=32)
-def _parametric_loop(derivation, grid: tuple | None, braking: bool) -> _Loop:
+def _parametric_loop(derivation, grid: tuple | None, braking: bool,
+                     rate_limited: bool = False) -> _Loop:
     names = derivation.state_names
     idx = {name: i for i, name in enumerate(names)}
     n_p = derivation.residual.size1_in(3)
     per_state = 0 if grid is None else int(np.prod([len(g) for g in grid]))
     n_gains = len(CONTROLLED_STATES) * per_state
-    size = n_p + 2 + len(_MANOEUVRE_FIELDS) + 1 + n_gains
-    x, t, theta = ca.MX.sym("x", len(names)), ca.MX.sym("t"), ca.MX.sym("theta", size)
+    base = n_p + 2 + len(_MANOEUVRE_FIELDS) + 1
+    size = base + 3 + n_gains
+    n = len(names)
+    # with a rate limit the actuator's torque is a state of its own, after the model's
+    x_all = ca.MX.sym("x", n + rate_limited)
+    x, t, theta = x_all[:n], ca.MX.sym("t"), ca.MX.sym("theta", size)
     p = theta[:n_p]
     kp, kd = theta[n_p], theta[n_p + 1]
     fields = {f: theta[n_p + 2 + k] for k, f in enumerate(_MANOEUVRE_FIELDS)}
     mass = theta[n_p + 2 + len(_MANOEUVRE_FIELDS)]
+    torque_max, rate_max, tau = theta[base], theta[base + 1], theta[base + 2]   # inf: none
     profile = types.SimpleNamespace(**fields, braking=braking)
     out = derivation.outputs(x=x, w=ca.MX.zeros(4), p=p)
     phi_ref = Manoeuvre.roll_target(profile, t)
@@ -180,7 +212,7 @@ def _parametric_loop(derivation, grid: tuple | None, braking: bool) -> _Loop:
     a_ref = Manoeuvre.acceleration_target(profile, t)
     longitudinal = out["drag"] + mass * (
         a_ref + SPEED_GAIN * (Manoeuvre.speed_target(profile, t) - x[idx["speed"]]))
-    swing_torque = ca.MX(0)
+    swing_torque = command = ca.MX(0)
     if grid is not None:
         if "swing" not in idx:
             raise ParameterError("an active schedule needs a swinging gyroscope (stabiliser active)")
@@ -194,14 +226,22 @@ def _parametric_loop(derivation, grid: tuple | None, braking: bool) -> _Loop:
                                   paper_v if s == "lateral_velocity" else x[idx[s]]
                                   for s in CONTROLLED_STATES])
         gains = theta[size - n_gains:]
-        swing_torque = -(_gains(grid, gains, per_state, x[idx["speed"]], a_ref) @ controlled)
+        command = -(_gains(grid, gains, per_state, x[idx["speed"]], a_ref) @ controlled)
+        swing_torque = ca.fmin(ca.fmax(command, -torque_max), torque_max)   # saturation
+    if rate_limited:
+        # T' = clip((T_sat - T) / tau, -R, R): a first-order servo, rate-limited
+        actuator = x_all[n]
+        rate = ca.fmin(ca.fmax((swing_torque - actuator) / tau, -rate_max), rate_max)
+        swing_torque = actuator
     w = ca.vertcat(steer_torque, swing_torque, 0, longitudinal)
     xdot = derivation.state_derivative(x, w, p)
-    output_names = tuple(derivation.outputs.name_out())
-    symbolic = derivation.outputs(x=x, w=w, p=p)
+    if rate_limited:
+        xdot = ca.vertcat(xdot, rate)
+    output_names = tuple(derivation.outputs.name_out()) + ("swing_torque_command",)
+    symbolic = dict(derivation.outputs(x=x, w=w, p=p), swing_torque_command=command)
     # Expanded to SX (one flat expression graph): 7x faster per step than the MX graph.
-    rhs = ca.Function("closed_loop_rhs", [x, t, theta], [xdot]).expand()
-    post = ca.Function("post", [x, t, theta],
+    rhs = ca.Function("closed_loop_rhs", [x_all, t, theta], [xdot]).expand()
+    post = ca.Function("post", [x_all, t, theta],
                        [w, phi_ref] + [symbolic[k] for k in output_names]).expand()
     return _Loop(rhs, post, output_names, size)
 
@@ -224,24 +264,40 @@ def _gains(grid, values, per_state: int, u, a):
 def _theta(vehicle, model, manoeuvre: Manoeuvre, rider: RiderGains, schedule) -> np.ndarray:
     """The numbers of one run, in the layout of ``_parametric_loop``."""
     parts = [np.asarray(model.p, dtype=float).ravel(), [rider.proportional, rider.derivative],
-             [float(getattr(manoeuvre, f)) for f in _MANOEUVRE_FIELDS], [vehicle.total_mass]]
+             [float(getattr(manoeuvre, f)) for f in _MANOEUVRE_FIELDS], [vehicle.total_mass],
+             _actuator_limits(vehicle)]
     if schedule is not None:
         # Per controlled state, the (n_a, n_u) table with speed running fastest (CasADi's order).
         parts += [schedule.table[:, :, j].ravel() for j in range(len(CONTROLLED_STATES))]
     return np.concatenate([np.asarray(x, dtype=float).ravel() for x in parts])
 
 
+def _actuator_limits(vehicle) -> list[float]:
+    """[T_max (N m), R (N m/s), tau (s)] of the vehicle's gyroscope actuator, inf where
+    there is no limit (tau: ACTUATOR_TIME_CONSTANT unless the vehicle gives one)."""
+    g = vehicle.gyroscope
+    limits = [math.inf if g is None or v is None else float(v)
+              for v in (g and g.max_swing_torque, g and g.max_swing_torque_rate)]
+    tau = g.actuator_time_constant if g is not None else None
+    return limits + [ACTUATOR_TIME_CONSTANT if tau is None else float(tau)]
+
+
+def _rate_limited(vehicle, schedule) -> bool:
+    return schedule is not None and math.isfinite(_actuator_limits(vehicle)[1])
+
+
 def _loop_for(vehicle, manoeuvre, schedule):
     model = vehicle_model(vehicle)
     grid = None if schedule is None else (tuple(schedule.speeds), tuple(schedule.accelerations))
-    return model, _parametric_loop(model.derivation, grid, manoeuvre.braking)
+    return model, _parametric_loop(model.derivation, grid, manoeuvre.braking,
+                                   _rate_limited(vehicle, schedule))
 
 
 def closed_loop_expressions(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None):
     """MX (x, t, w, x', phi_ref) of the closed loop: rider, speed target, optional active swing."""
     model, loop = _loop_for(vehicle, manoeuvre, schedule)
     theta = ca.DM(_theta(vehicle, model, manoeuvre, rider, schedule))
-    x, t = ca.MX.sym("x", len(model.state_names)), ca.MX.sym("t")
+    x, t = ca.MX.sym("x", loop.rhs.size1_in(0)), ca.MX.sym("t")
     w, phi_ref, *_ = loop.post(x, t, theta)
     return x, t, w, loop.rhs(x, t, theta), phi_ref
 
@@ -250,6 +306,10 @@ def closed_loop_expressions(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, sc
 # a run that completes takes at most 1 300 per second (every shipped manoeuvre, 50 and 200
 # samples per second), so only a run past its stop or fall meets the budget
 STEPS_PER_SECOND, MIN_STEPS = 20000.0, 500
+# s: CHOSEN time constant of a rate-limited actuator when the vehicle gives none (an 80 Hz
+# servo).  Table 2's walking-pace gains do not tolerate 5 ms: the active standstill recovery
+# (study active_standstill_recovery) then swings to its stop (tests/simulation/test_actuator.py)
+ACTUATOR_TIME_CONSTANT = 0.002
 # s: a run is integrated this much at a time, its fall and swing stop checked in between
 # (a 5 s cornering run 0.154 s in chunks of 0.5 s, 0.188 s of 0.25 s, 0.145 s in one call)
 CHUNK_S = 0.5
@@ -305,6 +365,8 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
         x0[idx["roll"]] = manoeuvre.initial_roll
     else:
         x0 = np.asarray(initial_state, dtype=float)
+    if _rate_limited(vehicle, schedule):       # the actuator starts at rest
+        x0 = np.append(x0, 0.0)
     # A bounded step: where the vehicle sits at rest CVODES would otherwise grow its step
     # until it strides over the whole roll target and never sees it.  The step budget
     # (STEPS_PER_SECOND): where the model turns singular CVODES spends all of it before it
@@ -336,7 +398,10 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
         {k: v[:end] for k, v in outputs.items()}, target[:end], stop, detail,
         dict(rider=rider, schedule=None if schedule is None else schedule.source,
              integrator="CVODES (BDF)" + (", compiled" if compiled else ""), rtol=rtol,
-             atol=atol, samples_per_second=samples_per_second))
+             atol=atol, samples_per_second=samples_per_second,
+             actuator=dict(zip(("max_swing_torque", "max_swing_torque_rate"),
+                               [None if math.isinf(v) else v
+                                for v in _actuator_limits(vehicle)[:2]]))))
 
 
 def _integrate(rhs, theta, grid, x0, opts, compiled, limits):

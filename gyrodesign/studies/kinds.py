@@ -525,7 +525,11 @@ def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
                       "peak_swing_power_W": r.peak("swing_power"),
                       "final_roll_deg": float(np.degrees(r.states["roll"][-1])),
                       "final_speed_m_s": float(r.states["speed"][-1]),
-                      "end_time_s": float(r.time[-1])} for name, r in runs.items()}
+                      "end_time_s": float(r.time[-1]),
+                      **({"actuator": r.settings["actuator"],
+                          "time_at_limits_s": r.time_at_limits()}
+                         if any(v is not None for v in r.settings["actuator"].values()) else {})}
+               for name, r in runs.items()}
     result.data["simulation.json"] = json.dumps(summary, indent=1)
     third = ("speed", "speed (m/s)", 1.0) if man.deceleration else \
         ("steer", "steer angle (deg)", 180 / np.pi)

@@ -236,6 +236,16 @@ class Gyroscope:
     swing_spring_scale: float | None = quantity(
         "rad", "non-linear spring scale sigma_0 in T_s = k_s (1 + sigma^2/sigma_0^2) sigma",
         gt=0.0, le=2 * math.pi, optional=True)
+    # The actuator of an active unit (simulation of the active loop; the linear analyses,
+    # certificates and syntheses assume it unsaturated and say so).  None: no limit.
+    max_swing_torque: float | None = quantity(
+        "N m", "actuator torque limit |T_sigma| <= T_max", gt=0.0, le=1e5, optional=True)
+    max_swing_torque_rate: float | None = quantity(
+        "N m/s", "actuator torque rate limit |dT_sigma/dt| <= R", gt=0.0, le=1e7,
+        optional=True)
+    actuator_time_constant: float | None = quantity(
+        "s", "time constant tau of the rate-limited actuator, T' = (T_cmd - T) / tau "
+        "(default 2 ms)", gt=0.0, le=1.0, optional=True)
 
     @property
     def angular_momentum(self) -> float:
