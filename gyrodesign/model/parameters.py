@@ -28,7 +28,8 @@ __all__ = ["flatten", "SymbolicParameters", "front_inertia_body_axes"]
 
 # stated value, checked at load time only; the actuator's limits (the simulation's)
 _SKIP = {"steering.normal_trail", "gyroscope.max_swing_torque",
-         "gyroscope.max_swing_torque_rate", "gyroscope.actuator_time_constant"}
+         "gyroscope.max_swing_torque_rate", "gyroscope.actuator_time_constant",
+         "gyroscope.end_stop", "gyroscope.end_stop_stiffness", "gyroscope.end_stop_damping"}
 
 
 def front_inertia_body_axes(vehicle: Vehicle) -> np.ndarray:

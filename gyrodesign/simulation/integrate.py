@@ -16,8 +16,10 @@ The active loop's actuator may be limited (the gyroscope table's ``max_swing_tor
 ``max_swing_torque_rate``, ``actuator_time_constant``): the commanded torque is saturated at
 T_max, and with a rate limit the applied torque is a state of its own, a first-order servo
 T' = clip((T_sat - T) / tau, -R, R) starting at rest; the output ``swing_torque_command``
-keeps what the gains asked for, and ``SimulationResult.time_at_limits`` how long either
-limit held.  Without limits nothing changes (fmin/fmax against infinity are exact).
+keeps what the gains asked for.  A soft end-stop (``end_stop_deg``, ``end_stop_stiffness``,
+``end_stop_damping``) pushes the gimbal back beyond sigma_e, active or passive, before the
+hard ``swing_stop`` ends the run.  ``SimulationResult.time_at_limits`` says how long each
+held.  Without them nothing changes (fmin/fmax against infinity are exact).
 
 Events stop a run and say so: the vehicle falls (|roll| beyond ``fall_limit``), the swing
 reaches its stop (|sigma| beyond ``swing_stop``), a tyre saturates (|Y| beyond
@@ -85,13 +87,17 @@ class SimulationResult(Result):
         return self.completed
 
     def time_at_limits(self) -> dict[str, float]:
-        """Seconds the active loop spent at its actuator's limits (``gyroscope.
-        max_swing_torque``, ``max_swing_torque_rate``; 0 without one): samples where the
-        commanded torque exceeds T_max, or the applied torque moves at the rate limit."""
+        """Seconds spent at the gyroscope's limits (``max_swing_torque``,
+        ``max_swing_torque_rate``, ``end_stop_deg``; 0 without one): samples where the
+        commanded torque exceeds T_max, the applied torque moves at the rate limit, or the
+        swing is beyond the soft end-stop."""
         limits = self.settings.get("actuator") or {}
         step = float(self.time[1] - self.time[0]) if self.time.size > 1 else 0.0
         applied = self.inputs["swing_torque"]
-        out = {"torque": 0.0, "rate": 0.0}
+        out = {"torque": 0.0, "rate": 0.0, "end_stop": 0.0}
+        if limits.get("end_stop_deg") is not None:
+            beyond = np.abs(self.states["swing"]) > math.radians(limits["end_stop_deg"])
+            out["end_stop"] = step * int(np.sum(beyond))
         if limits.get("max_swing_torque") is not None:
             command = self.outputs["swing_torque_command"]
             out["torque"] = step * int(np.sum(np.abs(command) > limits["max_swing_torque"]))
@@ -186,14 +192,14 @@ class _Loop:
 
 @functools.lru_cache(maxsize=32)
 def _parametric_loop(derivation, grid: tuple | None, braking: bool,
-                     rate_limited: bool = False) -> _Loop:
+                     rate_limited: bool = False, end_stopped: bool = False) -> _Loop:
     names = derivation.state_names
     idx = {name: i for i, name in enumerate(names)}
     n_p = derivation.residual.size1_in(3)
     per_state = 0 if grid is None else int(np.prod([len(g) for g in grid]))
     n_gains = len(CONTROLLED_STATES) * per_state
     base = n_p + 2 + len(_MANOEUVRE_FIELDS) + 1
-    size = base + 3 + n_gains
+    size = base + len(_ACTUATOR) + n_gains
     n = len(names)
     # with a rate limit the actuator's torque is a state of its own, after the model's
     x_all = ca.MX.sym("x", n + rate_limited)
@@ -202,7 +208,7 @@ def _parametric_loop(derivation, grid: tuple | None, braking: bool,
     kp, kd = theta[n_p], theta[n_p + 1]
     fields = {f: theta[n_p + 2 + k] for k, f in enumerate(_MANOEUVRE_FIELDS)}
     mass = theta[n_p + 2 + len(_MANOEUVRE_FIELDS)]
-    torque_max, rate_max, tau = theta[base], theta[base + 1], theta[base + 2]   # inf: none
+    actuator = dict(zip(_ACTUATOR, ca.vertsplit(theta[base:base + len(_ACTUATOR)])))
     profile = types.SimpleNamespace(**fields, braking=braking)
     out = derivation.outputs(x=x, w=ca.MX.zeros(4), p=p)
     phi_ref = Manoeuvre.roll_target(profile, t)
@@ -227,12 +233,16 @@ def _parametric_loop(derivation, grid: tuple | None, braking: bool,
                                   for s in CONTROLLED_STATES])
         gains = theta[size - n_gains:]
         command = -(_gains(grid, gains, per_state, x[idx["speed"]], a_ref) @ controlled)
+        torque_max = actuator["torque"]
         swing_torque = ca.fmin(ca.fmax(command, -torque_max), torque_max)   # saturation
     if rate_limited:
         # T' = clip((T_sat - T) / tau, -R, R): a first-order servo, rate-limited
-        actuator = x_all[n]
-        rate = ca.fmin(ca.fmax((swing_torque - actuator) / tau, -rate_max), rate_max)
-        swing_torque = actuator
+        rate = ca.fmin(ca.fmax((swing_torque - x_all[n]) / actuator["tau"], -actuator["rate"]),
+                       actuator["rate"])
+        swing_torque = x_all[n]
+    if end_stopped and "swing" in idx:         # the soft end-stop
+        swing_torque = _with_end_stop(swing_torque, x[idx["swing"]], x[idx["swing_rate"]],
+                                      actuator)
     w = ca.vertcat(steer_torque, swing_torque, 0, longitudinal)
     xdot = derivation.state_derivative(x, w, p)
     if rate_limited:
@@ -272,14 +282,54 @@ def _theta(vehicle, model, manoeuvre: Manoeuvre, rider: RiderGains, schedule) ->
     return np.concatenate([np.asarray(x, dtype=float).ravel() for x in parts])
 
 
+# theta's actuator entries, in order (``_actuator_limits``)
+_ACTUATOR = ("torque", "rate", "tau", "end_stop", "end_stiffness", "end_damping")
+
+
 def _actuator_limits(vehicle) -> list[float]:
-    """[T_max (N m), R (N m/s), tau (s)] of the vehicle's gyroscope actuator, inf where
-    there is no limit (tau: ACTUATOR_TIME_CONSTANT unless the vehicle gives one)."""
+    """The numbers of ``_ACTUATOR`` for the vehicle's gyroscope: T_max (N m), R (N m/s),
+    tau (s), sigma_e (rad), k_e, c_e; inf for a limit and 0 for a stop's spring and damper
+    that the vehicle does not give (tau: ACTUATOR_TIME_CONSTANT unless given)."""
     g = vehicle.gyroscope
-    limits = [math.inf if g is None or v is None else float(v)
-              for v in (g and g.max_swing_torque, g and g.max_swing_torque_rate)]
-    tau = g.actuator_time_constant if g is not None else None
-    return limits + [ACTUATOR_TIME_CONSTANT if tau is None else float(tau)]
+
+    def value(name, default):
+        v = None if g is None else getattr(g, name)
+        return default if v is None else float(v)
+    return [value("max_swing_torque", math.inf), value("max_swing_torque_rate", math.inf),
+            value("actuator_time_constant", ACTUATOR_TIME_CONSTANT),
+            value("end_stop", math.inf), value("end_stop_stiffness", 0.0),
+            value("end_stop_damping", 0.0)]
+
+
+def _with_end_stop(torque, sigma, sigma_rate, actuator: dict):
+    """``torque`` plus T_e = -k_e (|sigma| - sigma_e) sign(sigma) - c_e sigma' beyond
+    sigma_e (only in a loop built with a stop: CasADi's if_else is a sum of two products,
+    which turns a -0 torque into +0)."""
+    over = ca.fmax(ca.fabs(sigma) - actuator["end_stop"], 0)
+    return ca.if_else(over > 0, torque - (actuator["end_stiffness"] * over * ca.sign(sigma)
+                                          + actuator["end_damping"] * sigma_rate), torque)
+
+
+def _actuator_settings(vehicle) -> dict:
+    """The limits a run had, for its settings (None: none)."""
+    torque, rate, _, stop, _, _ = _actuator_limits(vehicle)
+    return {"max_swing_torque": None if math.isinf(torque) else torque,
+            "max_swing_torque_rate": None if math.isinf(rate) else rate,
+            "end_stop_deg": None if math.isinf(stop) else math.degrees(stop)}
+
+
+def _check_end_stop(vehicle, swing_stop: float) -> None:
+    g = vehicle.gyroscope
+    if g is None or g.end_stop is None:
+        return
+    if not (g.end_stop_stiffness or g.end_stop_damping):
+        raise ParameterError(f"gyroscope.end_stop_deg = {math.degrees(g.end_stop):g} deg: "
+                             "needs end_stop_stiffness (N m/rad) or end_stop_damping "
+                             "(N m s/rad) > 0 to push back")
+    if g.end_stop >= swing_stop:
+        raise ParameterError(f"gyroscope.end_stop_deg = {math.degrees(g.end_stop):g} deg: "
+                             f"must be below the run's hard swing stop "
+                             f"{math.degrees(swing_stop):g} deg (the soft stop comes first)")
 
 
 def _rate_limited(vehicle, schedule) -> bool:
@@ -289,8 +339,9 @@ def _rate_limited(vehicle, schedule) -> bool:
 def _loop_for(vehicle, manoeuvre, schedule):
     model = vehicle_model(vehicle)
     grid = None if schedule is None else (tuple(schedule.speeds), tuple(schedule.accelerations))
+    end_stopped = vehicle.gyroscope is not None and vehicle.gyroscope.end_stop is not None
     return model, _parametric_loop(model.derivation, grid, manoeuvre.braking,
-                                   _rate_limited(vehicle, schedule))
+                                   _rate_limited(vehicle, schedule), end_stopped)
 
 
 def closed_loop_expressions(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None):
@@ -353,6 +404,7 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
     """
     if samples_per_second < 1:
         raise ParameterError(f"samples_per_second = {samples_per_second}: must be >= 1")
+    _check_end_stop(vehicle, swing_stop)
     model, loop = _loop_for(vehicle, manoeuvre, schedule)
     d = model.derivation
     theta = _theta(vehicle, model, manoeuvre, rider, schedule)
@@ -399,9 +451,7 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
         dict(rider=rider, schedule=None if schedule is None else schedule.source,
              integrator="CVODES (BDF)" + (", compiled" if compiled else ""), rtol=rtol,
              atol=atol, samples_per_second=samples_per_second,
-             actuator=dict(zip(("max_swing_torque", "max_swing_torque_rate"),
-                               [None if math.isinf(v) else v
-                                for v in _actuator_limits(vehicle)[:2]]))))
+             actuator=_actuator_settings(vehicle)))
 
 
 def _integrate(rhs, theta, grid, x0, opts, compiled, limits):

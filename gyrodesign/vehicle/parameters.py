@@ -246,6 +246,15 @@ class Gyroscope:
     actuator_time_constant: float | None = quantity(
         "s", "time constant tau of the rate-limited actuator, T' = (T_cmd - T) / tau "
         "(default 2 ms)", gt=0.0, le=1.0, optional=True)
+    # A soft end-stop (simulation): beyond |sigma| = sigma_e a rubber stop pushes back,
+    # T_e = -k_e (|sigma| - sigma_e) sign(sigma) - c_e sigma'
+    end_stop: float | None = quantity("rad", "swing angle sigma_e where the soft end-stop "
+                                      "engages", gt=0.0, lt=math.pi, key="end_stop_deg",
+                                      scale=math.pi / 180.0, optional=True)
+    end_stop_stiffness: float | None = quantity("N m/rad", "end-stop stiffness k_e (none: 0)",
+                                                ge=0.0, le=STIFFNESS_MAX, optional=True)
+    end_stop_damping: float | None = quantity("N m s/rad", "end-stop damping c_e (none: 0)",
+                                              ge=0.0, le=DAMPING_MAX, optional=True)
 
     @property
     def angular_momentum(self) -> float:

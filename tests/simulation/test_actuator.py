@@ -38,7 +38,7 @@ def _limited(vehicle, torque=None, rate=None, tau=None):
 
 def test_a_limit_that_is_never_reached_changes_nothing(setup):
     active, schedule, recovery, free = setup
-    assert free.completed and free.time_at_limits() == {"torque": 0.0, "rate": 0.0}
+    assert free.completed and set(free.time_at_limits().values()) == {0.0}
     above = gd.simulate(_limited(active, torque=10 * free.peak("swing_torque")), recovery,
                         HANDS_OFF, schedule, samples_per_second=SAMPLES)
     for name in free.states:
@@ -121,3 +121,40 @@ def test_certify_says_the_limits_are_not_part_of_its_proof():
                                pieces=1)
     assert "unsaturated" in cert.summary()["assumes"]
     assert "|T_sigma| <= 150 N m" in cert.assumptions()
+
+
+def _stopped(vehicle, deg, stiffness, damping):
+    return dataclasses.replace(vehicle, gyroscope=dataclasses.replace(
+        vehicle.gyroscope, end_stop=math.radians(deg), end_stop_stiffness=stiffness,
+        end_stop_damping=damping))
+
+
+def test_a_soft_end_stop_pushes_back_as_stated_and_can_save_a_recovery(setup):
+    """From 5.5 deg the walking-pace recovery reaches the hard stop (85 deg); a rubber stop
+    from 70 deg (2000 N m/rad, 50 N m s/rad) holds the swing below it and the run recovers.
+    Beyond the stop the gimbal torque is the command plus exactly
+    -k_e (|sigma| - sigma_e) sign(sigma) - c_e sigma'."""
+    active, schedule, _, _ = setup
+    recovery = gd.standstill_recovery(speed=0.5, initial_roll_deg=5.5, duration=3.0)
+    hard = gd.simulate(active, recovery, HANDS_OFF, schedule, samples_per_second=SAMPLES)
+    assert hard.stop is Stop.SWING_STOP
+    k_e, c_e = 2000.0, 50.0
+    run = gd.simulate(_stopped(active, 70.0, k_e, c_e), recovery, HANDS_OFF, schedule,
+                      samples_per_second=SAMPLES)
+    assert run.completed and 70.0 < math.degrees(run.peak("swing")) < 85.0
+    assert run.time_at_limits()["end_stop"] > 0
+    sigma, rate = run.states["swing"], run.states["swing_rate"]
+    over = np.maximum(np.abs(sigma) - math.radians(70.0), 0.0)
+    expected = np.where(over > 0, -(k_e * over * np.sign(sigma) + c_e * rate), 0.0)
+    np.testing.assert_allclose(run.inputs["swing_torque"] - run.outputs["swing_torque_command"],
+                               expected, rtol=1e-9, atol=1e-9)
+
+
+@pytest.mark.parametrize("deg, stiffness, damping, message", [
+    (70.0, None, None, "needs end_stop_stiffness"),
+    (85.0, 1000.0, 0.0, "must be below the run's hard swing stop 85 deg"),
+])
+def test_a_soft_end_stop_that_cannot_work_is_refused(setup, deg, stiffness, damping, message):
+    active, schedule, recovery, _ = setup
+    with pytest.raises(ParameterError, match=message):
+        gd.simulate(_stopped(active, deg, stiffness, damping), recovery, HANDS_OFF, schedule)
