@@ -20,7 +20,9 @@ from .text import plain  # noqa: E402
 from .vehicle.io import field_unit  # noqa: E402
 
 __all__ = ["root_locus", "mode_properties", "bode_magnitude", "design_map", "label_axes",
-           "save_figure", "new_axes"]
+           "legend_below", "save_figure", "new_axes", "variant_style"]
+
+LINESTYLES = ("-", "--", ":", "-.")
 
 _HIDDEN = ("tyre",)  # fast tyre relaxation modes leave the paper's axes; drawn only on request
 
@@ -115,6 +117,34 @@ def design_map(result, ax=None):
     return ax
 
 
+def variant_style(k: int) -> dict:
+    """The colour and line style of the ``k``-th variant: the same in every panel, so that a
+    reader matches a curve across panels by its look."""
+    return {"color": f"C{k % 10}", "linestyle": LINESTYLES[k % len(LINESTYLES)]}
+
+
+def marker_legend(ax, marker_speeds=(0.5, 20.0)) -> list:
+    """Proxy entries for the root-locus speed markers (circle, diamond)."""
+    return [ax.plot([], [], marker, color="0.3", mfc="none", ls="none",
+                    label=f"{speed:g} m/s")[0]
+            for speed, marker in zip(marker_speeds, ("o", "D"))]
+
+
+def legend_below(fig) -> None:
+    """One legend for the whole figure, below its axes so that it never covers data: the
+    labelled lines of every axes, each label once (``save_figure`` keeps it in the frame)."""
+    seen: dict = {}
+    for ax in fig.axes:
+        for handle, text in zip(*ax.get_legend_handles_labels()):
+            seen.setdefault(text, handle)
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+    if seen:
+        fig.legend(list(seen.values()), list(seen), loc="upper center",
+                   bbox_to_anchor=(0.5, 0.0), ncol=min(len(seen), 4), fontsize=8,
+                   frameon=False)
+
+
 def label_axes(ax, xlabel: str, ylabel: str, legend: bool = True):
     """Axis labels, a light grid and (optionally) a small legend."""
     ax.set_xlabel(xlabel)
@@ -151,7 +181,8 @@ def save_figure(fig, path, title: str | None = None, svg: bool = False) -> None:
         fmt = "svg" if target.endswith(".svg") else "png"
         # SVG text kept as text (searchable, a tenth faster than glyph paths)
         with matplotlib.rc_context({"svg.hashsalt": "gyrodesign", "svg.fonttype": "none"}):
-            fig.savefig(buf, format=fmt, dpi=120,
+            # a figure legend below the axes (``legend_below``) is kept in the frame
+            fig.savefig(buf, format=fmt, dpi=120, bbox_inches="tight" if fig.legends else None,
                         metadata={"Date": None} if fmt == "svg" else None)
         atomic_write_bytes(target, buf.getvalue())
     plt.close(fig)

@@ -516,13 +516,22 @@ def _joints(P: SymbolicParameters, structure: _Structure, c: _Coordinates, input
         system.add_joint_torque(inu["lean_rate"], -k_th * theta)
         potential += 0.5 * k_th * theta ** 2
     if structure.swinging:
-        k_s, c_s = P["gyroscope.swing_stiffness"], P["gyroscope.swing_damping"]
-        lam = P["gyroscope.swing_spring_inverse_square"]
-        system.add_joint_torque(inu["swing_rate"], inputs.T_sigma - c_s * nu[inu["swing_rate"]])
-        # T_s = k_s (1 + sigma^2 / sigma_0^2) sigma (paper section 4)
-        system.add_joint_torque(inu["swing_rate"], -k_s * (1 + lam * sigma ** 2) * sigma)
+        k_s, lam = P["gyroscope.swing_stiffness"], P["gyroscope.swing_spring_inverse_square"]
+        torque, spring = _gimbal_torque(P, c, inputs)
+        system.add_joint_torque(inu["swing_rate"], torque)
+        system.add_joint_torque(inu["swing_rate"], spring)
         potential += k_s * (0.5 * sigma ** 2 + 0.25 * lam * sigma ** 4)
     return potential
+
+
+def _gimbal_torque(P: SymbolicParameters, c: _Coordinates, inputs: _Inputs):
+    """(the swing torque less the damper's, T_sigma - c_s sigma', and the spring's,
+    -T_s = -k_s (1 + sigma^2 / sigma_0^2) sigma, paper section 4): the torques on the
+    gimbal about its swing axis."""
+    k_s, c_s = P["gyroscope.swing_stiffness"], P["gyroscope.swing_damping"]
+    lam = P["gyroscope.swing_spring_inverse_square"]
+    rate = c.nu[c.inu["swing_rate"]]
+    return inputs.T_sigma - c_s * rate, -k_s * (1 + lam * c.sigma ** 2) * c.sigma
 
 
 # -- equations ---------------------------------------------------------------------------------
@@ -586,6 +595,8 @@ def _outputs(P: SymbolicParameters, structure: _Structure, c: _Coordinates, eq: 
         motor_power=motor,
         total_power=nonconservative + motor,
         swing_power=swing_power,
+        # the torque on the gimbal: the actuator's, the spring's and the damper's
+        gimbal_torque=sum(_gimbal_torque(P, c, inputs)) if structure.swinging else ca.SX(0),
         energy_rate=system.time_derivative(kinetic) + system.time_derivative(potential),
     )
     out_names = list(out)

@@ -163,8 +163,11 @@ class SimulationResult(Result):
             (axes[1, 0], [(self.inputs["steer_torque"], "T_delta")], "steer torque (N m)"),
             (axes[1, 1], [(np.degrees(self.states["swing"]), "sigma")]
              if "swing" in self.states else [], "swing angle (deg)"),
-            (axes[2, 0], [(self.inputs["swing_torque"], "T_sigma")], "swing torque (N m)"),
-            (axes[2, 1], [(self.outputs["swing_power"], "T_sigma dsigma/dt")], "swing power (W)"),
+            # the gimbal's torque: the actuator's, or a passive unit's spring and damper
+            (axes[2, 0], [(self.outputs["gimbal_torque"], "gimbal")], "gimbal torque (N m)"),
+            (axes[2, 1], [(self.outputs["gimbal_torque"] * self.states["swing_rate"],
+                           "gimbal torque dsigma/dt")] if "swing" in self.states else [],
+             "gimbal power (W)"),
         ]
         for ax, lines, ylabel in panels:
             for y, label in lines:

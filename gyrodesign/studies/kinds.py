@@ -230,9 +230,12 @@ def _run_modes(spec, quick: bool, progress) -> KindResult:
     result.data["modes.json"] = json.dumps({n: s.to_dict() for n, s in sweeps.items()}, indent=1)
     fig, axes = plots.new_axes(1, 1, size=(7.0, 5.0))
     for k, (name, sweep) in enumerate(sweeps.items()):
-        plots.root_locus(sweep, ax=axes[0, 0], label=name, colour=f"C{k}",
-                         style=("-", "--", ":", "-.")[k % 4], annotate=k == 0)
+        style = plots.variant_style(k)
+        plots.root_locus(sweep, ax=axes[0, 0], label=name, colour=style["color"],
+                         style=style["linestyle"], annotate=k == 0)
+    plots.marker_legend(axes[0, 0])
     axes[0, 0].set_ylim(bottom=0)
+    plots.legend_below(fig)
     result.figures["root_locus.png"] = fig
     fig, grid = plots.new_axes(3, 1, size=(7.0, 2.6))
     for k, (name, sweep) in enumerate(sweeps.items()):
@@ -533,19 +536,26 @@ def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
     result.data["simulation.json"] = json.dumps(summary, indent=1)
     third = ("speed", "speed (m/s)", 1.0) if man.deceleration else \
         ("steer", "steer angle (deg)", 180 / np.pi)
+    # the gimbal's torque: the actuator's (active) or the spring's and damper's (passive)
     panels = [(lambda r: np.degrees(r.states["roll"]), "roll (deg)"),
               (lambda r: r.inputs["steer_torque"], "steer torque (N m)"),
               (lambda r: third[2] * r.states[third[0]], third[1]),
               (lambda r: np.degrees(r.states["swing"]), "swing angle (deg)"),
-              (lambda r: r.inputs["swing_torque"], "swing torque (N m)"),
-              (lambda r: r.outputs["swing_power"], "swing power (W)")]
+              (lambda r: r.outputs["gimbal_torque"], "gimbal torque (N m)"),
+              (lambda r: r.outputs["gimbal_torque"] * r.states["swing_rate"],
+               "gimbal power (W)")]
     fig, axes = plots.new_axes(3, 2, size=(6.0, 2.6))
     for ax, (value, ylabel) in zip(axes.ravel(), panels):
         for k, (name, r) in enumerate(runs.items()):
-            if ylabel.startswith("swing") and "swing" not in r.states:
+            if ylabel.startswith(("swing", "gimbal")) and "swing" not in r.states:
                 continue
-            ax.plot(r.time, value(r), ("-", "--", ":", "-.")[k % 4], label=name)
-        plots.label_axes(ax, "time (s)", ylabel, legend=bool(ax.get_lines()))
+            style = plots.variant_style(k)
+            ax.plot(r.time, value(r), label=name, **style)
+            if not r.completed:         # where the run stopped, and why (the legend)
+                ax.plot(r.time[-1], value(r)[-1], "x", color=style["color"], ms=8, mew=2,
+                        label=f"{name}: {r.stopped_by}")
+        plots.label_axes(ax, "time (s)", ylabel, legend=False)
+    plots.legend_below(fig)
     result.figures["manoeuvre.png"] = fig
     return result
 
