@@ -198,7 +198,7 @@ def classify(eigenvalues: np.ndarray, share: dict[str, np.ndarray]) -> np.ndarra
     """The physical rules that name a mode (module docstring), for arrays of eigenvalues."""
     lam = np.asarray(eigenvalues)
     hz = np.abs(lam.imag) / (2 * np.pi)
-    oscillatory = np.abs(lam.imag) > _REAL_TOLERANCE * np.maximum(1.0, np.abs(lam))
+    oscillatory = _oscillating(lam)
     rest_total = np.maximum(1.0 - share["swing"], 1e-300)
     rest = {k: v / rest_total for k, v in share.items() if k != "swing"}
     largest = np.max(np.stack(list(rest.values())), axis=0)
@@ -223,8 +223,8 @@ def classify(eigenvalues: np.ndarray, share: dict[str, np.ndarray]) -> np.ndarra
 
 def _slowest(lam: np.ndarray, candidates: np.ndarray) -> np.ndarray:
     """Of the ``candidates`` at each speed (the last axis: the modes), only the one of
-    smallest |lambda|: with a
-    passive gyroscope two roll-led real roots coexist, and the capsize is the slow one."""
+    smallest |lambda|: with a passive gyroscope two roll-led real roots coexist, and the
+    capsize is the slow one."""
     if lam.ndim == 0:
         return candidates
     size = np.where(candidates, np.abs(lam), np.inf)
@@ -324,9 +324,10 @@ def _named_tracks(vals: np.ndarray, coords: np.ndarray) -> tuple[np.ndarray, dic
 def _owned_pairs(vals: np.ndarray, coords: np.ndarray, rank: dict[int, tuple[int, int]]):
     """Give the upper member of each complex pair to the track of higher ``rank`` (a named
     mode, in the order of ``UNIQUE``, before a tyre mode before "other"; then the one that is
-    a mode of its own at more speeds).  Where two real roots meet and become a pair, which track the tracker hands the
-    upper member is arbitrary (their eigenvectors coincide there): without this a mode such
-    as capsize would vanish, as the lower member, where it pairs with another's real root."""
+    a mode of its own at more speeds).  Where two real roots meet and become a pair, which
+    track the tracker hands the upper member is arbitrary (their eigenvectors coincide
+    there): without this a mode such as capsize would vanish, as the lower member, where it
+    pairs with another's real root."""
     own = (~_mirrors(vals)).sum(axis=0)
     score = {j: (*rank.get(j, (-1, 0)), int(own[j])) for j in range(vals.shape[1])}
     vals, coords = vals.copy(), coords.copy()
