@@ -17,7 +17,7 @@ import numpy as np  # noqa: E402
 
 from .files import atomic_write_bytes  # noqa: E402
 from .text import plain  # noqa: E402
-from .vehicle.io import field_unit  # noqa: E402
+from .vehicle.io import field_label, field_unit  # noqa: E402
 
 __all__ = ["root_locus", "mode_properties", "bode_magnitude", "design_map", "label_axes",
            "legend_below", "save_figure", "new_axes", "variant_style"]
@@ -99,8 +99,9 @@ def bode_magnitude(frequencies_hz, magnitude, ax=None, label=None, style="-"):
     return ax
 
 
-def design_map(result, ax=None):
-    """Least damping ratio over the speed range on the design grid; the stability boundary bold."""
+def design_map(result, ax=None, chosen=None):
+    """Least damping ratio over the speed range on the design grid; the stability boundary
+    bold; ``chosen`` (x, y) marked: the design the study's vehicle has."""
     if ax is None:
         _, axes = new_axes()
         ax = axes[0, 0]
@@ -110,8 +111,14 @@ def design_map(result, ax=None):
     ax.figure.colorbar(mesh, ax=ax, label="least damping ratio over the speed range")
     if result.stable.any() and (~result.stable).any():
         ax.contour(result.x, result.y, result.worst_real, levels=[0.0], colors="k", linewidths=2)
-    ax.set_xlabel(f"{result.x_field} ({field_unit(result.x_field)})")
-    ax.set_ylabel(f"{result.y_field} ({field_unit(result.y_field)})")
+    ax.set_xlabel(f"{field_label(result.x_field)} ({field_unit(result.x_field)})")
+    ax.set_ylabel(f"{field_label(result.y_field)} ({field_unit(result.y_field)})")
+    if chosen is not None:
+        x0, y0 = chosen
+        ax.plot([x0], [y0], "*", color="k", mfc="w", ms=14,
+                label=f"the vehicle's design: {x0:.4g} {field_unit(result.x_field)}, "
+                      f"{y0:.4g} {field_unit(result.y_field)}")
+        legend_below(ax.figure)
     ax.set_title(f"{result.modes} modes, speeds {result.speeds[0]:g}-{result.speeds[-1]:g} m/s; "
                  "black: stability boundary", fontsize=9)
     return ax

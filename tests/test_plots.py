@@ -24,3 +24,32 @@ def test_a_log_axis_keeps_its_powers_of_ten(tmp_path):
     labels = [t.get_text() for t in ax.get_xticklabels() if t.get_text()]
     assert labels and all(t.startswith("$") and "10^" in t for t in labels), labels
     assert ax.get_legend().get_texts()[0].get_text() == r"a \$5 rotor"
+
+
+def test_a_figure_legend_goes_below_the_axes_once_per_label(tmp_path):
+    """One legend for the figure, below the axes (never over data), each label once, the
+    same style for a variant in every panel; the saved figure keeps it in its frame."""
+    fig, axes = plots.new_axes(1, 2, size=(3.0, 2.0))
+    for ax in axes[0]:
+        for k, name in enumerate(("a", "b")):
+            ax.plot([0, 1], [k, k + 1], label=name, **plots.variant_style(k))
+        ax.legend()
+    plots.legend_below(fig)
+    assert all(ax.get_legend() is None for ax in fig.axes)
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == ["a", "b"]
+    assert legend.get_bbox_to_anchor().y0 <= fig.bbox.y0 + 1e-9          # at the bottom edge
+    styles = {(line.get_label(), line.get_color(), line.get_linestyle())
+              for ax in fig.axes for line in ax.get_lines()}
+    assert len(styles) == 2                                            # one look per variant
+    plots.save_figure(fig, tmp_path / "f.png")
+    assert (tmp_path / "f.png").stat().st_size > 0
+
+
+def test_field_labels_name_the_quantity():
+    from gyrodesign.vehicle.io import field_label, field_unit
+
+    assert field_label("gyroscope.swing_stiffness") == "swing spring k_s"
+    assert field_unit("gyroscope.swing_stiffness") == "N m/rad"
+    assert field_label("gyroscope.angular_momentum") == "angular momentum I_g Omega"
+    assert field_label("gyroscope.no_such_field") == "gyroscope.no_such_field"

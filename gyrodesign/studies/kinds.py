@@ -17,6 +17,7 @@ import numpy as np
 
 from .. import plots
 from ..analysis import vehicle_modes
+from ..analysis.calibration import field_value
 from ..analysis.cornering import steer_torque_per_roll
 from ..analysis.design_map import design_map
 from ..analysis.eig import stacked_eigvals
@@ -465,9 +466,17 @@ def _run_design_map(spec, quick: bool, progress) -> KindResult:
     result = KindResult({spec.variants[0].name: result_map})
     result.data["design_map.csv"] = result_map.to_csv()
     fig, axes = plots.new_axes(1, 1, size=(7.0, 5.2))
-    plots.design_map(result_map, ax=axes[0, 0])
+    plots.design_map(result_map, ax=axes[0, 0],
+                     chosen=(_field_number(base, x_field), _field_number(base, y_field)))
     result.figures["design_map.png"] = fig
     return result
+
+
+def _field_number(vehicle, name: str) -> float:
+    """A design map axis's value on ``vehicle`` (file units; I_g Omega in N m s)."""
+    if name == "gyroscope.angular_momentum":
+        return vehicle.gyroscope.angular_momentum
+    return field_value(vehicle, name)
 
 
 def validate_on_vehicle(kind: str, settings: dict, vehicle, where: str) -> None:

@@ -190,17 +190,32 @@ def field_unit(dotted: str) -> str:
     """The file unit of a dotted vehicle field (``"gyroscope.swing_stiffness"`` -> ``"N m/rad"``)."""
     if dotted == "gyroscope.angular_momentum":
         return "N m s"
+    f = _field(dotted)
+    return "" if f is None else _file_unit(f)
+
+
+def field_label(dotted: str) -> str:
+    """What a dotted vehicle field is, in words, for an axis or a legend
+    (``"gyroscope.swing_stiffness"`` -> ``"swing spring k_s"``); the dotted name if unknown."""
+    if dotted == "gyroscope.angular_momentum":
+        return "angular momentum I_g Omega"
+    f = _field(dotted)
+    return dotted if f is None or not f.metadata.get("doc") else f.metadata["doc"]
+
+
+def _field(dotted: str):
+    """The dataclass field a dotted file name names, or None."""
     cls = Vehicle
     *tables, key = dotted.split(".")
     for t in tables:
         hints = typing.get_type_hints(cls)
         if t not in hints:
-            return ""
+            return None
         cls = _strip_optional(hints[t])
-    for f in dataclasses.fields(cls):
-        if (f.metadata.get("key") or f.name) == key:
-            return _file_unit(f)
-    return ""
+    if not dataclasses.is_dataclass(cls):
+        return None
+    return next((f for f in dataclasses.fields(cls) if (f.metadata.get("key") or f.name) == key),
+                None)
 
 
 # -- generic spec-driven conversion -------------------------------------------------------------
