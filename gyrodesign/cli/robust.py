@@ -93,6 +93,8 @@ def certify(
                            + (f"; written to {out}" if out else "")), highlight=False)
         if not quiet:
             console.print(safe(f"assumes {cert.assumptions()}"), highlight=False)
+            if cert.lpv.checked_on is not None:
+                console.print(safe(cert.lpv.checked_on.text()), highlight=False)
     if not cert.proved:
         raise typer.Exit(1)
 

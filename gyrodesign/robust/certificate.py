@@ -122,6 +122,8 @@ class ScheduleCertificate(Result):
         r = self.result
         return {"proved": self.proved, "verdict": self.verdict.value,
                 "statement": self.statement(), "assumes": self.assumptions(),
+                "lpv_check": None if self.lpv.checked_on is None else
+                self.lpv.checked_on.text(),
                 "segments": self.segments(), "solver_status": r.status,
                 "formulation": r.formulation, "solve_time_s": r.solve_time_s,
                 "variables": r.variables, "lmi_blocks": r.blocks}
@@ -226,7 +228,7 @@ def certify_schedule(vehicle, schedule: GainSchedule, region: Region = Region((0
     if not isinstance(region, Region):
         raise ParameterError(f"region = {region!r}: must be a Region(speed_range, "
                              "acceleration_range, jerk)")
-    lpv = lpv_form(active_vehicle(vehicle))
+    lpv = lpv_form(active_vehicle(vehicle), region)
     quadratic = form == "quadratic"
     frozen = not quadratic and region.frozen
     jerk = region.jerk

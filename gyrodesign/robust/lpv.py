@@ -28,6 +28,7 @@ certificate).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import casadi as ca
@@ -67,6 +68,9 @@ class LPVModel:
     force: np.ndarray       # X(u, a) terms (du+1, da+1)
     input_names: tuple[str, ...]
     residual: float         # largest relative error of the form on the check grid
+    # where the form was also checked against the model for a requested region (not part of
+    # a certificate file: it is checked again wherever the form is rebuilt)
+    checked_on: "RegionCheck | None" = None
 
     @staticmethod
     def matrix(terms: np.ndarray, u, a) -> np.ndarray:
@@ -147,8 +151,31 @@ def _braking_accelerations(force, steps: int = 6) -> tuple[float, float]:
     return low, high
 
 
-def lpv_form(vehicle) -> LPVModel:
-    """The exact piecewise-polynomial form of ``vehicle``'s lateral model (standard form)."""
+@dataclass(frozen=True)
+class RegionCheck:
+    """The box the form was checked on (the requested region widened by ``REGION_MARGIN``)
+    and its largest relative residual there."""
+
+    speed_range: tuple[float, float]
+    acceleration_range: tuple[float, float]
+    residual: float
+
+    def text(self) -> str:
+        (u0, u1), (a0, a1) = self.speed_range, self.acceleration_range
+        return (f"the LPV form equals the model's linearisation to {self.residual:.1e} "
+                f"(relative) on {u0:.4g}-{u1:.4g} m/s x [{a0:g}, {a1:g}] m/s^2, the requested "
+                "region with a margin")
+
+
+# the margin of the region check: 5 % of each speed end, 0.5 m/s^2 of each acceleration end
+REGION_MARGIN = (0.05, 0.5)
+
+
+def lpv_form(vehicle, region: Region | None = None) -> LPVModel:
+    """The exact piecewise-polynomial form of ``vehicle``'s lateral model (standard form);
+    with ``region``, also checked against the model's own linearisation on that region with
+    a margin (``RegionCheck``, ``checked_on``): where it is not exact there, the error names
+    the requested region and the points that fail."""
     model = vehicle_model(vehicle)
     fn, names = model_coordinates(model.derivation)
     u, a = ca.SX.sym("u"), ca.SX.sym("a")
@@ -186,8 +213,36 @@ def lpv_form(vehicle) -> LPVModel:
     err = max(errors)
     if err > 1e-9:
         raise ParameterError(f"LPV form: relative residual {err:.1e} on the check grid")
-    return LPVModel(names, pieces, E_inv @ B0, force_terms,
-                    ("steer_torque", "swing_torque", "lean_torque"), float(err))
+    lpv = LPVModel(names, pieces, E_inv @ B0, force_terms,
+                   ("steer_torque", "swing_torque", "lean_torque"), float(err))
+    if region is None:
+        return lpv
+    return dataclasses.replace(lpv, checked_on=_region_check(lpv, numeric, E_inv, region))
+
+
+def _region_check(lpv: LPVModel, numeric, E_inv, region: Region) -> RegionCheck:
+    """The form against the model's linearisation on ``region`` widened by REGION_MARGIN, each
+    point with the piece its longitudinal force selects."""
+    (u0, u1), (a0, a1) = region.speed_range, region.acceleration_range
+    du, da = REGION_MARGIN
+    speeds = np.linspace(u0 * (1 - du), u1 * (1 + du), 12)
+    accels = np.linspace(a0 - da, a1 + da, 3)
+    worst, failing = 0.0, []
+    for u in speeds:
+        for a in accels:
+            piece = lpv.piece_at(u, a)
+            direct = E_inv @ np.array(numeric(u, a)[1])
+            form = lpv.matrix(lpv.pieces[piece][0], u, a)[0]
+            err = float(np.abs(form - direct).max() / max(np.abs(direct).max(), 1e-300))
+            worst = max(worst, err)
+            if err > 1e-9:
+                failing.append(f"{u:.3g} m/s, {a:g} m/s^2 ({piece}: {err:.1e})")
+    if failing:
+        raise ParameterError(f"LPV form: not exact on the requested region {region.text()} "
+                             f"(with its margin): relative residual above 1e-9 at "
+                             + "; ".join(failing[:4]) + (" ..." if len(failing) > 4 else ""))
+    return RegionCheck((float(speeds[0]), float(speeds[-1])),
+                       (float(accels[0]), float(accels[-1])), worst)
 
 
 def closed_loop_matrix(lpv: LPVModel, schedule, u, a, piece: str) -> np.ndarray:

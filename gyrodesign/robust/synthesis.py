@@ -294,7 +294,7 @@ class _SynthesisLMIs:
     def of(cls, vehicle, region: Region, limits, *, nodes, decay, margin, passive):
         if not 2 <= nodes <= 65:
             raise ParameterError(f"nodes = {nodes}: must be from 2 to 65 speeds")
-        lpv = lpv_form(active_vehicle(with_rider_lean(vehicle, "locked")))
+        lpv = lpv_form(active_vehicle(with_rider_lean(vehicle, "locked")), region)
         if lpv.state_names != CONTROLLED_STATES:
             raise ParameterError(f"synthesis needs the states {', '.join(CONTROLLED_STATES)}")
         edges = np.linspace(*region.speed_range, nodes)

@@ -328,6 +328,10 @@ def _vehicle_problems(d: dict, vehicle) -> list[str]:
         notes.append(f"the certificate names vehicle {d['vehicle']!r} but its parameters are "
                      f"{own.name!r}'s")
     rebuilt, stored = lpv_form(active_vehicle(own)), d["lpv"]
+    try:        # the form exact on the region it speaks of (with a margin)
+        lpv_form(active_vehicle(own), Region(*d["region"]))
+    except ParameterError as exc:
+        notes.append(f"the vehicle's LPV form does not hold on the certificate's region: {exc}")
     worst = _lpv_difference(rebuilt, stored)
     if worst > LPV_TOLERANCE:
         notes.append(f"the LPV matrices in the file are not the vehicle's (rebuilt from its "
