@@ -82,21 +82,27 @@ def certify(
                                 progress=status.update, **given)
     if out:
         cert.save(out)
-    r = cert.result
     if json_out:
         print_json(cert.summary())
     else:
-        if not quiet:
-            console.print(_segment_table(cert, safe(f"{base.name}: {gains.source}")))
-        console.print(safe(f"{cert.statement()}; {r.variables} variables, {r.blocks} LMI "
-                           f"blocks, {r.solver} ({r.formulation}) {r.solve_time_s:.1f} s"
-                           + (f"; written to {out}" if out else "")), highlight=False)
-        if not quiet:
-            console.print(safe(f"assumes {cert.assumptions()}"), highlight=False)
-            if cert.lpv.checked_on is not None:
-                console.print(safe(cert.lpv.checked_on.text()), highlight=False)
+        _print_certificate(cert, f"{base.name}: {gains.source}", out, quiet)
     if not cert.proved:
         raise typer.Exit(1)
+
+
+def _print_certificate(cert, title: str, out, quiet: bool) -> None:
+    """The segment table (unless ``quiet``), the verdict line, what the proof assumes and
+    where the LPV form was checked."""
+    r = cert.result
+    if not quiet:
+        console.print(_segment_table(cert, safe(title)))
+    console.print(safe(f"{cert.statement()}; {r.variables} variables, {r.blocks} LMI "
+                       f"blocks, {r.solver} ({r.formulation}) {r.solve_time_s:.1f} s"
+                       + (f"; written to {out}" if out else "")), highlight=False)
+    if not quiet:
+        console.print(safe(f"assumes {cert.assumptions()}"), highlight=False)
+        if cert.lpv.checked_on is not None:
+            console.print(safe(cert.lpv.checked_on.text()), highlight=False)
 
 
 def _segment_table(cert, title: str) -> Table:
