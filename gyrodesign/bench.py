@@ -15,7 +15,6 @@ import time
 from dataclasses import dataclass
 
 import casadi as ca
-import control
 import numpy as np
 
 from .analysis import vehicle_modes
@@ -113,6 +112,10 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
         return stacked_eigvals(a)
 
     a_std, _ = linearise(model, grid).standard_form()
+
+    # here, not at module level: importing python-control costs 2-4 s, which every report
+    # worker paid (report.py imports hardware_line from here) and which a Ctrl-C could hit
+    import control
 
     def python_control_loop():  # the obvious way: a StateSpace per speed, then its poles
         for u in grid:
