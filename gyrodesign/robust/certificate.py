@@ -167,14 +167,15 @@ class ScheduleCertificate(Result):
         of its solve stand; when not, the loaded certificate says why."""
         d = certificate_fields(data)
         region = Region(*d["region"], d["jerk_m_s3"])
-        statement, problems, check = checked(d)
-        cells = tuple(rebuilt_cells(d, d["lpv"], d["schedule"], region))
-        if check is None:           # no P to check (or the file fails before): not proved
+        _, problems, rechecked = checked(d)
+        if rechecked is None:       # no P to check (or the file fails before): not proved
+            cells = tuple(rebuilt_cells(d, d["lpv"], d["schedule"], region))
             check = Check(False, tuple(data.get("worst_per_cell", ())),
                           tuple(data.get("verification_notes", ())) if d["P"] is None
                           else tuple(problems))
-        else:
-            check = Check(not problems, check.worst,
+        else:                       # the cells and the re-check verify_file made
+            cells = rechecked.cells
+            check = Check(not problems, rechecked.check.worst,
                           tuple(data.get("verification_notes", ())) if
                           (not problems) == d["proved"] else tuple(problems))
         result = Certificate(d["form"], float(d["decay_rate_1_s"]), float(d["margin"]),

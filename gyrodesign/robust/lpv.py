@@ -43,7 +43,7 @@ from . import bernstein
 from .lyapunov import Cell
 from .region import Region
 
-__all__ = ["LPVModel", "balancing", "lpv_form", "closed_loop_cells"]
+__all__ = ["LPVModel", "RegionCheck", "balancing", "checked_on_region", "closed_loop_cells", "lpv_form"]
 
 # Nodes and probes on each side of the kink: X > 0 for a_x >= 0 at any speed > 0, and X < 0
 # for a_x <= -8 m/s^2 up to 80 m/s on a vehicle whose drag deceleration there is below
@@ -176,12 +176,7 @@ def lpv_form(vehicle, region: Region | None = None) -> LPVModel:
     with ``region``, also checked against the model's own linearisation on that region with
     a margin (``RegionCheck``, ``checked_on``): where it is not exact there, the error names
     the requested region and the points that fail."""
-    model = vehicle_model(vehicle)
-    fn, names = model_coordinates(model.derivation)
-    u, a = ca.SX.sym("u"), ca.SX.sym("a")
-    E, A, B, T, _ = fn(u, a, model.p)
-    force = operating_point_function(model.derivation)(u, a, model.p)[2][3]
-    numeric = ca.Function("coords", [u, a], [E, A, B, T, force])
+    names, (u, a), (E, A, B, T), numeric = _coordinates(vehicle)
     E0, _, B0, _, _ = (np.array(x) for x in numeric(10.0, 0.0))
     E_inv = np.linalg.inv(E0)
     pieces, errors = {}, []
@@ -218,6 +213,25 @@ def lpv_form(vehicle, region: Region | None = None) -> LPVModel:
     if region is None:
         return lpv
     return dataclasses.replace(lpv, checked_on=_region_check(lpv, numeric, E_inv, region))
+
+
+def checked_on_region(vehicle, lpv: LPVModel, region: Region) -> LPVModel:
+    """``lpv`` (``vehicle``'s form, built already) with its check on ``region``
+    (``lpv_form``'s, without building the form again)."""
+    numeric = _coordinates(vehicle)[3]
+    E_inv = np.linalg.inv(np.array(numeric(10.0, 0.0)[0]))
+    return dataclasses.replace(lpv, checked_on=_region_check(lpv, numeric, E_inv, region))
+
+
+def _coordinates(vehicle):
+    """(state names, the symbols (u, a), the symbolic (E, A, B, T) of the model's own
+    coordinates, and the numeric Function (u, a) -> (E, A, B, T, X))."""
+    model = vehicle_model(vehicle)
+    fn, names = model_coordinates(model.derivation)
+    u, a = ca.SX.sym("u"), ca.SX.sym("a")
+    E, A, B, T, _ = fn(u, a, model.p)
+    force = operating_point_function(model.derivation)(u, a, model.p)[2][3]
+    return names, (u, a), (E, A, B, T), ca.Function("coords", [u, a], [E, A, B, T, force])
 
 
 def _region_check(lpv: LPVModel, numeric, E_inv, region: Region) -> RegionCheck:

@@ -28,7 +28,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -38,8 +38,8 @@ from ..files import read_json
 from ..stabilisers.active import GainSchedule, active_vehicle
 from ..vehicle import load_vehicle
 from ..vehicle.io import differing_fields, file_fields, vehicle_from_dict, vehicle_to_dict
-from .lpv import LPVModel, closed_loop_cells, lpv_form
-from .lyapunov import FORMS, Certificate, Check, proved_statement, verify
+from .lpv import LPVModel, checked_on_region, closed_loop_cells, lpv_form
+from .lyapunov import FORMS, Certificate, proved_statement, verify
 from .region import Region
 
 __all__ = ["FORMAT", "Verification", "certificate_fields", "parameters_digest",
@@ -329,7 +329,7 @@ def _vehicle_problems(d: dict, vehicle) -> list[str]:
                      f"{own.name!r}'s")
     rebuilt, stored = lpv_form(active_vehicle(own)), d["lpv"]
     try:        # the form exact on the region it speaks of (with a margin)
-        lpv_form(active_vehicle(own), Region(*d["region"]))
+        checked_on_region(active_vehicle(own), rebuilt, Region(*d["region"]))
     except ParameterError as exc:
         notes.append(f"the vehicle's LPV form does not hold on the certificate's region: {exc}")
     worst = _lpv_difference(rebuilt, stored)
@@ -403,10 +403,11 @@ def verify_file(path: str | Path, vehicle=None) -> Verification:
                         d["form"], float(d["decay_rate_1_s"]), len(d["cells"]), tuple(notes))
 
 
-def checked(d: dict, vehicle=None) -> tuple[str, list[str], Check | None]:
+def checked(d: dict, vehicle=None) -> tuple[str, list[str], Certificate | None]:
     """Every check of the module doc on the fields ``d`` (``certificate_fields``): (the
     statement regenerated from the checked contents, or "", why the certificate is not
-    valid -- empty if it is --, and the re-check of its inequalities, if it got so far)."""
+    valid -- empty if it is --, and, if it got so far, the certificate on the rebuilt cells
+    with the re-check of its inequalities as its ``check``)."""
     lpv, schedule, (speeds, accels) = d["lpv"], d["schedule"], d["region"]
     n = len(lpv.state_names)
     notes = _terms_problems(d)
@@ -440,6 +441,7 @@ def checked(d: dict, vehicle=None) -> tuple[str, list[str], Check | None]:
                        tuple(cells), P=d["P"], jerk=d["jerk_m_s3"],
                        accel_nodes=d["acceleration_nodes_m_s2"])
     check = verify(cert)
+    cert = replace(cert, check=check)
     notes += check.notes
     statement = proved_statement(cert, region)
     if check.ok and d["statement"] != statement:
@@ -447,4 +449,4 @@ def checked(d: dict, vehicle=None) -> tuple[str, list[str], Check | None]:
                      f"(they prove: {statement})")
     if check.ok and not d["proved"]:
         notes.append("the inequalities hold although the file says not proved")
-    return statement, notes, check
+    return statement, notes, cert
