@@ -360,9 +360,18 @@ def _assigned(tallies: dict[int, dict]) -> dict[int, tuple[str, int]]:
         cost[r, :len(UNIQUE)] = [-tallies[j][k] if tallies[j].get(k, 0) >= least else forbidden
                                  for k in UNIQUE]
         cost[r, len(UNIQUE):] = -generic[r][1]
+    # weave-lean is the branch the weave splits into (paper sec. 4): a track's weave-lean
+    # votes count for the weave as well, so that where another track holds weave-lean at
+    # more speeds, the weave that turns lean-led at speed (a scooter's) is still the weave
+    w = UNIQUE.index("weave")
+    for r, j in enumerate(tracks):
+        family = tallies[j].get("weave", 0) + tallies[j].get("weave-lean", 0)
+        least = max(1, UNIQUE_MIN_SHARE * sum(int(c) for c in tallies[j].values()))
+        if tallies[j].get("weave", 0) and family >= least:
+            cost[r, w] = -family
     rows, cols = linear_sum_assignment(cost)
-    return {tracks[r]: ((UNIQUE[c], int(tallies[tracks[r]][UNIQUE[c]])) if c < len(UNIQUE)
-                        else generic[r]) for r, c in zip(rows, cols)}
+    return {tracks[r]: ((UNIQUE[c], int(tallies[tracks[r]].get(UNIQUE[c], 0)))
+                        if c < len(UNIQUE) else generic[r]) for r, c in zip(rows, cols)}
 
 
 def _tyre_names(votes: dict[int, tuple[str, int]], coords, mirror) -> dict[int, tuple[str, int]]:

@@ -136,3 +136,25 @@ def test_names_stay_with_their_eigenvalues_on_a_coarse_grid(name, stabiliser):
         both = ~np.isnan(x) & ~np.isnan(y)
         assert both.sum() >= 12, label
         np.testing.assert_allclose(x[both], y[both], rtol=1e-9, atol=1e-9, err_msg=label)
+
+
+@pytest.mark.parametrize("name, stabiliser", [c for c in CASES if c[0] != "benchmark_bicycle"],
+                         ids=[f"{n}-{s}" for n, s in CASES if n != "benchmark_bicycle"])
+def test_the_weave_is_named_on_a_shorter_range_too(name, stabiliser):
+    """On 0.5-30 m/s (a scooter's range) the weave turns lean-led at speed while the rider's
+    lean oscillation holds "weave-lean" longer: the weave must still be named, an oscillation
+    at most of its own speeds and, on the bare vehicle, led by roll where the lean does not
+    lead it (fresh eigenvectors; a passive unit couples the weave to the steer)."""
+    vehicle = _vehicle(name, stabiliser)
+    speeds = np.linspace(0.5, 30.0, 60)
+    sweep = vehicle_modes(vehicle, speeds, refine=False)
+    assert "weave" in sweep.labels, sweep.labels
+    lam = sweep["weave"].eigenvalues
+    own = ~np.isnan(lam)
+    assert np.mean(np.abs(lam[own].imag) > 0) >= 0.5
+    if stabiliser == "passive":
+        return
+    fresh = _amplitudes(vehicle, speeds)
+    led = [a["roll"] >= a["steer"] for a in (_at(fresh, i, lam[i]) for i in np.nonzero(own)[0])
+           if a["lean"] < max(a["roll"], a["steer"])]
+    assert led and np.mean(led) >= 2 / 3, led
