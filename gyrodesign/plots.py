@@ -19,7 +19,7 @@ from .files import atomic_write_bytes  # noqa: E402
 from .text import plain  # noqa: E402
 from .vehicle.io import field_label, field_unit  # noqa: E402
 
-__all__ = ["root_locus", "mode_properties", "bode_magnitude", "design_map", "label_axes",
+__all__ = ["root_locus", "label_places", "mode_properties", "bode_magnitude", "design_map", "label_axes",
            "legend_below", "save_figure", "new_axes", "variant_style"]
 
 LINESTYLES = ("-", "--", ":", "-.")
@@ -37,13 +37,42 @@ def _visible(sweep, include_tyres: bool):
     return [m for m in sweep.modes if include_tyres or not m.label.startswith(_HIDDEN)]
 
 
+def label_places(modes, candidates: int = 24) -> dict[str, tuple[float, float]]:
+    """Where each mode's name goes on a root locus: a point of its own track (NaN where the
+    track is another's conjugate, analysis.modes), chosen greedily, fastest-oscillating mode
+    first, as far as possible from the names already placed in axes-normalised distance (a
+    name at the peak of each track put the real roots' names on one spot of the real axis);
+    among points equally clear, the one highest on the track."""
+    tracks = [(m.label, m.eigenvalues[~np.isnan(m.eigenvalues)]) for m in modes]
+    tracks = [(name, ev) for name, ev in tracks if ev.size]
+    if not tracks:
+        return {}
+    every = np.concatenate([ev for _, ev in tracks])
+    span = np.array([np.ptp(every.real), np.ptp(np.abs(every.imag))])
+    span = np.where(span > 0, span, 1.0)
+    placed: dict[str, tuple[float, float]] = {}
+    for name, ev in sorted(tracks, key=lambda t: -np.abs(t[1].imag).max()):
+        pick = ev[np.unique(np.linspace(0, ev.size - 1, min(candidates, ev.size)).astype(int))]
+        points = np.column_stack([pick.real, np.abs(pick.imag)])
+        if placed:
+            others = np.array(list(placed.values()))
+            gap = np.linalg.norm((points[:, None, :] - others[None]) / span, axis=-1).min(axis=1)
+        else:
+            gap = np.zeros(len(points))
+        best = np.lexsort((-points[:, 1], -np.round(gap, 2)))[0]
+        placed[name] = (float(points[best, 0]), float(points[best, 1]))
+    return placed
+
+
 def root_locus(sweep, ax=None, label: str | None = None, style: str = "-", colour=None,
                include_tyres: bool = False, marker_speeds=(0.5, 20.0), annotate: bool = True):
     """Imaginary (rad/s) against real part (1/s) of every tracked mode over the sweep."""
     if ax is None:
         _, axes = new_axes()
         ax = axes[0, 0]
-    for k, mode in enumerate(_visible(sweep, include_tyres)):
+    modes = _visible(sweep, include_tyres)
+    places = label_places(modes) if annotate else {}
+    for k, mode in enumerate(modes):
         ev = mode.eigenvalues
         line, = ax.plot(ev.real, np.abs(ev.imag), style, color=colour, lw=1.3,
                         label=label if (label and k == 0) else None)
@@ -52,10 +81,8 @@ def root_locus(sweep, ax=None, label: str | None = None, style: str = "-", colou
             i = int(np.argmin(np.abs(sweep.speeds - speed)))
             if abs(sweep.speeds[i] - speed) <= 0.5 * max(np.diff(sweep.speeds).max(), 1e-9):
                 ax.plot(ev.real[i], abs(ev.imag[i]), marker, color=c, ms=5, mfc="none")
-        if annotate:        # NaN where the track is another's conjugate (analysis.modes)
-            own = np.nonzero(~np.isnan(ev))[0]
-            j = int(own[np.argmax(np.abs(ev.imag[own]))]) if own.size else 0
-            ax.annotate(mode.label, (ev.real[j], abs(ev.imag[j])), fontsize=8, color=c,
+        if mode.label in places:
+            ax.annotate(mode.label, places[mode.label], fontsize=8, color=c,
                         xytext=(3, 3), textcoords="offset points")
     ax.axvline(0.0, color="0.4", lw=0.8)
     ax.set_xlabel("real part (1/s)")

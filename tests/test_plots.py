@@ -1,5 +1,12 @@
-"""Figures with user text in them: a dollar sign is a dollar sign."""
+"""Figures: user text stays text (a dollar sign is a dollar sign), legends sit below the axes,
+mode names sit on their tracks apart, variant legends carry their units."""
 
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import gyrodesign as gd
 from gyrodesign import plots
 
 
@@ -53,3 +60,57 @@ def test_field_labels_name_the_quantity():
     assert field_unit("gyroscope.swing_stiffness") == "N m/rad"
     assert field_label("gyroscope.angular_momentum") == "angular momentum I_g Omega"
     assert field_label("gyroscope.no_such_field") == "gyroscope.no_such_field"
+
+
+def _naive_places(modes):
+    """Each name at its track's fastest oscillation (the placement before issue 19)."""
+    out = {}
+    for m in modes:
+        ev = m.eigenvalues[~np.isnan(m.eigenvalues)]
+        j = int(np.argmax(np.abs(ev.imag)))
+        out[m.label] = (ev.real[j], abs(ev.imag[j]))
+    return out
+
+
+def _closest(places, modes):
+    ev = np.concatenate([m.eigenvalues[~np.isnan(m.eigenvalues)] for m in modes])
+    span = np.array([np.ptp(ev.real), np.ptp(np.abs(ev.imag))])
+    pts = np.array(list(places.values()))
+    d = np.linalg.norm((pts[:, None] - pts[None]) / span, axis=-1)
+    np.fill_diagonal(d, np.inf)
+    return d.min()
+
+
+@pytest.mark.parametrize("name, stabiliser", [("reference", "none"), ("scooter", "none"),
+                                              ("reference", "passive")])
+def test_mode_names_on_a_root_locus_sit_on_their_tracks_apart(name, stabiliser):
+    """Each name is placed on a point of its own track, and the two closest names are at
+    least 3 % of the plotted span apart -- where naming every track at its peak put the real
+    roots' names on one spot of the real axis."""
+    vehicle = gd.with_stabiliser(gd.load_vehicle(name), stabiliser)
+    modes = plots._visible(gd.vehicle_modes(vehicle, np.linspace(0.5, 80.0, 200)), False)
+    places = plots.label_places(modes)
+    assert set(places) == {m.label for m in modes}
+    for m in modes:
+        ev = m.eigenvalues[~np.isnan(m.eigenvalues)]
+        x, y = places[m.label]
+        assert np.min(np.abs(ev.real - x) + np.abs(np.abs(ev.imag) - y)) < 1e-12
+    assert _closest(places, modes) >= 0.03
+    assert _closest(places, modes) >= _closest(_naive_places(modes), modes)
+
+
+def test_a_variant_legend_carries_the_unit_of_the_field_it_sets():
+    """"k_s = 160" sets gyroscope.swing_stiffness to 160: its legend says N m/rad; "k_s = 0",
+    the free gyroscope with no override, takes its siblings' unit; a factor ("C_a x 0.5",
+    which sets no field to 0.5) and a name without a number stay as written."""
+    from gyrodesign.studies import load_study
+
+    studies = Path(__file__).resolve().parents[1] / "studies"
+    stiffness = load_study(studies / "fig06a_swing_stiffness.toml", design=False)
+    assert [stiffness.legend(v.name) for v in stiffness.variants] == [
+        "k_s = 0 N m/rad", "k_s = 160 N m/rad", "k_s = 400 N m/rad", "k_s = 1000 N m/rad"]
+    axis = load_study(studies / "fig06c_swing_axis.toml", design=False)
+    assert axis.legend("alpha = 30") == "alpha = 30 deg"
+    trail = load_study(studies / "capsize_pneumatic_trail.toml", design=False)
+    assert trail.legend("C_a x 0.5") == "C_a x 0.5"
+    assert trail.legend("no aligning moment") == "no aligning moment"

@@ -232,7 +232,7 @@ def _run_modes(spec, quick: bool, progress) -> KindResult:
     fig, axes = plots.new_axes(1, 1, size=(7.0, 5.0))
     for k, (name, sweep) in enumerate(sweeps.items()):
         style = plots.variant_style(k)
-        plots.root_locus(sweep, ax=axes[0, 0], label=name, colour=style["color"],
+        plots.root_locus(sweep, ax=axes[0, 0], label=spec.legend(name), colour=style["color"],
                          style=style["linestyle"], annotate=k == 0)
     plots.marker_legend(axes[0, 0])
     axes[0, 0].set_ylim(bottom=0)
@@ -244,7 +244,7 @@ def _run_modes(spec, quick: bool, progress) -> KindResult:
             if mode.label.startswith("tyre"):
                 continue
             style = ("-", "--", ":", "-.")[k % 4]
-            lab = f"{mode.label} ({name})"
+            lab = f"{mode.label} ({spec.legend(name)})"
             grid[0, 0].plot(sweep.speeds, mode.eigenvalues.real, style, label=lab)
             grid[1, 0].plot(sweep.speeds, mode.frequency_hz, style, label=lab)
             grid[2, 0].plot(sweep.speeds, mode.damping_ratio, style, label=lab)
@@ -387,7 +387,7 @@ def _run_frequency(spec, quick: bool, progress) -> KindResult:
     for i, speed in enumerate(s["speeds"]):
         ax = axes[0, i]
         for k, (name, fr) in enumerate(responses.items()):
-            plots.bode_magnitude(freqs, fr.magnitude[i], ax=ax, label=name,
+            plots.bode_magnitude(freqs, fr.magnitude[i], ax=ax, label=spec.legend(name),
                                  style=("-", "--", ":", "-.")[k % 4])
         ax.set_title(f"{s['input']} -> {s['output']}, {speed:g} m/s", fontsize=9)
     result.figures["frequency_response.png"] = fig
@@ -408,7 +408,8 @@ def _run_cornering(spec, quick: bool, progress) -> KindResult:
     fig, axes = plots.new_axes()
     ax = axes[0, 0]
     for k, (name, r) in enumerate(ratios.items()):
-        ax.plot(r.speeds, r.torque_per_roll * np.pi / 180, ("-", "--", ":", "-.")[k % 4], label=name)
+        ax.plot(r.speeds, r.torque_per_roll * np.pi / 180, ("-", "--", ":", "-.")[k % 4],
+                label=spec.legend(name))
     plots.label_axes(ax, "speed (m/s)", "steer torque / roll angle (N m/deg)")
     result.figures["cornering.png"] = fig
     return result
@@ -559,10 +560,10 @@ def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
             if ylabel.startswith(("swing", "gimbal")) and "swing" not in r.states:
                 continue
             style = plots.variant_style(k)
-            ax.plot(r.time, value(r), label=name, **style)
+            ax.plot(r.time, value(r), label=spec.legend(name), **style)
             if not r.completed:         # where the run stopped, and why (the legend)
                 ax.plot(r.time[-1], value(r)[-1], "x", color=style["color"], ms=8, mew=2,
-                        label=f"{name}: {r.stopped_by}")
+                        label=f"{spec.legend(name)}: {r.stopped_by}")
         plots.label_axes(ax, "time (s)", ylabel, legend=False)
     plots.legend_below(fig)
     result.figures["manoeuvre.png"] = fig

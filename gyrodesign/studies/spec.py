@@ -32,6 +32,7 @@ types, variant names or vehicle fields fail with one line naming them.
 
 from __future__ import annotations
 
+import math
 import re
 import tomllib
 from dataclasses import dataclass, field
@@ -45,9 +46,9 @@ from ..robust.synthesis import synthesise
 from ..stabilisers import STABILISERS, with_stabiliser
 from ..stabilisers.active import (NAMED_SETPOINTS, design_schedule, resolve_schedule,
                                   validated_setpoints)
-from ..validate import number_array, shown
+from ..validate import is_number, number_array, shown
 from ..vehicle import load_vehicle
-from ..vehicle.io import vehicle_source
+from ..vehicle.io import field_unit, vehicle_source
 from ..vehicle.overrides import with_overrides
 from ..vehicle.parameters import Vehicle
 from .checks import CheckSpec, validate_check
@@ -75,6 +76,21 @@ class Variant:
     schedule: Any = field(default=None, repr=False)  # GainSchedule for an active stabiliser
     schedule_source: str = ""
 
+    @property
+    def legend(self) -> str:
+        """The name as a figure's legend shows it: with the unit of the field it sets when
+        it ends in that field's value ("k_s = 160" -> "k_s = 160 N m/rad"; "C_a x 0.25",
+        a factor, stays as it is)."""
+        match = re.search(r"(-?\d+(?:\.\d+)?)$", self.name)
+        if match is None:
+            return self.name
+        for dotted, value in self.overrides.items():
+            unit = field_unit(dotted)
+            if (unit and is_number(value) and not isinstance(value, bool)
+                    and math.isclose(float(match.group(1)), float(value), rel_tol=1e-9)):
+                return f"{self.name} {unit}"
+        return self.name
+
 
 @dataclass(frozen=True)
 class StudySpec:
@@ -97,6 +113,19 @@ class StudySpec:
             if v.name == name:
                 return v
         raise KeyError(name)
+
+    def legend(self, name: str) -> str:
+        """Variant ``name`` as the legends show it (``Variant.legend``); "k_s = 0", the base
+        value, set by no override, takes the unit its siblings "k_s = 160 N m/rad" show."""
+        own = self.variant(name).legend
+        prefix = re.match(r"^(.*=)\s*-?\d+(?:\.\d+)?$", name)
+        if own != name or prefix is None:
+            return own
+        for other in self.variants:
+            legend = other.legend
+            if other.name.startswith(prefix.group(1)) and legend != other.name:
+                return f"{name}{legend[len(other.name):]}"
+        return own
 
 
 def load_study(path: str | Path, settings: dict[str, Any] | None = None,
