@@ -37,12 +37,20 @@ def _visible(sweep, include_tyres: bool):
     return [m for m in sweep.modes if include_tyres or not m.label.startswith(_HIDDEN)]
 
 
-def label_places(modes, candidates: int = 24) -> dict[str, tuple[float, float]]:
-    """Where each mode's name goes on a root locus: a point of its own track (NaN where the
-    track is another's conjugate, analysis.modes), chosen greedily, fastest-oscillating mode
-    first, as far as possible from the names already placed in axes-normalised distance (a
-    name at the peak of each track put the real roots' names on one spot of the real axis);
-    among points equally clear, the one highest on the track."""
+# the span of a mode's name on a root locus, as fractions of the plotted real and imaginary
+# spans (a dozen characters at 8 pt on a 7-inch figure; one line high)
+LABEL_BOX = (0.13, 0.045)
+LABEL_LINE = 10     # points between lifted names
+
+
+def label_places(modes, candidates: int = 24) -> dict[str, tuple[float, float, int]]:
+    """Where each mode's name goes on a root locus, (x, y, lift): a point of its own track
+    (NaN where the track is another's conjugate, analysis.modes), chosen greedily,
+    fastest-oscillating mode first, as far as possible from the names already placed in
+    axes-normalised distance (a name at the peak of each track put the real roots' names on
+    one spot of the real axis); among points equally clear, the one highest on the track.
+    A name whose text would still cover another's (``LABEL_BOX`` of the plotted span) is
+    raised by ``lift`` lines."""
     tracks = [(m.label, m.eigenvalues[~np.isnan(m.eigenvalues)]) for m in modes]
     tracks = [(name, ev) for name, ev in tracks if ev.size]
     if not tracks:
@@ -50,17 +58,22 @@ def label_places(modes, candidates: int = 24) -> dict[str, tuple[float, float]]:
     every = np.concatenate([ev for _, ev in tracks])
     span = np.array([np.ptp(every.real), np.ptp(np.abs(every.imag))])
     span = np.where(span > 0, span, 1.0)
-    placed: dict[str, tuple[float, float]] = {}
+    placed: dict[str, tuple[float, float, int]] = {}
     for name, ev in sorted(tracks, key=lambda t: -np.abs(t[1].imag).max()):
         pick = ev[np.unique(np.linspace(0, ev.size - 1, min(candidates, ev.size)).astype(int))]
         points = np.column_stack([pick.real, np.abs(pick.imag)])
         if placed:
-            others = np.array(list(placed.values()))
+            others = np.array([p[:2] for p in placed.values()])
             gap = np.linalg.norm((points[:, None, :] - others[None]) / span, axis=-1).min(axis=1)
         else:
             gap = np.zeros(len(points))
         best = np.lexsort((-points[:, 1], -np.round(gap, 2)))[0]
-        placed[name] = (float(points[best, 0]), float(points[best, 1]))
+        x, y = float(points[best, 0]), float(points[best, 1])
+        lift = 0     # text lines the name is raised by, above names its text would cover
+        while any(abs(x - px) < LABEL_BOX[0] * span[0] and abs(y - py) < LABEL_BOX[1] * span[1]
+                  and lift == pl for px, py, pl in placed.values()):
+            lift += 1
+        placed[name] = (x, y, lift)
     return placed
 
 
@@ -82,8 +95,9 @@ def root_locus(sweep, ax=None, label: str | None = None, style: str = "-", colou
             if abs(sweep.speeds[i] - speed) <= 0.5 * max(np.diff(sweep.speeds).max(), 1e-9):
                 ax.plot(ev.real[i], abs(ev.imag[i]), marker, color=c, ms=5, mfc="none")
         if mode.label in places:
-            ax.annotate(mode.label, places[mode.label], fontsize=8, color=c,
-                        xytext=(3, 3), textcoords="offset points")
+            x, y, lift = places[mode.label]
+            ax.annotate(mode.label, (x, y), fontsize=8, color=c,
+                        xytext=(3, 3 + LABEL_LINE * lift), textcoords="offset points")
     ax.axvline(0.0, color="0.4", lw=0.8)
     ax.set_xlabel("real part (1/s)")
     ax.set_ylabel("imaginary part (rad/s)")

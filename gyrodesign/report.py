@@ -64,7 +64,7 @@ from .studies.runner import setting_text, variant_row
 from .vehicle import load_vehicle
 from .vehicle.io import differing_fields, dump_vehicle, file_fields, vehicle_to_dict
 
-__all__ = ["COMPARE_DEFAULT", "Report", "StudyOutcome",
+__all__ = ["COMPARE_DEFAULT", "Heading", "PAPER", "Report", "StudyOutcome",
            "paper_studies", "run_report", "study_paths"]
 
 # The second reading the report judges by default: the reference with the values Table 1
@@ -74,6 +74,24 @@ COMPARE_DEFAULT = "paper_calibrated"
 # Studies known to take longest go first, so two workers finish together (refined by the
 # previous run's timings.json when there is one).
 _SLOW_KINDS = ("sizing", "certificate", "lean_in", "design_map", "manoeuvre", "cornering")
+
+
+@dataclass(frozen=True)
+class Heading:
+    """What a report is: its title, a first paragraph, the name of the claims tables' column
+    of expected values, the names of its two sections (the studies that reproduce a figure
+    of the paper, the others; a section without studies is not shown) and what its checks
+    are called."""
+
+    title: str
+    intro: str = ""
+    expected: str = "paper"
+    sections: tuple[str, str] = ("The paper's figures", "Beyond the paper")
+    checks: str = "claims"       # what its checks are called ("3 of 5 claims met")
+
+
+PAPER = Heading("Lot & Fleming, \u201cGyroscopic stabilisers for powered two-wheeled "
+                "vehicles\u201d, reproduced by gyrodesign")
 
 
 @dataclass(frozen=True)
@@ -187,6 +205,7 @@ class Report:
     compare: str | None      # the compared vehicle's name
     seconds: float
     paper: PaperClaims = PaperClaims()    # the paper's claims and what was fitted
+    heading: Heading = PAPER
 
     @property
     def met(self) -> int:
@@ -210,12 +229,14 @@ def paper_studies(paths: list[Path]) -> list[Path]:
 
 def run_report(out_dir: str | Path, paths: list[Path], *, quick: bool = False,
                workers: int = 2, vehicle: str | None = None, compare: str | None = None,
-               claims: PaperClaims = PaperClaims(), progress=lambda name: None) -> Report:
+               claims: PaperClaims = PaperClaims(), heading: Heading = PAPER,
+               progress=lambda name: None) -> Report:
     """Run the studies at ``paths`` on ``workers`` processes (on ``vehicle`` in place of each
     study's own, if given) and, with ``compare`` (a shipped set or vehicle file), the paper's
     studies among them a second time on that vehicle (into ``DIR/compare/<name>/``); write
     the report with both readings side by side, and ``claims`` (``studies.claims``: the
-    paper's claims, what each compared vehicle was fitted to) in its claims table."""
+    paper's claims, what each compared vehicle was fitted to) in its claims table;
+    ``heading`` names it (default: the paper reproduced)."""
     if not 1 <= workers <= 16:
         raise ParameterError(f"workers = {workers}: must be from 1 to 16 processes")
     out = Path(out_dir)
@@ -246,7 +267,7 @@ def run_report(out_dir: str | Path, paths: list[Path], *, quick: bool = False,
             _run_parallel(ordered_jobs, workers, done)
         report = Report([first[p.stem] for p in paths], second,
                         next(iter(second.values())).vehicle if second else None,
-                        time.perf_counter() - start, claims)
+                        time.perf_counter() - start, claims, heading)
         atomic_write_text(out / "timings.json", json.dumps(
             {"total_s": round(report.seconds, 1), "quick": quick, "workers": workers,
              "studies": {o.name: round(o.seconds, 1) for o in report.outcomes},
@@ -527,11 +548,14 @@ def _fit_text(row: dict) -> str:
     return f"{row['compared_fitted']} of {row['compared_checks']} fitted"
 
 
-def _sections(outcomes):
+def _sections(report: Report):
+    """The report's sections as (title, outcomes): the paper's figures in figure order, then
+    the other studies in file order (a section without studies is left out)."""
+    outcomes = report.outcomes
     paper = sorted((o for o in outcomes if o.figure), key=lambda o: (_figure_key(o.figure),
                                                                      o.name))
-    return [("The paper's figures", paper),
-            ("Beyond the paper", [o for o in outcomes if not o.figure])]
+    sections = zip(report.heading.sections, (paper, [o for o in outcomes if not o.figure]))
+    return [(title, group) for title, group in sections if group]
 
 
 def _figure_key(figure: str) -> tuple:
@@ -562,7 +586,7 @@ def _file_url(o: StudyOutcome, file: str, folder: str = "studies") -> str:
 def _headline(report: Report, ctx: dict, text) -> str:
     """The report's first sentence: the claims met on each reading (``text`` escapes)."""
     line = (f"{len(report.outcomes)} studies on {text(ctx['vehicle_name'])}, "
-            f"{report.met} of {report.claims} claims met")
+            f"{report.met} of {report.claims} {report.heading.checks} met")
     if report.failed:
         line += f", {len(report.failed)} failed (see their sections)"
     if report.compared:
@@ -583,17 +607,19 @@ def _resolution(ctx: dict) -> str:
 
 def _markdown(report: Report, ctx: dict) -> str:
     second = ctx["compare_name"]
-    lines = ["# gyrodesign: Lot & Fleming, \"Gyroscopic stabilisers for powered two-wheeled "
-             "vehicles\", reproduced", "",
-             f"{_headline(report, ctx, md_text)}; {_resolution(ctx)}; "
-             f"{ctx['date']}; {ctx['total']:.0f} s on {ctx['workers']} workers "
-             f"({md_text(ctx['hardware'])}).", ""]
+    lines = [f"# {md_text(report.heading.title)}", ""]
+    if report.heading.intro:
+        lines += [md_text(report.heading.intro), ""]
+    lines += [f"{_headline(report, ctx, md_text)}; {_resolution(ctx)}; "
+              f"{ctx['date']}; {ctx['total']:.0f} s on {ctx['workers']} workers "
+              f"({md_text(ctx['hardware'])}).", ""]
     if second:
         lines += [md_text(_READINGS.format(first=ctx["vehicle_name"], second=second)), ""]
-    first = f"on {md_cell(ctx['vehicle_name'])}" if second else "claims met"
+    first = (f"on {md_cell(ctx['vehicle_name'])}" if second
+             else f"{md_cell(report.heading.checks)} met")
     head = f"| study | figure | {first} |" + (f" on {md_cell(second)} |" if second else "")
     lines += ["## Summary", "", head + " time |", "|---" * (head.count("|")) + "|"]
-    for title, group in _sections(report.outcomes):
+    for title, group in _sections(report):
         for o in group:
             other = report.compared.get(o.name)
             lines.append(f"| [{md_cell(o.title)}](#{_anchor(o.name)}) | "
@@ -611,7 +637,7 @@ def _markdown(report: Report, ctx: dict) -> str:
                      f"{row['met']} of {row['checks']} |"
                      + (f" {row['compared_met']} of {row['compared_checks']} | "
                         f"{_fit_text(row)} |" if second else ""))
-    for title, group in _sections(report.outcomes):
+    for title, group in _sections(report):
         lines += ["", f"## {title}"]
         for o in group:
             lines += _markdown_study(report, o, second)
@@ -641,6 +667,7 @@ def _failure(o: StudyOutcome, text, folder: str = "studies") -> str:
 
 
 def _markdown_study(report: Report, o: StudyOutcome, second: str | None) -> list[str]:
+    expected = md_cell(report.heading.expected)
     lines = ["", f"### {md_cell(o.title)}", "", f"<a id=\"{_anchor(o.name)}\"></a>", ""]
     if o.description:
         lines += [md_text(o.description), ""]
@@ -662,10 +689,10 @@ def _markdown_study(report: Report, o: StudyOutcome, second: str | None) -> list
         lines += [f"![{md_cell(o.name)} {md_cell(f)} (compared)]"
                   f"({_file_url(other, f, 'compare')})" for f in _images(other)]
     if other:
-        lines += ["", f"| claim | paper | ours | met | on {md_cell(second)} | met | note |",
+        lines += ["", f"| claim | {expected} | ours | met | on {md_cell(second)} | met | note |",
                   "|---|---|---|---|---|---|---|"]
     else:
-        lines += ["", "| claim | paper | ours | met | note |", "|---|---|---|---|---|"]
+        lines += ["", f"| claim | {expected} | ours | met | note |", "|---|---|---|---|---|"]
     for c, d in _pairs(report, o):
         row = (f"| {md_cell(c['claim'])} | {md_cell(c['paper'])} | {md_cell(c['ours'])} "
                f"| {'met' if c['met'] else '**not met**'} |")
@@ -731,19 +758,20 @@ def _verdict(met: bool) -> str:
 def _html(report: Report, ctx: dict) -> str:
     second = ctx["compare_name"]
     parts = ["<!DOCTYPE html>", '<html lang="en"><head><meta charset="utf-8">',
-             "<title>gyrodesign: the paper reproduced</title>", f"<style>{_STYLE}</style>",
-             "</head><body>",
-             "<h1>Lot &amp; Fleming, &ldquo;Gyroscopic stabilisers for powered two-wheeled "
-             "vehicles&rdquo;, reproduced by gyrodesign</h1>",
+             f"<title>gyrodesign: {_e(report.heading.title)}</title>",
+             f"<style>{_STYLE}</style>", "</head><body>",
+             f"<h1>{_e(report.heading.title)}</h1>",
+             *([f"<p>{_e(report.heading.intro)}</p>"] if report.heading.intro else []),
              f"<p><b>{_headline(report, ctx, _e)}</b>; {_resolution(ctx)}; "
              f"{_e(ctx['date'])}; {ctx['total']:.0f} s on {ctx['workers']} workers "
              f"({_e(ctx['hardware'])}).</p>"]
     if second:
         parts.append(f"<p>{_e(_READINGS.format(first=ctx['vehicle_name'], second=second))}</p>")
-    first = f"on {_e(ctx['vehicle_name'])}" if second else "claims met"
+    first = (f"on {_e(ctx['vehicle_name'])}" if second
+             else f"{_e(report.heading.checks)} met")
     parts.append(f"<h2>Summary</h2><table><tr><th>study</th><th>figure</th><th>{first}</th>"
                  + (f"<th>on {_e(second)}</th>" if second else "") + "<th>time</th></tr>")
-    for title, group in _sections(report.outcomes):
+    for title, group in _sections(report):
         for o in group:
             other = report.compared.get(o.name)
             parts.append(f'<tr><td><a href="#{_e(_anchor(o.name))}">{_e(o.title)}</a></td>'
@@ -766,7 +794,7 @@ def _html(report: Report, ctx: dict) -> str:
                         f"<td>{_e(_fit_text(row))}</td>" if second else "") + "</tr>")
     if report.paper.claims:
         parts.append("</table>")
-    for title, group in _sections(report.outcomes):
+    for title, group in _sections(report):
         parts.append(f"<h2>{_e(title)}</h2>")
         for o in group:
             parts += _html_study(report, o, second)
@@ -818,7 +846,8 @@ def _html_study(report: Report, o: StudyOutcome, second: str | None) -> list[str
         parts.append(f"<details><summary>The figures on {_e(second)}</summary>")
         parts += _html_figures(other, "compare")
         parts.append("</details>")
-    parts.append("<table><tr><th>claim</th><th>paper</th><th>ours</th><th>met</th>"
+    parts.append(f"<table><tr><th>claim</th><th>{_e(report.heading.expected)}</th><th>ours</th>"
+                 "<th>met</th>"
                  + (f"<th>on {_e(second)}</th><th>met</th>" if other else "")
                  + "<th>note</th></tr>")
     for c, d in _pairs(report, o):

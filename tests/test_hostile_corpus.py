@@ -40,6 +40,7 @@ COMPUTATIONS = [("gyrodesign.analysis", "vehicle_modes"), ("gyrodesign.simulatio
                 ("gyrodesign.problems.ocp", "run_problem"),
                 ("gyrodesign.problems.synthesis", "minimum_momentum_lmi"),
                 ("gyrodesign.studies", "run_study"), ("gyrodesign.report", "run_report"),
+                ("gyrodesign.design_report", "design_choices"),
                 ("gyrodesign.analysis.calibration", "vehicle_modes"),   # after its checks
                 ("gyrodesign.bench", "run_benchmarks")]
 # any control character but the newline: ESC, BEL, backspace, C1 (CSI) ...

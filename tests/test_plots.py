@@ -82,7 +82,7 @@ def _closest(places, modes):
 
 
 @pytest.mark.parametrize("name, stabiliser", [("reference", "none"), ("scooter", "none"),
-                                              ("reference", "passive")])
+                                              ("reference", "passive"), ("scooter", "passive")])
 def test_mode_names_on_a_root_locus_sit_on_their_tracks_apart(name, stabiliser):
     """Each name is placed on a point of its own track, and the two closest names are at
     least 3 % of the plotted span apart -- where naming every track at its peak put the real
@@ -93,10 +93,19 @@ def test_mode_names_on_a_root_locus_sit_on_their_tracks_apart(name, stabiliser):
     assert set(places) == {m.label for m in modes}
     for m in modes:
         ev = m.eigenvalues[~np.isnan(m.eigenvalues)]
-        x, y = places[m.label]
+        x, y, _ = places[m.label]
         assert np.min(np.abs(ev.real - x) + np.abs(np.abs(ev.imag) - y)) < 1e-12
-    assert _closest(places, modes) >= 0.03
-    assert _closest(places, modes) >= _closest(_naive_places(modes), modes)
+    anchors = {name: p[:2] for name, p in places.items()}
+    assert _closest(anchors, modes) >= 0.03
+    assert _closest(anchors, modes) >= _closest(_naive_places(modes), modes)
+    # no two names' text boxes overlap: apart along an axis, or lifted to different lines
+    ev = np.concatenate([m.eigenvalues[~np.isnan(m.eigenvalues)] for m in modes])
+    span = np.array([np.ptp(ev.real), np.ptp(np.abs(ev.imag))])
+    items = list(places.values())
+    for i, (x, y, lift) in enumerate(items):
+        for u, v, other in items[i + 1:]:
+            assert (abs(x - u) >= plots.LABEL_BOX[0] * span[0]
+                    or abs(y - v) >= plots.LABEL_BOX[1] * span[1] or lift != other)
 
 
 def test_a_variant_legend_carries_the_unit_of_the_field_it_sets():

@@ -1,4 +1,4 @@
-"""gyrodesign study run | list and gyrodesign report paper.
+"""gyrodesign study run | list and gyrodesign report paper | design.
 
 The library is imported inside each command (lazy on purpose: ``gyrodesign --help`` stays
 under a second)."""
@@ -144,10 +144,14 @@ def report_paper(
             report = run_report(out, paths, quick=quick, workers=workers, progress=tick,
                                 vehicle=vehicle, compare=compare, claims=claims)
     except KeyboardInterrupt:  # SIGTERM ends as SystemExit(143) from run_report
-        errors.print(safe(f"interrupted: {out} is incomplete (marked by its INCOMPLETE file)"),
-                     highlight=False)
-        raise typer.Exit(130) from None
-    compared = [o for o in report.compared.values()]
+        raise _interrupted(out) from None
+    _summarise(report, out, quick, json_out)
+
+
+def _summarise(report, out: str, quick: bool, json_out: bool) -> None:
+    """A finished report in one line (or JSON); exit 1 when a study failed (the report is
+    written all the same)."""
+    compared = list(report.compared.values())
     if json_out:
         print_json({"out": out, "studies": len(report.outcomes), "claims": report.claims,
                     "met": report.met, "seconds": round(report.seconds, 1), "quick": quick,
@@ -162,8 +166,9 @@ def report_paper(
         raise typer.Exit(1 if report.failed else 0)
     for o in report.failed:     # the report is written; the run still failed
         errors.print(safe(f"error: study {o.name} on {o.vehicle}: {o.error}"), highlight=False)
-    line = (f"report: {len(report.outcomes)} studies, {report.met} of {report.claims} claims "
-            "met" + (f", {len(report.failed)} failed" if report.failed else ""))
+    line = (f"report: {len(report.outcomes)} studies, {report.met} of {report.claims} "
+            f"{report.heading.checks} met"
+            + (f", {len(report.failed)} failed" if report.failed else ""))
     if compared:
         line += (f"; on {report.compare}, {sum(o.met for o in compared)} of "
                  f"{sum(len(o.checks) for o in compared)}")
@@ -171,3 +176,46 @@ def report_paper(
                   highlight=False)
     if report.failed:
         raise typer.Exit(1)
+
+
+def _interrupted(out: str) -> typer.Exit:
+    errors.print(safe(f"interrupted: {out} is incomplete (marked by its INCOMPLETE file)"),
+                 highlight=False)
+    return typer.Exit(130)
+
+
+@report_app.command("design")
+def report_design(
+    vehicle: str = typer.Option(..., help="Shipped set name or vehicle TOML file: the vehicle "
+                                "to design stabilisers for."),
+    stabiliser: str = typer.Option("both", help="passive | active | both: which designs."),
+    speeds: str = typer.Option("0.5:80", help="LOW:HIGH, the vehicle's speed range (m/s)."),
+    out: str = typer.Option(None, help="Output folder (default results/design_<vehicle>)."),
+    quick: bool = typer.Option(False, help="Reduced resolution (for CI); same methods."),
+    quiet: bool = typer.Option(False, help="No progress bar."),
+    json_out: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+    workers: int = typer.Option(2, min=1, max=16, help="Studies run at once (processes)."),
+) -> None:
+    """A design report for your own vehicle: its modes and critical speeds open loop; a
+    passive unit sized for it (design map, loci); an active LQR schedule for its speed range
+    (loci, certificate, manoeuvres within the actuator's torque limit); the minimum I_g Omega
+    for its swing-angle and torque limits.  index.html and report.md under --out, with the
+    designed vehicle and every study and problem file under design/ (each re-runnable).
+
+    Exit 0 when every study ran: a design check not met is a finding.  Exit 1 when a study
+    failed (the report is still written, that section saying why).  Exit 2 on bad input.
+
+    Example: gyrodesign report design --vehicle scooter --quick
+    """
+    from ..design_report import parse_speed_range, plan_design, run_design_report
+
+    if out:
+        output_folder(out)
+    plan = plan_design(vehicle, parse_speed_range(speeds), stabiliser)   # bad input: exit 2
+    out = str(output_folder(out or Path("results") / f"design_{plan.given.name}"))
+    try:
+        with progress_bar(plan.studies, quiet, "design report") as tick:
+            report = run_design_report(plan, out, quick=quick, workers=workers, progress=tick)
+    except KeyboardInterrupt:
+        raise _interrupted(out) from None
+    _summarise(report, out, quick, json_out)

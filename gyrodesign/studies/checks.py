@@ -558,7 +558,9 @@ def sizing_lmi(ctx, claim, *, variant: str, paper: str = "not addressed"):
         return CheckResult(claim, paper, "no settings.lmi_problem", False)
     ours = "; ".join(f"{r['value']:g} deg: LMI {r['lmi_angular_momentum']:.1f}, OCP "
                      f"{r['angular_momentum']:.1f} N m s" for r in rows)
-    return CheckResult(claim, paper, ours, all(r["lmi_found"] for r in rows))
+    note = "; ".join(f"{r['value']:g} deg: no verified gains for I_g Omega below "
+                     f"{r['lmi_infeasible_below']:.4g} N m s" for r in rows if not r["lmi_found"])
+    return CheckResult(claim, paper, ours, all(r["lmi_found"] for r in rows), note)
 
 
 def lean_in_cost(ctx, claim, *, variant: str, other: str, at_least: float = 1.0,

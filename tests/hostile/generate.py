@@ -34,6 +34,7 @@ NAN, INF = float("nan"), float("inf")
 HUGE_INT = int("9" * 400)                      # a 400-digit number
 # the report on one good study of the corpus (tests run in an empty folder: no ./studies)
 REPORT = ("report", "paper", "--folder", "{d}/report-ok", "--only", "good_study")
+DESIGN = ("report", "design", "--vehicle", "scooter")
 # Rich markup that crashed or rendered a link, and terminal control sequences (window title,
 # clear screen, a C1 CSI, a bell): names and titles carry them; they must print literally.
 MARKUP = "m[/bold] [link=file:///etc/passwd]L[/link] [bold red]R[/] :warning:"
@@ -182,6 +183,7 @@ def _bad_file_cases(c: _Corpus, bad: dict[str, str], good: dict[str, str]) -> No
         "solve": ("solve", good["problem"], "--out", "{o}"),
         "synthesise": ("synthesise", good["synthesis"], "--out", "{o}"),
         "report": (*REPORT, "--out", "{o}"),
+        "report-design": ("report", "design", "--out", "{o}"),
     }
     for slot, argv in vehicle_slots.items():
         for name in ("binary", "directory", "latin1", "deep"):
@@ -259,6 +261,7 @@ def _vehicle_elsewhere(c: _Corpus, files: dict[str, str], good: dict[str, str]) 
         "synthesise": ("synthesise", good["synthesis"], "--out", "{o}", "--vehicle"),
         "report": (*REPORT, "--out", "{o}",
                    "--vehicle"),
+        "report-design": ("report", "design", "--out", "{o}", "--vehicle"),
     }
     for verb, argv in verbs.items():
         for pick in picks:
@@ -427,6 +430,16 @@ def _option_cases(c: _Corpus, good: dict[str, str]) -> None:
          "../../etc/passwd", "--out", "{o}"),
         ("report", "--folder=missing", "paper", "--folder", "{d}/nowhere", "--out", "{o}"),
         ("report", "--folder=file", "paper", "--folder", "{d}/plain.txt", "--out", "{o}"),
+        ("report-design", "--stabiliser=magic", *DESIGN[1:], "--stabiliser", "magic",
+         "--out", "{o}"),
+        ("report-design", "--speeds=abc", *DESIGN[1:], "--speeds", "abc", "--out", "{o}"),
+        ("report-design", "--speeds=reversed", *DESIGN[1:], "--speeds", "30:5", "--out", "{o}"),
+        ("report-design", "--speeds=nan", *DESIGN[1:], "--speeds", "nan:30", "--out", "{o}"),
+        ("report-design", "--speeds=zero", *DESIGN[1:], "--speeds", "0:30", "--out", "{o}"),
+        ("report-design", "--speeds=huge", *DESIGN[1:], "--speeds", "1:1e9", "--out", "{o}"),
+        ("report-design", "--workers=0", *DESIGN[1:], "--workers", "0", "--out", "{o}"),
+        ("report-design", "--vehicle=missing", "design", "--vehicle", "{d}/nowhere.toml",
+         "--out", "{o}"),
         ("bench", "--speeds=0", "--speeds", "0"),
         ("bench", "--speeds=-1", "--speeds", "-1"),
         ("bench", "--speeds=100001", "--speeds", "100001"),
@@ -456,7 +469,8 @@ def _option_cases(c: _Corpus, good: dict[str, str]) -> None:
         ("vehicle-check", "--vehicle=traversal", "vehicle", "check", "../../../etc/passwd"),
     ]
     # the entries of the study and vehicle sub-commands spell their two words themselves
-    prefixes = {"study-run": (), "study-list": (), "vehicle-show": (), "vehicle-check": ()}
+    prefixes = {"study-run": (), "study-list": (), "vehicle-show": (), "vehicle-check": (),
+                "report-design": ("report",)}
     for verb, label, *argv in out_of_range:
         c.add(f"{verb}{label}", *prefixes.get(verb, (verb,)), *argv)
 
@@ -478,6 +492,7 @@ def _output_cases(c: _Corpus, good: dict[str, str]) -> None:
         "solve-lmi": ("solve", good["lmi_sizing"], "--out"),
         "synthesise": ("synthesise", good["synthesis"], "--out"),
         "report": (*REPORT, "--out"),
+        "report-design": (*DESIGN, "--out"),
     }
     file_verbs = {
         "vehicle-show": ("vehicle", "show", "reference", "--out"),
@@ -717,6 +732,9 @@ def _base_cases(c: _Corpus, good: dict[str, str]) -> None:
         "solve-lmi": (("solve", good["lmi_sizing"], "--out", "{o}"), "minimum_momentum_lmi"),
         "synthesise": (("synthesise", good["synthesis"], "--out", "{o}"), "synthesise"),
         "report": ((*REPORT, "--out", "{o}"), "run_report"),
+        "report-design": ((*DESIGN, "--out", "{o}"), "design_choices"),
+        "report-design-active": ((*DESIGN, "--stabiliser", "active", "--speeds", "1:30",
+                                  "--out", "{o}"), "design_choices"),
         "bench": (("bench", "--speeds", "10"), "run_benchmarks"),
         "modes-schedule-json": (("modes", "--stabiliser", "active", "--schedule",
                                  "{d}/table2.json", "--speeds", "1:2:2"), "vehicle_modes"),
