@@ -22,7 +22,9 @@ from .vehicle.io import field_label, field_unit  # noqa: E402
 __all__ = ["root_locus", "label_places", "mode_properties", "bode_magnitude", "design_map", "label_axes",
            "legend_below", "save_figure", "new_axes", "variant_style"]
 
-LINESTYLES = ("-", "--", ":", "-.")
+# eight line styles a reader tells apart (variants beyond eight repeat them with a new colour)
+LINESTYLES = ("-", "--", ":", "-.", (0, (6, 2)), (0, (3, 1, 1, 1, 1, 1)), (0, (1, 3)),
+              (0, (8, 2, 2, 2)))
 
 _HIDDEN = ("tyre",)  # fast tyre relaxation modes leave the paper's axes; drawn only on request
 
@@ -87,7 +89,7 @@ def root_locus(sweep, ax=None, label: str | None = None, style: str = "-", colou
     places = label_places(modes) if annotate else {}
     for k, mode in enumerate(modes):
         ev = mode.eigenvalues
-        line, = ax.plot(ev.real, np.abs(ev.imag), style, color=colour, lw=1.3,
+        line, = ax.plot(ev.real, np.abs(ev.imag), linestyle=style, color=colour, lw=1.3,
                         label=label if (label and k == 0) else None)
         c = line.get_color()
         for speed, marker in zip(marker_speeds, ("o", "D")):
@@ -216,10 +218,13 @@ def _as_written(fig) -> None:
 
 def save_figure(fig, path, title: str | None = None, svg: bool = False) -> None:
     """Write a figure as PNG (or SVG when the path says so; with ``svg`` both, the SVG
-    beside) atomically, then close it.  No date in the metadata and fixed SVG ids, so the
-    same figure gives the same bytes."""
+    beside) atomically, then close it.  Legends drawn inside the axes become one legend below
+    them (``legend_below``).  No date in the metadata and fixed SVG ids, so the same figure
+    gives the same bytes."""
     if title:
         fig.suptitle(title, fontsize=10)
+    if any(ax.get_legend() is not None for ax in fig.axes):
+        legend_below(fig)       # a legend inside the axes covers data (issue 19, item 7)
     _as_written(fig)
     fig.tight_layout()
     path = str(path)

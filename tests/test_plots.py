@@ -30,7 +30,9 @@ def test_a_log_axis_keeps_its_powers_of_ten(tmp_path):
     plots.save_figure(fig, tmp_path / "log.png")
     labels = [t.get_text() for t in ax.get_xticklabels() if t.get_text()]
     assert labels and all(t.startswith("$") and "10^" in t for t in labels), labels
-    assert ax.get_legend().get_texts()[0].get_text() == r"a \$5 rotor"
+    # the legend moved below the axes on saving, its text still as written
+    assert ax.get_legend() is None
+    assert fig.legends[0].get_texts()[0].get_text() == r"a \$5 rotor"
 
 
 def test_a_figure_legend_goes_below_the_axes_once_per_label(tmp_path):

@@ -238,24 +238,37 @@ def _run_modes(spec, quick: bool, progress) -> KindResult:
     axes[0, 0].set_ylim(bottom=0)
     plots.legend_below(fig)
     result.figures["root_locus.png"] = fig
+    result.figures["mode_properties.png"] = _mode_properties(spec, sweeps)
+    return result
+
+
+def _mode_properties(spec, sweeps):
+    """Real part, frequency and damping ratio against speed: one colour per mode name and one
+    line style per variant in every panel, a legend of the two below the axes (a legend of
+    every mode of every variant ran to forty entries over the data)."""
     fig, grid = plots.new_axes(3, 1, size=(7.0, 2.6))
-    for k, (name, sweep) in enumerate(sweeps.items()):
+    names = list(dict.fromkeys(m.label for s in sweeps.values() for m in s.modes
+                               if not m.label.startswith("tyre")))
+    colour = {n: f"C{i % 10}" for i, n in enumerate(names)}
+    for k, sweep in enumerate(sweeps.values()):
+        style = plots.variant_style(k)["linestyle"]
         for mode in sweep.modes:
-            if mode.label.startswith("tyre"):
-                continue
-            style = ("-", "--", ":", "-.")[k % 4]
-            lab = f"{mode.label} ({spec.legend(name)})"
-            grid[0, 0].plot(sweep.speeds, mode.eigenvalues.real, style, label=lab)
-            grid[1, 0].plot(sweep.speeds, mode.frequency_hz, style, label=lab)
-            grid[2, 0].plot(sweep.speeds, mode.damping_ratio, style, label=lab)
+            if mode.label in colour:
+                for ax, y in zip(grid[:, 0], (mode.eigenvalues.real, mode.frequency_hz,
+                                               mode.damping_ratio)):
+                    ax.plot(sweep.speeds, y, linestyle=style, color=colour[mode.label])
+    for n in names:
+        grid[0, 0].plot([], [], color=colour[n], label=n)
+    for k, name in enumerate(sweeps):
+        grid[0, 0].plot([], [], color="0.3", linestyle=plots.variant_style(k)["linestyle"],
+                        label=spec.legend(name))
     for ax, ylabel in zip(grid[:, 0], ("real part (1/s)", "frequency (Hz)", "damping ratio")):
         ax.set_ylabel(ylabel)
         ax.grid(True, alpha=0.3)
         ax.axhline(0, color="0.4", lw=0.8)
-    grid[0, 0].legend(fontsize=6, ncol=3)
     grid[2, 0].set_xlabel("speed (m/s)")
-    result.figures["mode_properties.png"] = fig
-    return result
+    plots.legend_below(fig)
+    return fig
 
 
 # -- output feedback (observer) ---------------------------------------------------------------
