@@ -9,7 +9,8 @@ vehicle a user gives, over the speed range the user gives, and says how well the
    chosen unit marked, and the chosen unit's root loci against the original;
 3. **active** (``active`` or ``both``): an LQR schedule of the paper's cost structure (Table 2's
    weights) at set-points chosen for the speed range, its root loci, its Lyapunov certificate
-   over the range at constant speed, and non-linear manoeuvres within the actuator's limits
+   over the range at constant speed (or its counterexample, ``robust.counterexample``), and
+   non-linear manoeuvres within the actuator's limits
    (recovery from a roll at the lowest speed; braking to a stop);
 4. **sizing**: the smallest I_g Omega that rights the vehicle at standstill, by trajectory
    optimisation against several swing-angle limits and the swing-torque limit, beside the robust
@@ -393,7 +394,9 @@ def _active_studies(plan: DesignPlan) -> dict[str, dict]:
     studies["4_active_loci"] = _study(
         f"{name}: root loci with the active LQR schedule",
         f"LQR of the paper's cost structure at set-points {points} m/s (gyrodesign's dense "
-        "set-points in the range), interpolated linearly in speed, on the full model.",
+        "set-points in the range), interpolated linearly in speed, on the full model.  The "
+        "stability checks hold at the speeds of the grid; the certificate's counterexample "
+        "search looks between them.",
         "modes", {"speeds": _range_text(low, high, 200)},
         [{"name": "original", "stabiliser": "none"}, *active],
         [{"claim": f"the active schedule stabilises every mode over {span}",

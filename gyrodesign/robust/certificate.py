@@ -32,6 +32,7 @@ from ..results import Result
 from ..stabilisers.active import GainSchedule, active_vehicle
 from ..vehicle import Vehicle
 from ..vehicle.io import vehicle_from_dict, vehicle_to_dict
+from .counterexample import Counterexample, find_counterexample
 from .lpv import LPVModel, balancing, closed_loop_cells, lpv_form, speed_edges
 from .lyapunov import Certificate, Check, Verdict, certify, proved_statement
 from .region import Region
@@ -57,6 +58,9 @@ class ScheduleCertificate(Result):
     # (u_a, u_b, a_lo, a_hi) of each cell not proved on its own (diagnosis)
     failing_alone: tuple[tuple[float, float, float, float], ...] = ()
     accel_pieces: int = 1         # cells across the acceleration interval
+    # where not proved: a constant speed at which the loop provably does not decay
+    counterexample: Counterexample | None = None
+    searched: bool = False        # a counterexample was searched for (and found or not)
 
     @property
     def proved(self) -> bool:
@@ -68,6 +72,8 @@ class ScheduleCertificate(Result):
 
     @property
     def verdict(self) -> Verdict:
+        if not self.proved and self.counterexample is not None:
+            return Verdict.REFUTED
         return self.result.verdict
 
     @property
@@ -75,7 +81,7 @@ class ScheduleCertificate(Result):
         return self.vehicle.name
 
     def statement(self) -> str:
-        """What was proved, in one sentence."""
+        """What was proved, or refuted (with the counterexample), in one sentence."""
         if self.proved:
             return proved_statement(self.result, self.region)
         region = self.region.text()
@@ -85,10 +91,20 @@ class ScheduleCertificate(Result):
             cells = ", ".join(f"{c[0]:g}-{c[1]:g} m/s x [{c[2]:g}, {c[3]:g}] m/s^2"
                               for c in unique[:6]) + (" ..." if len(unique) > 6 else "")
             why += f"; cells that fail on their own: {cells}"
-        elif self.result.P is None and self.verdict is not Verdict.UNKNOWN:
+        elif self.result.P is None and self.result.verdict is not Verdict.UNKNOWN:
             why += ("; every cell passes on its own, but no continuous P joins them"
                     + ("" if self.result.jerk is not None else
                        " (with a_x varying, a jerk bound lets P depend on it: --jerk)"))
+        if self.verdict is Verdict.REFUTED:
+            return (f"refuted: the loop is not stable for {region}: "
+                    f"{self.counterexample.text()} ({why})")
+        low, high = self.region.acceleration_range
+        if self.searched and low <= 0.0 <= high:
+            why += ("; no counterexample found: at no constant speed of the region does the "
+                    "loop fail to decay")
+        elif self.searched:
+            why += ("; no counterexample searched: the region holds no constant speed "
+                    "(a_x = 0 outside it), the one kind of history searched")
         return f"not proved for {region} ({why})"
 
     def segments(self) -> list[dict]:
@@ -155,6 +171,9 @@ class ScheduleCertificate(Result):
                        "piece": c.piece} for c in r.cells],
             "segments": self.segments(), "verification_notes": list(r.notes),
             "worst_per_cell": list(r.worst), "failing_alone": [list(c) for c in self.failing_alone],
+            "counterexample": None if self.counterexample is None else
+            self.counterexample.to_dict(),
+            "counterexample_searched": self.searched,
             "schedule": self.schedule.to_dict(), "lpv": self.lpv.to_dict(),
         }
 
@@ -185,10 +204,14 @@ class ScheduleCertificate(Result):
                              check=check, jerk=d["jerk_m_s3"],
                              accel_nodes=d["acceleration_nodes_m_s2"],
                              formulation=d.get("formulation", ""))
-        return cls(vehicle_from_dict(d["vehicle_parameters"]), d["schedule"], region,
-                   d["pieces"], d["lpv"], d["scaling"], result,
+        vehicle = vehicle_from_dict(d["vehicle_parameters"])
+        counter = _counterexample(data.get("counterexample"))
+        if counter is not None and not counter.recheck(vehicle, d["schedule"]):
+            counter = None      # the file's counterexample does not hold: not believed
+        return cls(vehicle, d["schedule"], region, d["pieces"], d["lpv"], d["scaling"], result,
                    tuple(tuple(c) for c in data.get("failing_alone", ())),
-                   d["acceleration_pieces"])
+                   d["acceleration_pieces"], counter,
+                   bool(data.get("counterexample_searched", False)))
 
 
 def certify_schedule(vehicle, schedule: GainSchedule, region: Region = Region((0.5, 80.0)), *,
@@ -252,7 +275,7 @@ def certify_schedule(vehicle, schedule: GainSchedule, region: Region = Region((0
         cert = ScheduleCertificate(vehicle, schedule, region, pieces, lpv, scaling, result,
                                    tuple(failing), accel_pieces=accel_pieces)
         if result.proved or not (diagnose or round_ < refine):
-            return cert
+            return _with_counterexample(cert, diagnose)
         if not frozen:      # every cell alone (the frozen form tried them so already)
             for k, cell in enumerate(cells):
                 progress(f"not proved jointly; cell {k + 1}/{len(cells)} alone: "
@@ -266,7 +289,32 @@ def certify_schedule(vehicle, schedule: GainSchedule, region: Region = Region((0
         if not split and not frozen:
             split = set(zip(edges[:-1], edges[1:]))
         edges = np.unique(np.concatenate([edges, [0.5 * (a + b) for a, b in split]]))
-    return cert
+    return _with_counterexample(cert, diagnose)
+
+
+def _counterexample(raw) -> Counterexample | None:
+    """A certificate file's counterexample (None: it has none), or one clear line."""
+    if raw is None:
+        return None
+    try:
+        found = Counterexample.from_dict(raw)
+    except (KeyError, TypeError, ValueError):
+        raise ParameterError("counterexample: must hold the numbers speed, acceleration, "
+                             "decay, residual and eigenvalue [real, imaginary]") from None
+    if not all(np.isfinite([found.speed, found.acceleration, found.decay, found.residual,
+                            found.eigenvalue.real, found.eigenvalue.imag])):
+        raise ParameterError("counterexample: its numbers must be finite")
+    return found
+
+
+def _with_counterexample(cert: ScheduleCertificate, search: bool) -> ScheduleCertificate:
+    """``cert``, when not proved and ``search``, with the counterexample searched over its
+    cells that fail on their own (``counterexample.find_counterexample``)."""
+    if cert.proved or not search:
+        return cert
+    found = find_counterexample(cert.vehicle, cert.schedule, cert.region, cert.failing_alone,
+                                cert.result.decay)
+    return replace(cert, counterexample=found, searched=True)
 
 
 def _certify_frozen(lpv, schedule, edges, decay, margin, solver, progress, polish=False):

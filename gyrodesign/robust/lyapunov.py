@@ -98,14 +98,17 @@ class Cell:
 
 
 class Verdict(str, enum.Enum):
-    """A certificate's outcome (``Certificate.verdict``).
+    """A certificate's outcome (``Certificate.verdict``; a schedule's, with its search for a
+    counterexample: ``certificate.ScheduleCertificate.verdict``).
 
-    There is no "refuted": infeasible LMIs show only that no Lyapunov function of the form
-    tried exists on those cells, not that the loop is unstable (``statement`` says which
-    cells fail on their own)."""
+    Infeasible LMIs show only that no Lyapunov function of the form tried exists on those
+    cells, not that the loop is unstable: that is "not proved".  "refuted" needs a
+    counterexample, a history of the region along which the loop provably does not decay
+    (``counterexample``)."""
 
     PROVED = "proved"            # P found and every inequality re-checked by numpy
-    NOT_PROVED = "not proved"    # infeasible, or a P the re-check refuses
+    NOT_PROVED = "not proved"    # infeasible, or a P the re-check refuses; no counterexample
+    REFUTED = "refuted"          # a counterexample, re-checked: no certificate can exist
     UNKNOWN = "unknown"          # the solver stopped without deciding (error, limit)
 
 

@@ -63,6 +63,8 @@ _KEYS = {
     "cells": (list, True), "segments": (list, False), "verification_notes": (list, False),
     "failing_alone": (list, False), "worst_per_cell": (list, False),
     "formulation": (str, False),
+    # re-checked from the model when a certificate is loaded (certificate.from_dict)
+    "counterexample": ((dict, type(None)), False), "counterexample_searched": (bool, False),
     "schedule": (dict, True), "lpv": (dict, True),
 }
 

@@ -494,10 +494,11 @@ def observer_stable(ctx, claim, *, variant: str, acceleration: float, speeds: Sp
 
 def certified(ctx, claim, *, variant: str, expect: bool = True, paper: str = "stable"):
     """The Lyapunov certificate of ``variant`` is proved (``expect = false``: the claim is that
-    it is not, e.g. a region the closed loop cannot hold); the note is its statement."""
+    it is not, e.g. a region the closed loop cannot hold); ours is its verdict (proved, not
+    proved, refuted: a counterexample found, unknown), the note its statement."""
     cert = ctx.measurements[variant]
     r = cert.result
-    ours = ("proved" if cert.proved else "not proved") + \
+    ours = cert.verdict.value + \
         f" ({r.variables} variables, {r.blocks} LMI blocks, {r.solver})"   # no timing: data
     return CheckResult(claim, paper, ours, cert.proved == expect, cert.statement())
 

@@ -368,13 +368,17 @@ def _run_certificate(spec, quick: bool, progress) -> KindResult:
             lo, hi = seg["speeds"]
             colour = "C2" if seg["proved"] else ("C3" if seg["fails_alone"] else "C1")
             ax.plot([lo, hi], [k, k], "-", color=colour, lw=8, solid_capstyle="butt")
-        ax.text(segs[-1]["speeds"][1], k, "  proved" if cert.proved else "  not proved",
+        ax.text(segs[-1]["speeds"][1], k, f"  {cert.verdict.value}",
                 va="center", fontsize=8)
+        if cert.counterexample is not None:
+            ax.plot([cert.counterexample.speed], [k], "x", color="k", ms=9, mew=2,
+                    label="counterexample: the loop does not decay at this constant speed")
     ax.set_yticks(range(len(certs)), list(certs), fontsize=8)
     ax.set_xlabel("speed (m/s)")
     ax.set_title("green: proved; orange: not proved jointly; red: cell fails on its own",
                  fontsize=8)
     ax.grid(True, axis="x", alpha=0.3)
+    plots.legend_below(fig)
     result.figures["certificate.png"] = fig
     return result
 
