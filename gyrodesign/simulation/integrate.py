@@ -377,9 +377,27 @@ def _integrator(rhs: ca.Function, times: tuple[float, ...], opts_key: tuple, com
     ts, t0, theta = ca.SX.sym("t"), ca.SX.sym("t0"), ca.SX.sym("theta", rhs.size1_in(2))
     opts = dict(opts_key)
     if compiled:
-        opts.update(jit=True, compiler="shell", jit_options={"flags": ["-O1"]})
+        opts.update(_JIT)
     dae = {"x": xs, "t": ts, "p": ca.vertcat(t0, theta), "ode": rhs(xs, ts + t0, theta)}
     return ca.integrator("closed_loop", "cvodes", dae, 0.0, list(times), opts)
+
+
+_JIT = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}}
+
+
+@functools.lru_cache(maxsize=16)
+def _post_map(post: ca.Function, count: int, compiled: bool) -> ca.Function:
+    """``post`` mapped over ``count`` samples (kept: building the map of 6000 samples took
+    43 ms a run); ``compiled``, of its C code: the outputs cost 2/3 of a compiled run when
+    interpreted (~9500 instructions a sample)."""
+    return (_compiled(post) if compiled else post).map(count)
+
+
+@functools.lru_cache(maxsize=16)
+def _compiled(function: ca.Function) -> ca.Function:
+    """An expanded (SX) Function as C code compiled once (per configuration, in-process)."""
+    inputs = function.sx_in()
+    return ca.Function(f"{function.name()}_compiled", inputs, function.call(inputs), _JIT)
 
 
 def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
@@ -435,9 +453,10 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
     traj, grid, failure = _integrate(loop.rhs, theta, grid, x0, opts, compiled, fallen)
 
     # Inputs, outputs and the roll target along the grid: one expanded (SX) function mapped over
-    # the samples, 3x faster than the MX graph.
+    # the samples, 3x faster than the MX graph (compiled too when the integration is).
     count = grid.size
-    W, target, *O = (np.asarray(v) for v in loop.post.map(count)(traj, grid[None, :], theta))
+    W, target, *O = (np.asarray(v) for v in _post_map(loop.post, count, compiled)(
+        traj, grid[None, :], theta))
     target = target.ravel()
     outputs = {k: (v.T if v.shape[0] > 1 else v[0]) for k, v in zip(loop.output_names, O)}
 
