@@ -1,8 +1,9 @@
 """Benchmarks: our path against the obvious alternative on the same work, in one run.
 
-Each comparison returns a :class:`BenchRow` with the best-of-N wall time of both
-and their ratio.  ``gyrodesign bench`` prints them with a hardware line.  No test
-asserts a time; these numbers are for people.
+Each comparison returns a :class:`BenchRow` with the best-of-N wall time of both sides
+(``Timing``: with the CPU time of that run and the load average when the side started) and
+their ratio.  ``gyrodesign bench`` prints them with a hardware line and the load average at
+start and end.  No test asserts a time; these numbers are for people.
 """
 
 from __future__ import annotations
@@ -26,18 +27,37 @@ from .model.linearise import descriptor_function
 from .model.parameters import flatten
 from .optimal import Collocation, solve, standstill_recovery
 from .optimal.guess import initial_guess
+from .optimal.transcription import forget_transcriptions
 from .problems.calibration import load_calibration
 from .robust.lpv import closed_loop_cells, lpv_form
 from .robust.lyapunov import certify
 from .robust.region import Region
 from .simulation import RiderGains, cornering, simulate
-from .simulation.integrate import closed_loop_expressions
+from .simulation.integrate import closed_loop_expressions, forget_compiled
 from .stabilisers import with_stabiliser
 from .stabilisers.active import active_vehicle, table2_schedule
 from .vehicle import load_vehicle
 from .vehicle.overrides import with_rider_lean
 
-__all__ = ["BenchRow", "run_benchmarks", "hardware_line"]
+__all__ = ["BenchRow", "Timing", "run_benchmarks", "hardware_line", "load_line"]
+
+
+@dataclass(frozen=True)
+class Timing:
+    """One side of a comparison: its best wall time of ``runs``, the CPU time of that run
+    (every thread of this process, not a compiler it starts: CPU above wall shows threads at
+    work, well below it a side waiting for a busy machine or a child process), and the
+    one-minute load average when it started."""
+
+    wall_s: float
+    cpu_s: float
+    runs: int
+    load: float
+
+
+# two sides whose starting load averages differ by more than this ran on a machine busy in a
+# different way: the row says so
+LOAD_DIFFERENCE = 0.5
 
 
 @dataclass(frozen=True)
@@ -46,11 +66,19 @@ class BenchRow:
 
     task: str
     ours: str
-    ours_s: float
+    ours_time: Timing
     alternative: str
-    alternative_s: float
+    alternative_time: Timing
     alternative_failed: bool = False   # no ratio: the alternative did not do the work
     alternative_stopped: bool = False  # stopped unfinished: its time, the ratio are lower bounds
+
+    @property
+    def ours_s(self) -> float:
+        return self.ours_time.wall_s
+
+    @property
+    def alternative_s(self) -> float:
+        return self.alternative_time.wall_s
 
     @property
     def ratio(self) -> float:
@@ -61,14 +89,39 @@ class BenchRow:
             return "no ratio"
         return f"{'> ' if self.alternative_stopped else ''}{self.ratio:.1f}x"
 
+    def note(self) -> str:
+        """How the row was measured, and whether its sides ran under different load."""
+        a, b = self.ours_time, self.alternative_time
+        text = f"best of {a.runs} and {b.runs}"
+        if abs(a.load - b.load) > LOAD_DIFFERENCE:
+            text += f"; ran under different load ({a.load:.2f} and {b.load:.2f})"
+        return text
 
-def _best(fn, repeats: int) -> float:
-    best = float("inf")
+
+def _load() -> float:
+    return os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
+
+
+def _measure(fn, repeats: int):
+    """(the best of ``repeats`` runs of ``fn`` as a Timing, the last run's result)."""
+    load, best, result = _load(), (math.inf, math.inf), None
     for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        best = min(best, time.perf_counter() - t0)
-    return best
+        wall, cpu = time.perf_counter(), time.process_time()
+        result = fn()
+        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+        best = min(best, (wall, cpu))
+    return Timing(best[0], best[1], repeats, load), result
+
+
+def _best(fn, repeats: int) -> Timing:
+    return _measure(fn, repeats)[0]
+
+
+def load_line() -> str:
+    """The one-, five- and fifteen-minute load averages (or "unknown")."""
+    if not hasattr(os, "getloadavg"):
+        return "unknown"
+    return " / ".join(f"{x:.2f}" for x in os.getloadavg())
 
 
 def hardware_line() -> str:
@@ -89,21 +142,21 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
         derivation = derive.__wrapped__(*key)
         descriptor_function.__wrapped__(derivation)
 
-    build_s = _best(cold_build, max(1, repeats // 2))
+    build_t = _best(cold_build, max(1, repeats // 2))
     model = vehicle_model(vehicle)
     linearise(model, [1.0])  # warm the caches
-    cached_s = _best(lambda: vehicle_model(vehicle), repeats)
+    cached_t = _best(lambda: vehicle_model(vehicle), repeats)
 
     grid = np.linspace(0.5, 80.0, speeds)
     linearise(model, grid)
-    batched_s = _best(lambda: linearise(model, grid), repeats)
+    batched_t = _best(lambda: linearise(model, grid), repeats)
     single = descriptor_function(model.derivation)[0]
 
     def loop():
         for u in grid:
             single(u, 0.0, model.p)
 
-    loop_s = _best(loop, max(1, repeats // 2))
+    loop_t = _best(loop, max(1, repeats // 2))
 
     # Eigen sweep: batched linearisation + E^-1 A + one stacked eig, against python-control
     # (a StateSpace per speed and its poles) and against bare eig on the same stack (the floor).
@@ -124,25 +177,26 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
             k = a.shape[1]
             control.ss(a[0], b[0], np.eye(k), np.zeros((k, 3))).poles()
 
-    sweep_s = _best(eigen_sweep, repeats)
-    control_s = _best(python_control_loop, max(1, repeats // 2))
-    floor_s = _best(lambda: np.linalg.eigvals(a_std), repeats)
-    modes_s = _best(lambda: vehicle_modes(vehicle, grid), max(1, repeats // 2))
+    sweep_t = _best(eigen_sweep, repeats)
+    control_t = _best(python_control_loop, max(1, repeats // 2))
+    floor_t = _best(lambda: np.linalg.eigvals(a_std), repeats)
+    modes_t = _best(lambda: vehicle_modes(vehicle, grid), max(1, repeats // 2))
     sim_ours, sim_compiled, sim_compile, sim_scipy = _simulation_times(vehicle,
                                                                        max(2, repeats // 2))
-    cert_rows = _certificate_rows(vehicle)
-    ocp_rows = _ocp_rows()
+    slow = max(1, repeats // 2)      # best of fewer runs where one run takes seconds
+    cert_rows = _certificate_rows(vehicle, slow)
+    ocp_rows = _ocp_rows(repeats=slow)
     return [
-        BenchRow(f"model for one configuration ({vehicle_name})", "cached lookup", cached_s,
-                 "derive symbolically + generate Functions", build_s),
-        BenchRow(f"E, A, B at {speeds} speeds", "one batched CasADi map call", batched_s,
-                 "Python loop of single-speed calls", loop_s),
-        BenchRow(f"eigenvalues at {speeds} speeds", "batched linearise + threaded eig", sweep_s,
-                 "per speed: linearise, python-control StateSpace, poles", control_s),
-        BenchRow(f"eigenvalues at {speeds} speeds", "batched linearise + threaded eig", sweep_s,
-                 "floor: numpy eig on the ready stack", floor_s),
+        BenchRow(f"model for one configuration ({vehicle_name})", "cached lookup", cached_t,
+                 "derive symbolically + generate Functions", build_t),
+        BenchRow(f"E, A, B at {speeds} speeds", "one batched CasADi map call", batched_t,
+                 "Python loop of single-speed calls", loop_t),
+        BenchRow(f"eigenvalues at {speeds} speeds", "batched linearise + threaded eig", sweep_t,
+                 "per speed: linearise, python-control StateSpace, poles", control_t),
+        BenchRow(f"eigenvalues at {speeds} speeds", "batched linearise + threaded eig", sweep_t,
+                 "floor: numpy eig on the ready stack", floor_t),
         BenchRow(f"mode analysis at {speeds} speeds", "tracked, labelled, critical speeds",
-                 modes_s, "eigenvalues only (batched linearise + eig)", sweep_s),
+                 modes_t, "eigenvalues only (batched linearise + eig)", sweep_t),
         BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)", "CVODES in CasADi, 0.5 s a call",
                  sim_ours, "scipy solve_ivp (BDF) on the same CasADi RHS", sim_scipy),
         BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)", "the same, compiled (warm)",
@@ -151,11 +205,11 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
                  sim_compiled, "its one-off compilation (gcc -O1)", sim_compile),
         *cert_rows,
         *ocp_rows,
-        *_calibration_rows(),
+        *_calibration_rows(slow),
     ]
 
 
-def _calibration_rows() -> list[BenchRow]:
+def _calibration_rows(repeats: int) -> list[BenchRow]:
     """The shipped paper_calibrated calibration (problems/paper_calibrated.toml, in a
     checkout: none where the package is installed alone) with the exact Jacobian against
     the same fit with scipy's finite differences."""
@@ -165,21 +219,23 @@ def _calibration_rows() -> list[BenchRow]:
     if not path.is_file():
         return []
     spec = load_calibration(path)
-    fits = {how: calibrate(spec.fitted, spec.fields, spec.targets, starts=spec.starts,
-                           jacobian=how) for how in ("exact", "2-point")}
+    runs = {how: _measure(lambda how=how: calibrate(spec.fitted, spec.fields, spec.targets,
+                                                    starts=spec.starts, jacobian=how), repeats)
+            for how in ("exact", "2-point")}
+    fits = {how: fit for how, (_, fit) in runs.items()}
     met = {how: f"{sum(f.met)}/{len(f.met)} targets met" for how, f in fits.items()}
     return [BenchRow(f"calibrate paper_calibrated ({len(spec.fields)} fields, "
                      f"{len(spec.targets)} targets, {spec.starts} starts)",
                      f"exact eigenvalue and critical-speed sensitivities ({met['exact']})",
-                     fits["exact"].seconds,
+                     runs["exact"][0],
                      f"scipy least_squares, finite-difference Jacobian ({met['2-point']})",
-                     fits["2-point"].seconds, alternative_failed=not fits["2-point"].success)]
+                     runs["2-point"][0], alternative_failed=not fits["2-point"].success)]
 
 
 SCS_BUDGET = 120.0   # s: the certificate's SCS alternative is stopped there
 
 
-def _certificate_rows(vehicle) -> list[BenchRow]:
+def _certificate_rows(vehicle, repeats: int) -> list[BenchRow]:
     """Certify Table 2 (paper-like capsize: aligning moment removed) with Clarabel and with
     SCS on the same LMIs: 20-60 m/s braking at up to 0.5 m/s^2, and the robust issue's
     benchmark, 0.5-80 m/s braking at 4 m/s^2 (SCS stopped after SCS_BUDGET seconds)."""
@@ -190,55 +246,59 @@ def _certificate_rows(vehicle) -> list[BenchRow]:
     rows = []
     for speeds, accelerations, label in (((20.0, 60.0), (-0.5, 0.0), "a_x -0.5..0"),
                                          ((0.5, 80.0), (-4.0, -4.0), "a_x = -4 m/s^2")):
-        start = time.perf_counter()
-        cells = closed_loop_cells(lpv, schedule, Region(speeds, accelerations), 2)
-        build = time.perf_counter() - start
-        ours = certify(cells, solver="CLARABEL")
-        alt = certify(cells, solver="SCS", solver_options={"time_limit_secs": SCS_BUDGET})
-        stopped = build + alt.solve_time_s >= SCS_BUDGET
+        def run(solver, options=None, region=Region(speeds, accelerations)):
+            cells = closed_loop_cells(lpv, schedule, region, 2)      # built on both sides
+            return certify(cells, solver=solver, solver_options=options)
+        ours_t, ours = _measure(lambda: run("CLARABEL"), repeats)
+        alt_t, alt = _measure(lambda: run("SCS", {"time_limit_secs": SCS_BUDGET}), 1)
+        stopped = alt_t.wall_s >= SCS_BUDGET
+        if not stopped and repeats > 1:       # a run stopped at its budget is not repeated
+            alt_t, alt = _measure(lambda: run("SCS", {"time_limit_secs": SCS_BUDGET}),
+                                  repeats)
         verdict = "proved" if alt.proved else (
             f"stopped at {SCS_BUDGET:g} s, " if stopped else "") + f"not proved: {alt.status}"
         rows.append(BenchRow(
             f"certify Table 2, {speeds[0]:g}-{speeds[1]:g} m/s, {label} ({ours.variables} "
             f"variables, {ours.blocks} LMI blocks)",
             f"LPV + Bernstein LMIs, Clarabel ({'proved' if ours.proved else 'not proved'})",
-            build + ours.solve_time_s, f"the same LMIs with SCS ({verdict})",
-            build + alt.solve_time_s, alternative_failed=not alt.proved and not stopped,
+            ours_t, f"the same LMIs with SCS ({verdict})", alt_t,
+            alternative_failed=not alt.proved and not stopped,
             alternative_stopped=stopped and not alt.proved))
     return rows
 
 
-def _ocp_rows(intervals: int = 200) -> list[BenchRow]:
+def _ocp_rows(intervals: int = 200, repeats: int = 1) -> list[BenchRow]:
     """The standstill recovery of ``problems/standstill_recovery.toml`` (the builder's
     defaults on the reference motorcycle) at ``intervals``: our collocation (build + solve,
     and a second solve with the NLP kept) against scipy's SLSQP single shooting on the same
     plant, controls, objective and limits (``_single_shooting``)."""
     problem = standstill_recovery(load_vehicle("reference"))
     transcription = Collocation(intervals, 3)
-    start = time.perf_counter()
-    ours = solve(problem, transcription, diagnose=False)
-    ours_s = time.perf_counter() - start
+
+    def cold():                   # the NLP built afresh each time: no transcription cached
+        forget_transcriptions()
+        return solve(problem, transcription, diagnose=False)
+
+    ours_t, ours = _measure(cold, repeats)
     # the same NLP kept, new numbers (a 4 deg initial roll): the solve without the build
     other = dataclasses.replace(problem, initial={"roll": math.radians(4.0)})
-    start = time.perf_counter()
-    warm = solve(other, transcription, diagnose=False)
-    warm_s = time.perf_counter() - start
-    verdict, alt_s, failed, stopped = _single_shooting(problem, intervals)
+    warm_t, warm = _measure(lambda: solve(other, transcription, diagnose=False), repeats)
+    verdict, alt_t, failed, stopped = _single_shooting(problem, intervals)
     task = f"standstill recovery OCP, {intervals} intervals (3 s, 5 deg)"
     alternative = f"SLSQP single shooting, FD gradients ({verdict})"
     return [BenchRow(task, f"Radau collocation, IPOPT, NLP built and solved ({ours.iterations} "
-                     f"iterations, objective {ours.objective:.4g})", ours_s, alternative, alt_s,
+                     f"iterations, objective {ours.objective:.4g})", ours_t, alternative, alt_t,
                      failed, stopped),
             BenchRow(task.replace("5 deg", "4 deg"), "the same NLP kept, new initial roll "
                      f"({'solved' if warm.success else 'failed'}, {warm.iterations} iterations)",
-                     warm_s, alternative, alt_s, failed, stopped)]
+                     warm_t, alternative, alt_t, failed, stopped)]
 
 
 def _single_shooting(problem, intervals: int, budget: float = 60.0):
     """The obvious alternative to collocation: scipy's SLSQP on the piecewise-constant swing
     torque, CVODES over the horizon in one call, finite-difference gradients, the same LQR
     guess; stopped after ``budget`` s (it needs minutes, then falls).  Returns (verdict,
-    seconds, failed, stopped)."""
+    Timing of its one run, failed, stopped)."""
     import scipy.optimize
 
     plant = problem.plant
@@ -278,7 +338,7 @@ def _single_shooting(problem, intervals: int, budget: float = 60.0):
                                for q in ("swing", "swing_rate", "roll")])
 
     guess = initial_guess(problem, intervals).controls["swing_torque"]
-    start = time.perf_counter()
+    load, start, cpu = _load(), time.perf_counter(), time.process_time()
     try:
         alt = scipy.optimize.minimize(
             objective, guess, method="SLSQP",
@@ -294,10 +354,12 @@ def _single_shooting(problem, intervals: int, budget: float = 60.0):
     except TimeoutError:  # still iterating: its time to converge is at least the budget
         failed, stopped = False, True
         verdict = f"stopped after {budget:g} s, not converged"
-    return verdict, time.perf_counter() - start, failed, stopped
+    # once: it is stopped at its budget or fails (minutes to converge, then falls)
+    timing = Timing(time.perf_counter() - start, time.process_time() - cpu, 1, load)
+    return verdict, timing, failed, stopped
 
 
-def _simulation_times(vehicle, repeats: int) -> tuple[float, float, float, float]:
+def _simulation_times(vehicle, repeats: int) -> tuple[Timing, Timing, Timing, Timing]:
     """Our simulate() (default; compiled, after its one-off compilation) against solve_ivp
     calling the same closed-loop RHS from Python.  Ours are best-of-N after a first run, so
     the graph and the integrator come from the cache, as in any sweep; the compilation
@@ -309,9 +371,9 @@ def _simulation_times(vehicle, repeats: int) -> tuple[float, float, float, float
     man = cornering()
     rider = RiderGains(-500.0, -75.0, 0.0)
     ours = _best(lambda: simulate(passive, man, rider, samples_per_second=100), repeats)
-    start = time.perf_counter()
-    simulate(passive, man, rider, samples_per_second=100, compiled=True)
-    compile_s = time.perf_counter() - start
+    forget_compiled()                          # its one-off compilation, measured
+    compile_t = _best(lambda: simulate(passive, man, rider, samples_per_second=100,
+                                       compiled=True), 1)
     compiled = _best(lambda: simulate(passive, man, rider, samples_per_second=100,
                                       compiled=True), repeats)
     x, t, _, xdot, _ = closed_loop_expressions(passive, man, rider)
@@ -323,4 +385,4 @@ def _simulation_times(vehicle, repeats: int) -> tuple[float, float, float, float
         solve_ivp(lambda tt, xx: np.asarray(f(tt, xx)).ravel(), (0.0, man.duration), x0,
                   method="BDF", t_eval=grid, rtol=1e-6, atol=1e-8, max_step=man.ramp / 10)
 
-    return ours, compiled, compile_s, _best(scipy_run, 1)
+    return ours, compiled, compile_t, _best(scipy_run, max(1, repeats // 2))

@@ -42,7 +42,7 @@ from .ocp import OptimalControlProblem
 from .result import OCPResult
 from .shooting import MultipleShooting
 
-__all__ = ["Collocation", "MultipleShooting", "solve", "fastest_rate"]
+__all__ = ["Collocation", "MultipleShooting", "solve", "fastest_rate", "forget_transcriptions"]
 
 SLACK_TOLERANCE = 1e-5   # a relaxed limit is binding when its slack exceeds this (scaled)
 IPOPT_TOLERANCE = 1e-6  # on the scaled NLP (objective, rows and variables O(1))
@@ -117,6 +117,12 @@ def fastest_rate(problem: OptimalControlProblem) -> float:
 
 _CACHE: "collections.OrderedDict[tuple, _Transcribed]" = collections.OrderedDict()
 CACHE_SIZE = 8
+
+
+def forget_transcriptions() -> None:
+    """Drop the cached NLPs (the next solve builds its NLP again: ``gyrodesign bench`` times
+    that)."""
+    _CACHE.clear()
 
 
 def _structure(problem: OptimalControlProblem, transcription, relax: bool) -> tuple:

@@ -48,7 +48,7 @@ from ..stabilisers.active import CONTROLLED_STATES
 from .manoeuvre import Manoeuvre
 from .rider import RiderGains
 
-__all__ = ["SimulationResult", "Stop", "simulate", "closed_loop_expressions"]
+__all__ = ["SimulationResult", "Stop", "simulate", "closed_loop_expressions", "forget_compiled"]
 
 
 class Stop(str, enum.Enum):
@@ -398,6 +398,13 @@ def _compiled(function: ca.Function) -> ca.Function:
     """An expanded (SX) Function as C code compiled once (per configuration, in-process)."""
     inputs = function.sx_in()
     return ca.Function(f"{function.name()}_compiled", inputs, function.call(inputs), _JIT)
+
+
+def forget_compiled() -> None:
+    """Drop the compiled integrators and output functions (the next compiled run compiles
+    again: ``gyrodesign bench`` times that)."""
+    for cached in (_integrator, _post_map, _compiled):
+        cached.cache_clear()
 
 
 def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
