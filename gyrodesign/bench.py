@@ -385,4 +385,4 @@ def _simulation_times(vehicle, repeats: int) -> tuple[Timing, Timing, Timing, Ti
         solve_ivp(lambda tt, xx: np.asarray(f(tt, xx)).ravel(), (0.0, man.duration), x0,
                   method="BDF", t_eval=grid, rtol=1e-6, atol=1e-8, max_step=man.ramp / 10)
 
-    return ours, compiled, compile_t, _best(scipy_run, max(1, repeats // 2))
+    return ours, compiled, compile_t, _best(scipy_run, repeats)
