@@ -428,13 +428,15 @@ def _stop(pool: list) -> None:
 
 # Each worker keeps to one core: OpenBLAS would start a thread per core in every worker
 # (two workers, four threads on two cores; the quick report 137 -> 130 s of work with one)
-_THREAD_LIMITS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+# BLAS, and the OCPs' interval maps (optimal/nlp.py): two workers on two cores leave none free
+_THREAD_LIMITS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
+                  "GYRODESIGN_THREADS")
 
 
 @contextlib.contextmanager
 def _one_thread_each():
-    """The workers spawned inside start with one BLAS thread each (unless the caller set
-    a limit); the parent's environment is restored after."""
+    """The workers spawned inside start with one BLAS thread and one interval-map thread
+    each (unless the caller set a limit); the parent's environment is restored after."""
     saved = {k: os.environ.get(k) for k in _THREAD_LIMITS}
     for k in _THREAD_LIMITS:
         os.environ.setdefault(k, "1")

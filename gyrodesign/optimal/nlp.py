@@ -32,9 +32,28 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from ..errors import ParameterError
+
 __all__ = ["SparseNLP"]
 
-THREADS = min(2, os.cpu_count() or 1)
+THREADS_VARIABLE = "GYRODESIGN_THREADS"
+
+
+def interval_threads() -> int:
+    """Threads for the map over the intervals: ``GYRODESIGN_THREADS`` if set (the report's
+    workers set 1), else the cores free now -- the cores less the one-minute load average
+    beyond our own process -- one or two.  Measured on 2 cores, the standstill OCP at 200
+    intervals (warm, best of 3): two threads 1.80 s against one 2.30 s on an idle machine, but
+    2.86 s against 2.72 s with the other core busy."""
+    asked = os.environ.get(THREADS_VARIABLE)
+    if asked is not None:
+        if not asked.strip().isdigit() or not 1 <= int(asked) <= 64:
+            raise ParameterError(f"{THREADS_VARIABLE} = {asked!r}: must be a whole number of "
+                                 "threads from 1 to 64")
+        return int(asked)
+    cores = os.cpu_count() or 1
+    others = max(0.0, os.getloadavg()[0] - 1.0) if hasattr(os, "getloadavg") else 0.0
+    return max(1, min(2, cores, round(cores - others)))
 
 
 @dataclass
@@ -50,9 +69,9 @@ class _Block:
         return self.W.shape[1]
 
     def map(self, fn: ca.Function) -> ca.Function:
-        """``fn`` over the intervals, on THREADS threads (the solver's evaluations are most
-        of a solve's time, and IPOPT itself is single-threaded)."""
-        return fn.map(self.N, "thread", THREADS)
+        """``fn`` over the intervals, on ``interval_threads()`` threads (the solver's
+        evaluations are most of a solve's time, and IPOPT itself is single-threaded)."""
+        return fn.map(self.N, "thread", interval_threads())
 
     @functools.cached_property
     def mapped_flat(self) -> ca.Function:  # built once: every read of a solution uses it

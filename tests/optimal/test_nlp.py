@@ -93,3 +93,33 @@ def test_bound_on_an_expression_is_refused():
     nlp.minimize(ca.sumsqr(w))
     with pytest.raises(ValueError, match="declared variables"):
         nlp.solver({"print_level": 0, "sb": "yes"})
+
+
+def test_the_interval_threads_follow_the_setting_and_change_no_answer(monkeypatch):
+    """GYRODESIGN_THREADS sets the interval map's threads (a bad value is one clear line);
+    one thread and two give the same solution to the last bit (each interval is evaluated
+    on its own)."""
+    import gyrodesign as gd
+    from gyrodesign.errors import ParameterError
+    from gyrodesign.optimal import Collocation, solve, standstill_recovery
+    from gyrodesign.optimal.nlp import interval_threads
+    from gyrodesign.optimal.transcription import forget_transcriptions
+
+    monkeypatch.delenv("GYRODESIGN_THREADS", raising=False)
+    assert interval_threads() in (1, 2)
+    for bad in ("0", "two", "-1", "1e3"):
+        monkeypatch.setenv("GYRODESIGN_THREADS", bad)
+        with pytest.raises(ParameterError, match="GYRODESIGN_THREADS"):
+            interval_threads()
+    problem = standstill_recovery(gd.load_vehicle("reference"))
+    answers = []
+    for threads in ("1", "2"):
+        monkeypatch.setenv("GYRODESIGN_THREADS", threads)
+        assert interval_threads() == int(threads)
+        forget_transcriptions()
+        answers.append(solve(problem, Collocation(20, 3), diagnose=False))
+    forget_transcriptions()
+    one, two = answers
+    assert one.success and one.objective == two.objective
+    for name, x in one.states.items():
+        assert np.array_equal(x, two.states[name]), name
