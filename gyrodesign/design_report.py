@@ -57,13 +57,11 @@ from pathlib import Path
 import numpy as np
 import tomlkit
 
-from .analysis.design_map import worst_damping
-from .analysis.eig import stacked_eigvals
+from .analysis.design_map import oscillatory, spectrum, worst_damping
 from .analysis.modes import vehicle_modes
 from .analysis.summary import summarise
 from .errors import ParameterError
 from .files import atomic_write_text
-from .model import linearise, vehicle_model
 from .report import Heading, Report, run_report
 from .stabilisers.active import DENSE
 from .stabilisers.passive import critical_damping, with_stabiliser
@@ -230,13 +228,11 @@ def _passive_merit(vehicle: Vehicle, speeds) -> float:
     """The least damping ratio of the oscillatory modes over ``speeds``, or -1 when a real
     root diverges faster than ``REAL_ROOT_MAX`` (which the oscillatory measure does not see:
     a gimbal too soft lets the rotor precess away)."""
-    a, _ = linearise(vehicle_model(vehicle), speeds).standard_form()
-    ev = stacked_eigvals(a)
-    ev = ev[np.abs(ev) > 1e-6]          # structural zeros (design_map's rule)
-    real = ev[np.abs(ev.imag) <= 2 * np.pi * 0.05]
+    ev = spectrum(vehicle, speeds)
+    real = ev[~oscillatory(ev)]
     if real.size and real.real.max() > REAL_ROOT_MAX:
         return -1.0
-    return worst_damping(vehicle, speeds)[0]
+    return worst_damping(vehicle, speeds, ev=ev)[0]
 
 
 def choose_passive(vehicle: Vehicle, speed_range: tuple[float, float],

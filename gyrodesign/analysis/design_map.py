@@ -20,7 +20,7 @@ from ..model import linearise, vehicle_model
 from ..vehicle.parameters import Vehicle
 from .eig import stacked_eigvals
 
-__all__ = ["DesignMap", "design_map", "worst_damping"]
+__all__ = ["DesignMap", "design_map", "oscillatory", "spectrum", "worst_damping"]
 
 _NEUTRAL = 1e-6
 _OSCILLATORY_HZ = 0.05
@@ -50,18 +50,30 @@ class DesignMap:
                          "worst_real_part_per_s": self.worst_real.ravel()})
 
 
-def worst_damping(vehicle: Vehicle, speeds, oscillatory_only: bool = True) -> tuple[float, float]:
-    """(least damping ratio, largest real part) over the eigenvalues at all ``speeds``.
+def spectrum(vehicle: Vehicle, speeds) -> np.ndarray:
+    """Every eigenvalue at all ``speeds`` but the structurally zero ones (a free swing angle)."""
+    a, _ = linearise(vehicle_model(vehicle), speeds).standard_form()
+    ev = stacked_eigvals(a)
+    return ev[np.abs(ev) > _NEUTRAL]
+
+
+def oscillatory(ev: np.ndarray) -> np.ndarray:
+    """The mask of the oscillatory eigenvalues (above 0.05 Hz)."""
+    return np.abs(ev.imag) > 2 * np.pi * _OSCILLATORY_HZ
+
+
+def worst_damping(vehicle: Vehicle, speeds, oscillatory_only: bool = True,
+                  ev: np.ndarray | None = None) -> tuple[float, float]:
+    """(least damping ratio, largest real part) over the eigenvalues at all ``speeds``
+    (``ev``: that ``spectrum``, computed already).
 
     ``oscillatory_only`` counts only oscillatory modes (above 0.05 Hz: weave, wobble, swing
     nutation...): the slow real capsize root, which a rider controls, then does not hide
     what the stabiliser does to the oscillations.
     """
-    a, _ = linearise(vehicle_model(vehicle), speeds).standard_form()
-    ev = stacked_eigvals(a)
-    ev = ev[np.abs(ev) > _NEUTRAL]
+    ev = spectrum(vehicle, speeds) if ev is None else ev
     if oscillatory_only:
-        ev = ev[np.abs(ev.imag) > 2 * np.pi * _OSCILLATORY_HZ]
+        ev = ev[oscillatory(ev)]
     zeta = -ev.real / np.abs(ev)
     return float(zeta.min()), float(ev.real.max())
 
