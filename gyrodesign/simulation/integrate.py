@@ -45,6 +45,7 @@ from ..files import atomic_write_text, csv_text
 from ..results import Result, array, arrays, plain
 from ..model import FALLEN_ROLL, SPEED_GAIN, vehicle_model
 from ..stabilisers.active import CONTROLLED_STATES
+from ..stabilisers.lookup import flat_table, table_lookup
 from .manoeuvre import Manoeuvre
 from .rider import RiderGains
 
@@ -184,25 +185,45 @@ _MANOEUVRE_FIELDS = ("speed", "roll", "start", "ramp", "hold", "deceleration", "
 @dataclass(frozen=True)
 class _Loop:
     """The closed loop as Functions of (x, t, theta), theta = (p, rider gains, manoeuvre
-    fields, total mass, gains table): one per configuration and schedule grid, so that runs
-    differing only in numbers share one graph (and one integrator, compiled or not)."""
+    fields, total mass, actuator limits, then the gains table or, in a sampled loop, the
+    held swing torque): one per configuration and schedule grid, so that runs differing
+    only in numbers share one graph (and one integrator, compiled or not)."""
 
     rhs: ca.Function          # (x, t, theta) -> x'
     post: ca.Function         # (x, t, theta) -> (w, phi_ref, outputs...)
     output_names: tuple[str, ...]
     size: int                 # theta's length
+    measure: ca.Function | None = None   # (x, t, theta) -> (u, a_ref, x_c) when held
+
+
+def _controlled_states(derivation, x, p, out, idx):
+    """The paper's ten controlled states x_c read off the non-linear state: tyre forces from
+    the magic formula, and the paper's v, that of the frame point under the rear axle,
+    v - rho_r w_phi (model/linearise.py), on which the gains act."""
+    if "swing" not in idx:
+        raise ParameterError("an active schedule needs a swinging gyroscope (stabiliser active)")
+    forces = out["lateral_force"]
+    rho = p[derivation.parameter_names.index("rear_tyre.crown_radius")]
+    paper_v = x[idx["lateral_velocity"]] - rho * x[idx["roll_rate"]]
+    return ca.vertcat(*[forces[0] if s == "rear_lateral_force" else
+                        forces[1] if s == "front_lateral_force" else
+                        paper_v if s == "lateral_velocity" else x[idx[s]]
+                        for s in CONTROLLED_STATES])
 
 
 @functools.lru_cache(maxsize=32)
 def _parametric_loop(derivation, grid: tuple | None, braking: bool,
-                     rate_limited: bool = False, end_stopped: bool = False) -> _Loop:
+                     rate_limited: bool = False, end_stopped: bool = False,
+                     held: bool = False) -> _Loop:
+    """The loop of ``_Loop``; ``grid`` the schedule's set-points (None: passive), or ``held``:
+    the swing torque commanded is theta's last entry (a sampled-data controller's hold)."""
     names = derivation.state_names
     idx = {name: i for i, name in enumerate(names)}
     n_p = derivation.residual.size1_in(3)
     per_state = 0 if grid is None else int(np.prod([len(g) for g in grid]))
     n_gains = len(CONTROLLED_STATES) * per_state
     base = n_p + 2 + len(_MANOEUVRE_FIELDS) + 1
-    size = base + len(_ACTUATOR) + n_gains
+    size = base + len(_ACTUATOR) + n_gains + held
     n = len(names)
     # with a rate limit the actuator's torque is a state of its own, after the model's
     x_all = ca.MX.sym("x", n + rate_limited)
@@ -222,20 +243,17 @@ def _parametric_loop(derivation, grid: tuple | None, braking: bool,
     longitudinal = out["drag"] + mass * (
         a_ref + SPEED_GAIN * (Manoeuvre.speed_target(profile, t) - x[idx["speed"]]))
     swing_torque = command = ca.MX(0)
-    if grid is not None:
-        if "swing" not in idx:
-            raise ParameterError("an active schedule needs a swinging gyroscope (stabiliser active)")
-        forces = out["lateral_force"]
-        # The gains act on the linear model's states: the paper's v is that of the frame
-        # point under the rear axle, v - rho_r w_phi (model/linearise.py).
-        rho = p[derivation.parameter_names.index("rear_tyre.crown_radius")]
-        paper_v = x[idx["lateral_velocity"]] - rho * x[idx["roll_rate"]]
-        controlled = ca.vertcat(*[forces[0] if s == "rear_lateral_force" else
-                                  forces[1] if s == "front_lateral_force" else
-                                  paper_v if s == "lateral_velocity" else x[idx[s]]
-                                  for s in CONTROLLED_STATES])
-        gains = theta[size - n_gains:]
-        command = -(_gains(grid, gains, per_state, x[idx["speed"]], a_ref) @ controlled)
+    measure = None
+    if grid is not None or held:
+        controlled = _controlled_states(derivation, x, p, out, idx)
+        if held:
+            command = theta[size - 1]
+            measure = ca.Function("measure", [x_all, t, theta],
+                                  [x[idx["speed"]], a_ref, controlled]).expand()
+        else:
+            gains = table_lookup(grid, theta[size - n_gains:], len(CONTROLLED_STATES),
+                                 x[idx["speed"]], a_ref)
+            command = -ca.dot(gains, controlled)
         torque_max = actuator["torque"]
         swing_torque = ca.fmin(ca.fmax(command, -torque_max), torque_max)   # saturation
     if rate_limited:
@@ -256,22 +274,7 @@ def _parametric_loop(derivation, grid: tuple | None, braking: bool,
     rhs = ca.Function("closed_loop_rhs", [x_all, t, theta], [xdot]).expand()
     post = ca.Function("post", [x_all, t, theta],
                        [w, phi_ref] + [symbolic[k] for k in output_names]).expand()
-    return _Loop(rhs, post, output_names, size)
-
-
-def _gains(grid, values, per_state: int, u, a):
-    """K(u, a_x) (1 x 10) from the schedule's table in ``values``: linear in speed and
-    acceleration, clamped outside the set-points (``GainSchedule.at``)."""
-    axes, args = [], []
-    for axis, arg in zip(grid, (u, a)):
-        if len(axis) > 1:
-            axes.append(list(axis))
-            args.append(ca.fmin(ca.fmax(arg, axis[0]), axis[-1]))
-    columns = [values[j * per_state:(j + 1) * per_state] for j in range(len(CONTROLLED_STATES))]
-    if not axes:
-        return ca.horzcat(*columns)
-    return ca.horzcat(*[ca.interpolant(f"K{j}", "linear", axes, 1)(ca.vertcat(*args), c)
-                        for j, c in enumerate(columns)])
+    return _Loop(rhs, post, output_names, size, measure)
 
 
 def _theta(vehicle, model, manoeuvre: Manoeuvre, rider: RiderGains, schedule) -> np.ndarray:
@@ -280,8 +283,7 @@ def _theta(vehicle, model, manoeuvre: Manoeuvre, rider: RiderGains, schedule) ->
              [float(getattr(manoeuvre, f)) for f in _MANOEUVRE_FIELDS], [vehicle.total_mass],
              _actuator_limits(vehicle)]
     if schedule is not None:
-        # Per controlled state, the (n_a, n_u) table with speed running fastest (CasADi's order).
-        parts += [schedule.table[:, :, j].ravel() for j in range(len(CONTROLLED_STATES))]
+        parts.append(flat_table(schedule.table))
     return np.concatenate([np.asarray(x, dtype=float).ravel() for x in parts])
 
 
@@ -335,16 +337,18 @@ def _check_end_stop(vehicle, swing_stop: float) -> None:
                              f"{math.degrees(swing_stop):g} deg (the soft stop comes first)")
 
 
-def _rate_limited(vehicle, schedule) -> bool:
-    return schedule is not None and math.isfinite(_actuator_limits(vehicle)[1])
+def _rate_limited(vehicle, active: bool) -> bool:
+    return active and math.isfinite(_actuator_limits(vehicle)[1])
 
 
-def _loop_for(vehicle, manoeuvre, schedule):
+def _loop_for(vehicle, manoeuvre, schedule, held: bool = False):
+    """The model and its loop: passive, the continuous ``schedule``, or ``held`` torque."""
     model = vehicle_model(vehicle)
     grid = None if schedule is None else (tuple(schedule.speeds), tuple(schedule.accelerations))
     end_stopped = vehicle.gyroscope is not None and vehicle.gyroscope.end_stop is not None
+    active = schedule is not None or held
     return model, _parametric_loop(model.derivation, grid, manoeuvre.braking,
-                                   _rate_limited(vehicle, schedule), end_stopped)
+                                   _rate_limited(vehicle, active), end_stopped, held)
 
 
 def closed_loop_expressions(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None):
@@ -434,53 +438,74 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
         raise ParameterError(f"samples_per_second = {samples_per_second}: must be >= 1")
     _check_end_stop(vehicle, swing_stop)
     model, loop = _loop_for(vehicle, manoeuvre, schedule)
-    d = model.derivation
     theta = _theta(vehicle, model, manoeuvre, rider, schedule)
-    idx = {name: i for i, name in enumerate(model.state_names)}
-
     grid = np.linspace(0.0, manoeuvre.duration,
                        int(round(manoeuvre.duration * samples_per_second)) + 1)
+    x0 = start_state(vehicle, model, manoeuvre, initial_state, schedule is not None)
+    opts = cvodes_options(float(grid[1] - grid[0]), manoeuvre, rtol, atol)
+    traj, grid, failure = _integrate(loop.rhs, theta, grid, x0, opts, compiled,
+                                     stop_limits(model, fall_limit, swing_stop))
+    return assembled(vehicle, manoeuvre, model, loop, (traj, grid, theta, failure), compiled,
+                     (fall_limit, swing_stop, saturation),
+                     dict(rider=rider, schedule=None if schedule is None else schedule.source,
+                          integrator="CVODES (BDF)" + (", compiled" if compiled else ""),
+                          rtol=rtol, atol=atol, samples_per_second=samples_per_second,
+                          actuator=_actuator_settings(vehicle)))
+
+
+def start_state(vehicle, model, manoeuvre: Manoeuvre, initial_state, active: bool) -> np.ndarray:
+    """x(0): upright at the manoeuvre's speed and initial roll (or ``initial_state``), and with
+    a rate-limited actuator its torque, at rest."""
     if initial_state is None:
         x0 = model.zero_state(manoeuvre.speed)
-        x0[idx["roll"]] = manoeuvre.initial_roll
+        x0[model.state_names.index("roll")] = manoeuvre.initial_roll
     else:
         x0 = np.asarray(initial_state, dtype=float)
-    if _rate_limited(vehicle, schedule):       # the actuator starts at rest
-        x0 = np.append(x0, 0.0)
+    return np.append(x0, 0.0) if _rate_limited(vehicle, active) else x0
+
+
+def cvodes_options(interval: float, manoeuvre: Manoeuvre, rtol: float, atol: float) -> tuple:
+    """CVODES's options for output intervals of ``interval`` seconds (a hashable tuple)."""
     # A bounded step: where the vehicle sits at rest CVODES would otherwise grow its step
     # until it strides over the whole roll target and never sees it.  The step budget
     # (STEPS_PER_SECOND): where the model turns singular CVODES spends all of it before it
     # gives up, and a budget of 20 000 per output interval cost 5-15 s a failed run.
-    steps = max(MIN_STEPS, math.ceil(STEPS_PER_SECOND * float(grid[1] - grid[0])))
+    steps = max(MIN_STEPS, math.ceil(STEPS_PER_SECOND * interval))
     # (a failure is the result's stopped_by; SUNDIALS's own message on stderr is not needed)
-    opts = (("abstol", atol), ("reltol", rtol), ("max_num_steps", steps),
+    return (("abstol", atol), ("reltol", rtol), ("max_num_steps", steps),
             ("max_step_size", manoeuvre.ramp / 10.0), ("disable_internal_warnings", True))
-    fallen = [(idx["roll"], fall_limit)] + ([(idx["swing"], swing_stop)] if "swing" in idx
-                                            else [])
-    traj, grid, failure = _integrate(loop.rhs, theta, grid, x0, opts, compiled, fallen)
 
-    # Inputs, outputs and the roll target along the grid: one expanded (SX) function mapped over
-    # the samples, 3x faster than the MX graph (compiled too when the integration is).
+
+def stop_limits(model, fall_limit: float, swing_stop: float) -> list[tuple[int, float]]:
+    """(state index, bound) of the fall and, with a swing, of the swing stop."""
+    names = model.state_names
+    return [(names.index("roll"), fall_limit)] + (
+        [(names.index("swing"), swing_stop)] if "swing" in names else [])
+
+
+def assembled(vehicle, manoeuvre, model, loop: _Loop, run: tuple, compiled: bool,
+              events: tuple, settings: dict) -> SimulationResult:
+    """The result of ``run`` = (states, their grid, theta (one column, or one per sample),
+    failure text): inputs, outputs and the roll target along the grid, cut at the first
+    event of ``events`` = (fall limit, swing stop, tyre saturation)."""
+    traj, grid, theta, failure = run
+    idx = {name: i for i, name in enumerate(model.state_names)}
+    # One expanded (SX) function mapped over the samples, 3x faster than the MX graph
+    # (compiled too when the integration is).
     count = grid.size
     W, target, *O = (np.asarray(v) for v in _post_map(loop.post, count, compiled)(
         traj, grid[None, :], theta))
     target = target.ravel()
     outputs = {k: (v.T if v.shape[0] > 1 else v[0]) for k, v in zip(loop.output_names, O)}
-
-    first, stop, detail = _first_event(traj, idx, outputs, vehicle, fall_limit, swing_stop,
-                                       saturation)
+    first, stop, detail = _first_event(traj, idx, outputs, vehicle, *events)
     if failure and stop is Stop.COMPLETED:
         stop, detail = Stop.SOLVER_FAILED, failure
     end = count if first is None else first + 1
     states = {name: traj[i, :end] for name, i in idx.items()}
     return SimulationResult(
         vehicle.name, manoeuvre, grid[:end], states,
-        {name: W[j, :end] for j, name in enumerate(d.input_names)},
-        {k: v[:end] for k, v in outputs.items()}, target[:end], stop, detail,
-        dict(rider=rider, schedule=None if schedule is None else schedule.source,
-             integrator="CVODES (BDF)" + (", compiled" if compiled else ""), rtol=rtol,
-             atol=atol, samples_per_second=samples_per_second,
-             actuator=_actuator_settings(vehicle)))
+        {name: W[j, :end] for j, name in enumerate(model.derivation.input_names)},
+        {k: v[:end] for k, v in outputs.items()}, target[:end], stop, detail, settings)
 
 
 def _integrate(rhs, theta, grid, x0, opts, compiled, limits):

@@ -85,15 +85,17 @@ def process_covariance(b: np.ndarray, input_names, state_names) -> np.ndarray:
     return 0.5 * (W + W.T)
 
 
-def design_observer(vehicle, schedule: GainSchedule) -> ObserverSchedule:
-    """Steady-state Kalman gains at every set-point of ``schedule`` for ``vehicle`` (active)."""
+def design_observer(vehicle, schedule: GainSchedule, speeds=None) -> ObserverSchedule:
+    """Steady-state Kalman gains for ``vehicle`` (active) at every set-point of ``schedule``,
+    or at ``speeds`` (m/s, increasing) and the schedule's accelerations."""
     import control     # here, not at module level: importing it costs about 2 s
 
     model = vehicle_model(active_vehicle(vehicle))
     sensors = tuple(SENSORS)
+    speeds = tuple(schedule.speeds if speeds is None else (float(u) for u in speeds))
     table = []
     for a_x in schedule.accelerations:
-        lin = linearise(model, list(schedule.speeds), a_x).reduced()
+        lin = linearise(model, list(speeds), a_x).reduced()
         a, b = lin.standard_form()
         C = output_matrix(lin.state_names, sensors)
         RN = np.diag([SENSORS[s] ** 2 for s in sensors])
@@ -103,7 +105,7 @@ def design_observer(vehicle, schedule: GainSchedule) -> ObserverSchedule:
             L, _, _ = control.lqe(a[k], np.eye(W.shape[0]), C, W, RN)
             row.append(np.asarray(L))
         table.append(row)
-    return ObserverSchedule(schedule.speeds, schedule.accelerations, np.array(table), sensors)
+    return ObserverSchedule(speeds, schedule.accelerations, np.array(table), sensors)
 
 
 def observer_closed_loop(lin: LinearModel, schedule: GainSchedule,
