@@ -12,6 +12,7 @@ import dataclasses
 import math
 import os
 import platform
+import tempfile
 import time
 from dataclasses import dataclass
 
@@ -21,6 +22,9 @@ import numpy as np
 from .analysis import vehicle_modes
 from .analysis.calibration import calibrate
 from .analysis.eig import stacked_eigvals
+from .export import write_controller_library
+from .export.c_library import operation_count
+from .export.compiled import compiler, host_test
 from .model import linearise, vehicle_model
 from .model.assembly import derive
 from .model.linearise import descriptor_function
@@ -35,7 +39,8 @@ from .robust.region import Region
 from .simulation import RiderGains, cornering, simulate
 from .simulation.integrate import closed_loop_expressions, forget_compiled
 from .stabilisers import with_stabiliser
-from .stabilisers.active import active_vehicle, table2_schedule
+from .stabilisers.active import active_vehicle, named_schedule, table2_schedule
+from .stabilisers.discrete import discrete_controller
 from .vehicle import load_vehicle
 from .vehicle.overrides import with_rider_lean
 
@@ -206,7 +211,35 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
         *cert_rows,
         *ocp_rows,
         *_calibration_rows(slow),
+        *_controller_rows(vehicle, repeats),
     ]
+
+
+def _controller_rows(vehicle, repeats: int, calls: int = 200000) -> list[BenchRow]:
+    """One step of the exported stabiliser (the braking schedule: gains and observer over
+    speed x acceleration, 500 Hz): the generated C ``gd_step`` timed by its host program
+    against the same law called from Python; none without a C compiler."""
+    if compiler() is None:
+        return []
+    bike = active_vehicle(vehicle)
+    law = discrete_controller(bike, named_schedule(bike, "braking"), 500.0, observer=True)
+    y, estimate = np.full(len(law.measurements), 0.01), np.zeros(10)
+    python_t = _best(lambda: [law.step(12.0 + 0.01 * k, -1.0, y, estimate)
+                              for k in range(1000)], max(1, repeats // 2))
+    python_t = dataclasses.replace(python_t, wall_s=python_t.wall_s / 1000,
+                                   cpu_s=python_t.cpu_s / 1000)
+    with tempfile.TemporaryDirectory(prefix="gyrodesign-bench-") as folder:
+        write_controller_library(law, folder)
+        load, best, size = _load(), math.inf, 0
+        for _ in range(max(1, repeats // 2)):
+            tested = host_test(folder, calls)
+            best, size = min(best, tested["ns_per_call"] * 1e-9), tested["object_bytes"]
+    count = operation_count(law)
+    return [BenchRow("one stabiliser step (braking schedule, observer, 500 Hz)",
+                     f"generated C gd_step, -O2 ({size} bytes; worst case {count['flops']} "
+                     f"flops, {count['comparisons']} comparisons)",
+                     Timing(best, best, max(1, repeats // 2), load),
+                     "the same law called from Python (CasADi Function)", python_t)]
 
 
 def _calibration_rows(repeats: int) -> list[BenchRow]:

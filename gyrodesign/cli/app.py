@@ -95,6 +95,8 @@ study_app = typer.Typer(no_args_is_help=True, help="Run and list design studies 
 app.add_typer(study_app, name="study")
 report_app = typer.Typer(no_args_is_help=True, help="Reproduce the paper into one report.")
 app.add_typer(report_app, name="report")
+export_app = typer.Typer(no_args_is_help=True, help="Export a designed stabiliser for hardware.")
+app.add_typer(export_app, name="export")
 
 
 def main() -> None:  # pragma: no cover - console entry point

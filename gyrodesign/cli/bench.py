@@ -50,4 +50,7 @@ def bench(
 
 
 def _time(t) -> str:
+    """Wall time (CPU time) in ms, or in us for a step of microseconds."""
+    if t.wall_s < 1e-3:
+        return f"{t.wall_s * 1e6:.2f} us ({t.cpu_s * 1e6:.1f})"
     return f"{t.wall_s * 1e3:.2f} ms ({t.cpu_s * 1e3:.0f})"

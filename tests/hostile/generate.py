@@ -35,6 +35,7 @@ HUGE_INT = int("9" * 400)                      # a 400-digit number
 # the report on one good study of the corpus (tests run in an empty folder: no ./studies)
 REPORT = ("report", "paper", "--folder", "{d}/report-ok", "--only", "good_study")
 DESIGN = ("report", "design", "--vehicle", "scooter")
+EXPORT = ("export", "controller", "table2")
 # Rich markup that crashed or rendered a link, and terminal control sequences (window title,
 # clear screen, a C1 CSI, a bell): names and titles carry them; they must print literally.
 MARKUP = "m[/bold] [link=file:///etc/passwd]L[/link] [bold red]R[/] :warning:"
@@ -60,7 +61,7 @@ class Case:
 
     @property
     def verb(self) -> str:
-        return " ".join(self.args[:2]) if self.args[0] in ("vehicle", "study", "report") \
+        return " ".join(self.args[:2]) if self.args[0] in ("vehicle", "study", "report", "export") \
             else self.args[0]
 
 
@@ -262,6 +263,7 @@ def _vehicle_elsewhere(c: _Corpus, files: dict[str, str], good: dict[str, str]) 
         "report": (*REPORT, "--out", "{o}",
                    "--vehicle"),
         "report-design": ("report", "design", "--out", "{o}", "--vehicle"),
+        "export": (*EXPORT, "--out", "{o}", "--vehicle"),
     }
     for verb, argv in verbs.items():
         for pick in picks:
@@ -350,6 +352,8 @@ def _option_cases(c: _Corpus, good: dict[str, str]) -> None:
                      ("--initial-roll", ("simulate", "--manoeuvre", "braking", "--out", "{o}"))],
         "certify": [("--decay", ("certify", "--speeds", "20:21")),
                     ("--jerk", ("certify", "--speeds", "20:21", "--accel", "-1:0"))],
+        "export": [(option, (*EXPORT, "--out", "{o}"))
+                   for option in ("--rate", "--torque-limit", "--swing-limit")],
     }
     for verb, options in float_options.items():
         for option, argv in options:
@@ -357,6 +361,19 @@ def _option_cases(c: _Corpus, good: dict[str, str]) -> None:
                 c.add(f"{verb}{option}={label}", *argv, option, text)
     out_of_range = [
         ("modes", "--accel=21", "--accel", "21"),
+        ("export", "--rate=0", *EXPORT, "--rate", "0", "--out", "{o}"),
+        ("export", "--rate=-500", *EXPORT, "--rate", "-500", "--out", "{o}"),
+        ("export", "--rate=1e9", *EXPORT, "--rate", "1e9", "--out", "{o}"),
+        ("export", "--torque-limit=0", *EXPORT, "--torque-limit", "0", "--out", "{o}"),
+        ("export", "--swing-limit=95", *EXPORT, "--swing-limit", "95", "--out", "{o}"),
+        ("export", "--speeds=80:0.5", *EXPORT, "--speeds", "80:0.5", "--out", "{o}"),
+        ("export", "--speeds=5:5", *EXPORT, "--speeds", "5:5", "--out", "{o}"),
+        ("export", "--speeds=abc", *EXPORT, "--speeds", "abc", "--out", "{o}"),
+        ("export", "--vehicle=no-gyroscope", *EXPORT, "--vehicle", "benchmark_bicycle",
+         "--out", "{o}"),
+        ("export", "/schedule=missing-file", "export", "controller", "{d}/nowhere.json",
+         "--out", "{o}"),
+        ("export", "/no-out", *EXPORT),
         ("simulate", "--speed=-1", "--speed", "-1", "--out", "{o}"),
         ("simulate", "--speed=1e6", "--speed", "1e6", "--out", "{o}"),
         ("simulate", "--roll=1000", "--roll", "1000", "--out", "{o}"),
@@ -470,7 +487,7 @@ def _option_cases(c: _Corpus, good: dict[str, str]) -> None:
     ]
     # the entries of the study and vehicle sub-commands spell their two words themselves
     prefixes = {"study-run": (), "study-list": (), "vehicle-show": (), "vehicle-check": (),
-                "report-design": ("report",)}
+                "report-design": ("report",), "export": ()}
     for verb, label, *argv in out_of_range:
         c.add(f"{verb}{label}", *prefixes.get(verb, (verb,)), *argv)
 
@@ -493,6 +510,7 @@ def _output_cases(c: _Corpus, good: dict[str, str]) -> None:
         "synthesise": ("synthesise", good["synthesis"], "--out"),
         "report": (*REPORT, "--out"),
         "report-design": (*DESIGN, "--out"),
+        "export": (*EXPORT, "--out"),
     }
     file_verbs = {
         "vehicle-show": ("vehicle", "show", "reference", "--out"),
@@ -697,6 +715,7 @@ def _schedule_cases(c: _Corpus) -> None:
         c.add(f"certify-schedule-json/{label}", "certify", "--schedule", path, "--speeds", "20:21")
         c.add(f"simulate-schedule-json/{label}", "simulate", "--stabiliser", "active", "--schedule",
               path, "--out", "{o}")
+        c.add(f"export-schedule-json/{label}", "export", "controller", path, "--out", "{o}")
 
 
 def _manoeuvre_cases(c: _Corpus) -> None:
@@ -735,6 +754,12 @@ def _base_cases(c: _Corpus, good: dict[str, str]) -> None:
         "report-design": ((*DESIGN, "--out", "{o}"), "design_choices"),
         "report-design-active": ((*DESIGN, "--stabiliser", "active", "--speeds", "1:30",
                                   "--out", "{o}"), "design_choices"),
+        "export": ((*EXPORT, "--out", "{o}"), "discrete_controller"),
+        "export-observer": ((*EXPORT, "--observer", "--rate", "250", "--speeds", "1:30",
+                             "--torque-limit", "150", "--swing-limit", "60", "--out", "{o}"),
+                            "discrete_controller"),
+        "export-schedule-json": (("export", "controller", "{d}/table2.json", "--out", "{o}"),
+                                 "discrete_controller"),
         "bench": (("bench", "--speeds", "10"), "run_benchmarks"),
         "modes-schedule-json": (("modes", "--stabiliser", "active", "--schedule",
                                  "{d}/table2.json", "--speeds", "1:2:2"), "vehicle_modes"),
