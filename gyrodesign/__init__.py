@@ -19,8 +19,10 @@ The names, by storey (``help(gd.NAME)`` for each; the README's "Python API" list
 - analysis: ``vehicle_modes``, ``frequency_response``, ``eigen_sensitivity``,
   ``critical_speed_sensitivity``, ``calibrate``;
 - stabilisers: ``table2_schedule``, ``design_schedule``, ``resolve_schedule``,
-  ``closed_loop``, ``critical_damping``;
-- simulation: ``simulate``, ``cornering``, ``braking``, ``standstill_recovery``;
+  ``closed_loop``, ``critical_damping``, ``discrete_controller`` (sampled at a rate);
+- simulation: ``simulate``, ``simulate_sampled``, ``cornering``, ``braking``,
+  ``standstill_recovery``;
+- the stabiliser in C: ``write_controller_library``;
 - optimal control: ``solve`` (its problems built by ``gyrodesign.optimal``'s builders);
 - robust control: ``Region``, ``certify_schedule``, ``verify_file``, ``synthesise``;
 - studies (the application storey): ``load_study``, ``run_study``.
@@ -50,6 +52,9 @@ _API = {
     "resolve_schedule": "gyrodesign.stabilisers.active",
     "closed_loop": "gyrodesign.stabilisers.active",
     "critical_damping": "gyrodesign.stabilisers.passive",
+    "discrete_controller": "gyrodesign.stabilisers.discrete",
+    "simulate_sampled": "gyrodesign.simulation.sampled",
+    "write_controller_library": "gyrodesign.export.c_library",
     "simulate": "gyrodesign.simulation.integrate",
     "cornering": "gyrodesign.simulation.manoeuvre",
     "braking": "gyrodesign.simulation.manoeuvre",

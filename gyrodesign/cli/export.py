@@ -29,6 +29,9 @@ def controller(
     swing_limit: float = typer.Option(None, help="Swing angle beyond which no outward torque "
                                       "is applied, deg (default: the vehicle's end_stop_deg, "
                                       "or 80)."),
+    slowest: bool = typer.Option(False, help="Also find the slowest rate at which the check "
+                                 "holds (a bisection: seconds, about 20 s with the braking "
+                                 "schedule's observer)."),
     json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
     quiet: bool = typer.Option(False, help="No progress display."),
 ) -> None:
@@ -45,13 +48,47 @@ def controller(
 
     import numpy as np
 
-    from ..errors import ParameterError
     from ..export.c_library import operation_count, write_controller_library
     from ..export.compiled import compiler, host_test
+    from ..stabilisers.discrete import discrete_controller, sampled_check, slowest_rate
+
+    bike, gains, (low, high) = _checked(out, rate, torque_limit, swing_limit, speeds, vehicle,
+                                        schedule)
+    grid = np.linspace(low, high, 200)
+    with spinner(quiet, "designing the sampled controller and checking it") as status:
+        law = discrete_controller(bike, gains, rate, observer=observer,
+                                  torque_limit=torque_limit,
+                                  swing_limit=None if swing_limit is None
+                                  else math.radians(swing_limit))
+        check = sampled_check(bike, law, grid)
+        lowest = None
+        if slowest or not check.holds:
+            status.update("finding the slowest rate that holds")
+            lowest = slowest_rate(bike, gains, grid, observer=observer)
+    hint = ("no rate up to 10 kHz holds" if lowest is None
+            else f"the slowest rate that holds is {lowest:.4g} Hz")
+    if not check.holds:
+        console.print(safe(f"refused: {check.describe()}; {hint}"), highlight=False)
+        raise typer.Exit(1)
+    with spinner(quiet, "generating the C code"):
+        record = {"text": check.describe(), **check.to_dict()}
+        if slowest:
+            record["slowest_rate_hz"] = lowest
+        files = write_controller_library(law, out, check=record)
+        tested = host_test(out, 20000) if compiler() else None
+    said = check.describe() + (f"; {hint}" if slowest else "")
+    _print_export(out, files, said, operation_count(law), tested, json_out)
+    if tested is not None and not tested["passed"]:
+        raise typer.Exit(1)
+
+
+def _checked(out, rate, torque_limit, swing_limit, speeds, vehicle, schedule):
+    """Every option checked before any computation: (active vehicle, schedule, the check's
+    speed interval)."""
+    from ..errors import ParameterError
     from ..ranges import parse_interval
     from ..stabilisers.active import active_vehicle, resolve_schedule
-    from ..stabilisers.discrete import (RATE_RANGE, discrete_controller, sampled_check,
-                                        slowest_rate)
+    from ..stabilisers.discrete import RATE_RANGE
     from ..vehicle import load_vehicle
 
     output_folder(out)
@@ -68,28 +105,7 @@ def controller(
     if not high > low:
         raise ParameterError(f"schedule '{schedule}': one set-point speed ({low:g} m/s): give "
                              "--speeds LOW:HIGH for the sampled-data check")
-    grid = np.linspace(low, high, 200)
-    with spinner(quiet, "designing the sampled controller and checking it") as status:
-        law = discrete_controller(bike, gains, rate, observer=observer,
-                                  torque_limit=torque_limit,
-                                  swing_limit=None if swing_limit is None
-                                  else math.radians(swing_limit))
-        check = sampled_check(bike, law, grid)
-        if not check.holds:
-            status.update("finding the slowest rate that holds")
-            slowest = slowest_rate(bike, gains, grid, observer=observer)
-    if not check.holds:
-        hint = ("no rate up to 10 kHz holds" if slowest is None
-                else f"the slowest rate that holds is {slowest:.4g} Hz")
-        console.print(safe(f"refused: {check.describe()}; {hint}"), highlight=False)
-        raise typer.Exit(1)
-    with spinner(quiet, "generating the C code"):
-        files = write_controller_library(law, out, check={"text": check.describe(),
-                                                          **check.to_dict()})
-        tested = host_test(out, 20000) if compiler() else None
-    _print_export(out, files, check.describe(), operation_count(law), tested, json_out)
-    if tested is not None and not tested["passed"]:
-        raise typer.Exit(1)
+    return bike, gains, (low, high)
 
 
 def _print_export(out, files, check: str, operations: dict, tested, json_out: bool) -> None:

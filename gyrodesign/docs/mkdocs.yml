@@ -47,4 +47,5 @@ nav:
       - Simulation: layers/simulation.md
       - Optimal control: layers/optimal.md
       - Robust control: layers/robust.md
+      - From design to hardware: layers/export.md
       - The application storey: layers/application.md

@@ -140,7 +140,18 @@ def write_controller_library(controller: DiscreteController, out: str | Path, *,
                              check: dict | None = None) -> list[Path]:
     """Write the C library of ``controller`` into the folder ``out`` (made if needed; files
     of the same names replaced), ``check`` the sampled-data check to record; returns the
-    files written."""
+    files written.
+
+    Examples
+    --------
+    >>> import tempfile
+    >>> import gyrodesign as gd
+    >>> bike = gd.load_vehicle("reference")
+    >>> law = gd.discrete_controller(bike, gd.table2_schedule(bike), 400.0)
+    >>> files = gd.write_controller_library(law, tempfile.mkdtemp())
+    >>> [f.name for f in files][:3]
+    ['gd_controller.h', 'gd_controller.c', 'gd_law.inc']
+    """
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ParameterError(f"--out '{out}': is a file, not a folder")

@@ -44,6 +44,17 @@ def simulate_sampled(vehicle, manoeuvre: Manoeuvre, rider: RiderGains,
     The output ``swing_torque_command`` is what the controller asked for, ``swing_torque``
     the torque applied (after the actuator's limits and the end-stop); the torques the
     controller returned at each sample are in ``outputs["controller_torque"]``.
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> from gyrodesign.simulation import tune_rider
+    >>> bike = gd.load_vehicle("reference")
+    >>> law = gd.discrete_controller(bike, gd.table2_schedule(bike), 400.0)
+    >>> turn = gd.cornering(speed=15.0, roll_deg=5.0, duration=0.5)
+    >>> run = gd.simulate_sampled(bike, turn, tune_rider(bike, 15.0), law)
+    >>> run.stopped_by, run.time.size                  # 0.5 s at 400 Hz
+    ('completed', 201)
     """
     _check_end_stop(vehicle, swing_stop)
     step = controller.step if step is None else step

@@ -225,7 +225,21 @@ def discrete_controller(vehicle: Vehicle, schedule: GainSchedule, rate: float, *
                         swing_limit: float | None = None) -> DiscreteController:
     """``schedule`` sampled at ``rate`` Hz for ``vehicle``, with the discrete Kalman observer
     if ``observer``; limits ``torque_limit`` (N m) and ``swing_limit`` (rad), by default the
-    gyroscope's ``max_swing_torque`` (or none) and ``end_stop_deg`` (or ``SWING_LIMIT_DEG``)."""
+    gyroscope's ``max_swing_torque`` (or none) and ``end_stop_deg`` (or ``SWING_LIMIT_DEG``).
+
+    Examples
+    --------
+    >>> import gyrodesign as gd
+    >>> bike = gd.load_vehicle("reference")
+    >>> law = gd.discrete_controller(bike, gd.table2_schedule(bike), 400.0)
+    >>> law.measurements[6], law.sample_time
+    ('roll', 0.0025)
+    >>> y = [0.0] * 10
+    >>> y[6] = 0.01                                    # 0.01 rad of roll at 20 m/s
+    >>> torque, command, _ = law.step(20.0, 0.0, y, [0.0] * 10)
+    >>> round(torque, 1)                               # N m
+    65.5
+    """
     rate = checked_rate(rate)
     gyro = active_vehicle(vehicle).gyroscope
     if torque_limit is None:
