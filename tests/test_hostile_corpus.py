@@ -43,7 +43,8 @@ COMPUTATIONS = [("gyrodesign.analysis", "vehicle_modes"), ("gyrodesign.simulatio
                 ("gyrodesign.design_report", "design_choices"),
                 ("gyrodesign.analysis.calibration", "vehicle_modes"),   # after its checks
                 ("gyrodesign.bench", "run_benchmarks"),
-                ("gyrodesign.stabilisers.discrete", "discrete_controller")]
+                ("gyrodesign.stabilisers.discrete", "discrete_controller"),
+                ("gyrodesign.explorer.server", "start_server")]
 # any control character but the newline: ESC, BEL, backspace, C1 (CSI) ...
 CONTROL = re.compile(r"[\x00-\x09\x0b-\x1f\x7f-\x9f]")
 END_TO_END = ["vehicle-check/binary", "certify--decay=nan", "text/vehicle-check",

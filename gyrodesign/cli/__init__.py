@@ -6,6 +6,6 @@ options, calls one library or application function and prints what it returns.
 """
 
 from .app import app, main
-from . import vehicle, studies, analysis, robust, solve, bench, export  # noqa: F401,E402 - register
+from . import vehicle, studies, analysis, robust, solve, bench, export, explore  # noqa: F401,E402 - register
 
 __all__ = ["app", "main"]

@@ -25,6 +25,9 @@ def modes(
     schedule: str = typer.Option("table2", help="Active gains: table2 | dense | braking | a JSON file."),
     speeds: str = typer.Option("0.5:80:200", help="START:STOP:N in m/s."),
     accel: float = typer.Option(0.0, help="Longitudinal acceleration a_x in m/s^2 (braking < 0)."),
+    set_: list[str] = typer.Option(None, "--set", help="FIELD=VALUE: a vehicle field in file "
+                                   "units (repeatable), e.g. --set gyroscope.swing_stiffness=200"
+                                   " (gyroscope.angular_momentum sets the spin speed)."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
     plot: str = typer.Option(None, help="Write a root locus and mode properties to this PNG."),
     out: str = typer.Option(None, help="Write modes.csv, modes.json and modes.png here."),
@@ -47,7 +50,7 @@ def modes(
         output_folder(out)
     grid = parse_range(speeds)
     checked("accel", accel, "m/s^2", -20.0, 20.0)
-    configured, gains = configured_vehicle(vehicle, stabiliser, schedule)
+    configured, gains = configured_vehicle(vehicle, stabiliser, schedule, set_ or ())
     sweep = vehicle_modes(configured, grid, accel, schedule=gains)
     title = f"{configured.name}, stabiliser {stabiliser}, a_x = {accel:g} m/s^2"
     if plot:

@@ -77,12 +77,18 @@ def output_file(path, option: str = "out") -> Path:
     return path
 
 
-def configured_vehicle(vehicle: str, stabiliser: str, schedule: str):
-    """The vehicle with its stabiliser, and the gain schedule when that is active."""
+def configured_vehicle(vehicle: str, stabiliser: str, schedule: str, settings=()):
+    """The vehicle with ``settings`` (``FIELD=VALUE`` texts, file units) and its stabiliser,
+    and the gain schedule when that is active."""
     from ..stabilisers import with_stabiliser
     from ..stabilisers.active import resolve_schedule
+    from ..studies.spec import parse_setting
     from ..vehicle import load_vehicle
+    from ..vehicle.overrides import with_overrides
 
-    configured = with_stabiliser(load_vehicle(vehicle), stabiliser)
+    base = load_vehicle(vehicle)
+    if settings:
+        base = with_overrides(base, dict(parse_setting(text) for text in settings))
+    configured = with_stabiliser(base, stabiliser)
     gains = resolve_schedule(configured, schedule) if stabiliser == "active" else None
     return configured, gains

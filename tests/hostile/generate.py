@@ -264,6 +264,7 @@ def _vehicle_elsewhere(c: _Corpus, files: dict[str, str], good: dict[str, str]) 
                    "--vehicle"),
         "report-design": ("report", "design", "--out", "{o}", "--vehicle"),
         "export": (*EXPORT, "--out", "{o}", "--vehicle"),
+        "explore": ("explore", "--no-browser", "--vehicle"),
     }
     for verb, argv in verbs.items():
         for pick in picks:
@@ -374,6 +375,10 @@ def _option_cases(c: _Corpus, good: dict[str, str]) -> None:
         ("export", "/schedule=missing-file", "export", "controller", "{d}/nowhere.json",
          "--out", "{o}"),
         ("export", "/no-out", *EXPORT),
+        ("explore", "--port=-1", "--port", "-1", "--no-browser"),
+        ("explore", "--port=70000", "--port", "70000", "--no-browser"),
+        ("explore", "--port=abc", "--port", "abc", "--no-browser"),
+        ("explore", "--vehicle=bogus", "--vehicle", "no_such_bike", "--no-browser"),
         ("simulate", "--speed=-1", "--speed", "-1", "--out", "{o}"),
         ("simulate", "--speed=1e6", "--speed", "1e6", "--out", "{o}"),
         ("simulate", "--roll=1000", "--roll", "1000", "--out", "{o}"),
@@ -760,6 +765,7 @@ def _base_cases(c: _Corpus, good: dict[str, str]) -> None:
                             "discrete_controller"),
         "export-schedule-json": (("export", "controller", "{d}/table2.json", "--out", "{o}"),
                                  "discrete_controller"),
+        "explore": (("explore", "--no-browser", "--port", "0"), "start_server"),
         "bench": (("bench", "--speeds", "10"), "run_benchmarks"),
         "modes-schedule-json": (("modes", "--stabiliser", "active", "--schedule",
                                  "{d}/table2.json", "--speeds", "1:2:2"), "vehicle_modes"),
