@@ -204,6 +204,18 @@ def test_an_uploaded_vehicle_is_explored(browser_page, tmp_path):
     assert not errors
 
 
+def test_a_broken_upload_is_refused_and_keeps_the_view(browser_page, tmp_path):
+    page, errors, _ = browser_page
+    view, command = _views(page), _model(page, "command", "value")
+    path = tmp_path / "broken.toml"
+    path.write_bytes(b"[rear_frame]\nmass = -5\n\xff\xfe")
+    page.locator(".gd-upload input").set_input_files(str(path))
+    page.wait_for_function("() => Bokeh.documents[0].get_model_by_name('error').text"
+                           ".startsWith('error: broken.toml')", timeout=30000)
+    assert _views(page) == view and _model(page, "command", "value") == command
+    assert not errors
+
+
 def test_time_from_a_change_to_the_redrawn_views(browser_page, tmp_path):
     """Median of 20 changes of the swing stiffness, reference with the passive stabiliser,
     200 speeds (issue 23's benchmark: under 300 ms on 2 cores; reported, not asserted)."""

@@ -60,7 +60,11 @@ def output_folder(path, option: str = "out") -> Path:
     """``path`` as an output folder, checked before any computation: not an existing file,
     and it or its nearest existing ancestor a folder we can write in (the folder itself is
     made later, by the first write)."""
+    if not str(path).strip():
+        raise ParameterError(f"--{option} '': an empty path: give a folder")
     path = Path(path)
+    if path.is_symlink() and not path.exists():
+        raise ParameterError(f"--{option} '{path}': a symbolic link to nothing")
     if path.exists() and not path.is_dir():
         raise ParameterError(f"--{option} '{path}': is a file, not a folder")
     _probe_writable(_nearest_existing(path), option, path)

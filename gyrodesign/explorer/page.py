@@ -54,19 +54,54 @@ COPY_JS = "if (navigator.clipboard) { navigator.clipboard.writeText(command.valu
 
 
 def _mode_rows(modes: dict, speeds: np.ndarray) -> dict:
-    """One row per (mode, speed, eigenvalue with non-negative imaginary part)."""
-    rows = {k: [] for k in ("mode", "speed", "real", "imag", "hz", "zeta", "colour")}
+    """One row per (mode, speed, eigenvalue with non-negative imaginary part); numbers as
+    arrays (Bokeh sends them binary, not as JSON lists)."""
+    labels, colours, lams, at = [], [], [], []
     for k, (label, values) in enumerate(modes.items()):
         keep = np.isfinite(values)
-        lam = values[keep]
-        rows["mode"] += [label] * lam.size
-        rows["speed"] += speeds[keep].tolist()
-        rows["real"] += lam.real.tolist()
-        rows["imag"] += lam.imag.tolist()
-        rows["hz"] += (np.abs(lam.imag) / (2 * np.pi)).tolist()
-        rows["zeta"] += (-lam.real / np.maximum(np.abs(lam), 1e-300)).tolist()
-        rows["colour"] += [Category10_10[k % 10]] * lam.size
-    return rows
+        labels += [label] * int(keep.sum())
+        colours += [Category10_10[k % 10]] * int(keep.sum())
+        lams.append(values[keep])
+        at.append(speeds[keep])
+    lam = np.concatenate(lams) if lams else np.zeros(0, complex)
+    return {"mode": labels, "colour": colours, "speed": np.concatenate(at) if at else lam.real,
+            "real": lam.real.copy(), "imag": lam.imag.copy(),
+            "hz": np.abs(lam.imag) / (2 * np.pi),
+            "zeta": -lam.real / np.maximum(np.abs(lam), 1e-300)}
+
+
+def _labels(rows: dict, x: str, y: str, x_range, y_range) -> dict:
+    """Where each mode's name goes in a figure: at its fastest point inside the figure's
+    initial window in the root locus, at 60 % of the speed range against speed (none for a
+    mode outside the window)."""
+    out = {k: [] for k in ("x", "y", "mode", "colour")}
+    modes = np.asarray(rows["mode"], dtype=object)
+    for label in dict.fromkeys(rows["mode"]):
+        at = np.nonzero(modes == label)[0]
+        xs, ys = rows[x][at], rows[y][at]
+        inside = np.ones(at.size, bool)
+        for values, span in ((xs, x_range), (ys, y_range)):
+            if span is not None:
+                inside &= (values >= span[0]) & (values <= span[1])
+        if inside.any():
+            speeds = rows["speed"][at[inside]]
+            if x == "speed":
+                target = speeds.min() + 0.6 * (rows["speed"].max() - rows["speed"].min())
+                k = at[inside][np.argmin(np.abs(speeds - target))]
+            else:
+                k = at[inside][np.argmax(speeds)]
+            out["x"].append(float(rows[x][k]))
+            out["y"].append(float(rows[y][k]))
+            out["mode"].append(label)
+            out["colour"].append(rows["colour"][k])
+    return out
+
+
+def _set(model, **values) -> None:
+    """Set only what changes: every property set is a message and a redraw in the page."""
+    for name, value in values.items():
+        if getattr(model, name) != value:
+            setattr(model, name, value)
 
 
 def _html_table(header, rows) -> str:
@@ -85,11 +120,14 @@ class Explorer:
         self.doc, self.settings, self.count, self._syncing = doc, settings, 0, False
         self._upload = (None, None)
         self.sources = {name: ColumnDataSource(data={}, name=f"{name}_data")
-                        for name in ("modes", "frf", "point", "map", "files")}
+                        for name in ("modes", "frf", "point", "map", "files",
+                                     *(f"labels_{figure}" for figure, *_ in LOCI))}
         # as text, never HTML: messages carry file names and values the user typed
+        # (fixed sizes: a Div sized by its text makes the page lay itself out again at every
+        # change of it, which cost more than the computation)
         self.error = Div(text="", name="error", styles={"color": "#b00020"},
-                         render_as_text=True)
-        self.status = Div(text="", name="status", render_as_text=True)
+                         render_as_text=True, width=1200, height=36)
+        self.status = Div(text="", name="status", render_as_text=True, width=1200, height=20)
         self.widgets = self._widgets()
         doc.add_root(self._layout())
         doc.title = "gyrodesign explorer"
@@ -212,21 +250,22 @@ class Explorer:
     def show(self, shown, seconds: float) -> None:
         self.count += 1
         src = self.sources
-        src["modes"].data = _mode_rows(shown.modes, shown.speeds)
+        src["modes"].data = rows = _mode_rows(shown.modes, shown.speeds)
+        for name, x, y, x_range, y_range in LOCI:
+            src[f"labels_{name}"].data = _labels(rows, x, y, x_range, y_range)
         self.table.text = _html_table(("mode", "critical speeds (m/s)"),
                                       [(label, ", ".join(f"{u:.4f}" for u in c) or "none")
                                        for label, c in shown.critical.items()])
-        src["frf"].data = {"f": shown.frf_frequencies.tolist(),
-                           "db": shown.frf_magnitude_db.tolist()}
+        src["frf"].data = {"f": shown.frf_frequencies, "db": shown.frf_magnitude_db}
         src["point"].data = {"x": [shown.point[0]], "y": [shown.point[1]]} \
             if shown.point[0] is not None else {"x": [], "y": []}
         src["files"].data = {"toml": [shown.toml],
                              "name": [f"{self.settings.vehicle.name}_explored.toml"]}
-        self.error.text = ""
+        _set(self.error, text="")
         self.status.text = plain(f"view {self.count}: stable at {shown.stable_speeds} of "
                                  f"{shown.speeds.size} speeds; computed in {seconds * 1e3:.0f} ms"
                                  + "".join(f"; {n}" for n in shown.notes))
-        self.widgets["command"].value = shown.command
+        _set(self.widgets["command"], value=shown.command)
         self._sync_controls()
 
     def _sync_controls(self) -> None:
@@ -237,22 +276,23 @@ class Explorer:
             for name, control in CONTROLS.items():
                 value = field_value(base, control.field)
                 text, slider = self.widgets[name], self.widgets[f"{name}_slider"]
-                text.value = "" if value is None else f"{value:.6g}"
-                text.disabled = slider.disabled = base.gyroscope is None
+                off = base.gyroscope is None
+                _set(text, value="" if value is None else f"{value:.6g}", disabled=off)
+                _set(slider, disabled=off)
                 if value is not None:
                     own = field_value(self.settings.vehicle, control.field) or 1.0
                     low, high = control.absolute or (control.span[0] * own,
                                                      control.span[1] * own)
-                    slider.start, slider.end = low, max(high, low + 1e-6, value)
-                    slider.step = (slider.end - slider.start) / 200
-                    slider.value = value
+                    end = max(high, low + 1e-6, value)
+                    _set(slider, start=low, end=end, step=(end - low) / 200, value=value)
             for name in ("stabiliser", "schedule", "layout", "frf_input", "speeds",
                          "acceleration", "frf_speed"):
-                self.widgets[name].value = self._current(name)
+                _set(self.widgets[name], value=self._current(name))
             # the list shows the vehicle in force (its options never change: a value and its
             # options changed together reached the browser's list in a race)
             source = self.settings.source
-            self.widgets["vehicle"].value = source if source in shipped_vehicles() else UPLOADED
+            _set(self.widgets["vehicle"],
+                 value=source if source in shipped_vehicles() else UPLOADED)
         finally:
             self._syncing = False
 
@@ -271,14 +311,17 @@ class Explorer:
             ranges = {k: Range1d(*v) for k, v in (("x_range", x_range), ("y_range", y_range))
                       if v is not None}
             f = figure(title=title, width=520, height=330, name=name,
-                       tools="pan,wheel_zoom,box_zoom,reset,save", **ranges)
-            f.scatter(x, y, source=src["modes"], color="colour", legend_field="mode", size=3)
+                       tools="pan,wheel_zoom,box_zoom,reset,save",
+                       **ranges)
+            f.scatter(x, y, source=src["modes"], color="colour", size=3)
+            # mode names on their curves, as the paper labels them (a legend grouped by mode
+            # cost 150 ms of the page's 500 ms redraw)
+            f.text("x", "y", "mode", source=src[f"labels_{name}"], text_color="colour",
+                   text_font_size="9pt", x_offset=4, y_offset=-2)
             f.add_tools(HoverTool(tooltips=HOVER))
             f.xaxis.axis_label = {"real": "real part (1/s)", "speed": "speed (m/s)"}[x]
             f.yaxis.axis_label = {"imag": "imaginary part (rad/s)", "real": "real part (1/s)",
                                   "hz": "frequency (Hz)"}[y]
-            f.legend.click_policy, f.legend.label_text_font_size = "hide", "8pt"
-            f.add_layout(f.legend[0], "right")
             figures.append(f)
         frf = figure(title="roll per unit input", width=460, height=330, x_axis_type="log",
                      name="frf", tools="pan,wheel_zoom,reset,save")
@@ -295,7 +338,8 @@ class Explorer:
         design.xaxis.axis_label, design.yaxis.axis_label = "I_g Omega (N m s)", "k_s (N m/rad)"
         # an HTML table in a Div: Bokeh's DataTable kept showing its first data on this
         # page when its source was replaced (its rows are the critical speeds' data source)
-        self.table = Div(text="", name="critical_table", css_classes=["gd-critical_table"])
+        self.table = Div(text="", name="critical_table", css_classes=["gd-critical_table"],
+                         width=460, height=260)
         table = self.table
         w = self.widgets
         controls = column(w["vehicle"], w["upload"], w["stabiliser"], w["schedule"],

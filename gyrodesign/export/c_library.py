@@ -15,7 +15,9 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import tempfile
+import time
 from pathlib import Path
 
 import casadi as ca
@@ -46,9 +48,11 @@ def _law_summary(controller: DiscreteController) -> str:
     axes = f"{len(controller.schedule.speeds)} speeds"
     if len(controller.schedule.accelerations) > 1:
         axes += f" x {len(controller.schedule.accelerations)} accelerations"
+    torque = ("not limited in torque" if math.isinf(controller.torque_limit)
+              else f"limited to {controller.torque_limit:g} N m")
     return (f"Swing torque T = -K(u, a_x) x at {controller.rate:g} Hz, gains interpolated "
-            f"over {axes}, with {kind}; limited to {_number(controller.torque_limit)} N m and "
-            f"no outward torque beyond {math.degrees(controller.swing_limit):g} deg of swing.")
+            f"over {axes}, with {kind}; {torque}, and no outward torque beyond "
+            f"{math.degrees(controller.swing_limit):g} deg of swing.")
 
 
 def _number(value: float) -> str:
@@ -118,7 +122,7 @@ def operation_count(controller: DiscreteController) -> dict:
             flops += 2 * node.dep(1).nnz() * node.dep(2).size2()
         elif op == ca.OP_DOT:
             flops += 2 * node.dep(0).nnz()
-        elif op in compare_ops:
+        elif op in compare_ops - {ca.OP_FABS}:
             comparisons += node.nnz()
         else:
             flops += node.nnz()
@@ -136,11 +140,18 @@ def _fields(controller: DiscreteController):
     return "\n".join(lines), "\n".join(pack), "\n".join(unpack)
 
 
+SCRATCH_PREFIX = ".gyrodesign-export-"
+# s: a scratch folder this old in the output folder is a killed export's, removed
+STALE_SCRATCH_S = 3600.0
+
+
 def write_controller_library(controller: DiscreteController, out: str | Path, *,
-                             check: dict | None = None) -> list[Path]:
+                             check: dict | None = None, verify=None) -> list[Path]:
     """Write the C library of ``controller`` into the folder ``out`` (made if needed; files
-    of the same names replaced), ``check`` the sampled-data check to record; returns the
-    files written.
+    of the same names replaced, others left alone), ``check`` the sampled-data check to
+    record; ``verify(folder)`` (e.g. a build and its host test) runs on the complete files
+    before any is moved into ``out``, and whatever it raises leaves ``out`` as it was.
+    Returns the files written.
 
     Examples
     --------
@@ -155,43 +166,60 @@ def write_controller_library(controller: DiscreteController, out: str | Path, *,
     out = Path(out)
     if out.exists() and not out.is_dir():
         raise ParameterError(f"--out '{out}': is a file, not a folder")
+    blocked = [name for name in LIBRARY_FILES if (out / name).is_dir()]
+    if blocked:
+        raise ParameterError(f"--out '{out}': '{blocked[0]}' is a folder there: the library "
+                             "cannot replace it")
     out.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=out, prefix=".gyrodesign-export-") as scratch:
+    _remove_stale_scratch(out)
+    with tempfile.TemporaryDirectory(dir=out, prefix=SCRATCH_PREFIX) as scratch:
         scratch = Path(scratch)
-        sizes = _generated_law(controller, scratch)
-        fields, pack, unpack = _fields(controller)
-        p = len(controller.measurements)
-        stack = 8 * (sizes["sz_w"] + sizes["sz_iw"] + sizes["sz_arg"] + sizes["sz_res"] + p + 14)
-        words = dict(version=__version__, vehicle=controller.vehicle_name,
-                     source=controller.schedule.source or "a gain schedule",
-                     law_summary=_law_summary(controller), rate=repr(controller.rate),
-                     sample_time=repr(controller.sample_time),
-                     torque_limit=_number(controller.torque_limit),
-                     swing_limit=repr(controller.swing_limit), measurement_fields=fields,
-                     state_comment=("x_bar: the predicted estimate of the ten controlled "
-                                    "states (gd_init: zero)" if controller.observed else
-                                    "not used by full-state feedback (kept for one interface)"),
-                     n_measured=p, pack=pack, unpack=unpack, stack_bytes=stack,
-                     vector_count=VECTOR_COUNT,
-                     field_list=", ".join(controller.measurements),
-                     check=(check or {}).get("text", "not run"), **sizes)
-        texts = {"gd_controller.h": templates.HEADER, "gd_controller.c": templates.SOURCE,
-                 "gd_test.c": templates.HOST_TEST, "Makefile": templates.MAKEFILE,
-                 "README.md": templates.README}
-        for name, template in texts.items():
-            (scratch / name).write_text(template.substitute(words))
-        (scratch / "gd_test_vectors.csv").write_text(_test_vectors(controller))
-        summary = dict(generator=f"gyrodesign {__version__}", vehicle=controller.vehicle_name,
-                       schedule=controller.schedule.source, rate_hz=controller.rate,
-                       observer=controller.observed, measurements=list(controller.measurements),
-                       units={m: UNITS[m] for m in controller.measurements},
-                       torque_limit=None if math.isinf(controller.torque_limit)
-                       else controller.torque_limit, swing_limit_rad=controller.swing_limit,
-                       stack_bytes=stack, operations=operation_count(controller),
-                       sampled_check=check)
-        (scratch / "controller.json").write_text(json.dumps(summary, indent=1) + "\n")
+        _write_files(controller, scratch, check)
+        if verify is not None:
+            verify(scratch)
         written = []
         for name in LIBRARY_FILES:          # every file complete: now moved in, each atomic
             os.replace(scratch / name, out / name)
             written.append(out / name)
     return written
+
+
+def _remove_stale_scratch(out: Path) -> None:
+    """A scratch folder left by an export that was killed (SIGKILL, SIGTERM) an hour ago."""
+    for path in out.glob(SCRATCH_PREFIX + "*"):
+        if path.is_dir() and time.time() - path.stat().st_mtime > STALE_SCRATCH_S:
+            shutil.rmtree(path, ignore_errors=True)
+
+
+def _write_files(controller: DiscreteController, scratch: Path, check: dict | None) -> None:
+    sizes = _generated_law(controller, scratch)
+    fields, pack, unpack = _fields(controller)
+    p = len(controller.measurements)
+    buffers = 8 * (sizes["sz_w"] + sizes["sz_iw"] + sizes["sz_arg"] + sizes["sz_res"] + p + 14)
+    words = dict(version=__version__, vehicle=controller.vehicle_name,
+                 source=controller.schedule.source or "a gain schedule",
+                 law_summary=_law_summary(controller), rate=repr(controller.rate),
+                 sample_time=repr(controller.sample_time),
+                 torque_limit=_number(controller.torque_limit),
+                 swing_limit=repr(controller.swing_limit), measurement_fields=fields,
+                 state_comment=("x_bar: the predicted estimate of the ten controlled states "
+                                "(gd_init: zero)" if controller.observed else
+                                "not used by full-state feedback (kept for one interface)"),
+                 n_measured=p, pack=pack, unpack=unpack, stack_bytes=buffers,
+                 vector_count=VECTOR_COUNT, field_list=", ".join(controller.measurements),
+                 check=(check or {}).get("text", "not run"), **sizes)
+    texts = {"gd_controller.h": templates.HEADER, "gd_controller.c": templates.SOURCE,
+             "gd_test.c": templates.HOST_TEST, "Makefile": templates.MAKEFILE,
+             "README.md": templates.README}
+    for name, template in texts.items():
+        (scratch / name).write_text(template.substitute(words))
+    (scratch / "gd_test_vectors.csv").write_text(_test_vectors(controller))
+    summary = dict(generator=f"gyrodesign {__version__}", vehicle=controller.vehicle_name,
+                   schedule=controller.schedule.source, rate_hz=controller.rate,
+                   observer=controller.observed, measurements=list(controller.measurements),
+                   units={m: UNITS[m] for m in controller.measurements},
+                   torque_limit=None if math.isinf(controller.torque_limit)
+                   else controller.torque_limit, swing_limit_rad=controller.swing_limit,
+                   buffer_bytes_64bit=buffers, operations=operation_count(controller),
+                   sampled_check=check)
+    (scratch / "controller.json").write_text(json.dumps(summary, indent=1) + "\n")

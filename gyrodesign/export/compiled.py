@@ -14,13 +14,17 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError
+from .c_library import LIBRARY_FILES
 
-__all__ = ["STRICT_FLAGS", "CompiledController", "build_library", "compiler", "host_test",
+__all__ = ["STRICT_FLAGS", "BuildFailed", "CompiledController", "build_library", "compiler", "host_test",
            "text_size"]
 
 # The issue's flags: C99, optimised, every warning an error.
 STRICT_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror")
+
+
+class BuildFailed(RuntimeError):
+    """The generated library did not build, or its host test failed."""
 
 
 def compiler() -> str | None:
@@ -34,8 +38,9 @@ def compiler() -> str | None:
 def _run(command: list[str], folder: Path) -> None:
     done = subprocess.run(command, cwd=folder, capture_output=True, text=True)
     if done.returncode:
-        raise ParameterError(f"'{' '.join(command)}' failed in '{folder}': "
-                             f"{(done.stderr or done.stdout).strip().splitlines()[:1]}")
+        said = (done.stderr or done.stdout).strip().splitlines()
+        raise BuildFailed(f"'{' '.join(command)}' failed (exit {done.returncode})"
+                          + (f": {said[0]}" if said else ""))
 
 
 def build_library(folder: str | Path, flags=STRICT_FLAGS) -> dict[str, Path]:
@@ -45,7 +50,7 @@ def build_library(folder: str | Path, flags=STRICT_FLAGS) -> dict[str, Path]:
     folder = Path(folder)
     cc = compiler()
     if cc is None:
-        raise ParameterError("no C compiler found (set CC, or install cc or gcc)")
+        raise BuildFailed("no C compiler found (set CC, or install cc or gcc)")
     obj, shared, test = folder / "gd_controller.o", folder / "libgd_controller.so", \
         folder / "gd_test"
     _run([cc, *flags, "-c", "gd_controller.c", "-o", obj.name], folder)
@@ -113,9 +118,8 @@ def host_test(folder: str | Path, bench_calls: int = 0) -> dict:
     folder = Path(folder)
     with tempfile.TemporaryDirectory(prefix="gyrodesign-build-") as scratch:
         scratch = Path(scratch)
-        for path in folder.iterdir():
-            if path.is_file():
-                shutil.copy2(path, scratch / path.name)
+        for name in LIBRARY_FILES:              # the library's files, nothing else of --out
+            shutil.copy2(folder / name, scratch / name)
         paths = build_library(scratch)
         done = subprocess.run([str(paths["test"]), "gd_test_vectors.csv"], cwd=scratch,
                               capture_output=True, text=True)

@@ -22,6 +22,8 @@ HEADER = Template("""\
 #ifndef GD_CONTROLLER_H
 #define GD_CONTROLLER_H
 
+#include <math.h>   /* INFINITY, where the swing torque is not limited */
+
 #ifdef __cplusplus
 extern "C" {
 #endif
@@ -32,10 +34,13 @@ extern "C" {
 #define GD_SWING_ANGLE_LIMIT $swing_limit      /* rad: no torque outward beyond this */
 #define GD_N_ESTIMATE 10
 
-/* gd_step's return values */
+/* gd_step's return values: on any but GD_OK the torque is 0 and *state is kept */
 #define GD_OK 0
-#define GD_BAD_MEASUREMENT 1   /* a measurement was NaN or infinite: torque 0, state kept */
-#define GD_LAW_FAILED 2        /* the generated law reported a failure: torque 0 */
+#define GD_BAD_MEASUREMENT 1   /* a measurement was NaN or infinite */
+#define GD_LAW_FAILED 2        /* the generated law reported a failure */
+#define GD_NOT_FINITE 3        /* the state, the torque or the next estimate was not finite
+                                  (an overflow: measurements far beyond any motorcycle's);
+                                  gd_init starts again */
 
 typedef struct {
     double speed;          /* u: forward speed, m/s */
@@ -101,6 +106,8 @@ $pack
     out->swing_torque = 0.0;
     out->swing_torque_command = 0.0;
     if (!finite) return GD_BAD_MEASUREMENT;
+    for (i = 0; i < GD_N_ESTIMATE; ++i) finite = finite && isfinite(state->estimate[i]);
+    if (!finite) return GD_NOT_FINITE;
     arg[0] = &speed;
     arg[1] = &acceleration;
     arg[2] = y;
@@ -109,6 +116,10 @@ $pack
     res[1] = &command;
     res[2] = estimate_next;
     if (gd_law(arg, res, iw, w, 0)) return GD_LAW_FAILED;
+    /* fmin/fmax pass a NaN command as a full torque: refuse any result that is not finite */
+    finite = isfinite(torque) && isfinite(command);
+    for (i = 0; i < GD_N_ESTIMATE; ++i) finite = finite && isfinite(estimate_next[i]);
+    if (!finite) return GD_NOT_FINITE;
     for (i = 0; i < GD_N_ESTIMATE; ++i) state->estimate[i] = estimate_next[i];
     out->swing_torque = torque;
     out->swing_torque_command = command;
@@ -154,8 +165,18 @@ static int run_vectors(const char *path) {
         gd_state state;
         gd_output out;
         char *p = line, *end;
-        int ok;
-        for (i = 0; i < n; ++i) { v[i] = strtod(p, &end); p = end + 1; }
+        int ok, parsed = 1;
+        for (i = 0; i < n && parsed; ++i) {
+            v[i] = strtod(p, &end);
+            parsed = end != p && (*end == ',' || i == n - 1);
+            p = *end ? end + 1 : end;
+        }
+        if (!parsed) {
+            fprintf(stderr, "vector %d: not %d numbers\\n", count + 1, n);
+            ++failed;
+            ++count;
+            continue;
+        }
         m.speed = v[0];
         m.acceleration = v[1];
         fill(&m, v + 2);
@@ -174,7 +195,7 @@ static int run_vectors(const char *path) {
     }
     fclose(file);
     printf("%d vectors, %d differ by more than 1e-9\\n", count, failed);
-    return failed ? 1 : 0;
+    return failed || count == 0 ? 1 : 0;
 }
 
 static int bench(long calls) {
@@ -262,8 +283,12 @@ $law_summary
         gd_output out;
         if (gd_step(&m, &state, &out) == GD_OK) apply(out.swing_torque);
 
-`gd_step` returns `GD_BAD_MEASUREMENT` (torque 0, state kept) when a measurement is NaN or infinite.
-It is reentrant: all its memory is on the stack ($stack_bytes bytes) and in `*state`.
+`gd_step` returns `GD_BAD_MEASUREMENT` (torque 0, state kept) when a measurement is NaN or
+infinite, and `GD_NOT_FINITE` when the state or a result is not (an overflow). It is
+reentrant and keeps nothing between calls but `*state`: its work buffers are on the stack
+($stack_bytes bytes with 8-byte doubles, integers and pointers, besides the frames of the
+generated functions; `-fstack-usage` measures the whole for your compiler and target).
+Its symbols (`gd_*`, and the generated `gd_law_*`) allow one controller per program.
 
 ## Sampled-data check
 

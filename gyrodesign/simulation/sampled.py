@@ -41,9 +41,10 @@ def simulate_sampled(vehicle, manoeuvre: Manoeuvre, rider: RiderGains,
     with the same controller arithmetic are the same to the last bit: the integrator is
     deterministic.
 
-    The output ``swing_torque_command`` is what the controller asked for, ``swing_torque``
-    the torque applied (after the actuator's limits and the end-stop); the torques the
-    controller returned at each sample are in ``outputs["controller_torque"]``.
+    The output ``swing_torque_command`` is the torque the controller returned at each sample
+    (its own limits applied; held until the next), ``swing_torque`` the torque the gimbal got
+    (after the actuator's limits and the end-stop).  The run lasts the manoeuvre's duration
+    rounded to whole samples.
 
     Examples
     --------
@@ -68,11 +69,10 @@ def simulate_sampled(vehicle, manoeuvre: Manoeuvre, rider: RiderGains,
     limits = stop_limits(model, fall_limit, swing_stop)
     pick = [CONTROLLED_STATES.index(name) for name in controller.measurements]
     estimate = np.zeros(len(CONTROLLED_STATES))
-    states, thetas, torques, failure = [x], [], [], ""
+    states, thetas, failure = [x], [], ""
     for k in range(count):
         speed, a_ref, controlled = (np.asarray(v).ravel() for v in loop.measure(x, grid[k], theta))
         torque, _, estimate = step(float(speed[0]), float(a_ref[0]), controlled[pick], estimate)
-        torques.append(torque)
         theta = theta.copy()
         theta[-1] = torque
         thetas.append(theta)
@@ -86,7 +86,7 @@ def simulate_sampled(vehicle, manoeuvre: Manoeuvre, rider: RiderGains,
             break
     thetas.append(thetas[-1] if thetas else theta)     # the last sample holds the last torque
     n = len(states)
-    result = assembled(vehicle, manoeuvre, model, loop,
+    return assembled(vehicle, manoeuvre, model, loop,
                        (np.column_stack(states), grid[:n], np.column_stack(thetas[:n]), failure),
                        False, (fall_limit, swing_stop, saturation),
                        dict(rider=rider, schedule=controller.schedule.source,
@@ -96,6 +96,3 @@ def simulate_sampled(vehicle, manoeuvre: Manoeuvre, rider: RiderGains,
                             integrator="CVODES (BDF), zero-order hold", rtol=rtol, atol=atol,
                             samples_per_second=controller.rate,
                             actuator=_actuator_settings(vehicle)))
-    held = np.append(torques, torques[-1:] if torques else [0.0])[:result.time.size]
-    result.outputs["controller_torque"] = held
-    return result

@@ -55,8 +55,9 @@ from .lookup import flat_table, table_lookup
 from .observer import (SENSORS, design_observer, observer_closed_loop, output_matrix,
                        process_covariance)
 
-__all__ = ["DiscreteController", "SampledCheck", "RATE_RANGE", "SWING_LIMIT_DEG",
-           "continuous_growth", "discrete_controller", "sampled_check", "slowest_rate"]
+__all__ = ["DiscreteController", "FilterUndefined", "SampledCheck", "RATE_RANGE", "SWING_LIMIT_DEG",
+           "check_speeds", "continuous_growth", "discrete_controller", "sampled_check",
+           "slowest_rate"]
 
 # Hz: the rates a controller may be designed for (below 1 Hz no stabiliser holds a weave of
 # a few hertz; at 20 kHz e^(A T_s) is so close to I that the discrete Riccati equation of the
@@ -67,10 +68,16 @@ RATE_RANGE = (1.0, 1e4)
 SWING_LIMIT_DEG = 80.0
 
 
+class FilterUndefined(ParameterError):
+    """No discrete Kalman filter at this rate (below about 10 Hz e^(A T_s) is too far from
+    I for the Riccati solver): the rate is too slow, not the input wrong."""
+
+
 @dataclass(frozen=True)
 class DiscreteController:
     """A gain schedule sampled at ``rate`` (Hz), with its limits (N m, rad) and, with an
-    observer, the tables (n_a, n_u, ...) of Phi (10 x 10), Gamma (10) and M (10 x sensors)."""
+    observer, the tables (n_a, len(observer_speeds), ...) of Phi (10 x 10), Gamma (10) and
+    M (10 x sensors) on the observer's grid."""
 
     schedule: GainSchedule
     rate: float
@@ -199,9 +206,9 @@ def _observer_tables(vehicle: Vehicle, schedule: GainSchedule, speeds, T: float)
             try:
                 P = scipy.linalg.solve_discrete_are(Phi.T, C.T, W_d, R)
             except (np.linalg.LinAlgError, ValueError) as exc:
-                raise ParameterError(f"observer at {u:g} m/s, {a_x:g} m/s^2, {1 / T:g} Hz: "
-                                     f"the discrete Kalman filter has no solution ({exc})"
-                                     ) from None
+                raise FilterUndefined(f"observer at {u:g} m/s, {a_x:g} m/s^2, {1 / T:g} Hz: "
+                                      f"the discrete Kalman filter has no solution ({exc})"
+                                      ) from None
             M = P @ C.T @ np.linalg.inv(C @ P @ C.T + R)
             for row, value in zip(rows, (Phi, Gamma, M)):
                 row.append(value)
@@ -246,9 +253,13 @@ def discrete_controller(vehicle: Vehicle, schedule: GainSchedule, rate: float, *
         torque_limit = math.inf if gyro.max_swing_torque is None else gyro.max_swing_torque
     if swing_limit is None:
         swing_limit = math.radians(SWING_LIMIT_DEG) if gyro.end_stop is None else gyro.end_stop
-    if not torque_limit > 0 or not 0 < swing_limit <= math.pi / 2:
-        raise ParameterError(f"limits: swing torque {torque_limit:g} N m must be > 0 and swing "
-                             f"angle {math.degrees(swing_limit):g} deg from 0 to 90 deg")
+    if not torque_limit > 0:
+        raise ParameterError(f"swing-torque limit = {torque_limit:g} N m (--torque-limit or "
+                             "gyroscope.max_swing_torque): must be > 0 N m")
+    if not 0 < swing_limit < math.pi:
+        raise ParameterError(f"swing-angle limit = {math.degrees(swing_limit):g} deg "
+                             "(--swing-limit or gyroscope.end_stop_deg): must be above 0 and "
+                             "below 180 deg")
     tables, grid = (None, None, None), ()
     if observer:
         grid = observer_speeds(schedule)
@@ -285,12 +296,22 @@ def loop_matrices(controller: DiscreteController, lin) -> np.ndarray:
     return np.array(F)
 
 
-# 1/s: CHOSEN.  Sampling shifts the loop's eigenvalues by an amount that vanishes with T_s,
-# so next to a speed where the continuous loop loses stability (the torque-free steady turns
-# of analysis/steady_turn.py, Table 2's gaps) every rate fails at some speed.  The rate is
-# judged only where the continuous loop decays faster than this (a time constant of 50 s,
-# longer than any manoeuvre)
-MARGIN = 0.02
+# m/s: CHOSEN.  Sampling moves the speed at which a mode crosses into instability by an
+# amount that vanishes with T_s, so next to a speed where the continuous loop is not stable
+# (Table 2's gaps on our reference, the torque-free steady turns of analysis/steady_turn.py)
+# every rate fails somewhere.  Within this distance of such a speed the sampled loop is
+# excused; everywhere else it must be stable, however slowly the continuous loop decays there.
+EXCUSED_SPEED = 0.5
+# 1/s: a continuous loop whose largest real part is above -NEUTRAL is not stable there (a
+# structurally zero root, a torque-free steady turn)
+NEUTRAL = 1e-9
+
+
+def check_speeds(low: float, high: float) -> np.ndarray:
+    """The check's frozen speeds: at least 200, and at most a quarter of ``EXCUSED_SPEED``
+    apart, so that where the continuous loop fails is known to well within the excuse."""
+    count = max(200, int(math.ceil((high - low) / (EXCUSED_SPEED / 4))) + 1)
+    return np.linspace(low, high, count)
 
 
 @dataclass(frozen=True)
@@ -298,9 +319,10 @@ class SampledCheck:
     """Largest |z| of the discrete loop (``radius``, n_a x speeds) and largest real part of
     the continuous loop (``continuous``) at frozen speeds and each design acceleration.
 
-    The rate holds where the sampled loop is stable wherever the continuous loop decays
-    faster than ``MARGIN``: where the continuous loop is not, no rate mends it,
-    and that is the schedule's failure (``gyrodesign certify``), said beside the verdict."""
+    The rate holds when the sampled loop is stable at every speed except within
+    ``EXCUSED_SPEED`` of a speed where the continuous loop itself is not stable (no rate mends
+    that: it is the schedule's failure, ``gyrodesign certify``'s business, and is said beside
+    the verdict), and there is at least one speed to judge."""
 
     rate: float
     speeds: np.ndarray
@@ -308,33 +330,48 @@ class SampledCheck:
     radius: np.ndarray
     continuous: np.ndarray
 
+    @property
+    def excused(self) -> np.ndarray:
+        """(n_a, speeds): within ``EXCUSED_SPEED`` of a speed where the continuous loop is not
+        stable, at that acceleration."""
+        failing = self.continuous >= -NEUTRAL
+        near = np.abs(self.speeds[:, None] - self.speeds[None, :]) <= EXCUSED_SPEED + 1e-12
+        return (failing.astype(float) @ near) > 0
+
     def _flags(self, which: str) -> np.ndarray:
         if which == "continuous":
-            return np.any(self.continuous >= 0.0, axis=0)
-        return np.any((self.radius >= 1.0) & (self.continuous < -MARGIN), axis=0)
+            return np.any(self.continuous >= -NEUTRAL, axis=0)
+        return np.any((self.radius >= 1.0) & ~self.excused, axis=0)
+
+    @property
+    def judged(self) -> int:
+        """How many (speed, acceleration) points the verdict rests on."""
+        return int((~self.excused).sum())
 
     @property
     def holds(self) -> bool:
-        return not self._flags("sampled").any()
+        return self.judged > 0 and not self._flags("sampled").any()
 
     def unstable_speeds(self, which: str = "sampled") -> list[tuple[float, float]]:
-        """Speed intervals (at any acceleration) where the sampled loop is unstable though
-        the continuous one is stable (``"sampled"``), or where the continuous one is not."""
+        """Speed intervals (at any acceleration) where the sampled loop is unstable and not
+        excused (``"sampled"``), or where the continuous one is not stable."""
         return _intervals(self.speeds, self._flags(which))
 
     def describe(self) -> str:
         span = f"{self.speeds[0]:g}-{self.speeds[-1]:g} m/s"
-        stable = self.continuous < -MARGIN
-        worst = self.radius[stable].max() if stable.any() else math.nan
+        if not self.judged:
+            return (f"nothing to check over {span}: the continuous loop is stable at none of "
+                    "its speeds, so the schedule stabilises nothing there")
+        worst = float(self.radius[~self.excused].max())
+        where = (f"{self.judged} of {self.radius.size} (speed, acceleration) points, those "
+                 f"more than {EXCUSED_SPEED:g} m/s from where the continuous loop is not stable")
         if self.holds:
-            text = (f"at {self.rate:g} Hz the sampled loop is stable over {span} wherever the "
-                    f"continuous loop decays faster than {MARGIN:g} 1/s (largest |z| there "
-                    f"{worst:.6f})")
+            text = (f"at {self.rate:g} Hz the sampled loop is stable over {span} at {where} "
+                    f"(largest |z| there {worst:.6f})")
         else:
             text = (f"at {self.rate:g} Hz the sampled loop is unstable at "
-                    f"{_shown_intervals(self.unstable_speeds())} m/s, where the continuous "
-                    f"loop decays faster than {MARGIN:g} 1/s (largest |z| {worst:.4f}): the "
-                    "rate is too slow")
+                    f"{_shown_intervals(self.unstable_speeds())} m/s (largest |z| {worst:.6f}, "
+                    f"judged at {where}): the rate is too slow")
         continuous = self.unstable_speeds("continuous")
         if continuous:
             text += (f"; the continuous loop itself is not stable at "
@@ -342,10 +379,12 @@ class SampledCheck:
         return text
 
     def to_dict(self) -> dict:
-        return {"rate_hz": self.rate, "holds": self.holds,
+        return {"rate_hz": self.rate, "holds": self.holds, "judged_points": self.judged,
+                "excused_speed_m_per_s": EXCUSED_SPEED,
                 "speeds": [float(self.speeds[0]), float(self.speeds[-1]), int(self.speeds.size)],
                 "accelerations": list(self.accelerations),
-                "largest_radius": float(self.radius.max()),
+                "largest_radius_judged": (float(self.radius[~self.excused].max())
+                                          if self.judged else None),
                 "rate_unstable_speeds": self.unstable_speeds(),
                 "continuous_unstable_speeds": self.unstable_speeds("continuous")}
 
@@ -401,28 +440,37 @@ def sampled_check(vehicle: Vehicle, controller: DiscreteController, speeds,
                         np.array(radius), np.asarray(continuous))
 
 
+# Hz: the rates ``slowest_rate`` tries, 20 % apart, from the fastest down (sampled
+# stability is not monotone in the rate with the observer: at 30 Hz a loop may hold that
+# fails at 60 Hz)
+LADDER = tuple(float(r) for r in np.geomspace(10.0, RATE_RANGE[1], 39))
 
 
 def slowest_rate(vehicle: Vehicle, schedule: GainSchedule, speeds, *, observer: bool = False,
                  tolerance: float = 0.01) -> float | None:
-    """The lowest rate (Hz, to ``tolerance`` relative) at which the sampled loop holds at
-    ``speeds`` (``SampledCheck.holds``), by bisection in log(rate) from 1 Hz to
-    ``RATE_RANGE``'s top (the loop is assumed to hold above a rate at which it holds); None when
-    even the fastest does not."""
+    """The lowest rate (Hz) from which the check holds at ``speeds`` at every faster rate of
+    ``LADDER`` (walked down from 10 kHz to the first that fails), refined by bisection
+    (to ``tolerance`` relative) between that ladder rate and the one above it; None when
+    even 10 kHz does not hold.  A rate at which the filter cannot be designed does not hold."""
     continuous = continuous_growth(vehicle, schedule, speeds, observer=observer)
 
     def holds(rate: float) -> bool:
         try:
             controller = discrete_controller(vehicle, schedule, rate, observer=observer)
-        except ParameterError:   # no filter at this rate (below about 10 Hz): it does not hold
+        except ParameterError:
             return False
         return sampled_check(vehicle, controller, speeds, continuous).holds
 
-    low, high = RATE_RANGE
-    if not holds(high):
+    lowest = None
+    for k in range(len(LADDER) - 1, -1, -1):
+        if not holds(LADDER[k]):
+            break
+        lowest = k
+    if lowest is None:
         return None
-    if holds(low):
-        return low
+    if lowest == 0:
+        return LADDER[0]
+    low, high = LADDER[lowest - 1], LADDER[lowest]
     while high / low > 1.0 + tolerance:
         middle = math.sqrt(low * high)
         low, high = (low, middle) if holds(middle) else (middle, high)

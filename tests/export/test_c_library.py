@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from gyrodesign.export import CompiledController, build_library, write_controller_library
+from gyrodesign.errors import ParameterError
 from gyrodesign.export import c_library
 from gyrodesign.export.compiled import compiler, host_test
 from gyrodesign.stabilisers.active import active_vehicle, named_schedule
@@ -71,6 +72,29 @@ def test_makefile_builds_and_runs_the_host_test(controllers, tmp_path):
 
 
 @needs_compiler
+def test_the_header_compiles_on_its_own(controllers, tmp_path):
+    """A program using the header's macros needs nothing else (INFINITY: math.h)."""
+    write_controller_library(controllers["braking-observer"], tmp_path)
+    (tmp_path / "use.c").write_text('#include "gd_controller.h"\n'
+                                    "double limit(void) { return GD_SWING_TORQUE_LIMIT; }\n")
+    done = subprocess.run([compiler(), "-std=c99", "-Wall", "-Wextra", "-Werror", "-c",
+                           "use.c"], cwd=tmp_path, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+
+
+@needs_compiler
+def test_an_overflow_is_refused_not_turned_into_full_torque(controllers, tmp_path):
+    """Measurements of 1e308 overflow the law to NaN, which fmax would pass as -T_max:
+    gd_step returns GD_NOT_FINITE (3), torque 0, and keeps the state."""
+    write_controller_library(controllers["table2"], tmp_path)
+    build_library(tmp_path)
+    compiled = CompiledController(tmp_path)
+    huge = np.array([1e308, -1e308] * 5)
+    with pytest.raises(RuntimeError, match="gd_step returned 3"):
+        compiled.step(20.0, 0.0, huge, np.zeros(10))
+
+
+@needs_compiler
 def test_not_a_number_is_refused_and_keeps_the_state(controllers, tmp_path):
     write_controller_library(controllers["braking-observer"], tmp_path)
     build_library(tmp_path)
@@ -88,13 +112,25 @@ def test_not_a_number_is_refused_and_keeps_the_state(controllers, tmp_path):
 
 def test_a_failed_export_leaves_the_folder_as_it_was(controllers, tmp_path, monkeypatch):
     (tmp_path / "gd_controller.h").write_text("the old header\n")
+    (tmp_path / "mine.txt").write_text("a file of the user's\n")
 
     def broken(controller, count=0):
         raise OSError("disk full")
     monkeypatch.setattr(c_library, "_test_vectors", broken)
     with pytest.raises(OSError, match="disk full"):
         write_controller_library(controllers["table2"], tmp_path)
-    assert [p.name for p in tmp_path.iterdir()] == ["gd_controller.h"]
+    monkeypatch.undo()
+
+    def failing_test(folder):
+        raise RuntimeError("the host test failed")
+    with pytest.raises(RuntimeError, match="host test failed"):
+        write_controller_library(controllers["table2"], tmp_path, verify=failing_test)
+    (tmp_path / "README.md").mkdir()                 # a folder where a file must go
+    (tmp_path / "README.md" / "x").write_text("")
+    with pytest.raises(ParameterError, match="'README.md' is a folder there"):
+        write_controller_library(controllers["table2"], tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["README.md", "gd_controller.h",
+                                                         "mine.txt"]
     assert (tmp_path / "gd_controller.h").read_text() == "the old header\n"
 
 

@@ -66,8 +66,8 @@ def test_compiled_controller_in_the_loop_matches_python(bike, case, tmp_path):
     assert python.stopped_by == c.stopped_by
     assert python.stopped_by.startswith(ending)
     assert python.time.size == c.time.size
-    torque_python = python.outputs["controller_torque"]
-    np.testing.assert_allclose(c.outputs["controller_torque"], torque_python, rtol=0,
+    torque_python = python.outputs["swing_torque_command"]
+    np.testing.assert_allclose(c.outputs["swing_torque_command"], torque_python, rtol=0,
                                atol=1e-9 * max(1.0, np.abs(torque_python).max()))
     assert np.abs(torque_python).max() > 0.1                  # the controller acted
     assert c.settings["controller"]["implementation"] == "C"

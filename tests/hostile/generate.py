@@ -366,7 +366,7 @@ def _option_cases(c: _Corpus, good: dict[str, str]) -> None:
         ("export", "--rate=-500", *EXPORT, "--rate", "-500", "--out", "{o}"),
         ("export", "--rate=1e9", *EXPORT, "--rate", "1e9", "--out", "{o}"),
         ("export", "--torque-limit=0", *EXPORT, "--torque-limit", "0", "--out", "{o}"),
-        ("export", "--swing-limit=95", *EXPORT, "--swing-limit", "95", "--out", "{o}"),
+        ("export", "--swing-limit=180", *EXPORT, "--swing-limit", "180", "--out", "{o}"),
         ("export", "--speeds=80:0.5", *EXPORT, "--speeds", "80:0.5", "--out", "{o}"),
         ("export", "--speeds=5:5", *EXPORT, "--speeds", "5:5", "--out", "{o}"),
         ("export", "--speeds=abc", *EXPORT, "--speeds", "abc", "--out", "{o}"),

@@ -14,7 +14,9 @@ from gyrodesign.errors import ParameterError
 from gyrodesign.model import linearise, vehicle_model
 from gyrodesign.stabilisers.active import (CONTROLLED_STATES, active_vehicle, closed_loop,
                                            named_schedule)
-from gyrodesign.stabilisers.discrete import (MARGIN, _discretised, continuous_growth,
+from gyrodesign.stabilisers.active import GainSchedule
+from gyrodesign.stabilisers.discrete import (EXCUSED_SPEED, FilterUndefined, _discretised,
+                                             check_speeds, continuous_growth,
                                              discrete_controller, loop_matrices,
                                              observer_speeds, sampled_check, slowest_rate)
 from gyrodesign.stabilisers.observer import (SENSORS, design_observer, observer_closed_loop,
@@ -152,33 +154,57 @@ def test_observer_loop_tends_to_the_continuous_observer_loop(bike):
 
 
 def test_rate_check_refuses_a_slow_rate_and_finds_the_slowest(bike):
-    """Table 2 over 0.5-80 m/s: the slowest rate holds, 10 % below it does not (at the speeds
-    it names, where the continuous loop decays faster than MARGIN), and faster rates hold
-    (the bisection's assumption, on this schedule)."""
+    """Table 2 over 0.5-80 m/s: the slowest rate holds, 10 % below it does not, at speeds it
+    names, all more than EXCUSED_SPEED from where the continuous loop is not stable; every
+    faster rate of the ladder holds (by construction) and so do rates between them tried here."""
     schedule = named_schedule(bike, "table2")
-    speeds = np.linspace(0.5, 80.0, 200)
+    speeds = check_speeds(0.5, 80.0)
     slowest = slowest_rate(bike, schedule, speeds)
     assert 100.0 < slowest < 1000.0
     continuous = continuous_growth(bike, schedule, speeds)
-    for factor in (1.0, 2.0, 10.0):
+    for factor in (1.0, 1.3, 3.7):
         check = sampled_check(bike, discrete_controller(bike, schedule, slowest * factor),
                               speeds, continuous)
         assert check.holds, check.describe()
     slow = sampled_check(bike, discrete_controller(bike, schedule, 0.9 * slowest), speeds,
                          continuous)
-    assert not slow.holds
-    named = slow.unstable_speeds()
-    assert named and "too slow" in slow.describe()
-    for low, high in named:
-        inside = (speeds >= low) & (speeds <= high)
-        assert np.all(continuous[0, inside] < -MARGIN)
+    assert not slow.holds and "too slow" in slow.describe()
+    failing = speeds[np.any(continuous >= 0.0, axis=0)]
+    for low, high in slow.unstable_speeds():
+        assert np.abs(failing - low).min() > EXCUSED_SPEED
+        assert np.abs(failing - high).min() > EXCUSED_SPEED
+
+
+def test_the_slowest_rate_does_not_depend_on_the_check_s_grid(bike):
+    """Twice as many speeds give the same rate (what binds is a speed, not a grid point that
+    happens to sit next to a crossing)."""
+    schedule = named_schedule(bike, "table2")
+    coarse = check_speeds(0.5, 80.0)
+    fine = np.linspace(0.5, 80.0, 2 * coarse.size - 1)
+    a, b = slowest_rate(bike, schedule, coarse), slowest_rate(bike, schedule, fine)
+    assert b == pytest.approx(a, rel=0.02)
+
+
+def test_a_schedule_that_stabilises_nothing_is_not_passed(bike):
+    """Zero gains: the continuous loop is unstable at every speed, nothing is judged, and the
+    check does not hold (it would otherwise pass vacuously)."""
+    zero = GainSchedule((10.0, 30.0), np.zeros((2, 10)), source="zero")
+    check = sampled_check(bike, discrete_controller(bike, zero, 500.0),
+                          check_speeds(10.0, 30.0))
+    assert check.judged == 0 and not check.holds
+    assert "stabilises nothing" in check.describe()
+
+
+def test_a_rate_too_slow_for_any_filter_is_its_own_error(bike):
+    with pytest.raises(FilterUndefined, match="discrete Kalman filter has no solution"):
+        discrete_controller(bike, named_schedule(bike, "dense"), 1.0, observer=True)
 
 
 def test_check_names_where_the_continuous_loop_itself_fails(bike):
-    """Table 2 leaves our reference unstable between about 4.5 and 7.3 m/s (studies/fig09):
+    """Table 2 leaves our reference unstable between about 4.4 and 7.5 m/s (studies/fig09):
     the check says so and does not blame the rate."""
     check = sampled_check(bike, discrete_controller(bike, named_schedule(bike, "table2"),
-                                                    2000.0), np.linspace(0.5, 80.0, 200))
+                                                    2000.0), check_speeds(0.5, 80.0))
     assert check.holds
     low, high = check.unstable_speeds("continuous")[0]
     assert 4.0 < low < 5.0 and 7.0 < high < 7.6
