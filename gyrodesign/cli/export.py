@@ -48,8 +48,6 @@ def controller(
     """
     import math
 
-    import numpy as np
-
     from ..export.c_library import operation_count, write_controller_library
     from ..export.compiled import BuildFailed, compiler, host_test
     from ..stabilisers.discrete import (FilterUndefined, check_speeds, discrete_controller,

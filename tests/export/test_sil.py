@@ -5,8 +5,8 @@ zero-order hold: the swing torque must match the Python discrete controller's to
 every sample, and the run must end the same way.
 
 Rates: each at or above ``slowest_rate`` of its schedule over the speeds it meets (Table 2
-at 0.5-80 m/s: 223 Hz; the braking schedule, full state, down to standstill: 1104 Hz; with
-the observer: 155 Hz), ``gyrodesign export controller`` prints them."""
+at 0.5-80 m/s: 222 Hz; the braking schedule, full state, down to standstill: 1103 Hz; with
+the observer: 156 Hz), as ``gyrodesign export controller --slowest`` prints them."""
 
 import dataclasses
 
