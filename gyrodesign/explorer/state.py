@@ -13,6 +13,7 @@ command line that reproduces the view and the vehicle file that goes with it.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import shlex
 from dataclasses import dataclass, field
@@ -145,15 +146,23 @@ class Settings:
 
     def base(self) -> Vehicle:
         """The vehicle with the controls' fields set (before its stabiliser)."""
-        return with_overrides(self.vehicle, dict(self.overrides)) if self.overrides \
-            else self.vehicle
+        return self._built[0]
 
     def configured(self):
         """(the vehicle with its stabiliser, its gain schedule or None)."""
-        vehicle = with_stabiliser(self.base(), self.stabiliser)
+        return self._built[1:]
+
+    @functools.cached_property
+    def _built(self):
+        """(base, configured vehicle, gains), built once per settings: validating the
+        overrides and designing an active schedule took a quarter of a view's time, and
+        a change asks for them four times."""
+        base = (with_overrides(self.vehicle, dict(self.overrides)) if self.overrides
+                else self.vehicle)
+        vehicle = with_stabiliser(base, self.stabiliser)
         gains = (resolve_schedule(vehicle, self.schedule) if self.stabiliser == "active"
                  else None)
-        return vehicle, gains
+        return base, vehicle, gains
 
     def command(self) -> str:
         """The ``gyrodesign modes`` line that computes this view."""

@@ -276,6 +276,7 @@ def loop_matrices(controller: DiscreteController, lin) -> np.ndarray:
     j = lin.input_names.index("swing_torque")
     T, n = controller.sample_time, len(lin.state_names)
     S = output_matrix(lin.state_names, CONTROLLED_STATES)            # x_c = S x
+    C = output_matrix(CONTROLLED_STATES, controller.measurements)
     t = controller.tables(lin.speeds, lin.acceleration)
     F = []
     for k in range(lin.speeds.size):
@@ -286,7 +287,6 @@ def loop_matrices(controller: DiscreteController, lin) -> np.ndarray:
         if not controller.observed:
             F.append(Phi_f - Gamma_f @ K @ S)
             continue
-        C = output_matrix(CONTROLLED_STATES, controller.measurements)
         M = t["M"][k]
         # x_hat = M C S x + (I - M C) x_bar, T = -K x_hat
         blend = np.hstack([M @ C @ S, np.eye(C.shape[1]) - M @ C])
@@ -408,17 +408,23 @@ def _shown_intervals(intervals) -> str:
     return ", ".join(f"{a:.3g}" if a == b else f"{a:.3g}-{b:.3g}" for a, b in intervals)
 
 
+def frozen_models(vehicle: Vehicle, schedule: GainSchedule, speeds) -> list:
+    """The full linear model at ``speeds`` at each of the schedule's design accelerations
+    (the check's frozen points: the same for every rate tried)."""
+    model = vehicle_model(active_vehicle(vehicle))
+    return [linearise(model, list(speeds), a_x) for a_x in schedule.accelerations]
+
+
 def continuous_growth(vehicle: Vehicle, schedule: GainSchedule, speeds, *,
-                      observer: bool = False) -> np.ndarray:
+                      observer: bool = False, models: list | None = None) -> np.ndarray:
     """Largest real part (1/s; n_a x speeds) of the continuous loop the sampled one tends to
     as the rate grows: the full-state loop, or with ``observer`` the 22-state loop with the
     continuous Kalman filter of ``observer.design_observer`` (the same noise) on the discrete
-    observer's grid."""
-    model = vehicle_model(active_vehicle(vehicle))
+    observer's grid; ``models``: ``frozen_models`` already built."""
+    models = models or frozen_models(vehicle, schedule, speeds)
     kalman = design_observer(vehicle, schedule, observer_speeds(schedule)) if observer else None
     out = []
-    for a_x in schedule.accelerations:
-        lin = linearise(model, list(speeds), a_x)
+    for lin in models:
         loop = (closed_loop(lin, schedule) if kalman is None
                 else observer_closed_loop(lin, schedule, kalman))
         out.append(np.linalg.eigvals(loop.standard_form()[0]).real.max(axis=1))
@@ -426,16 +432,18 @@ def continuous_growth(vehicle: Vehicle, schedule: GainSchedule, speeds, *,
 
 
 def sampled_check(vehicle: Vehicle, controller: DiscreteController, speeds,
-                  continuous: np.ndarray | None = None) -> SampledCheck:
+                  continuous: np.ndarray | None = None,
+                  models: list | None = None) -> SampledCheck:
     """The discrete loop's largest |z| at each of ``speeds`` (m/s) and each of the schedule's
-    design accelerations, frozen, beside ``continuous_growth`` (computed unless given)."""
+    design accelerations, frozen, beside ``continuous_growth`` (computed unless given);
+    ``models``: ``frozen_models`` already built."""
     speeds = np.asarray(speeds, dtype=float)
+    models = models or frozen_models(vehicle, controller.schedule, speeds)
     if continuous is None:
         continuous = continuous_growth(vehicle, controller.schedule, speeds,
-                                       observer=controller.observed)
-    model = vehicle_model(active_vehicle(vehicle))
-    radius = [np.abs(np.linalg.eigvals(loop_matrices(controller, linearise(
-        model, list(speeds), a_x)))).max(axis=1) for a_x in controller.schedule.accelerations]
+                                       observer=controller.observed, models=models)
+    radius = [np.abs(np.linalg.eigvals(loop_matrices(controller, lin))).max(axis=1)
+              for lin in models]
     return SampledCheck(controller.rate, speeds, controller.schedule.accelerations,
                         np.array(radius), np.asarray(continuous))
 
@@ -452,14 +460,15 @@ def slowest_rate(vehicle: Vehicle, schedule: GainSchedule, speeds, *, observer: 
     ``LADDER`` (walked down from 10 kHz to the first that fails), refined by bisection
     (to ``tolerance`` relative) between that ladder rate and the one above it; None when
     even 10 kHz does not hold.  A rate at which the filter cannot be designed does not hold."""
-    continuous = continuous_growth(vehicle, schedule, speeds, observer=observer)
+    models = frozen_models(vehicle, schedule, speeds)          # once, for every rate
+    continuous = continuous_growth(vehicle, schedule, speeds, observer=observer, models=models)
 
     def holds(rate: float) -> bool:
         try:
             controller = discrete_controller(vehicle, schedule, rate, observer=observer)
         except ParameterError:
             return False
-        return sampled_check(vehicle, controller, speeds, continuous).holds
+        return sampled_check(vehicle, controller, speeds, continuous, models).holds
 
     lowest = None
     for k in range(len(LADDER) - 1, -1, -1):
