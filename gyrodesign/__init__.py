@@ -24,7 +24,8 @@ The names, by storey (``help(gd.NAME)`` for each; the README's "Python API" list
   ``standstill_recovery``;
 - the stabiliser in C: ``write_controller_library``;
 - optimal control: ``solve`` (its problems built by ``gyrodesign.optimal``'s builders);
-- robust control: ``Region``, ``certify_schedule``, ``verify_file``, ``synthesise``;
+- robust control: ``Region``, ``certify_schedule``, ``verify_file``, ``synthesise``; over a
+  box of uncertain parameters: ``Uncertainty``, ``parse_uncertain``, ``certify_over_box``;
 - studies (the application storey): ``load_study``, ``run_study``.
 """
 
@@ -61,7 +62,10 @@ _API = {
     "standstill_recovery": "gyrodesign.simulation.manoeuvre",
     "solve": "gyrodesign.optimal.transcription",
     "certify_schedule": "gyrodesign.robust.certificate", "Region": "gyrodesign.robust.region",
-    "verify_file": "gyrodesign.robust.verification",
+    "verify_file": "gyrodesign.robust.box_certificate",
+    "certify_over_box": "gyrodesign.robust.box_certificate",
+    "Uncertainty": "gyrodesign.robust.uncertainty",
+    "parse_uncertain": "gyrodesign.robust.uncertainty",
     "synthesise": "gyrodesign.robust.synthesis",
     "load_study": "gyrodesign.studies.spec", "run_study": "gyrodesign.studies.runner",
 }

@@ -35,6 +35,15 @@ def certify(
     solver: str = typer.Option(None, help="CLARABEL (default) | SCS."),
     polish: bool = typer.Option(False, help="After the proof, solve for the least-conditioned "
                                 "P (min kappa): slower, a better conditioned certificate."),
+    uncertain: list[str] = typer.Option(None, help="A vehicle field known only to an interval, "
+                                        "FIELD=LOW:HIGH (file unit) or FIELD=-20%:+20%; "
+                                        "repeat for several: the proof covers every vehicle "
+                                        "of the box."),
+    p_over_box: str = typer.Option("multilinear", help="With --uncertain: P multilinear in "
+                                   "the uncertain parameters (parameter-dependent) | common "
+                                   "(one P for every vehicle)."),
+    box_pieces: int = typer.Option(1, min=1, max=4, help="With --uncertain: cells along each "
+                                   "uncertain parameter."),
     out: str = typer.Option(None, help="Write the certificate here (JSON)."),
     json_out: bool = typer.Option(False, "--json", help="Print the result as JSON."),
     quiet: bool = typer.Option(False, help="No progress display and no table: the result line."),
@@ -42,37 +51,34 @@ def certify(
     """Prove (or fail to prove) that a gain schedule stabilises the active motorcycle over a
     speed/acceleration region, with a Lyapunov certificate re-checked by numpy.
 
+    With --uncertain the proof covers every vehicle of the box too; where it fails, the
+    worst vehicle and speed are searched for (a counterexample: "refuted").
+
     Exit 0 when the whole region is proved, 1 when not, 2 on bad input.
 
-    Example: gyrodesign certify --schedule table2 --speeds 20:60 --accel -0.5:0 --out cert.json
+    Example: gyrodesign certify --speeds 20:60 --out cert.json --uncertain
+    rear_tyre.cornering_stiffness=-20%:+20%
     """
-    import dataclasses
-    from ..ranges import parse_interval
     from ..robust.certificate import certify_schedule
-    from ..robust.region import Region
     from ..stabilisers.active import active_vehicle, resolve_schedule
-    from ..vehicle import load_vehicle
 
     if out:
         output_file(out)
     checked("decay", decay, "1/s", 0.0)
     checked("jerk", jerk, "m/s^3", 0.0, above=True)
-    base = load_vehicle(vehicle)
-    if gyro is not None:
-        if gyro not in ("single", "twin") or base.gyroscope is None:
-            raise ParameterError(f"gyro = {gyro!r}: must be single or twin (on a vehicle "
-                                 "with a [gyroscope] table)")
-        base = dataclasses.replace(base, gyroscope=dataclasses.replace(base.gyroscope,
-                                                                       layout=gyro))
-    active = active_vehicle(base)
-    gains = resolve_schedule(active, schedule)
-    u_range = parse_interval(speeds, "speeds", "m/s", 0.0, 200.0)
-    if u_range[0] <= 0 or u_range[0] == u_range[1]:
-        raise ParameterError(f"speeds = {speeds!r}: need 0 < LOW < HIGH m/s")
-    a_range = parse_interval(accel, "accel", "m/s^2", -20.0, 20.0)
-    region = Region(u_range, a_range, jerk)
+    base, region = _vehicle_and_region(vehicle, gyro, speeds, accel, jerk)
     if solver is not None and solver.upper() not in ("CLARABEL", "SCS"):
         raise ParameterError(f"solver = {solver!r}: must be CLARABEL or SCS")
+    box = _box(base, uncertain, p_over_box,
+               dict(form=form == "quadratic", refine=refine, polish=polish)) if uncertain else None
+    gains = resolve_schedule(active_vehicle(base), schedule)
+    if box is not None:
+        given = {k: v for k, v in dict(pieces=pieces, decay=decay, accel_pieces=accel_pieces,
+                                       solver=solver and solver.upper()).items() if v is not None}
+        _certify_over_box(base, gains, region, box, dict(given, p_over_box=p_over_box,
+                                                         box_pieces=box_pieces),
+                          out, json_out, quiet)
+        return
     # what is not given takes certify_schedule's own default (one place for each)
     given = {k: v for k, v in dict(form=form, pieces=pieces, decay=decay, refine=refine,
                                    accel_pieces=accel_pieces,
@@ -86,6 +92,64 @@ def certify(
         print_json(cert.summary())
     else:
         _print_certificate(cert, f"{base.name}: {gains.source}", out, quiet)
+    if not cert.proved:
+        raise typer.Exit(1)
+
+
+def _vehicle_and_region(vehicle: str, gyro, speeds: str, accel: str, jerk):
+    """The vehicle (its rotor layout ``gyro`` if given) and the region, validated."""
+    import dataclasses
+    from ..ranges import parse_interval
+    from ..robust.region import Region
+    from ..vehicle import load_vehicle
+
+    base = load_vehicle(vehicle)
+    if gyro is not None:
+        if gyro not in ("single", "twin") or base.gyroscope is None:
+            raise ParameterError(f"gyro = {gyro!r}: must be single or twin (on a vehicle "
+                                 "with a [gyroscope] table)")
+        base = dataclasses.replace(base, gyroscope=dataclasses.replace(base.gyroscope,
+                                                                       layout=gyro))
+    u_range = parse_interval(speeds, "speeds", "m/s", 0.0, 200.0)
+    if u_range[0] <= 0 or u_range[0] == u_range[1]:
+        raise ParameterError(f"speeds = {speeds!r}: need 0 < LOW < HIGH m/s")
+    a_range = parse_interval(accel, "accel", "m/s^2", -20.0, 20.0)
+    return base, Region(u_range, a_range, jerk)
+
+
+def _box(vehicle, specs, p_over_box: str, exact_only: dict):
+    """The uncertainty box of --uncertain, validated before any computation."""
+    from ..robust.uncertainty import Uncertainty, parse_uncertain
+
+    if p_over_box not in ("multilinear", "common"):
+        raise ParameterError(f"p_over_box = {p_over_box!r}: must be multilinear or common")
+    given = [name for name, value in exact_only.items() if value]
+    if given:
+        raise ParameterError(f"--{given[0]}: not with --uncertain (a certificate over a box "
+                             "uses P affine in speed, no refinement rounds and no polish)")
+    return Uncertainty(tuple(parse_uncertain(spec, vehicle) for spec in specs))
+
+
+def _certify_over_box(vehicle, gains, region, box, options: dict, out, json_out: bool,
+                      quiet: bool) -> None:
+    """Certify over the box; the certificate written, printed; exit 1 unless proved."""
+    from ..robust.box_certificate import certify_over_box
+
+    with spinner(quiet, "solving the Lyapunov LMIs over the box") as status:
+        cert = certify_over_box(vehicle, gains, region, box, progress=status.update, **options)
+    if out:
+        cert.save(out)
+    r = cert.result
+    if json_out:
+        print_json(cert.summary())
+    else:
+        console.print(safe(f"{cert.statement()}; {r.variables} variables, {r.blocks} LMI "
+                           f"blocks, {r.solver} {r.solve_time_s:.1f} s"
+                           + (f"; written to {out}" if out else "")), highlight=False)
+        if not quiet:
+            console.print(safe(f"assumes {cert.assumptions()}; the LPV form over the box "
+                               f"equals the model to {cert.form.residual:.1e} (relative) at "
+                               "random points"), highlight=False)
     if not cert.proved:
         raise typer.Exit(1)
 
@@ -131,7 +195,7 @@ def verify(
 
     Example: gyrodesign verify cert.json --vehicle reference
     """
-    from ..robust.verification import verify_file
+    from ..robust.box_certificate import verify_file
 
     report = verify_file(certificate, vehicle)
     if json_out:

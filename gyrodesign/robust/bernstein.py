@@ -26,7 +26,8 @@ import numpy as np
 
 from ..errors import ParameterError
 
-__all__ = ["basis", "coefficients", "evaluate", "product_weights", "elevate"]
+__all__ = ["basis", "coefficients", "evaluate", "product_weights", "elevate", "tensor_coefficients",
+           "tensor_evaluate", "tensor_product", "tensor_elevate", "tensor_derivative"]
 
 
 def basis(degree: int, t) -> np.ndarray:
@@ -81,3 +82,79 @@ def elevate(degree: int, target: int) -> np.ndarray:
                 step[k, k] = 1 - k / (d + 1)
         R = step @ R
     return R
+
+
+# -- tensor form: a matrix polynomial over several coordinates --------------------------------
+#
+# The cells of a certificate over uncertain parameters (``robust/box.py``) have one coordinate
+# per uncertain parameter besides speed and acceleration.  There a polynomial is an array of
+# Bernstein coefficients of shape (d_1 + 1, ..., d_D + 1, b, r, c): D coordinate axes, then a
+# batch axis b (1 for a known matrix; the basis matrices of the unknowns when ``Unknowns``
+# finds an affine map) and the matrix.  The 1-D rules above apply axis by axis.
+
+def tensor_coefficients(values: np.ndarray, dims: int) -> np.ndarray:
+    """Bernstein coefficients from values at the equispaced nodes i / d of each of the
+    first ``dims`` axes (degree d = that axis's length - 1)."""
+    out = np.asarray(values, dtype=float)
+    for axis in range(dims):
+        d = out.shape[axis] - 1
+        if d:
+            inv = np.linalg.inv(basis(d, np.linspace(0, 1, d + 1)))
+            out = np.moveaxis(np.tensordot(inv, out, axes=(1, axis)), 0, axis)
+    return out
+
+
+def tensor_evaluate(coeffs: np.ndarray, point, dims: int) -> np.ndarray:
+    """The polynomial at one point of [0, 1]^dims (the remaining axes)."""
+    out = np.asarray(coeffs, dtype=float)
+    for x in point:
+        out = np.tensordot(basis(out.shape[0] - 1, [x])[0], out, axes=(0, 0))
+    return out
+
+
+def _binomials(shape, dims: int) -> np.ndarray:
+    """prod_axis binom(d_axis, i_axis) over the first ``dims`` axes of ``shape``, broadcast
+    against the rest."""
+    out = np.ones(shape[:dims])
+    for axis, size in enumerate(shape[:dims]):
+        w = np.array([comb(size - 1, i) for i in range(size)], dtype=float)
+        out = out * w.reshape((1,) * axis + (size,) + (1,) * (dims - axis - 1))
+    return out.reshape(shape[:dims] + (1,) * (len(shape) - dims))
+
+
+def tensor_product(X: np.ndarray, Y: np.ndarray, dims: int) -> np.ndarray:
+    """The product X Y (matrix product; X or Y may be scalar polynomials, last axes (1, 1)):
+    with c~ = binom(d, i) c the coefficients of a product are the convolution of the
+    factors' (b_i^p b_j^q = binom(p, i) binom(q, j) / binom(p + q, i + j) b_(i+j)^(p+q))."""
+    Xs, Ys = X * _binomials(X.shape, dims), Y * _binomials(Y.shape, dims)
+    scalar = X.shape[-2:] == (1, 1) or Y.shape[-2:] == (1, 1)
+    mat = (lambda a, b: a * b) if scalar else np.matmul
+    sample = mat(Xs[(0,) * dims], Ys[(0,) * dims])
+    shape = tuple(X.shape[k] + Y.shape[k] - 1 for k in range(dims)) + sample.shape
+    out = np.zeros(shape)
+    for index in np.ndindex(X.shape[:dims]):
+        place = tuple(slice(i, i + Y.shape[k]) for k, i in enumerate(index))
+        out[place] = out[place] + mat(Xs[index], Ys)
+    return out / _binomials(out.shape, dims)
+
+
+def tensor_elevate(coeffs: np.ndarray, degrees, dims: int) -> np.ndarray:
+    """The same polynomial with degree ``degrees[axis]`` along each of the first ``dims``
+    axes (each at least the present one)."""
+    out = coeffs
+    for axis in range(dims):
+        d = out.shape[axis] - 1
+        if degrees[axis] != d:
+            R = elevate(d, degrees[axis])
+            out = np.moveaxis(np.tensordot(R, out, axes=(1, axis)), 0, axis)
+    return out
+
+
+def tensor_derivative(coeffs: np.ndarray, axis: int, width: float) -> np.ndarray:
+    """d/dx along ``axis`` of a polynomial whose coordinate there is (x - x_0) / width:
+    d (c_(k+1) - c_k) / width, degree d - 1 (a constant's derivative is the zero constant)."""
+    d = coeffs.shape[axis] - 1
+    if d == 0:
+        return np.zeros_like(coeffs)
+    diff = np.diff(coeffs, axis=axis)
+    return d * diff / width

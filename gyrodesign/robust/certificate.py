@@ -38,7 +38,7 @@ from .lyapunov import Certificate, Check, Verdict, certify, proved_statement
 from .region import Region
 from .verification import FORMAT, certificate_fields, checked, parameters_digest, rebuilt_cells
 
-__all__ = ["ScheduleCertificate", "certify_schedule"]
+__all__ = ["ScheduleCertificate", "assumptions", "certify_schedule"]
 
 ASKED_FORMS = ("quadratic", "parameter-dependent")   # what a caller chooses between
 
@@ -122,16 +122,7 @@ class ScheduleCertificate(Result):
         return list(out.values())
 
     def assumptions(self) -> str:
-        """What the proof takes for granted: the loop is the linear one, with the actuator
-        unsaturated; the vehicle's actuator limits, if it states any, are not part of it."""
-        g = self.vehicle.gyroscope
-        limits = [f"{text} {value:g} {unit}" for text, value, unit in (
-            ("|T_sigma| <=", g and g.max_swing_torque, "N m"),
-            ("|dT_sigma/dt| <=", g and g.max_swing_torque_rate, "N m/s")) if value]
-        return ("the linearised closed loop with the swing torque, its rate and the swing "
-                "angle unsaturated" + (f"; the actuator's limits ({', '.join(limits)}) are not "
-                                       "part of the proof: a simulation shows what they do"
-                                       if limits else ""))
+        return assumptions(self.vehicle)
 
     def summary(self) -> dict:
         """The verdict in brief (``gyrodesign certify --json``)."""
@@ -212,6 +203,19 @@ class ScheduleCertificate(Result):
                    tuple(tuple(c) for c in data.get("failing_alone", ())),
                    d["acceleration_pieces"], counter,
                    bool(data.get("counterexample_searched", False)))
+
+
+def assumptions(vehicle) -> str:
+    """What a proof takes for granted: the loop is the linear one, with the actuator
+    unsaturated; the vehicle's actuator limits, if it states any, are not part of it."""
+    g = vehicle.gyroscope
+    limits = [f"{text} {value:g} {unit}" for text, value, unit in (
+        ("|T_sigma| <=", g and g.max_swing_torque, "N m"),
+        ("|dT_sigma/dt| <=", g and g.max_swing_torque_rate, "N m/s")) if value]
+    return ("the linearised closed loop with the swing torque, its rate and the swing "
+            "angle unsaturated" + (f"; the actuator's limits ({', '.join(limits)}) are not "
+                                   "part of the proof: a simulation shows what they do"
+                                   if limits else ""))
 
 
 def certify_schedule(vehicle, schedule: GainSchedule, region: Region = Region((0.5, 80.0)), *,

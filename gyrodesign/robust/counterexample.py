@@ -29,6 +29,7 @@ from scipy.optimize import minimize_scalar
 from ..model import linearise, vehicle_model
 from ..stabilisers.active import GainSchedule, active_vehicle, closed_loop
 from .region import Region
+from .uncertainty import vehicle_with
 
 __all__ = ["Counterexample", "find_counterexample", "GRID", "REFUTE_MARGIN"]
 
@@ -47,28 +48,40 @@ class Counterexample:
     eigenvalue: complex     # 1/s
     decay: float            # 1/s, the rate the certificate asked for
     residual: float
+    # the vehicle of an uncertain box it was found at: (field, file value) pairs
+    parameters: tuple[tuple[str, float], ...] = ()
 
     def text(self) -> str:
         lam = self.eigenvalue
         rate = "" if self.decay == 0 else f" (the certificate asks for decay at {self.decay:g} 1/s)"
-        return (f"at the constant speed {self.speed:.6g} m/s (a_x = 0) the closed loop has the "
-                f"eigenvalue {lam.real:+.4g} {'+' if lam.imag >= 0 else '-'} "
+        vehicle = ("" if not self.parameters else " with " + ", ".join(
+            f"{name} = {value:.6g}" for name, value in self.parameters))
+        return (f"at the constant speed {self.speed:.6g} m/s (a_x = 0){vehicle} the closed "
+                f"loop has the eigenvalue {lam.real:+.4g} {'+' if lam.imag >= 0 else '-'} "
                 f"{abs(lam.imag):.4g}i 1/s{rate}")
 
     def to_dict(self) -> dict:
-        return {"speed": self.speed, "acceleration": self.acceleration,
-                "eigenvalue": [self.eigenvalue.real, self.eigenvalue.imag],
-                "decay": self.decay, "residual": self.residual}
+        out = {"speed": self.speed, "acceleration": self.acceleration,
+               "eigenvalue": [self.eigenvalue.real, self.eigenvalue.imag],
+               "decay": self.decay, "residual": self.residual}
+        if self.parameters:
+            out["parameters"] = {name: value for name, value in self.parameters}
+        return out
 
     @classmethod
     def from_dict(cls, data: dict) -> "Counterexample":
         re, im = data["eigenvalue"]
+        # a table {field: value}, or (field, value) pairs
+        parameters = tuple((str(k), float(v)) for k, v in dict(data.get("parameters", {})).items())
         return cls(float(data["speed"]), float(data["acceleration"]), complex(re, im),
-                   float(data["decay"]), float(data["residual"]))
+                   float(data["decay"]), float(data["residual"]), parameters)
 
     def recheck(self, vehicle, schedule: GainSchedule) -> bool:
-        """The eigenvalue recomputed from ``vehicle`` and ``schedule``: it still does not decay
-        at the rate, with an eigenpair of round-off residual."""
+        """The eigenvalue recomputed from ``vehicle`` (at the counterexample's parameters)
+        and ``schedule``: it still does not decay at the rate, with an eigenpair of round-off
+        residual."""
+        if self.parameters:
+            vehicle = vehicle_with(vehicle, dict(self.parameters))
         again = _worst(_loop(vehicle), schedule, self.speed)
         return again is not None and _counts(again[0], again[1], self.decay)
 

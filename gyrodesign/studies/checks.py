@@ -492,15 +492,18 @@ def observer_stable(ctx, claim, *, variant: str, acceleration: float, speeds: Sp
                                      f"{z_obs:.3f} (full state {z_full:.3f})", worst < 0, note)
 
 
-def certified(ctx, claim, *, variant: str, expect: bool = True, paper: str = "stable"):
+def certified(ctx, claim, *, variant: str, expect: bool = True, paper: str = "stable",
+              verdict: str = ""):
     """The Lyapunov certificate of ``variant`` is proved (``expect = false``: the claim is that
-    it is not, e.g. a region the closed loop cannot hold); ours is its verdict (proved, not
-    proved, refuted: a counterexample found, unknown), the note its statement."""
+    it is not, e.g. a region the closed loop cannot hold; ``verdict``: the claim is that
+    verdict, "refuted" for a counterexample); ours is its verdict (proved, not proved,
+    refuted: a counterexample found, unknown), the note its statement."""
     cert = ctx.measurements[variant]
     r = cert.result
     ours = cert.verdict.value + \
         f" ({r.variables} variables, {r.blocks} LMI blocks, {r.solver})"   # no timing: data
-    return CheckResult(claim, paper, ours, cert.proved == expect, cert.statement())
+    met = cert.verdict.value == verdict if verdict else cert.proved == expect
+    return CheckResult(claim, paper, ours, met, cert.statement())
 
 
 def _sized(row) -> str:
@@ -648,6 +651,10 @@ _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stab
                                               "calibration_intervals")}}
 
 
+# check parameters with a closed set of values
+_CHOICES = {"verdict": ("proved", "not proved", "refuted", "unknown")}
+
+
 def validate_check(raw: Any, where: str, variants: list[str], kind: str,
                    vehicles: dict | None = None) -> CheckSpec:
     """A check entry of a study, validated against its type's signature (``vehicles``: the
@@ -678,6 +685,10 @@ def validate_check(raw: Any, where: str, variants: list[str], kind: str,
     hints = typing.get_type_hints(CHECKS[ctype])
     for key, value in params.items():
         _check_type(value, hints[key], f"{where}: {key}", _UNITS.get(key, ""))
+    for key, choices in _CHOICES.items():
+        if key in params and params[key] not in choices:
+            raise ParameterError(f"{where}: {key} = {shown(params[key])}: must be one of "
+                                 f"{', '.join(repr(c) for c in choices)}")
     for key in ("variant", "other"):
         if key in params and params[key] not in variants:
             raise ParameterError(f"{where}: {key} = {shown(params[key])}: no such variant "

@@ -26,8 +26,10 @@ from ..errors import ParameterError
 from ..files import csv_text
 from ..model import LATERAL_INPUTS, linearise, vehicle_model
 from ..ranges import parse_interval, parse_range
+from ..robust.box_certificate import certify_over_box
 from ..robust.certificate import certify_schedule
 from ..robust.region import Region
+from ..robust.uncertainty import Uncertainty, parse_uncertain
 from ..simulation import (RiderGains, braking, cornering, simulate, standstill_recovery,
                           tune_rider)
 from ..stabilisers.active import closed_loop
@@ -104,6 +106,13 @@ def _accelerations(value, key, where):
     return _number_list(value, key, where, -20.0, 20.0, "m/s^2", "accelerations")
 
 
+def _uncertain_list(value, key, where):
+    if not isinstance(value, list) or not all(isinstance(x, str) and "=" in x for x in value):
+        raise ParameterError(f"{where}: settings.{key} = {shown(value)}: must be a list of "
+                             "\"FIELD=LOW:HIGH\" texts (or FIELD=-20%:+20%)")
+    return list(value)
+
+
 # certify_schedule's defaults, which a certificate study's settings take (one place for each)
 _CERTIFY = {name: p.default
             for name, p in inspect.signature(certify_schedule).parameters.items()}
@@ -159,6 +168,12 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
                          lambda v, k, w: _whole(v, k, w, 1, 16, "cells")),
         "solver": (_CERTIFY["solver"],
                    lambda v, k, w: _choice(str(v).upper(), k, w, ("CLARABEL", "SCS"))),
+        # uncertain vehicle fields, "FIELD=LOW:HIGH" or "FIELD=-20%:+20%" (each checked
+        # against each variant's vehicle before anything is computed)
+        "uncertain": ([], _uncertain_list),
+        "p_over_box": ("multilinear", lambda v, k, w: _choice(v, k, w, ("multilinear",
+                                                                       "common"))),
+        "box_pieces": (1, lambda v, k, w: _whole(v, k, w, 1, 4, "cells")),
     },
     "sizing": {
         "problem": ("../problems/min_angular_momentum.toml", _path),
@@ -344,17 +359,27 @@ def _run_observer(spec, quick: bool, progress) -> KindResult:
 def _run_certificate(spec, quick: bool, progress) -> KindResult:
     s = spec.settings
     # No quick variant: fewer cells could change the verdict, not only the resolution.
-    certs = {}
     for variant in spec.variants:
         if variant.schedule is None:
             raise ParameterError(f"{spec.path or spec.name}: variant '{variant.name}': the "
                                  "certificate kind needs stabiliser = 'active'")
-        region = Region(s["speeds"], s["accelerations"], s["jerk"] or None)
-        certs[variant.name] = certify_schedule(variant.vehicle, variant.schedule, region,
-                                               form=s["form"],
-                                               pieces=s["pieces"], decay=s["decay"],
-                                               accel_pieces=s["accel_pieces"],
-                                               solver=s["solver"])
+    region = Region(s["speeds"], s["accelerations"], s["jerk"] or None)
+    # every box validated against its vehicle before anything is solved
+    boxes = {v.name: Uncertainty(tuple(parse_uncertain(x, v.vehicle) for x in s["uncertain"]))
+             for v in spec.variants}
+    certs = {}
+    for variant in spec.variants:
+        if len(boxes[variant.name]):
+            certs[variant.name] = certify_over_box(
+                variant.vehicle, variant.schedule, region, boxes[variant.name],
+                p_over_box=s["p_over_box"], pieces=s["pieces"], decay=s["decay"],
+                accel_pieces=s["accel_pieces"], box_pieces=s["box_pieces"], solver=s["solver"])
+        else:
+            certs[variant.name] = certify_schedule(variant.vehicle, variant.schedule, region,
+                                                   form=s["form"], pieces=s["pieces"],
+                                                   decay=s["decay"],
+                                                   accel_pieces=s["accel_pieces"],
+                                                   solver=s["solver"])
         progress(variant.name)
     result = KindResult(certs)
     for name, cert in certs.items():

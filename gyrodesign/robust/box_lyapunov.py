@@ -1,0 +1,344 @@
+"""Lyapunov certificates over speed x acceleration x a box of uncertain parameters (issue 20,
+item 2).
+
+On a cell of ``box.py`` the closed loop is the descriptor system E(rho) z' = A(u, a_x, rho) z
+with rho constant in time.  V = z^T E^T P E z with P(u, [a_x,] rho) > 0 and E nonsingular
+is a Lyapunov function when
+
+    A^T P E + E^T P A + E^T (a_x dP/du + a_x' dP/da + 2 alpha P) E <= -eps I
+
+on the whole cell (V' = z^T (...) z since E' = 0: rho does not move).  E is nonsingular on
+the cell where E + E^T > 0, which is proved by its Bernstein coefficients as well.  With no
+uncertain parameter E = I and this is the inequality of ``lyapunov.py``.
+
+P on a cell is given by its values at the cell's corners: affine in u (between the speed
+nodes, continuous along speed: u moves), bilinear in (u, a_x) with a jerk bound (continuous
+along a_x too), and in each rho either constant over the sub-box ("common": one Lyapunov
+function for every vehicle of it) or multilinear between its vertices ("multilinear": the
+parameter-dependent Lyapunov function of Gahinet, Apkarian and Chilali, IEEE TAC 41(3),
+1996, with no rate term since rho is constant).  P need not be continuous across sub-boxes
+of rho (no trajectory crosses from one vehicle to another), nor along u in the frozen-speed
+form (u' = 0).
+
+The left side is a polynomial on the cell; its Bernstein coefficients (``bernstein.tensor_*``)
+all <= -margin I prove it on the cell.  ``verify_box`` re-checks every inequality with numpy,
+the continuity of P where the form needs it, E + E^T > 0, and samples the inequality itself.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from ..errors import ParameterError
+from . import bernstein
+from .box import BoxCell
+from .lyapunov import ROUND_OFF, Check, Verdict, solver_defaults
+from .unknowns import Unknowns
+
+__all__ = ["BOX_FORMS", "P_OVER_BOX", "BoxCertificate", "box_blocks", "certify_box", "verify_box"]
+
+BOX_FORMS = ("frozen-speed", "parameter-dependent", "jerk-bounded")
+P_OVER_BOX = ("common", "multilinear")
+_CONTINUITY = 1e-9       # relative: P at a shared node, seen from the two cells
+_E_DEFINITE = 1e-9       # E + E^T coefficients must have eigenvalues above this
+
+
+def _t(M):
+    return np.swapaxes(M, -1, -2)
+
+
+@dataclass(frozen=True)
+class BoxCertificate:
+    """A certificate attempt over cells of speed x acceleration x parameter box: P at every
+    cell's corners (cells, 2, 1|2, (1|2,)*k, n, n) in the cell's coordinates."""
+
+    form: str
+    p_over_box: str
+    decay: float
+    margin: float
+    cells: tuple[BoxCell, ...]
+    jerk: float | None = None
+    P: np.ndarray | None = None
+    status: str = "not solved"
+    solver: str = ""
+    solve_time_s: float = 0.0
+    variables: int = 0
+    blocks: int = 0
+    check: Check = Check()
+    failing: tuple[int, ...] = ()      # cells of the groups (LMI problems) not solved
+
+    @property
+    def proved(self) -> bool:
+        return self.P is not None and self.check.ok
+
+    @property
+    def verdict(self) -> Verdict:
+        if self.proved:
+            return Verdict.PROVED
+        if self.status.startswith("unknown") or self.status in ("not solved", "user_limit",
+                                                                 "solver_error"):
+            return Verdict.UNKNOWN
+        return Verdict.NOT_PROVED
+
+
+def _corner_shape(cell: BoxCell, form: str, p_over_box: str) -> tuple[int, ...]:
+    k = len(cell.box)
+    return (2, 2 if form == "jerk-bounded" else 1) + ((2,) * k if p_over_box == "multilinear"
+                                                        else (1,) * k)
+
+
+def box_blocks(cell: BoxCell, P: np.ndarray, decay: float, jerk: float | None,
+               rate: bool) -> list:
+    """Bernstein coefficients of the decrease condition on ``cell`` for P given by its corner
+    values (shape ``_corner_shape`` + (b, n, n), b a batch axis), at a_x' = -jerk and +jerk
+    with a jerk bound; ``rate``: the a_x dP/du term (not in the frozen-speed form)."""
+    dims = 2 + len(cell.box)
+    (u_a, u_b), (a_lo, a_hi) = cell.speed_range, cell.acceleration_range
+    Et = _t(cell.E)
+    EtP = bernstein.tensor_product(Et, P, dims)
+    main = bernstein.tensor_product(EtP, cell.A, dims)
+    main = main + _t(main)
+    inner = [2 * decay * P] if decay else []
+    if rate and not (a_lo == a_hi == 0.0):
+        accel = np.zeros((1, 2) + (1,) * (dims - 2) + (1, 1, 1))
+        accel[0, 0], accel[0, 1] = a_lo, a_hi        # a_x in Bernstein form along its axis
+        inner.append(bernstein.tensor_product(
+            accel, bernstein.tensor_derivative(P, 0, u_b - u_a), dims))
+    terms = [main]
+    for X in inner:
+        terms.append(bernstein.tensor_product(bernstein.tensor_product(Et, X, dims), cell.E,
+                                              dims))
+    slope = None
+    if jerk is not None:
+        dPa = bernstein.tensor_derivative(P, 1, a_hi - a_lo)
+        slope = bernstein.tensor_product(bernstein.tensor_product(Et, dPa, dims), cell.E, dims)
+    degrees = [max(t.shape[d] - 1 for t in terms + ([slope] if slope is not None else []))
+               for d in range(dims)]
+    base = sum(bernstein.tensor_elevate(t, degrees, dims) for t in terms)
+    flat = base.reshape((-1,) + base.shape[dims:])
+    if slope is None:
+        return list(flat)
+    slope = bernstein.tensor_elevate(slope, degrees, dims).reshape(flat.shape)
+    return [x for b, s in zip(flat, slope) for x in (b - jerk * s, b + jerk * s)]
+
+
+def _node_keys(cells, form: str, p_over_box: str):
+    """Per cell, the key of the P variable at each corner (cells that share a key share P)."""
+    keys = []
+    for i, cell in enumerate(cells):
+        shape = _corner_shape(cell, form, p_over_box)
+        ends = [cell.speed_range[0], cell.speed_range[1]]
+        accels = cell.acceleration_range if shape[1] == 2 else (None,)
+        corner = {}
+        for index in np.ndindex(shape):
+            where = (cell.box, ends[index[0]], accels[index[1]], index[2:])
+            # frozen speed: P per speed cell (every speed its own time-invariant system)
+            corner[index] = where + ((cell.speed_range,) if form == "frozen-speed" else ())
+        keys.append(corner)
+    return keys
+
+
+def _node_scales(cells, keys):
+    """The coordinates of each variable: those of the first cell that has it."""
+    scales = {}
+    for cell, corner in zip(cells, keys):
+        for key in corner.values():
+            scales.setdefault(key, cell.scale)
+    return scales
+
+
+def _cell_corners(P_of, cell: BoxCell, corner: dict, scales, shape) -> np.ndarray:
+    """The cell's corner tensor from the variables (in its own coordinates, S P S with
+    S = D_cell / D_node: the same Lyapunov function of the physical state)."""
+    values = {index: (cell.scale / scales[key])[:, None] * P_of[key]
+              * (cell.scale / scales[key])[None, :] for index, key in corner.items()}
+    batch = np.broadcast_shapes(*(v.shape for v in values.values()))
+    out = np.zeros(shape + batch)
+    for index, value in values.items():
+        out[index] = value
+    return out
+
+
+def _groups(keys) -> list[list[int]]:
+    """The cells in groups that share no P variable (each an LMI problem of its own: the
+    frozen-speed cells, the sub-boxes of rho), by union-find on the corner keys."""
+    parent = list(range(len(keys)))
+
+    def root(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+    owner = {}
+    for i, corner in enumerate(keys):
+        for key in corner.values():
+            if key in owner:
+                parent[root(i)] = root(owner[key])
+            else:
+                owner[key] = i
+    groups = {}
+    for i in range(len(keys)):
+        groups.setdefault(root(i), []).append(i)
+    return list(groups.values())
+
+
+def certify_box(cells: list[BoxCell], *, form: str, p_over_box: str = "multilinear",
+                decay: float = 0.0, margin: float = 1e-3, jerk: float | None = None,
+                solver: str = "CLARABEL", progress=lambda text: None) -> BoxCertificate:
+    """Solve the LMIs for P over ``cells`` as feasibility problems, one per group of cells
+    that share no variable (every group, so that the failing ones are all named:
+    ``BoxCertificate.failing``), and verify the answer with numpy (``verify_box``)."""
+    if form not in BOX_FORMS or p_over_box not in P_OVER_BOX:
+        raise ParameterError(f"form = {form!r}, p_over_box = {p_over_box!r}: must be one of "
+                             f"{', '.join(BOX_FORMS)} and of {', '.join(P_OVER_BOX)}")
+    cert = BoxCertificate(form, p_over_box, decay, margin, tuple(cells), jerk, solver=solver)
+    keys = _node_keys(cells, form, p_over_box)
+    groups = _groups(keys)
+    corners, statuses = [None] * len(cells), []
+    for g, members in enumerate(groups):
+        progress(f"LMI problem {g + 1}/{len(groups)}: {len(members)} cells")
+        found, status, sizes, seconds = _solve_group([cells[i] for i in members],
+                                                     [keys[i] for i in members], cert)
+        cert = replace(cert, variables=cert.variables + sizes[0], blocks=cert.blocks + sizes[1],
+                       solve_time_s=cert.solve_time_s + seconds)
+        statuses.append(status)
+        if found is None:    # the region is not proved; the other groups say where else
+            cert = replace(cert, failing=cert.failing + tuple(members))
+            continue
+        for i, P in zip(members, found):
+            corners[i] = P
+    cert = replace(cert, status="; ".join(dict.fromkeys(statuses)))
+    if cert.failing:
+        return cert
+    cert = replace(cert, P=np.array(corners))
+    return replace(cert, check=verify_box(cert))
+
+
+def _solve_group(cells, keys, cert: BoxCertificate):
+    """(corner tensors per cell or None, status, (variables, blocks), seconds) of one group."""
+    import cvxpy as cp
+
+    n = cells[0].A.shape[-1]
+    order = list(dict.fromkeys(k for corner in keys for k in corner.values()))
+    scales = _node_scales(cells, keys)
+    shapes = [_corner_shape(c, cert.form, cert.p_over_box) for c in cells]
+    unknowns = Unknowns([(n, n, True)] * len(order))
+
+    def all_blocks(*Ps):
+        P_of = dict(zip(order, Ps))
+        return [b for cell, corner, shape in zip(cells, keys, shapes)
+                for b in box_blocks(cell, _cell_corners(P_of, cell, corner, scales, shape),
+                                    cert.decay, cert.jerk, cert.form != "frozen-speed")]
+
+    blocks = unknowns.affine(all_blocks, stacked=True)
+    eye = np.eye(n)
+    problem = cp.Problem(cp.Minimize(0), [blocks << -cert.margin * eye]
+                         + [p >> eye for p in unknowns.matrices])
+    sizes = (unknowns.size, blocks.shape[0] + len(order))
+    start = time.perf_counter()
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UserWarning)
+            problem.solve(solver=cert.solver, **solver_defaults(cert.solver))
+        status = problem.status
+    except cp.error.SolverError as exc:
+        status = f"unknown (solver error: {str(exc).splitlines()[0]})"
+    seconds = time.perf_counter() - start
+    if status not in ("optimal", "optimal_inaccurate"):
+        return None, status, sizes, seconds
+    P_of = dict(zip(order, unknowns.values()))
+    return ([_cell_corners(P_of, c, corner, scales, shape)
+             for c, corner, shape in zip(cells, keys, shapes)], status, sizes, seconds)
+
+
+def verify_box(cert: BoxCertificate, samples: int = 12) -> Check:
+    """Re-check ``cert`` with numpy: P >= I at every corner, P continuous where the form
+    needs it, E + E^T > 0 (E nonsingular) and every coefficient block <= -margin/2 on every
+    cell, and the inequality itself at random points of each cell."""
+    if cert.P is None:
+        return Check()
+    notes, worsts = [], []
+    if cert.form not in BOX_FORMS or cert.p_over_box not in P_OVER_BOX:
+        return Check(False, (), (f"form {cert.form!r} / {cert.p_over_box!r}: unknown",))
+    if not (np.isfinite(cert.decay) and cert.decay >= 0 and np.isfinite(cert.margin)
+            and cert.margin > 0):
+        return Check(False, (), ("decay must be >= 0 and margin > 0, both finite",))
+    if (cert.form == "jerk-bounded") != (cert.jerk is not None):
+        return Check(False, (), ("a jerk bound belongs to the jerk-bounded form, and only to it",))
+    P = np.asarray(cert.P, dtype=float)
+    if P.shape[0] != len(cert.cells) or not np.all(np.isfinite(P)):
+        return Check(False, (), ("P: one finite corner tensor per cell needed",))
+    notes += _continuity(cert, P)
+    rng = np.random.default_rng(0)
+    for cell, Pc in zip(cert.cells, P):
+        shape = _corner_shape(cell, cert.form, cert.p_over_box)
+        if Pc.shape[:len(shape)] != shape:
+            return Check(False, (), (f"P: corner tensor of shape {Pc.shape[:len(shape)]}, "
+                                     f"the form needs {shape}",))
+        where = (f"cell {cell.speed_range[0]:g}-{cell.speed_range[1]:g} m/s, rho in "
+                 + " x ".join(f"[{lo:g}, {hi:g}]" for lo, hi in cell.box))
+        Ps = 0.5 * (Pc + _t(Pc))
+        if np.abs(Pc - Ps).max() > 1e-9 * max(np.abs(Pc).max(), 1.0):
+            notes.append(f"{where}: P is not symmetric")
+        if np.linalg.eigvalsh(Ps.reshape((-1,) + Ps.shape[-2:])).min() < 1 - 1e-6:
+            notes.append(f"{where}: P >= I fails at a corner")
+        sym_E = cell.E + _t(cell.E)
+        if np.linalg.eigvalsh(sym_E.reshape((-1,) + sym_E.shape[-2:])).min() <= _E_DEFINITE:
+            notes.append(f"{where}: E + E^T > 0 not shown (E may be singular)")
+        blocks = box_blocks(cell, Ps[..., None, :, :], cert.decay, cert.jerk,
+                            cert.form != "frozen-speed")
+        worst = float(max(np.linalg.eigvalsh(0.5 * (b + _t(b))).max() for b in blocks))
+        worsts.append(worst)
+        needed = max(0.5 * cert.margin, ROUND_OFF * np.abs(Ps).max() * np.abs(cell.A).max())
+        if worst > -needed:
+            notes.append(f"{where}: a coefficient block has eigenvalue {worst:+.3g} > "
+                         f"-{needed:.3g}")
+        if _sampled_fails(cert, cell, Ps, rng, samples):
+            notes.append(f"{where}: the sampled inequality fails")
+    return Check(not notes, tuple(worsts), tuple(notes))
+
+
+def _continuity(cert: BoxCertificate, P: np.ndarray) -> list[str]:
+    """P at every shared corner the same seen from each cell (physical coordinates D^-1 P D^-1)."""
+    keys = _node_keys(cert.cells, cert.form, cert.p_over_box)
+    seen, notes = {}, []
+    for cell, corner, Pc in zip(cert.cells, keys, P):
+        for index, key in corner.items():
+            physical = Pc[index] / (cell.scale[:, None] * cell.scale[None, :])
+            if key in seen:
+                other = seen[key]
+                if np.abs(physical - other).max() > _CONTINUITY * np.abs(other).max():
+                    notes.append(f"P is not continuous at u = {key[1]:g} m/s (it must be: "
+                                 "the speed moves)")
+                    return notes
+            else:
+                seen[key] = physical
+    return notes
+
+
+def _sampled_fails(cert: BoxCertificate, cell: BoxCell, Ps, rng, samples: int) -> bool:
+    """The inequality at random points of the cell (independent of the Bernstein algebra)."""
+    dims = 2 + len(cell.box)
+    (u_a, u_b), (a_lo, a_hi) = cell.speed_range, cell.acceleration_range
+    rate = cert.form != "frozen-speed"
+    for x in rng.uniform(0, 1, (samples, dims)):
+        E = bernstein.tensor_evaluate(cell.E, x, dims)[0]
+        A = bernstein.tensor_evaluate(cell.A, x, dims)[0]
+        Pm = bernstein.tensor_evaluate(Ps, x, dims)
+        dPu = bernstein.tensor_evaluate(bernstein.tensor_derivative(Ps, 0, u_b - u_a), x, dims)
+        a = a_lo + x[1] * (a_hi - a_lo)
+        inner = 2 * cert.decay * Pm + (a * dPu if rate else 0)
+        base = A.T @ Pm @ E + E.T @ Pm @ A + E.T @ inner @ E
+        sides = [base]
+        if cert.jerk is not None:
+            dPa = bernstein.tensor_evaluate(bernstein.tensor_derivative(Ps, 1, a_hi - a_lo),
+                                            x, dims)
+            slope = E.T @ dPa @ E
+            sides = [base - cert.jerk * slope, base + cert.jerk * slope]
+        if any(np.linalg.eigvalsh(0.5 * (L + L.T)).max() >= 0 for L in sides):
+            return True
+    return False

@@ -1,0 +1,271 @@
+"""Certificates over a box of uncertain parameters (issue 20, items 1-3).
+
+Checked against first principles: the tensor Bernstein algebra against direct evaluation and
+finite differences; the LPV form over the box against each vehicle's own exact LPV form
+(itself checked against the model's linearisation) at random points; a family of oscillators
+that a switching law destabilises (so no common quadratic Lyapunov function exists) but that
+is stable for every frozen parameter (a parameter-dependent P proves it); a box whose corner is
+unstable, refuted there with the eigenvalue recomputed from a fresh linearisation; the exact
+eigenvalue sensitivity against finite differences; and forged certificate files."""
+
+import json
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from gyrodesign.errors import ParameterError
+from gyrodesign.model import linearise, vehicle_model
+from gyrodesign.robust import bernstein
+from gyrodesign.robust.box import BoxCell, box_form
+from gyrodesign.robust.box_certificate import (BoxScheduleCertificate, certify_over_box,
+                                               verify_file)
+from gyrodesign.robust.box_lyapunov import certify_box, verify_box
+from gyrodesign.robust.box_search import abscissa
+from gyrodesign.robust.lpv import lpv_form
+from gyrodesign.robust.lyapunov import Verdict
+from gyrodesign.robust.region import Region
+from gyrodesign.robust.uncertainty import Uncertainty, parse_uncertain
+from gyrodesign.stabilisers.active import active_vehicle, closed_loop, table2_schedule
+from gyrodesign.vehicle.overrides import with_overrides
+
+
+def _box(vehicle, *specs):
+    return Uncertainty(tuple(parse_uncertain(s, vehicle) for s in specs))
+
+
+# -- the tensor Bernstein algebra ----------------------------------------------------------------
+
+def test_tensor_products_elevations_and_derivatives_are_the_polynomials_they_claim():
+    rng = np.random.default_rng(3)
+    X, Y = rng.normal(size=(3, 2, 4, 1, 3, 3)), rng.normal(size=(2, 1, 2, 1, 3, 3))
+    Z = bernstein.tensor_product(X, Y, 3)
+    assert Z.shape[:3] == (4, 2, 5)
+    for x in rng.uniform(0, 1, (5, 3)):
+        at = lambda C: bernstein.tensor_evaluate(C, x, 3)        # noqa: E731
+        np.testing.assert_allclose(at(Z), at(X) @ at(Y), atol=1e-12)
+        np.testing.assert_allclose(at(bernstein.tensor_elevate(X, (5, 3, 6), 3)), at(X),
+                                   atol=1e-12)
+        h = 1e-6
+        step = x + np.array([0, h, 0])
+        fd = (bernstein.tensor_evaluate(X, step, 3) - at(X)) / h / 2.5
+        np.testing.assert_allclose(at(bernstein.tensor_derivative(X, 1, 2.5)), fd, atol=1e-5)
+    nodes = np.array([[[bernstein.tensor_evaluate(X, (i / 2, j, k / 3), 3) for k in range(4)]
+                       for j in range(2)] for i in range(3)])
+    np.testing.assert_allclose(bernstein.tensor_coefficients(nodes, 3), X, atol=1e-12)
+
+
+# -- the LPV form over the box -------------------------------------------------------------------
+
+def _standard(E, A):
+    return np.linalg.solve(E, A)
+
+
+@pytest.mark.parametrize("specs, acceleration", [
+    (("rider.scaled_mass=-20%:+20%", "rear_tyre.cornering_stiffness=-20%:+20%",
+      "front_tyre.relaxation_length=-20%:+20%"), 0.0),
+    (("front_tyre.cornering_stiffness=-20%:+20%", "gyroscope.spin_speed_rpm=20000:30000"),
+     None),
+])
+def test_the_form_over_the_box_is_each_vehicles_exact_form(paper_like, specs, acceleration):
+    """At random points of the box, E^-1 A of the form equals the standard form of the
+    vehicle at those parameter values (its own LPV form, exact to the model): < 1e-10."""
+    vehicle = active_vehicle(paper_like)
+    box = _box(vehicle, *specs)
+    form = box_form(vehicle, box, acceleration)
+    assert form.residual < 1e-10
+    rng = np.random.default_rng(7)
+    for _ in range(3):
+        rho = rng.uniform(0, 1, len(box))
+        own = lpv_form(box.vehicle_at(vehicle, rho))
+        for u in rng.uniform(1.0, 80.0, 2):
+            a = 0.0 if acceleration is not None else float(rng.uniform(-6.0, 2.0))
+            piece = own.piece_at(u, a)
+            assert form.piece_at(u, a, rho) == piece
+            E, A, _ = form.matrices(np.concatenate([[u, a], rho])[None, :], piece)
+            mine = _standard(E[0], A[0])
+            theirs = own.matrix(own.pieces[piece][0], u, a)[0]
+            assert np.abs(mine - theirs).max() < 1e-10 * np.abs(theirs).max()
+
+
+def test_without_uncertainty_the_box_form_is_the_lpv_form(paper_like):
+    vehicle = active_vehicle(paper_like)
+    form, exact = box_form(vehicle, Uncertainty()), lpv_form(vehicle)
+    for u, a in ((3.0, 0.0), (30.0, 2.0), (60.0, -9.0)):
+        piece = exact.piece_at(u, a)
+        E, A, T = form.matrices(np.array([[u, a]]), piece)
+        np.testing.assert_allclose(E[0], np.eye(len(form.state_names)), atol=1e-13)
+        theirs = exact.matrix(exact.pieces[piece][0], u, a)[0]
+        assert np.abs(A[0] - theirs).max() < 1e-12 * np.abs(theirs).max()
+
+
+def test_masses_over_an_acceleration_interval_are_refused_with_the_reason(paper_like):
+    vehicle = active_vehicle(paper_like)
+    box = _box(vehicle, "rider.mass=30:40")
+    with pytest.raises(ParameterError, match="rational in the masses"):
+        certify_over_box(paper_like, table2_schedule(vehicle), Region((20.0, 40.0), (-1.0, 0.0)),
+                         box, pieces=1)
+
+
+# -- known answers ---------------------------------------------------------------------------------
+
+def _oscillators(k1, k2, c, pieces=1):
+    """x'' + c x' + k x = 0, k in [k1, k2] affine in rho: cells in rho (E = I)."""
+    cells = []
+    for i in range(pieces):
+        lo, hi = i / pieces, (i + 1) / pieces
+        A = np.zeros((1, 1, 2, 1, 2, 2))
+        for j, r in enumerate((lo, hi)):
+            A[0, 0, j, 0] = [[0.0, 1.0], [-(k1 + r * (k2 - k1)), -c]]
+        E = np.eye(2).reshape(1, 1, 1, 1, 2, 2)
+        cells.append(BoxCell((1.0, 2.0), (0.0, 0.0), ((lo, hi),), E, A, "driving", np.ones(2)))
+    return cells
+
+
+def test_stable_for_every_frozen_parameter_but_not_quadratically_stable():
+    k1, k2, c = 1.0, 9.0, 0.2
+    # every frozen k: x'' + c x' + k x = 0 with c, k > 0 is stable
+    for k in np.linspace(k1, k2, 9):
+        assert np.linalg.eigvals([[0, 1], [-k, -c]]).real.max() < 0
+    # switching k by the state (soft while moving outwards) pumps energy in: a common quadratic
+    # Lyapunov function would decrease along it, so none exists
+    run = solve_ivp(lambda t, x: [x[1], -(k1 if x[0] * x[1] > 0 else k2) * x[0] - c * x[1]],
+                    (0.0, 60.0), [1.0, 0.0], max_step=0.01)
+    assert np.hypot(*run.y[:, -1]) > 1e6
+    common = certify_box(_oscillators(k1, k2, c), form="frozen-speed", p_over_box="common")
+    assert not common.proved and common.verdict is Verdict.NOT_PROVED
+    dependent = certify_box(_oscillators(k1, k2, c), form="frozen-speed",
+                            p_over_box="multilinear")
+    assert dependent.proved and verify_box(dependent).ok
+
+
+def test_a_forged_P_over_the_box_is_refused():
+    cert = certify_box(_oscillators(1.0, 9.0, 0.2), form="frozen-speed")
+    assert cert.proved
+    common = cert.P.copy()
+    common[:, :, :, 1] = common[:, :, :, 0]          # one P for both ends of the box
+    assert not verify_box(type(cert)(**{**cert.__dict__, "P": common})).ok
+    assert not verify_box(type(cert)(**{**cert.__dict__, "p_over_box": "common"})).ok
+
+
+@pytest.fixture(scope="module")
+def corner(paper_like):
+    """Table 2 with the rotor's spin anywhere from 5000 to 30000 rpm, 40-80 m/s."""
+    schedule = table2_schedule(active_vehicle(paper_like))
+    box = _box(paper_like, "gyroscope.spin_speed_rpm=5000:30000")
+    return paper_like, schedule, box, certify_over_box(paper_like, schedule,
+                                                        Region((40.0, 80.0)), box, pieces=2)
+
+
+def test_a_box_with_an_unstable_corner_is_refuted_there(corner):
+    vehicle, schedule, box, cert = corner
+    assert cert.verdict is Verdict.REFUTED
+    ce = cert.counterexample
+    assert dict(ce.parameters) == {"gyroscope.spin_speed_rpm": pytest.approx(5000.0)}
+    assert ce.eigenvalue.real > 0
+    at = box.vehicle_at(vehicle, [0.0])
+    lin = closed_loop(linearise(vehicle_model(active_vehicle(at)), [ce.speed]), schedule)
+    fresh = np.linalg.eigvals(np.linalg.solve(lin.E[0], lin.A[0]))
+    assert np.min(np.abs(fresh - ce.eigenvalue)) < 1e-8 * (1 + abs(ce.eigenvalue))
+    nominal = closed_loop(linearise(vehicle_model(active_vehicle(vehicle)), [ce.speed]),
+                          schedule)
+    assert np.linalg.eigvals(np.linalg.solve(nominal.E[0], nominal.A[0])).real.max() < 0
+    assert cert.statement().startswith("refuted:") and "5000" in cert.statement()
+
+
+def test_the_eigenvalue_sensitivity_is_exact(corner):
+    vehicle, schedule, box, cert = corner
+    q = np.array([47.0, 0.37])
+    value, grad = abscissa(cert.form, schedule, q[0], q[1:])
+    for i, h in enumerate((1e-5, 1e-7)):
+        e = np.zeros(2)
+        e[i] = h
+        up = abscissa(cert.form, schedule, (q + e)[0], (q + e)[1:])[0]
+        down = abscissa(cert.form, schedule, (q - e)[0], (q - e)[1:])[0]
+        assert grad[i] == pytest.approx((up - down) / (2 * h), rel=1e-5, abs=1e-9)
+
+
+# -- the certificate file ---------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def proved_file(paper_like, tmp_path_factory):
+    schedule = table2_schedule(active_vehicle(paper_like))
+    box = _box(paper_like, "rider.scaled_mass=-20%:+20%", "rear_tyre.cornering_stiffness=-20%:+20%")
+    cert = certify_over_box(paper_like, schedule, Region((20.0, 40.0)), box, pieces=2)
+    assert cert.proved, cert.statement()
+    path = tmp_path_factory.mktemp("box") / "cert.json"
+    cert.save(path)
+    return cert, path
+
+
+def test_a_proved_box_certificate_verifies_and_loads(proved_file, paper_like):
+    cert, path = proved_file
+    report = verify_file(path, paper_like)
+    assert report.valid and report.statement == cert.statement()
+    again = BoxScheduleCertificate.load(path)
+    assert again.proved and again.to_dict(timing=False) == cert.to_dict(timing=False)
+
+
+def _tampered(path, tmp_path, change):
+    data = json.loads(path.read_text())
+    change(data)
+    out = tmp_path / "tampered.json"
+    out.write_text(json.dumps(data))
+    return verify_file(out)
+
+
+@pytest.mark.parametrize("what, change", [
+    ("P changed at one corner", lambda d: d["P"][0][0][0][0][0][0].__setitem__(
+        0, d["P"][0][0][0][0][0][0][0] * 0.5)),
+    ("a wider box", lambda d: d["uncertain"][0].__setitem__("low", 20.0)),
+    ("another vehicle", lambda d: d["vehicle_parameters"]["rider"].__setitem__("mass", 40.0)),
+    ("a cell dropped", lambda d: (d["cells"].pop(), d["P"].pop())),
+    ("a statement that claims more", lambda d: d.__setitem__(
+        "statement", d["statement"].replace("20-40 m/s", "5-40 m/s"))),
+    ("a bigger margin claimed than held", lambda d: d.__setitem__("margin", 1e9)),
+    ("a bad balancing", lambda d: d["cells"][0].__setitem__(
+        "scale", [-1.0] * len(d["cells"][0]["scale"]))),
+])
+def test_a_tampered_box_certificate_is_refused(proved_file, tmp_path, what, change):
+    _, path = proved_file
+    assert not _tampered(path, tmp_path, change).valid, what
+
+
+# -- bad input ---------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("spec, message", [
+    ("rider.mas=1:2", "no such field"),
+    ("rider.mass=40:30", "empty interval"),
+    ("rider.mass=35:35", "empty interval"),
+    ("rider.mass=-1:30", "must be > 0 kg"),
+    ("rider.lean=1:2", "not a number"),
+    ("rider.inertia=1:2", "not a number"),
+    ("rider.mass=1:x", "FIELD=LOW:HIGH"),
+    ("rider.mass", "FIELD=LOW:HIGH"),
+    ("rider.mass=nan:40", "finite"),
+])
+def test_bad_uncertain_parameters_are_one_line(reference, spec, message):
+    with pytest.raises(ParameterError, match=message) as info:
+        parse_uncertain(spec, reference)
+    assert "\n" not in str(info.value)
+
+
+def test_a_box_declared_twice_or_too_large_is_refused(reference):
+    one = parse_uncertain("rider.mass=30:40", reference)
+    with pytest.raises(ParameterError, match="declared twice"):
+        Uncertainty((one, one))
+    many = tuple(parse_uncertain(f"{f}=-10%:+10%", reference) for f in (
+        "rider.mass", "rear_tyre.cornering_stiffness", "front_tyre.cornering_stiffness",
+        "rear_tyre.relaxation_length", "front_tyre.relaxation_length"))
+    with pytest.raises(ParameterError, match="at most 4"):
+        Uncertainty(many)
+
+
+def test_a_field_the_model_reaches_non_affinely_is_refused(reference):
+    box = _box(reference, "rear_wheel.radius=0.29:0.31")
+    box.affine_parameters(reference)         # a plain length: affine
+    # the model takes 1 / sigma_0^2 of the non-linear spring's scale
+    spring = with_overrides(reference, {"gyroscope.swing_spring_scale": 0.5})
+    with pytest.raises(ParameterError, match="swing_spring_inverse_square does not depend "
+                                             "affinely"):
+        _box(spring, "gyroscope.swing_spring_scale=0.4:0.6").affine_parameters(spring)
