@@ -34,13 +34,16 @@ from .optimal.guess import initial_guess
 from .optimal.transcription import forget_transcriptions
 from .problems.calibration import load_calibration
 from .robust.lpv import closed_loop_cells, lpv_form
+from .robust.box_certificate import certify_over_box
 from .robust.lyapunov import certify
+from .robust.uncertainty import Uncertainty, parse_uncertain
 from .robust.region import Region
-from .simulation import RiderGains, cornering, simulate
+from .simulation import RiderGains, cornering, simulate, tune_rider
 from .simulation.integrate import closed_loop_expressions, forget_compiled
 from .stabilisers import with_stabiliser
 from .stabilisers.active import active_vehicle, named_schedule, table2_schedule
 from .stabilisers.discrete import discrete_controller
+from .studies.monte_carlo import run_monte_carlo
 from .vehicle import load_vehicle
 from .vehicle.overrides import with_rider_lean
 
@@ -211,6 +214,7 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
         *cert_rows,
         *ocp_rows,
         *_calibration_rows(slow),
+        _monte_carlo_row(vehicle),
         *_controller_rows(vehicle, repeats),
     ]
 
@@ -297,7 +301,58 @@ def _certificate_rows(vehicle, repeats: int) -> list[BenchRow]:
             ours_t, f"the same LMIs with SCS ({verdict})", alt_t,
             alternative_failed=not alt.proved and not stopped,
             alternative_stopped=stopped and not alt.proved))
-    return rows
+    return rows + [_box_certificate_row(active, schedule)]
+
+
+# the box of the robust issue's benchmark: a 50-120 kg rider (the reference's 35 kg upper body
+# taken as an 80 kg rider's, scaled with it) and both cornering stiffnesses +-20 %
+BENCH_BOX = ("rider.scaled_mass=21.875:52.5", "rear_tyre.cornering_stiffness=-20%:+20%",
+             "front_tyre.cornering_stiffness=-20%:+20%")
+
+
+def _box_certificate_row(active, schedule) -> BenchRow:
+    """Table 2 over 20-60 m/s at constant speed for every vehicle of ``BENCH_BOX``, Clarabel
+    against SCS on the same LMIs (form and cells built in each run; one run each: a minute)."""
+    box = Uncertainty(tuple(parse_uncertain(spec, active) for spec in BENCH_BOX))
+    region = Region((20.0, 60.0))
+
+    def run(solver, options=None):
+        return certify_over_box(active, schedule, region, box, solver=solver, search=False,
+                                solver_options=options)
+    ours_t, ours = _measure(lambda: run("CLARABEL"), 1)
+    alt_t, alt = _measure(lambda: run("SCS", {"time_limit_secs": SCS_BUDGET}), 1)
+    stopped = alt.result.solve_time_s >= SCS_BUDGET
+    r = ours.result
+    return BenchRow(f"certify Table 2 at every constant speed 20-60 m/s and every vehicle of a "
+                    f"3-parameter box ({r.variables} variables, {r.blocks} LMI blocks)",
+                    f"descriptor LPV over the box, Bernstein LMIs, Clarabel ({ours.verdict.value})",
+                    ours_t, f"the same LMIs with SCS ({'stopped at ' + format(SCS_BUDGET, 'g') + ' s, ' if stopped else ''}{alt.verdict.value})",
+                    alt_t, alternative_failed=not alt.proved and not stopped,
+                    alternative_stopped=stopped and not alt.proved)
+
+
+MONTE_CARLO_SAMPLES = 256     # the shipped study's
+
+
+def _monte_carlo_row(vehicle) -> BenchRow:
+    """The Monte-Carlo study's samples (the 40 deg corner, Table 2, the box of BENCH_BOX) on
+    two local worker processes against one; the same rows either way (tested)."""
+    tyres = {k: dataclasses.replace(getattr(vehicle, k), aligning_coefficient=0.0)
+             for k in ("front_tyre", "rear_tyre")}
+    active = active_vehicle(dataclasses.replace(vehicle, **tyres))
+    schedule = table2_schedule(active)
+    box = Uncertainty(tuple(parse_uncertain(spec, active) for spec in BENCH_BOX))
+    manoeuvre = cornering(15.0, 40.0, 5.0)
+    rider = tune_rider(active, 15.0, schedule)
+
+    def run(workers):
+        return run_monte_carlo(active, schedule, box, manoeuvre, rider,
+                               samples=MONTE_CARLO_SAMPLES, workers=workers)
+    two = _best(lambda: run(2), 1)
+    one = _best(lambda: run(1), 1)
+    return BenchRow(f"Monte Carlo: {MONTE_CARLO_SAMPLES} vehicles of the box through the 40 deg "
+                    "corner", "two local worker processes (each builds its simulator)", two,
+                    "one process", one)
 
 
 def _ocp_rows(intervals: int = 200, repeats: int = 1) -> list[BenchRow]:

@@ -58,6 +58,7 @@ from .bench import hardware_line
 from .errors import ParameterError
 from .files import atomic_write_text, finish_output, start_output
 from .mdtext import md_cell, md_code, md_text
+from .processes import one_thread_each
 from .studies import load_study, run_study, shipped_studies_dir
 from .studies.claims import PaperClaims
 from .studies.runner import setting_text, variant_row
@@ -391,7 +392,7 @@ def _run_parallel(jobs: list, workers: int, done) -> None:
     pending = list(jobs)
     pool: list[_Worker] = []
     try:
-        with _one_thread_each():
+        with one_thread_each():
             for _ in range(min(workers, len(jobs))):
                 pool.append(_Worker(get_context("spawn")))
         for worker in pool:
@@ -424,30 +425,6 @@ def _stop(pool: list) -> None:
             worker.process.kill()
         worker.process.join()
         worker.conn.close()
-
-
-# Each worker keeps to one core: OpenBLAS would start a thread per core in every worker
-# (two workers, four threads on two cores; the quick report 137 -> 130 s of work with one)
-# BLAS, and the OCPs' interval maps (optimal/nlp.py): two workers on two cores leave none free
-_THREAD_LIMITS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
-                  "GYRODESIGN_THREADS")
-
-
-@contextlib.contextmanager
-def _one_thread_each():
-    """The workers spawned inside start with one BLAS thread and one interval-map thread
-    each (unless the caller set a limit); the parent's environment is restored after."""
-    saved = {k: os.environ.get(k) for k in _THREAD_LIMITS}
-    for k in _THREAD_LIMITS:
-        os.environ.setdefault(k, "1")
-    try:
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
 
 
 # -- what the report says about its run --------------------------------------------------------

@@ -119,7 +119,7 @@ def _vehicle_and_region(vehicle: str, gyro, speeds: str, accel: str, jerk):
 
 def _box(vehicle, specs, p_over_box: str, exact_only: dict):
     """The uncertainty box of --uncertain, validated before any computation."""
-    from ..robust.uncertainty import Uncertainty, parse_uncertain
+    from ..robust.uncertainty import MAX_UNCERTAIN, Uncertainty, parse_uncertain
 
     if p_over_box not in ("multilinear", "common"):
         raise ParameterError(f"p_over_box = {p_over_box!r}: must be multilinear or common")
@@ -127,7 +127,11 @@ def _box(vehicle, specs, p_over_box: str, exact_only: dict):
     if given:
         raise ParameterError(f"--{given[0]}: not with --uncertain (a certificate over a box "
                              "uses P affine in speed, no refinement rounds and no polish)")
-    return Uncertainty(tuple(parse_uncertain(spec, vehicle) for spec in specs))
+    box = Uncertainty(tuple(parse_uncertain(spec, vehicle) for spec in specs))
+    if len(box) > MAX_UNCERTAIN:
+        raise ParameterError(f"--uncertain: {len(box)} parameters; a certificate takes at "
+                             f"most {MAX_UNCERTAIN} (its cells grow as (degree + 1)^k)")
+    return box
 
 
 def _certify_over_box(vehicle, gains, region, box, options: dict, out, json_out: bool,

@@ -42,7 +42,7 @@ def study_run(
     out_dir = output_folder(out) if out else None   # the default needs the study's name
     spec = load_study(shipped_file(file, "studies"), dict(parse_setting(text) for text in set_ or []), vehicle)
     out_dir = out_dir or output_folder(Path("results") / spec.name)
-    with progress_bar(progress_steps(spec), quiet, spec.name) as tick:
+    with progress_bar(progress_steps(spec, quick), quiet, spec.name) as tick:
         result = run_study(spec, out_dir, quick=quick, progress=tick)
     if json_out:
         print_json({"study": spec.name, "out": str(out_dir), "all_met": result.all_met,

@@ -69,14 +69,13 @@ def _vandermonde_fit(values: np.ndarray, nodes) -> np.ndarray:
 
 @dataclass(frozen=True)
 class BoxForm:
-    """Per piece: E(rho), A(u, a, rho), T(u, a, rho) as monomial coefficients over
-    (u, a, rho_1..rho_k) (E with degree 0 in u and a), left-multiplied by E(centre)^-1;
-    B constant; X(u, a, rho) the longitudinal force that selects the piece."""
+    """Per piece: E(rho), A(u, a, rho), T(u, a, rho), B(rho) as monomial coefficients over
+    (u, a, rho_1..rho_k) (E and B with degree 0 in u and a), left-multiplied by
+    E(centre)^-1 (all but T); X(u, a, rho) the longitudinal force that selects the piece."""
 
     state_names: tuple[str, ...]
     uncertainty: Uncertainty
-    pieces: dict                 # name -> (E terms, A terms, T terms)
-    B: np.ndarray
+    pieces: dict                 # name -> (E terms, A terms, T terms, B terms)
     force: np.ndarray
     input_names: tuple[str, ...]
     degrees: dict                # matrix name -> degree per coordinate (u, a, rho...)
@@ -90,22 +89,21 @@ class BoxForm:
         point = np.concatenate([[u, a], np.atleast_1d(rho)])[None, :]
         return "driving" if float(monomials(self.force, point)[0]) >= 0 else "braking"
 
-    def matrices(self, points, piece: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(E, A, T) at the rows (u, a, rho...) of ``points``."""
-        E, A, T = self.pieces[piece]
-        return tuple(monomials(M, points) for M in (E, A, T))
+    def matrices(self, points, piece: str) -> tuple[np.ndarray, ...]:
+        """(E, A, T, B) at the rows (u, a, rho...) of ``points``."""
+        return tuple(monomials(M, points) for M in self.pieces[piece])
 
     def closed_loop(self, points, schedule, piece: str) -> tuple[np.ndarray, np.ndarray]:
         """(E, A - b_sigma K(u, a) T) at the rows of ``points``; the open loop without a
         schedule."""
         points = np.atleast_2d(points)
-        E, A, T = self.matrices(points, piece)
+        E, A, T, B = self.matrices(points, piece)
         if schedule is None:
             return E, A
         idx = [self.state_names.index(s) for s in CONTROLLED_STATES]
         j = self.input_names.index("swing_torque")
         K = schedule.at(points[:, 0], points[:, 1])
-        return E, A - self.B[None, :, j:j + 1] * np.einsum("mc,mcn->mn", K, T[:, idx, :])[:, None, :]
+        return E, A - B[:, :, j:j + 1] * np.einsum("mc,mcn->mn", K, T[:, idx, :])[:, None, :]
 
 
 def _symbolic(vehicle, uncertainty: Uncertainty):
@@ -169,7 +167,6 @@ def box_form(vehicle, uncertainty: Uncertainty, acceleration: float | None = Non
     numeric = ca.Function("box", [u, a, rho], list(exprs))
     centre = np.full(k, 0.5)
     left = np.linalg.inv(np.array(numeric(10.0, 0.0, centre)[0]))
-    B0 = np.array(numeric(10.0, 0.0, centre)[2])
     force = lambda uu, aa: [float(numeric(uu, aa, r)[4]) for r in (np.zeros(k), np.ones(k))]
     if acceleration is None:
         sides = dict(_SIDES, braking=_braking_accelerations(lambda uu, aa: max(force(uu, aa))))
@@ -194,7 +191,7 @@ def box_form(vehicle, uncertainty: Uncertainty, acceleration: float | None = Non
     if residual > RESIDUAL_LIMIT:
         raise ParameterError(f"LPV form over the box: relative residual {residual:.1e} at "
                              f"random points (above {RESIDUAL_LIMIT:g}); not exact")
-    return BoxForm(names, uncertainty, pieces, left @ B0, force_terms,
+    return BoxForm(names, uncertainty, pieces, force_terms,
                    ("steer_torque", "swing_torque", "lean_torque"),
                    {k_: tuple(int(x) for x in d) for k_, d in degrees.items()}, residual)
 
@@ -218,14 +215,14 @@ def _piece(numeric, symbols, exprs, side: str, accels, left, rng):
                                     f"{label}(u, a_x, rho)")
                             for var in [u, a, *[rho[j] for j in range(k)]])
                for label, M in (("E", E), ("A", A), ("B", B), ("T", T))}
-    if degrees["E"][:2] != (0, 0) or any(degrees["B"]):
-        raise ParameterError("LPV form over the box: E must not depend on speed or "
-                             "acceleration, nor B on anything")
+    if degrees["E"][:2] != (0, 0) or degrees["B"][:2] != (0, 0):
+        raise ParameterError("LPV form over the box: E and B must not depend on speed or "
+                             "acceleration")
     terms, error = [], 0.0
     points = np.column_stack([rng.uniform(0.5, 80.0, _CHECK_POINTS),
                               rng.uniform(*accels, _CHECK_POINTS),
                               rng.uniform(0, 1, (_CHECK_POINTS, k))])
-    for label, out in (("E", 0), ("A", 1), ("T", 3)):
+    for label, out in (("E", 0), ("A", 1), ("T", 3), ("B", 2)):
         d = degrees[label]
         nodes = [np.linspace(*_SPEEDS, d[0] + 1),
                  np.linspace(*accels, d[1] + 1) if d[1] else np.array([accels[0]])] \
@@ -298,7 +295,9 @@ def box_cells(form: BoxForm, schedule, region: Region, *, pieces: int = 1, edges
     gain = 0 if schedule is None else 1
     du = max(dA[0], dT[0] + gain)
     da = 0 if a_lo == a_hi else max(dA[1], dT[1] + (gain if scheduled_a else 0))
-    drho = [max(x, y) for x, y in zip(dA[2:], dT[2:])]
+    dB = form.degrees["B"]
+    drho = [max(x, y + (z if schedule is not None else 0))
+            for x, y, z in zip(dA[2:], dT[2:], dB[2:])]
     rng = np.random.default_rng(0)
     cells = []
     for ua, ub in zip(edges[:-1], edges[1:]):

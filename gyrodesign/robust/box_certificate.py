@@ -22,20 +22,19 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import ParameterError
-from ..results import Result
-from ..stabilisers.active import GainSchedule, active_vehicle
 from ..files import read_json
+from ..stabilisers.active import GainSchedule, active_vehicle
 from ..vehicle import Vehicle, load_vehicle
 from ..vehicle.io import vehicle_from_dict, vehicle_to_dict
 from .box import BoxCell, BoxForm, box_cells, box_form
 from .box_lyapunov import BOX_FORMS, P_OVER_BOX, BoxCertificate, certify_box, verify_box
 from .box_search import find_box_counterexample
-from .certificate import assumptions
+from .certificate import Attempt, assumptions
 from .counterexample import Counterexample
 from .lpv import speed_edges
 from .lyapunov import Check, Verdict
 from .region import Region
-from .uncertainty import Uncertainty, parse_uncertain
+from .uncertainty import MAX_UNCERTAIN, Uncertainty, parse_uncertain
 from .verification import (Verification, _array, _differences, _pair, _schedule,
                            parameters_digest, verify_file as verify_exact_file)
 
@@ -52,7 +51,7 @@ def _form_of(region: Region) -> str:
 
 
 @dataclass(frozen=True)
-class BoxScheduleCertificate(Result):
+class BoxScheduleCertificate(Attempt):
     """A certificate attempt for one schedule over a region and a box of vehicles."""
 
     vehicle: Vehicle
@@ -67,19 +66,6 @@ class BoxScheduleCertificate(Result):
     counterexample: Counterexample | None = None
     searched: bool = False
 
-    @property
-    def proved(self) -> bool:
-        return self.result.proved
-
-    @property
-    def ok(self) -> bool:
-        return self.proved
-
-    @property
-    def verdict(self) -> Verdict:
-        if not self.proved and self.counterexample is not None:
-            return Verdict.REFUTED
-        return self.result.verdict
 
     def assumptions(self) -> str:
         return assumptions(self.vehicle) + "; the uncertain parameters constant in time"
@@ -192,7 +178,8 @@ def certify_over_box(vehicle, schedule: GainSchedule, region: Region,
                      uncertainty: Uncertainty, *, p_over_box: str = "multilinear",
                      pieces: int = 4, accel_pieces: int = 1, box_pieces: int = 1,
                      decay: float = 0.0, margin: float = 1e-3, solver: str = "CLARABEL",
-                     search: bool = True, progress=lambda text: None) -> BoxScheduleCertificate:
+                     solver_options: dict | None = None, search: bool = True,
+                     progress=lambda text: None) -> BoxScheduleCertificate:
     """Try to prove ``schedule`` stabilises every vehicle of the box of ``uncertainty`` over
     ``region``; where it fails, search for a counterexample (module doc).
 
@@ -211,6 +198,9 @@ def certify_over_box(vehicle, schedule: GainSchedule, region: Region,
     if not len(uncertainty):
         raise ParameterError("certify_over_box: no uncertain parameter (certify_schedule "
                              "certifies the exact vehicle)")
+    if len(uncertainty) > MAX_UNCERTAIN:
+        raise ParameterError(f"uncertain: {len(uncertainty)} parameters; a certificate takes "
+                             f"at most {MAX_UNCERTAIN} (its cells grow as (degree + 1)^k)")
     if p_over_box not in P_OVER_BOX:
         raise ParameterError(f"p_over_box = {p_over_box!r}: must be one of "
                              f"{', '.join(P_OVER_BOX)}")
@@ -224,7 +214,8 @@ def certify_over_box(vehicle, schedule: GainSchedule, region: Region,
     cells = box_cells(form, schedule, region, pieces=pieces, accel_pieces=accel_pieces,
                       box_pieces=box_pieces)
     result = certify_box(cells, form=_form_of(region), p_over_box=p_over_box, decay=decay,
-                         margin=margin, jerk=region.jerk, solver=solver, progress=progress)
+                         margin=margin, jerk=region.jerk, solver=solver,
+                         solver_options=solver_options, progress=progress)
     cert = BoxScheduleCertificate(vehicle, schedule, region, uncertainty, pieces, accel_pieces,
                                   box_pieces, form, result)
     if cert.proved or not search or result.verdict is Verdict.UNKNOWN:

@@ -36,7 +36,7 @@ import numpy as np
 from ..errors import ParameterError
 from . import bernstein
 from .box import BoxCell
-from .lyapunov import ROUND_OFF, Check, Verdict, solver_defaults
+from .lyapunov import ROUND_OFF, Check, Verdict, solver_defaults, verdict_of
 from .unknowns import Unknowns
 
 __all__ = ["BOX_FORMS", "P_OVER_BOX", "BoxCertificate", "box_blocks", "certify_box", "verify_box"]
@@ -77,12 +77,7 @@ class BoxCertificate:
 
     @property
     def verdict(self) -> Verdict:
-        if self.proved:
-            return Verdict.PROVED
-        if self.status.startswith("unknown") or self.status in ("not solved", "user_limit",
-                                                                 "solver_error"):
-            return Verdict.UNKNOWN
-        return Verdict.NOT_PROVED
+        return verdict_of(self.proved, self.status)
 
 
 def _corner_shape(cell: BoxCell, form: str, p_over_box: str) -> tuple[int, ...]:
@@ -188,10 +183,13 @@ def _groups(keys) -> list[list[int]]:
 
 def certify_box(cells: list[BoxCell], *, form: str, p_over_box: str = "multilinear",
                 decay: float = 0.0, margin: float = 1e-3, jerk: float | None = None,
-                solver: str = "CLARABEL", progress=lambda text: None) -> BoxCertificate:
+                solver: str = "CLARABEL", solver_options: dict | None = None,
+                progress=lambda text: None) -> BoxCertificate:
     """Solve the LMIs for P over ``cells`` as feasibility problems, one per group of cells
     that share no variable (every group, so that the failing ones are all named:
-    ``BoxCertificate.failing``), and verify the answer with numpy (``verify_box``)."""
+    ``BoxCertificate.failing``), and verify the answer with numpy (``verify_box``).
+    ``solver_options`` go to the solver on top of ours; a ``time_limit_secs`` among them is
+    one budget for all the groups (a group it stops is "unknown")."""
     if form not in BOX_FORMS or p_over_box not in P_OVER_BOX:
         raise ParameterError(f"form = {form!r}, p_over_box = {p_over_box!r}: must be one of "
                              f"{', '.join(BOX_FORMS)} and of {', '.join(P_OVER_BOX)}")
@@ -199,10 +197,18 @@ def certify_box(cells: list[BoxCell], *, form: str, p_over_box: str = "multiline
     keys = _node_keys(cells, form, p_over_box)
     groups = _groups(keys)
     corners, statuses = [None] * len(cells), []
+    options = {**solver_defaults(solver), **(solver_options or {})}
+    budget = options.pop("time_limit_secs", None)
     for g, members in enumerate(groups):
         progress(f"LMI problem {g + 1}/{len(groups)}: {len(members)} cells")
+        if budget is not None:
+            if cert.solve_time_s >= budget:
+                statuses.append("unknown (time limit)")
+                cert = replace(cert, failing=cert.failing + tuple(members))
+                continue
+            options["time_limit_secs"] = budget - cert.solve_time_s
         found, status, sizes, seconds = _solve_group([cells[i] for i in members],
-                                                     [keys[i] for i in members], cert)
+                                                     [keys[i] for i in members], cert, options)
         cert = replace(cert, variables=cert.variables + sizes[0], blocks=cert.blocks + sizes[1],
                        solve_time_s=cert.solve_time_s + seconds)
         statuses.append(status)
@@ -218,7 +224,7 @@ def certify_box(cells: list[BoxCell], *, form: str, p_over_box: str = "multiline
     return replace(cert, check=verify_box(cert))
 
 
-def _solve_group(cells, keys, cert: BoxCertificate):
+def _solve_group(cells, keys, cert: BoxCertificate, options: dict):
     """(corner tensors per cell or None, status, (variables, blocks), seconds) of one group."""
     import cvxpy as cp
 
@@ -243,7 +249,7 @@ def _solve_group(cells, keys, cert: BoxCertificate):
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=cert.solver, **solver_defaults(cert.solver))
+            problem.solve(solver=cert.solver, **options)
         status = problem.status
     except cp.error.SolverError as exc:
         status = f"unknown (solver error: {str(exc).splitlines()[0]})"

@@ -66,14 +66,15 @@ def abscissa(form: BoxForm, schedule, u: float, rho, piece: str = "driving"):
     scale = w.conj() @ E @ v
     idx = [form.state_names.index(s) for s in CONTROLLED_STATES]
     j = form.input_names.index("swing_torque")
-    b = form.B[:, j]
-    E_terms, A_terms, T_terms = form.pieces[piece]
+    E_terms, A_terms, T_terms, B_terms = form.pieces[piece]
     K = schedule.at(float(u))
+    b, KT = _at(B_terms, point)[:, j], K @ _at(T_terms, point)[idx, :]
     grad = []
     for axis in [0] + list(range(2, form.dims)):
-        dA = _at(monomial_derivative(A_terms, axis), point)
         dT = _at(monomial_derivative(T_terms, axis), point)[idx, :]
-        dA = dA - np.outer(b, K @ dT)
+        db = _at(monomial_derivative(B_terms, axis), point)[:, j]
+        dA = (_at(monomial_derivative(A_terms, axis), point) - np.outer(b, K @ dT)
+              - np.outer(db, KT))
         if axis == 0:
             dA = dA - np.outer(b, _gain_slope(schedule, u) @ _at(T_terms, point)[idx, :])
         dE = _at(monomial_derivative(E_terms, axis), point)

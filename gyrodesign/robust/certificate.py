@@ -38,13 +38,33 @@ from .lyapunov import Certificate, Check, Verdict, certify, proved_statement
 from .region import Region
 from .verification import FORMAT, certificate_fields, checked, parameters_digest, rebuilt_cells
 
-__all__ = ["ScheduleCertificate", "assumptions", "certify_schedule"]
+__all__ = ["Attempt", "ScheduleCertificate", "assumptions", "certify_schedule"]
 
 ASKED_FORMS = ("quadratic", "parameter-dependent")   # what a caller chooses between
 
 
+class Attempt(Result):
+    """What a certificate attempt with a ``result`` (its Lyapunov LMIs) and a
+    ``counterexample`` (or None) says: proved, refuted (a counterexample), or the result's
+    own verdict."""
+
+    @property
+    def proved(self) -> bool:
+        return self.result.proved
+
+    @property
+    def ok(self) -> bool:
+        return self.proved
+
+    @property
+    def verdict(self) -> Verdict:
+        if not self.proved and self.counterexample is not None:
+            return Verdict.REFUTED
+        return self.result.verdict
+
+
 @dataclass(frozen=True)
-class ScheduleCertificate(Result):
+class ScheduleCertificate(Attempt):
     """A certificate attempt for one schedule on one vehicle and region (``ok``: proved;
     ``save`` writes the certificate file, ``load`` reads one and checks its proof again)."""
 
@@ -62,19 +82,6 @@ class ScheduleCertificate(Result):
     counterexample: Counterexample | None = None
     searched: bool = False        # a counterexample was searched for (and found or not)
 
-    @property
-    def proved(self) -> bool:
-        return self.result.proved
-
-    @property
-    def ok(self) -> bool:
-        return self.proved
-
-    @property
-    def verdict(self) -> Verdict:
-        if not self.proved and self.counterexample is not None:
-            return Verdict.REFUTED
-        return self.result.verdict
 
     @property
     def vehicle_name(self) -> str:

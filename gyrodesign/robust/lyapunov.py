@@ -116,6 +116,16 @@ class Verdict(str, enum.Enum):
 _UNDECIDED = ("not solved", "user_limit", "solver_error")
 
 
+def verdict_of(proved: bool, status: str) -> Verdict:
+    """Proved (P found and re-checked), unknown (the solver stopped without deciding: an
+    error, a limit) or not proved."""
+    if proved:
+        return Verdict.PROVED
+    if status.startswith("unknown") or status in _UNDECIDED:
+        return Verdict.UNKNOWN
+    return Verdict.NOT_PROVED
+
+
 @dataclass(frozen=True)
 class Check:
     """What ``verify`` found: every inequality holds (``ok``), the largest coefficient
@@ -172,11 +182,7 @@ class Certificate:
 
     @property
     def verdict(self) -> Verdict:
-        if self.proved:
-            return Verdict.PROVED
-        if self.status.startswith("unknown") or self.status in _UNDECIDED:
-            return Verdict.UNKNOWN
-        return Verdict.NOT_PROVED
+        return verdict_of(self.proved, self.status)
 
 
 def proved_statement(cert: "Certificate", region: Region) -> str:

@@ -29,10 +29,11 @@ from ..validate import shown
 from ..vehicle.io import field_unit, file_fields, vehicle_to_dict
 from ..vehicle.overrides import with_overrides
 
-__all__ = ["MAX_UNCERTAIN", "UncertainParameter", "Uncertainty", "parse_uncertain",
+__all__ = ["MAX_SAMPLED", "MAX_UNCERTAIN", "UncertainParameter", "Uncertainty", "parse_uncertain",
            "scaled_rider", "vehicle_with"]
 
-MAX_UNCERTAIN = 4    # the cells' size grows as (degree + 1)^k: beyond 4 nothing stays interactive
+MAX_UNCERTAIN = 4    # in a certificate: its cells grow as (degree + 1)^k, beyond 4 nothing stays interactive
+MAX_SAMPLED = 16     # in a Monte-Carlo study
 _USAGE = ("must be FIELD=LOW:HIGH (the field's file unit) or FIELD=-20%:+20% (of the "
           "vehicle's value), e.g. rear_tyre.cornering_stiffness=-20%:+20%")
 
@@ -103,10 +104,8 @@ class Uncertainty:
         if len(set(names)) != len(names):
             twice = next(n for n in names if names.count(n) > 1)
             raise ParameterError(f"uncertain {twice}: declared twice")
-        if len(names) > MAX_UNCERTAIN:
-            raise ParameterError(f"uncertain: {len(names)} parameters; at most "
-                                 f"{MAX_UNCERTAIN} (the certificate's size grows as "
-                                 "(degree + 1)^k)")
+        if len(names) > MAX_SAMPLED:
+            raise ParameterError(f"uncertain: {len(names)} parameters; at most {MAX_SAMPLED}")
         if "rider.scaled_mass" in names and {"rider.mass", "rider.inertia"} & set(names):
             raise ParameterError("uncertain rider.scaled_mass: sets rider.mass and "
                                  "rider.inertia, which are declared uncertain too")

@@ -386,19 +386,8 @@ def rebuilt_cells(d: dict, lpv: LPVModel, schedule, region: Region):
 
 def verify_file(path: str | Path, vehicle=None) -> Verification:
     """Re-check a certificate file (module doc); ``vehicle`` (a ``Vehicle``, a shipped set
-    name or a file): also confirm the certificate is that vehicle's.
-
-    Examples
-    --------
-    >>> import tempfile, pathlib, gyrodesign as gd
-    >>> paper_like = {"front_tyre.aligning_coefficient": 0.0,     # capsize as the paper's
-    ...               "rear_tyre.aligning_coefficient": 0.0}
-    >>> bike = gd.with_overrides(gd.load_vehicle("reference"), paper_like)
-    >>> path = pathlib.Path(tempfile.mkdtemp()) / "cert.json"
-    >>> _ = gd.certify_schedule(bike, gd.table2_schedule(bike), gd.Region((20.0, 40.0))).save(path)
-    >>> gd.verify_file(path).valid
-    True
-    """
+    name or a file): also confirm the certificate is that vehicle's.  (``gd.verify_file``
+    reads this kind and the box certificates: ``box_certificate.verify_file``.)"""
     d = read_certificate(path)
     statement, notes, _ = checked(d, vehicle)
     return Verification(not notes, statement, d["vehicle"], d["vehicle_sha256"], d["region"],

@@ -506,6 +506,21 @@ def certified(ctx, claim, *, variant: str, expect: bool = True, paper: str = "st
     return CheckResult(claim, paper, ours, met, cert.statement())
 
 
+def monte_carlo_rate(ctx, claim, *, variant: str, outcome: str, at_most: float,
+                     paper: str = "beyond the paper"):
+    """The share of ``variant``'s Monte-Carlo samples whose run ended by ``outcome`` ("fell",
+    "swing_stop", "tyre_saturated", "not_completed") is at most ``at_most`` (0 to 1)."""
+    mc = ctx.measurements[variant]
+    rate = mc.rate(outcome)
+    worst = [r for r in mc.rows if (r["stop"] != "completed" if outcome == "not_completed"
+                                    else r["stop"] == outcome)][:3]
+    note = "; ".join(f"sample {r['sample']}: " + ", ".join(
+        f"{p.field} = {r[p.field]:.4g}" for p in mc.uncertainty.parameters)
+        + f" ({r['stopped_by']})" for r in worst)
+    return CheckResult(claim, paper, f"{rate:.1%} of {len(mc.rows)} samples ({mc.sampler}, "
+                                     f"seed {mc.seed})", rate <= at_most, note)
+
+
 def _sized(row) -> str:
     """One sizing row as 'value: answer'."""
     if row["kind"] == "min_angular_momentum":
@@ -631,7 +646,7 @@ CHECKS = {f.__name__: f for f in (critical_speed, frequency_band, stable, unstab
                                    damping_similar, less_damped, parameter_threshold, impulse,
                                    gain_ratio, gain_slope, speed_insensitive, cornering_ratio,
                                    minimum_speed, map_point, peak, final, stable_except_steady_turns,
-                                   observer_stable, certified, sizing_bound,
+                                   observer_stable, certified, monte_carlo_rate, sizing_bound,
                                    sizing_trend, sizing_pendulum, sizing_lmi, lean_in_cost,
                                    calibration_met, calibration_recovered,
                                    calibration_intervals, not_evaluated)}
@@ -645,6 +660,7 @@ _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stab
                "cornering_ratio": "cornering", "minimum_speed": "cornering",
                "map_point": "design_map", "peak": "manoeuvre", "final": "manoeuvre",
                "observer_stable": "observer", "certified": "certificate",
+               "monte_carlo_rate": "monte_carlo",
                **{c: "sizing" for c in ("sizing_bound", "sizing_trend", "sizing_pendulum",
                                          "sizing_lmi")}, "lean_in_cost": "lean_in",
                **{c: "calibration" for c in ("calibration_met", "calibration_recovered",
@@ -652,7 +668,8 @@ _NEEDS_KIND = {**{c: "modes" for c in ("critical_speed", "frequency_band", "stab
 
 
 # check parameters with a closed set of values
-_CHOICES = {"verdict": ("proved", "not proved", "refuted", "unknown")}
+_CHOICES = {"verdict": ("proved", "not proved", "refuted", "unknown"),
+            "outcome": ("fell", "swing_stop", "tyre_saturated", "not_completed")}
 
 
 def validate_check(raw: Any, where: str, variants: list[str], kind: str,

@@ -29,15 +29,15 @@ from ..ranges import parse_interval, parse_range
 from ..robust.box_certificate import certify_over_box
 from ..robust.certificate import certify_schedule
 from ..robust.region import Region
-from ..robust.uncertainty import Uncertainty, parse_uncertain
-from ..simulation import (RiderGains, braking, cornering, simulate, standstill_recovery,
-                          tune_rider)
+from ..robust.uncertainty import MAX_UNCERTAIN, Uncertainty, parse_uncertain
+from ..simulation import (RiderGains, simulate, tune_rider)
 from ..stabilisers.active import closed_loop
 from ..stabilisers.observer import design_observer, observer_closed_loop
 from ..validate import number_array, real, shown, whole
 from ..vehicle.overrides import with_overrides
 from .calibration import run_calibration_study
 from .lean_in import run_lean_in
+from .monte_carlo import manoeuvre_of, monte_carlo_steps, run_monte_carlo_study
 from .outputs import KindResult, slug
 from .sizing import run_sizing
 
@@ -117,6 +117,19 @@ def _uncertain_list(value, key, where):
 _CERTIFY = {name: p.default
             for name, p in inspect.signature(certify_schedule).parameters.items()}
 
+# a manoeuvre's settings (the manoeuvre kind's, and a Monte-Carlo study's for each sample)
+_MANOEUVRE: dict[str, tuple[Any, Callable]] = {
+    "manoeuvre": ("cornering", lambda v, k, w: _choice(v, k, w, ("cornering", "braking",
+                                                                 "standstill_recovery"))),
+    "speed": (15.0, lambda v, k, w: _number(v, k, w, 0.0, 80, "m/s")),
+    "roll_deg": (40.0, lambda v, k, w: _number(v, k, w, -60, 60, "deg")),
+    "duration": (5.0, lambda v, k, w: _number(v, k, w, 0.5, 60, "s")),
+    "deceleration": (4.0, lambda v, k, w: _number(v, k, w, 0.1, 12, "m/s^2")),
+    "initial_roll_deg": (1.0, lambda v, k, w: _number(v, k, w, -60, 60, "deg")),
+    "rider": ("tuned", lambda v, k, w: _choice(v, k, w, ("tuned", "none"))),
+    "samples_per_second": (100, lambda v, k, w: _whole(v, k, w, 10, 2000, "1/s")),
+}
+
 # name -> (default, validator(value, key, where) -> value)
 _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
     "modes": {
@@ -140,17 +153,7 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         "y": ({"field": "gyroscope.swing_stiffness", "range": "0:1000:21"}, _axis),
         "modes": ("oscillatory", lambda v, k, w: _choice(v, k, w, ("oscillatory", "all"))),
     },
-    "manoeuvre": {
-        "manoeuvre": ("cornering", lambda v, k, w: _choice(v, k, w, ("cornering", "braking",
-                                                                     "standstill_recovery"))),
-        "speed": (15.0, lambda v, k, w: _number(v, k, w, 0.0, 80, "m/s")),
-        "roll_deg": (40.0, lambda v, k, w: _number(v, k, w, -60, 60, "deg")),
-        "duration": (5.0, lambda v, k, w: _number(v, k, w, 0.5, 60, "s")),
-        "deceleration": (4.0, lambda v, k, w: _number(v, k, w, 0.1, 12, "m/s^2")),
-        "initial_roll_deg": (1.0, lambda v, k, w: _number(v, k, w, -60, 60, "deg")),
-        "rider": ("tuned", lambda v, k, w: _choice(v, k, w, ("tuned", "none"))),
-        "samples_per_second": (100, lambda v, k, w: _whole(v, k, w, 10, 2000, "1/s")),
-    },
+    "manoeuvre": _MANOEUVRE,
     "observer": {
         "speeds": ("0.5:80:400", lambda v, k, w: (v, _range(v, k, w))),
         "accelerations": ([0.0, -4.0], lambda v, k, w: _accelerations(v, k, w)),
@@ -174,6 +177,15 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         "p_over_box": ("multilinear", lambda v, k, w: _choice(v, k, w, ("multilinear",
                                                                        "common"))),
         "box_pieces": (1, lambda v, k, w: _whole(v, k, w, 1, 4, "cells")),
+    },
+    "monte_carlo": {     # the box sampled, a manoeuvre per sample (monte_carlo.py)
+        "uncertain": ([], _uncertain_list),
+        "samples": (256, lambda v, k, w: _whole(v, k, w, 1, 4096, "samples")),
+        "sampler": ("sobol", lambda v, k, w: _choice(v, k, w, ("sobol", "latin_hypercube"))),
+        "seed": (0, lambda v, k, w: _whole(v, k, w, 0, 2 ** 31 - 1, "")),
+        # local processes (the outcome does not depend on them)
+        "workers": (2, lambda v, k, w: _whole(v, k, w, 1, 64, "processes")),
+        **{key: _MANOEUVRE[key] for key in _MANOEUVRE},
     },
     "sizing": {
         "problem": ("../problems/min_angular_momentum.toml", _path),
@@ -526,6 +538,17 @@ def validate_on_vehicle(kind: str, settings: dict, vehicle, where: str) -> None:
     """The settings that name vehicle fields checked on the study's (first) vehicle when the
     study is read: a design map's axes must be fields and both ends of each range valid
     values (an invalid end failed halfway through the map)."""
+    if kind in ("certificate", "monte_carlo"):
+        try:
+            box = Uncertainty(tuple(parse_uncertain(x, vehicle) for x in settings["uncertain"]))
+        except ParameterError as exc:
+            raise ParameterError(f"{where}: settings.uncertain: {exc}") from None
+        if kind == "monte_carlo" and not len(box):
+            raise ParameterError(f"{where}: settings.uncertain: a Monte-Carlo study needs at "
+                                 "least one uncertain field")
+        if kind == "certificate" and len(box) > MAX_UNCERTAIN:
+            raise ParameterError(f"{where}: settings.uncertain: {len(box)} fields; a "
+                                 f"certificate takes at most {MAX_UNCERTAIN}")
     if kind != "design_map":
         return
     for key in ("x", "y"):
@@ -537,27 +560,20 @@ def validate_on_vehicle(kind: str, settings: dict, vehicle, where: str) -> None:
                 raise ParameterError(f"{where}: settings.{key}: {exc}") from None
 
 
-def progress_steps(spec) -> int:
+def progress_steps(spec, quick: bool = False) -> int:
     """How many times ``run_kind`` calls its progress callback."""
     if spec.kind == "design_map":
         return spec.settings["y"][1].size
+    if spec.kind == "monte_carlo":
+        return len(spec.variants) * monte_carlo_steps(spec.settings["samples"], quick)
     return len(spec.variants)
 
 
 # -- non-linear manoeuvre (Figs. 8, 13) ---------------------------------------------------------
 
-def _manoeuvre(s):
-    """The manoeuvre the settings describe (each kind reads its own settings)."""
-    if s["manoeuvre"] == "braking":
-        return braking(s["speed"], s["deceleration"], s["initial_roll_deg"])
-    if s["manoeuvre"] == "standstill_recovery":
-        return standstill_recovery(s["speed"], s["initial_roll_deg"], s["duration"])
-    return cornering(s["speed"], s["roll_deg"], s["duration"])
-
-
 def _run_manoeuvre(spec, quick: bool, progress) -> KindResult:
     s = spec.settings
-    man = _manoeuvre(s)
+    man = manoeuvre_of(s)
     rate = min(s["samples_per_second"], 50) if quick else s["samples_per_second"]
     runs = {}
     for variant in spec.variants:
@@ -625,7 +641,8 @@ _RUNNERS = {"design_map": _run_design_map, "manoeuvre": _run_manoeuvre, "modes":
             "frequency_response": _run_frequency, "observer": _run_observer,
             "certificate": _run_certificate,
             "cornering": _run_cornering, "gyroscopic_torque": _run_gyroscopic_torque,
-            "sizing": run_sizing, "lean_in": run_lean_in, "calibration": _run_calibration}
+            "sizing": run_sizing, "lean_in": run_lean_in, "calibration": _run_calibration,
+            "monte_carlo": run_monte_carlo_study}
 
 
 def run_kind(spec, quick: bool = False, progress=lambda name: None) -> KindResult:

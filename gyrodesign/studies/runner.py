@@ -142,6 +142,8 @@ def variant_row(variant, code=str) -> dict:
 def setting_text(value, code=str) -> str:
     """A setting as the summaries print it (a parsed grid by the text it came from), through
     ``code`` (``mdtext.md_code`` in Markdown)."""
-    if isinstance(value, tuple):  # (text, parsed grid)
+    if isinstance(value, tuple) and isinstance(value[0], str):  # (text, parsed grid)
         return code(value[0])
+    if isinstance(value, tuple):  # an interval (LOW, HIGH)
+        return code(":".join(f"{x:g}" for x in value))
     return code(value)

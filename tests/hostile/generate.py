@@ -623,6 +623,29 @@ def _study_cases(c: _Corpus) -> dict[str, str]:
         "check-claim-missing": _drop(base, "checks.0.claim"),
         "check-unknown-parameter": _set(base, "checks.0.colour", "red"),
     }
+    # uncertain fields in the studies that take them, each refused when the study is read
+    certificate, monte_carlo = (_toml(f"studies/{name}.toml") for name in (
+        "certificate_table2_box", "monte_carlo_table2_cornering"))
+    for kind, study in (("certificate", certificate), ("monte-carlo", monte_carlo)):
+        bad.update({
+            f"{kind}-uncertain-no-field": _set(study, "settings.uncertain", ["rider.mas=1:2"]),
+            f"{kind}-uncertain-empty": _set(study, "settings.uncertain", ["rider.mass=40:30"]),
+            f"{kind}-uncertain-out-of-range": _set(study, "settings.uncertain",
+                                                   ["rider.mass=-1:30"]),
+            f"{kind}-uncertain-text": _set(study, "settings.uncertain", ["rider.lean=0:1"]),
+            f"{kind}-uncertain-number": _set(study, "settings.uncertain", 5),
+            f"{kind}-uncertain-list-of-numbers": _set(study, "settings.uncertain", [5]),
+        })
+    bad["monte-carlo-uncertain-none"] = _set(monte_carlo, "settings.uncertain", [])
+    bad["monte-carlo-samples-0"] = _set(monte_carlo, "settings.samples", 0)
+    bad["monte-carlo-sampler-bogus"] = _set(monte_carlo, "settings.sampler", "halton")
+    bad["monte-carlo-workers-0"] = _set(monte_carlo, "settings.workers", 0)
+    bad["certificate-uncertain-five"] = _set(certificate, "settings.uncertain", [
+        f"{f}=-10%:+10%" for f in ("rider.mass", "rear_tyre.cornering_stiffness",
+                                   "front_tyre.cornering_stiffness", "rear_tyre.relaxation_length",
+                                   "front_tyre.relaxation_length")])
+    bad["monte-carlo-outcome-bogus"] = _set(monte_carlo, "checks.0.outcome", "exploded")
+    bad["certificate-verdict-bogus"] = _set(certificate, "checks.0.verdict", "maybe")
     for label, data in bad.items():
         path = c.file(f"studies/{label}.toml", data)
         c.add(f"study-run/{label}", "study", "run", path, "--out", "{o}")

@@ -82,7 +82,7 @@ def test_the_form_over_the_box_is_each_vehicles_exact_form(paper_like, specs, ac
             a = 0.0 if acceleration is not None else float(rng.uniform(-6.0, 2.0))
             piece = own.piece_at(u, a)
             assert form.piece_at(u, a, rho) == piece
-            E, A, _ = form.matrices(np.concatenate([[u, a], rho])[None, :], piece)
+            E, A = form.matrices(np.concatenate([[u, a], rho])[None, :], piece)[:2]
             mine = _standard(E[0], A[0])
             theirs = own.matrix(own.pieces[piece][0], u, a)[0]
             assert np.abs(mine - theirs).max() < 1e-10 * np.abs(theirs).max()
@@ -93,7 +93,7 @@ def test_without_uncertainty_the_box_form_is_the_lpv_form(paper_like):
     form, exact = box_form(vehicle, Uncertainty()), lpv_form(vehicle)
     for u, a in ((3.0, 0.0), (30.0, 2.0), (60.0, -9.0)):
         piece = exact.piece_at(u, a)
-        E, A, T = form.matrices(np.array([[u, a]]), piece)
+        E, A = form.matrices(np.array([[u, a]]), piece)[:2]
         np.testing.assert_allclose(E[0], np.eye(len(form.state_names)), atol=1e-13)
         theirs = exact.matrix(exact.pieces[piece][0], u, a)[0]
         assert np.abs(A[0] - theirs).max() < 1e-12 * np.abs(theirs).max()
@@ -254,11 +254,12 @@ def test_a_box_declared_twice_or_too_large_is_refused(reference):
     one = parse_uncertain("rider.mass=30:40", reference)
     with pytest.raises(ParameterError, match="declared twice"):
         Uncertainty((one, one))
-    many = tuple(parse_uncertain(f"{f}=-10%:+10%", reference) for f in (
+    five = Uncertainty(tuple(parse_uncertain(f"{f}=-10%:+10%", reference) for f in (
         "rider.mass", "rear_tyre.cornering_stiffness", "front_tyre.cornering_stiffness",
-        "rear_tyre.relaxation_length", "front_tyre.relaxation_length"))
-    with pytest.raises(ParameterError, match="at most 4"):
-        Uncertainty(many)
+        "rear_tyre.relaxation_length", "front_tyre.relaxation_length")))   # sampled: fine
+    with pytest.raises(ParameterError, match="a certificate takes at most 4"):
+        certify_over_box(reference, table2_schedule(active_vehicle(reference)),
+                         Region((20.0, 40.0)), five)
 
 
 def test_a_field_the_model_reaches_non_affinely_is_refused(reference):

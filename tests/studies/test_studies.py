@@ -257,7 +257,7 @@ def test_shipped_study_runs_quick(path, quick_report):
     for check in spec.checks:
         assert md_cell(check.claim) in summary       # as text: "|jerk|" has escaped pipes
     # Every certificate a study writes re-checks from its file, and says what it claims.
-    from gyrodesign.robust.verification import verify_file
+    from gyrodesign.robust.box_certificate import verify_file      # either kind
 
     for name in result.files:
         if name.startswith("certificate_"):

@@ -1,0 +1,217 @@
+"""Monte-Carlo validation over a box of uncertain parameters on the non-linear model (issue 20,
+item 5).
+
+A certificate speaks of the linear loop; a stabiliser maker also wants to see what the
+non-linear vehicle does across the box.  The box is sampled (a scrambled Sobol sequence or a
+Latin hypercube, seeded, so a study gives the same samples every run), every sample's vehicle
+runs the manoeuvre with the rider and gains held (a rider does not retune to a tyre, nor
+the stabiliser to a passenger), and what happened is counted: falls, swing-stop hits, and
+the peak swing angle and torque as distributions.
+
+Each sample is a task that carries its vehicle (a dataclass, never a CasADi object); a
+worker builds its simulator once per configuration.  Tasks run on local processes (spawn,
+one BLAS thread each) until the sweep engine of issue 21 exists; inside a process that may
+not start children (a report worker) they run in it, one after the other.  The outcome does
+not depend on the number of workers: each sample is computed alone and the rows are sorted
+by sample.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.stats import qmc
+
+from ..errors import ParameterError
+from ..processes import one_thread_each
+from .. import plots
+from ..files import csv_text
+from ..robust.uncertainty import Uncertainty, parse_uncertain
+from ..simulation import RiderGains, braking, cornering, simulate, standstill_recovery, tune_rider
+from ..simulation.integrate import Stop
+from .outputs import KindResult, slug
+
+__all__ = ["SAMPLERS", "MonteCarlo", "box_samples", "manoeuvre_of", "monte_carlo_steps",
+           "run_monte_carlo",
+           "run_monte_carlo_study"]
+
+SAMPLERS = ("sobol", "latin_hypercube")
+_CHUNK = 4          # samples per task: large enough that process overhead stays small
+
+
+def box_samples(k: int, count: int, sampler: str, seed: int) -> np.ndarray:
+    """``count`` points of [0, 1]^k (rows), reproducible from ``seed``."""
+    if sampler not in SAMPLERS:
+        raise ParameterError(f"sampler = {sampler!r}: must be one of {', '.join(SAMPLERS)}")
+    if sampler == "sobol":       # a power of 2 keeps the sequence balanced: its first count
+        power = max(0, (count - 1).bit_length())
+        return qmc.Sobol(d=k, scramble=True, seed=seed).random_base2(power)[:count]
+    return qmc.LatinHypercube(d=k, seed=seed).random(count)
+
+
+@dataclass(frozen=True)
+class MonteCarlo:
+    """The samples' outcomes (one row each, in sample order) and how they were drawn."""
+
+    uncertainty: Uncertainty
+    sampler: str
+    seed: int
+    rows: tuple[dict, ...]
+
+    def rate(self, outcome: str) -> float:
+        """The share of samples whose run ended by ``outcome`` (a ``Stop`` value: "fell",
+        "swing_stop", "tyre_saturated", ...) or did "not_completed"."""
+        if outcome == "not_completed":
+            return float(np.mean([r["stop"] != "completed" for r in self.rows]))
+        return float(np.mean([r["stop"] == outcome for r in self.rows]))
+
+    def columns(self) -> dict:
+        """The rows as numeric columns (the stops as 0/1 columns)."""
+        out = {"sample": [r["sample"] for r in self.rows]}
+        out.update({p.field: [r[p.field] for r in self.rows] for p in self.uncertainty.parameters})
+        out.update({stop.value: [float(r["stop"] == stop.value) for r in self.rows]
+                    for stop in Stop})
+        for key in ("peak_roll_deg", "peak_swing_deg", "peak_swing_torque_N_m", "end_time_s"):
+            out[key] = [r[key] for r in self.rows]
+        return out
+
+    def summary(self) -> dict:
+        swing = np.array([r["peak_swing_deg"] for r in self.rows], dtype=float)
+        torque = np.array([r["peak_swing_torque_N_m"] for r in self.rows], dtype=float)
+        quantiles = (50, 90, 99, 100)
+        return {"samples": len(self.rows), "sampler": self.sampler, "seed": self.seed,
+                "uncertain": self.uncertainty.to_dict(),
+                "fall_rate": self.rate("fell"), "swing_stop_rate": self.rate("swing_stop"),
+                "not_completed_rate": self.rate("not_completed"),
+                "stops": {stop.value: sum(r["stop"] == stop.value for r in self.rows)
+                          for stop in Stop},
+                "peak_swing_deg_percentiles": {str(q): float(np.percentile(swing, q))
+                                               for q in quantiles},
+                "peak_swing_torque_N_m_percentiles": {str(q): float(np.percentile(torque, q))
+                                                      for q in quantiles}}
+
+
+def _one(vehicle, manoeuvre, rider, schedule, rate: int) -> dict:
+    run = simulate(vehicle, manoeuvre, rider, schedule, samples_per_second=rate)
+    return {"stop": run.stop.value, "stopped_by": run.stopped_by,
+            "peak_roll_deg": float(np.degrees(run.peak("roll"))),
+            "peak_swing_deg": float(np.degrees(run.peak("swing"))) if "swing" in run.states
+            else float("nan"),
+            "peak_swing_torque_N_m": run.peak("swing_torque"),
+            "end_time_s": float(run.time[-1])}
+
+
+def _chunk(task) -> list[dict]:
+    """A worker's task: the samples ``(index, values, vehicle)`` of one chunk, run in turn."""
+    samples, manoeuvre, rider, schedule, rate = task
+    return [{"sample": index, **values, **_one(vehicle, manoeuvre, rider, schedule, rate)}
+            for index, values, vehicle in samples]
+
+
+def run_monte_carlo(vehicle, schedule, uncertainty: Uncertainty, manoeuvre, rider, *,
+                    samples: int = 256, sampler: str = "sobol", seed: int = 0,
+                    workers: int = 1, samples_per_second: int = 100,
+                    progress=lambda text: None) -> MonteCarlo:
+    """Every sample of the box run through ``manoeuvre`` (module doc) on ``workers`` local
+    processes (1: in this one)."""
+    if not len(uncertainty):
+        raise ParameterError("Monte Carlo: no uncertain parameter to sample")
+    if not 1 <= samples <= 4096 or not 1 <= workers <= 64:
+        raise ParameterError(f"samples = {samples}, workers = {workers}: need 1-4096 samples "
+                             "and 1-64 workers")
+    points = box_samples(len(uncertainty), samples, sampler, seed)
+    tasks = []
+    for start in range(0, samples, _CHUNK):
+        chunk = [(i, uncertainty.values_at(points[i]), uncertainty.vehicle_at(vehicle, points[i]))
+                 for i in range(start, min(start + _CHUNK, samples))]
+        tasks.append((chunk, manoeuvre, rider, schedule, samples_per_second))
+    rows = []
+    if workers == 1 or multiprocessing.current_process().daemon:
+        for k, task in enumerate(tasks):
+            rows += _chunk(task)
+            progress(f"samples {len(rows)}/{samples}")
+    else:
+        context = multiprocessing.get_context("spawn")
+        with one_thread_each(), ProcessPoolExecutor(max_workers=workers,
+                                                    mp_context=context) as pool:
+            for chunk in pool.map(_chunk, tasks):
+                rows += chunk
+                progress(f"samples {len(rows)}/{samples}")
+    rows.sort(key=lambda r: r["sample"])
+    return MonteCarlo(uncertainty, sampler, seed, tuple(rows))
+
+
+def manoeuvre_of(s: dict):
+    """The manoeuvre a study's settings describe."""
+    if s["manoeuvre"] == "braking":
+        return braking(s["speed"], s["deceleration"], s["initial_roll_deg"])
+    if s["manoeuvre"] == "standstill_recovery":
+        return standstill_recovery(s["speed"], s["initial_roll_deg"], s["duration"])
+    return cornering(s["speed"], s["roll_deg"], s["duration"])
+
+
+QUICK_SAMPLES = 16
+
+
+def monte_carlo_steps(samples: int, quick: bool) -> int:
+    """How many times a variant's run calls its progress callback (once a chunk)."""
+    count = min(samples, QUICK_SAMPLES) if quick else samples
+    return -(-count // _CHUNK)
+
+
+def run_monte_carlo_study(spec, quick: bool, progress) -> KindResult:
+    """The study kind: every variant's box sampled through the manoeuvre (quick: the first
+    ``QUICK_SAMPLES`` samples, at most 50 samples per second)."""
+    s = spec.settings
+    man = manoeuvre_of(s)
+    rate = min(s["samples_per_second"], 50) if quick else s["samples_per_second"]
+    count = min(s["samples"], QUICK_SAMPLES) if quick else s["samples"]
+    runs = {}
+    for variant in spec.variants:
+        box = Uncertainty(tuple(parse_uncertain(x, variant.vehicle) for x in s["uncertain"]))
+        # the rider tuned once, on the nominal vehicle, and held for every sample
+        rider = (tune_rider(variant.vehicle, man.speed, variant.schedule)
+                 if s["rider"] == "tuned" else RiderGains(0.0, 0.0, float("nan")))
+        runs[variant.name] = run_monte_carlo(
+            variant.vehicle, variant.schedule, box, man, rider, samples=count,
+            sampler=s["sampler"], seed=s["seed"], workers=s["workers"],
+            samples_per_second=rate,
+            progress=lambda text, name=variant.name: progress(f"{name} ({text})"))
+    result = KindResult(runs)
+    for name, mc in runs.items():
+        result.data[f"monte_carlo_{slug(name)}.csv"] = csv_text(mc.columns())
+    result.data["monte_carlo.json"] = json.dumps({name: mc.summary()
+                                                  for name, mc in runs.items()}, indent=1)
+    result.figures["monte_carlo.png"] = _figure(spec, runs)
+    return result
+
+
+def _figure(spec, runs):
+    """Peak swing angle and torque over the samples, and the peak swing against each
+    uncertain parameter (falls and swing-stop hits marked)."""
+    k = max(len(mc.uncertainty) for mc in runs.values())
+    fig, axes = plots.new_axes(1, 2 + k, size=(3.0, 2.6))
+    for v, (name, mc) in enumerate(runs.items()):
+        style = plots.variant_style(v)
+        swing = np.array([r["peak_swing_deg"] for r in mc.rows])
+        torque = np.array([r["peak_swing_torque_N_m"] for r in mc.rows])
+        label = (f"{spec.legend(name)}: falls {mc.rate('fell'):.1%}, swing stop "
+                 f"{mc.rate('swing_stop'):.1%} of {len(mc.rows)}")
+        axes[0, 0].hist(swing, bins=20, histtype="step", color=style["color"], label=label)
+        axes[0, 1].hist(torque, bins=20, histtype="step", color=style["color"])
+        bad = np.array([r["stop"] != "completed" for r in mc.rows])
+        for j, p in enumerate(mc.uncertainty.parameters):
+            x = np.array([r[p.field] for r in mc.rows])
+            ax = axes[0, 2 + j]
+            ax.plot(x[~bad], swing[~bad], ".", color=style["color"], ms=3)
+            ax.plot(x[bad], swing[bad], "x", color=style["color"], ms=5)
+            plots.label_axes(ax, f"{p.field} ({p.unit})" if p.unit else p.field,
+                             "peak swing (deg)", legend=False)
+    plots.label_axes(axes[0, 0], "peak swing angle (deg)", "samples", legend=False)
+    plots.label_axes(axes[0, 1], "peak swing torque (N m)", "samples", legend=False)
+    plots.legend_below(fig)
+    return fig
