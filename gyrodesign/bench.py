@@ -269,6 +269,13 @@ def _calibration_rows(repeats: int) -> list[BenchRow]:
                      runs["2-point"][0], alternative_failed=not fits["2-point"].success)]
 
 
+def _paper_like(vehicle):
+    """``vehicle`` active, with the paper-like capsize (the tyres' aligning moment removed)."""
+    tyres = {k: dataclasses.replace(getattr(vehicle, k), aligning_coefficient=0.0)
+             for k in ("front_tyre", "rear_tyre")}
+    return active_vehicle(dataclasses.replace(vehicle, **tyres))
+
+
 SCS_BUDGET = 120.0   # s: the certificate's SCS alternative is stopped there
 
 
@@ -276,9 +283,7 @@ def _certificate_rows(vehicle, repeats: int) -> list[BenchRow]:
     """Certify Table 2 (paper-like capsize: aligning moment removed) with Clarabel and with
     SCS on the same LMIs: 20-60 m/s braking at up to 0.5 m/s^2, and the robust issue's
     benchmark, 0.5-80 m/s braking at 4 m/s^2 (SCS stopped after SCS_BUDGET seconds)."""
-    tyres = {k: dataclasses.replace(getattr(vehicle, k), aligning_coefficient=0.0)
-             for k in ("front_tyre", "rear_tyre")}
-    active = active_vehicle(dataclasses.replace(vehicle, **tyres))
+    active = _paper_like(vehicle)
     schedule, lpv = table2_schedule(active), lpv_form(active)
     rows = []
     for speeds, accelerations, label in (((20.0, 60.0), (-0.5, 0.0), "a_x -0.5..0"),
@@ -337,9 +342,7 @@ MONTE_CARLO_SAMPLES = 256     # the shipped study's
 def _monte_carlo_row(vehicle) -> BenchRow:
     """The Monte-Carlo study's samples (the 40 deg corner, Table 2, the box of BENCH_BOX) on
     two local worker processes against one; the same rows either way (tested)."""
-    tyres = {k: dataclasses.replace(getattr(vehicle, k), aligning_coefficient=0.0)
-             for k in ("front_tyre", "rear_tyre")}
-    active = active_vehicle(dataclasses.replace(vehicle, **tyres))
+    active = _paper_like(vehicle)
     schedule = table2_schedule(active)
     box = Uncertainty(tuple(parse_uncertain(spec, active) for spec in BENCH_BOX))
     manoeuvre = cornering(15.0, 40.0, 5.0)

@@ -36,7 +36,8 @@ from ..model import vehicle_model
 from ..model.linearise import model_coordinates, operating_point_function
 from ..stabilisers.active import CONTROLLED_STATES
 from . import bernstein
-from .lpv import _PROBE_SPEEDS, _SIDES, _SPEEDS, _braking_accelerations, _degree, speed_edges
+from .lpv import (_PROBE_SPEEDS, _SIDES, _SPEEDS, _braking_accelerations, _degree,
+                  acceleration_edges, speed_edges)
 from .region import Region
 from .uncertainty import Uncertainty
 
@@ -287,10 +288,7 @@ def box_cells(form: BoxForm, schedule, region: Region, *, pieces: int = 1, edges
         edges = speed_edges(schedule, region.speed_range, pieces)
     a_lo, a_hi = region.acceleration_range
     scheduled_a = schedule is not None and len(schedule.accelerations) > 1
-    a_knots = [x for x in schedule.accelerations if a_lo < x < a_hi] if scheduled_a else []
-    a_edges = np.unique(np.concatenate([np.linspace(lo, hi, accel_pieces + 1) for lo, hi in
-                                        zip([a_lo, *a_knots], [*a_knots, a_hi])])) \
-        if a_lo < a_hi else np.array([a_lo, a_hi])
+    a_edges = acceleration_edges(schedule, region.acceleration_range, accel_pieces)
     dA, dT = form.degrees["A"], form.degrees["T"]
     gain = 0 if schedule is None else 1
     du = max(dA[0], dT[0] + gain)
@@ -316,9 +314,7 @@ def box_cells(form: BoxForm, schedule, region: Region, *, pieces: int = 1, edges
 def _force_bounds(form: BoxForm, spans) -> tuple[float, float]:
     """Bounds of X on the cell: its smallest and largest Bernstein coefficients."""
     degrees = form.force.shape
-    local = [np.linspace(0, 1, d) for d in degrees]
-    grid = np.stack(np.meshgrid(*local, indexing="ij"), axis=-1).reshape(-1, len(degrees))
-    phys = np.array([[lo + x * (hi - lo) for x, (lo, hi) in zip(q, spans)] for q in grid])
+    _, phys = _nodes(spans, [d - 1 for d in degrees])
     coeffs = bernstein.tensor_coefficients(monomials(form.force, phys).reshape(degrees),
                                            len(degrees))
     return float(coeffs.min()), float(coeffs.max())

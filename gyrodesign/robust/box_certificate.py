@@ -35,8 +35,8 @@ from .lpv import speed_edges
 from .lyapunov import Check, Verdict
 from .region import Region
 from .uncertainty import MAX_UNCERTAIN, Uncertainty, parse_uncertain
-from .verification import (Verification, _array, _differences, _pair, _schedule,
-                           parameters_digest, verify_file as verify_exact_file)
+from .verification import (Verification, array_field, differences, pair_field,
+                           parameters_digest, schedule_field, verify_file as verify_exact_file)
 
 __all__ = ["BOX_FORMAT", "BoxScheduleCertificate", "certify_over_box", "verify_box_fields",
            "verify_file"]
@@ -258,7 +258,7 @@ def verify_box_fields(data: dict, vehicle=None):
     own = vehicle_from_dict(d["vehicle_parameters"])
     if vehicle is not None:
         given = load_vehicle(vehicle) if isinstance(vehicle, (str, Path)) else vehicle
-        differ = _differences(vehicle_to_dict(active_vehicle(given)), d["vehicle_parameters"])
+        differ = differences(vehicle_to_dict(active_vehicle(given)), d["vehicle_parameters"])
         if differ:
             notes.append(f"not a certificate of vehicle '{given.name}': " + ", ".join(differ[:6]))
     try:     # the intervals valid for the vehicle, as on the command line
@@ -344,11 +344,11 @@ def _typed_fields(data) -> dict:
     if set(region) != {"speeds_m_s", "accelerations_m_s2", "jerk_m_s3"}:
         raise ParameterError("box certificate region: needs speeds_m_s, accelerations_m_s2, "
                              "jerk_m_s3")
-    d["region"] = Region(_pair(region["speeds_m_s"], "region.speeds_m_s"),
-                         _pair(region["accelerations_m_s2"], "region.accelerations_m_s2"),
+    d["region"] = Region(pair_field(region["speeds_m_s"], "region.speeds_m_s"),
+                         pair_field(region["accelerations_m_s2"], "region.accelerations_m_s2"),
                          region["jerk_m_s3"])
     d["uncertainty"] = Uncertainty.from_dict(data["uncertain"])
-    d["schedule"] = _schedule(data["schedule"])
+    d["schedule"] = schedule_field(data["schedule"])
     if d["form"] not in BOX_FORMS or d["p_over_box"] not in P_OVER_BOX:
         raise ParameterError(f"box certificate form {d['form']!r} / {d['p_over_box']!r}: "
                              "unknown")
@@ -359,7 +359,7 @@ def _typed_fields(data) -> dict:
                                  "box, piece, scale")
     if not 1 <= d["box_pieces"] <= 4 or not 1 <= d["acceleration_pieces"] <= 16:
         raise ParameterError("box certificate: box_pieces 1-4 and acceleration_pieces 1-16")
-    d["P"] = None if data["P"] is None else _array(data["P"], "P")
+    d["P"] = None if data["P"] is None else array_field(data["P"], "P")
     d["decay_rate_1_s"], d["margin"] = float(data["decay_rate_1_s"]), float(data["margin"])
     return d
 

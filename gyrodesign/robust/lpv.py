@@ -285,6 +285,19 @@ def speed_edges(schedule, speed_range: tuple[float, float], pieces: int = 1) -> 
                                      for x, y in zip(edges[:-1], edges[1:])]))
 
 
+def acceleration_edges(schedule, acceleration_range, pieces: int = 1) -> np.ndarray:
+    """Cell edges in acceleration: the interval's ends and the schedule's acceleration
+    set-points inside it, each interval cut into ``pieces``; [a, a] for one acceleration."""
+    a_lo, a_hi = acceleration_range
+    if a_lo == a_hi:
+        return np.array([a_lo, a_hi])
+    scheduled_a = schedule is not None and len(schedule.accelerations) > 1
+    knots = [x for x in schedule.accelerations if a_lo < x < a_hi] if scheduled_a else []
+    edges = np.array([a_lo, *knots, a_hi])
+    return np.unique(np.concatenate([np.linspace(lo, hi, pieces + 1)
+                                     for lo, hi in zip(edges[:-1], edges[1:])]))
+
+
 def closed_loop_cells(lpv: LPVModel, schedule, region: Region, pieces: int = 1, edges=None,
                       scale=None, accel_pieces: int = 1) -> list[Cell]:
     """Cells of ``region`` (at ``edges`` in speed, by default ``speed_edges``) with the
@@ -302,10 +315,7 @@ def closed_loop_cells(lpv: LPVModel, schedule, region: Region, pieces: int = 1, 
     if any(lo < k < hi for k in knots for lo, hi in zip(edges[:-1], edges[1:])):
         raise ParameterError("cell edges must include every set-point inside the region")
     scheduled_a = schedule is not None and len(schedule.accelerations) > 1
-    a_knots = [x for x in schedule.accelerations if a_lo < x < a_hi] if scheduled_a else []
-    a_edges = np.array([a_lo, *a_knots, a_hi])
-    a_edges = np.unique(np.concatenate([np.linspace(lo, hi, accel_pieces + 1)
-                                        for lo, hi in zip(a_edges[:-1], a_edges[1:])]))
+    a_edges = acceleration_edges(schedule, region.acceleration_range, accel_pieces)
     A_terms, T_terms = lpv.pieces["driving"]
     # K(u) affine times T(u) (nothing without a schedule).
     du = A_terms.shape[0] - 1 if schedule is None else max(A_terms.shape[0] - 1, T_terms.shape[0])
@@ -321,7 +331,7 @@ def closed_loop_cells(lpv: LPVModel, schedule, region: Region, pieces: int = 1, 
     cells = []
     for (ua, ub), row in zip(intervals, scales):
         D, D_inv = np.diag(row), np.diag(1 / row)
-        for aa, ab in zip(a_edges[:-1], a_edges[1:]) if a_lo < a_hi else [(a_lo, a_hi)]:
+        for aa, ab in zip(a_edges[:-1], a_edges[1:]):
             # X grows with u (drag) and a_x: its extremes are at opposite corners.
             x_min = float(lpv.matrix(lpv.force, ua, aa)[0])
             x_max = float(lpv.matrix(lpv.force, ub, ab)[0])

@@ -42,7 +42,8 @@ from .lpv import LPVModel, checked_on_region, closed_loop_cells, lpv_form
 from .lyapunov import FORMS, Certificate, proved_statement, verify
 from .region import Region
 
-__all__ = ["FORMAT", "Verification", "certificate_fields", "parameters_digest",
+__all__ = ["FORMAT", "Verification", "array_field", "certificate_fields", "differences",
+           "pair_field", "parameters_digest", "schedule_field",
            "read_certificate", "verify_file"]
 
 FORMAT = "gyrodesign certificate 2"
@@ -133,7 +134,7 @@ def _short(value) -> str:
     return text if len(text) <= 40 else text[:37] + "..."
 
 
-def _array(value, where: str, ndim: int | None = None) -> np.ndarray:
+def array_field(value, where: str, ndim: int | None = None) -> np.ndarray:
     """A finite float array (of ``ndim`` dimensions if given), or a one-line refusal."""
     try:
         array = np.asarray(value, dtype=float)
@@ -146,8 +147,8 @@ def _array(value, where: str, ndim: int | None = None) -> np.ndarray:
     return array
 
 
-def _pair(value, where: str) -> tuple[float, float]:
-    pair = _array(value, where, 1)
+def pair_field(value, where: str) -> tuple[float, float]:
+    pair = array_field(value, where, 1)
     if pair.size != 2:
         raise _bad(where, "must be [LOW, HIGH]")
     return float(pair[0]), float(pair[1])
@@ -169,30 +170,30 @@ def _lpv(data) -> LPVModel:
     for piece, terms in pieces.items():
         if not isinstance(terms, dict) or set(terms) != {"A", "T"}:
             raise _bad(f"lpv.pieces.{piece}", "must hold A and T")
-        A, T = (_array(terms[k], f"lpv.pieces.{piece}.{k}", 4) for k in ("A", "T"))
+        A, T = (array_field(terms[k], f"lpv.pieces.{piece}.{k}", 4) for k in ("A", "T"))
         if A.shape[2:] != (n, n) or T.shape[2:] != (n, n):
             raise _bad(f"lpv.pieces.{piece}", f"A and T must be polynomials of {n}x{n} matrices")
         arrays[piece] = (A, T)
-    B = _array(data["B"], "lpv.B", 2)
+    B = array_field(data["B"], "lpv.B", 2)
     if B.shape != (n, len(inputs)):
         raise _bad("lpv.B", f"shape {B.shape}: must be ({n}, {len(inputs)})")
     residual = data["residual"]
     if not isinstance(residual, _NUMBER) or isinstance(residual, bool):
         raise _bad("lpv.residual", "must be a number")
-    return LPVModel(tuple(names), arrays, B, _array(data["force"], "lpv.force", 2),
+    return LPVModel(tuple(names), arrays, B, array_field(data["force"], "lpv.force", 2),
                     tuple(inputs), float(residual))
 
 
-def _schedule(data) -> GainSchedule:
+def schedule_field(data) -> GainSchedule:
     if not isinstance(data, dict):
         raise _bad("schedule", "must be a table")
     try:
         weights = data.get("weights") or []
-        return GainSchedule(tuple(_array(data["speeds"], "schedule.speeds", 1)),
-                            _array(data["gains"], "schedule.gains"),
-                            tuple(map(tuple, _array(weights, "schedule.weights").tolist())),
+        return GainSchedule(tuple(array_field(data["speeds"], "schedule.speeds", 1)),
+                            array_field(data["gains"], "schedule.gains"),
+                            tuple(map(tuple, array_field(weights, "schedule.weights").tolist())),
                             str(data.get("source", "")),
-                            tuple(_array(data.get("accelerations", [0.0]),
+                            tuple(array_field(data.get("accelerations", [0.0]),
                                          "schedule.accelerations", 1)))
     except KeyError as exc:
         raise _bad("schedule", f"{exc.args[0]}: missing") from None
@@ -206,8 +207,8 @@ def _cells(listed) -> list[tuple]:
             raise _bad(where, "must hold speeds, accelerations and piece")
         if cell["piece"] not in ("driving", "braking"):
             raise _bad(f"{where}.piece", f"{_short(cell['piece'])}: must be driving or braking")
-        out.append((_pair(cell["speeds"], f"{where}.speeds"),
-                    _pair(cell["accelerations"], f"{where}.accelerations"), cell["piece"]))
+        out.append((pair_field(cell["speeds"], f"{where}.speeds"),
+                    pair_field(cell["accelerations"], f"{where}.accelerations"), cell["piece"]))
     if not out:
         raise _bad("cells", "no cells")
     return out
@@ -233,21 +234,21 @@ def certificate_fields(data, what: str = "certificate") -> dict:
     _typed(data["region"], {"speeds_m_s": (list, True), "accelerations_m_s2": (list, True)},
            "region")
     out = dict(data)
-    out["region"] = (_pair(data["region"]["speeds_m_s"], "region.speeds_m_s"),
-                     _pair(data["region"]["accelerations_m_s2"], "region.accelerations_m_s2"))
+    out["region"] = (pair_field(data["region"]["speeds_m_s"], "region.speeds_m_s"),
+                     pair_field(data["region"]["accelerations_m_s2"], "region.accelerations_m_s2"))
     out["lpv"] = _lpv(data["lpv"])
-    out["schedule"] = _schedule(data["schedule"])
+    out["schedule"] = schedule_field(data["schedule"])
     out["cells"] = _cells(data["cells"])
-    out["nodes_m_s"] = _array(data["nodes_m_s"], "nodes_m_s", 1)
-    out["scaling"] = _array(data["scaling"], "scaling", 2)
+    out["nodes_m_s"] = array_field(data["nodes_m_s"], "nodes_m_s", 1)
+    out["scaling"] = array_field(data["scaling"], "scaling", 2)
     if np.any(out["scaling"] <= 0):
         raise _bad("scaling", "must be positive (a diagonal change of coordinates)")
     if not 1 <= data["acceleration_pieces"] <= 16:
         raise _bad("acceleration_pieces", f"= {data['acceleration_pieces']}: must be 1 to 16")
     if data["P"] is not None:
-        out["P"] = _array(data["P"], "P")
+        out["P"] = array_field(data["P"], "P")
     if data["acceleration_nodes_m_s2"] is not None:
-        out["acceleration_nodes_m_s2"] = _array(data["acceleration_nodes_m_s2"],
+        out["acceleration_nodes_m_s2"] = array_field(data["acceleration_nodes_m_s2"],
                                                 "acceleration_nodes_m_s2", 1)
     return out
 
@@ -340,7 +341,7 @@ def _vehicle_problems(d: dict, vehicle) -> list[str]:
                      f"parameters they differ by {worst:.2g}, relative)")
     if vehicle is not None:
         given = load_vehicle(vehicle) if isinstance(vehicle, (str, Path)) else vehicle
-        differ = _differences(vehicle_to_dict(active_vehicle(given)), params)
+        differ = differences(vehicle_to_dict(active_vehicle(given)), params)
         if differ:
             notes.append(f"not a certificate of vehicle '{given.name}': "
                          + ", ".join(differ[:6]) + (" ..." if len(differ) > 6 else ""))
@@ -361,7 +362,7 @@ def _lpv_difference(a: LPVModel, b: LPVModel) -> float:
     return worst
 
 
-def _differences(mine: dict, theirs: dict) -> list[str]:
+def differences(mine: dict, theirs: dict) -> list[str]:
     """The dotted fields where two vehicles' parameters differ, each with both values."""
     mine = json.loads(json.dumps(mine))           # tuples as lists, like the file's
     a, b = file_fields(mine), file_fields(theirs)
