@@ -28,6 +28,13 @@ which it is feasible (``robust/lmi_sizing.py``, run by ``gyrodesign solve``):
     gains = "smallest"                          # or "any" (a feasibility problem)
     decay = 0.0                                 # 1/s
     pieces = 2                                  # certificate cells per node interval
+    box_pieces = 1                              # with uncertain: cells along each field
+
+With a top-level ``uncertain = ["rider.scaled_mass=21.875:52.5",
+"rear_tyre.cornering_stiffness=-20%:+20%"]`` (at most four fields, each FIELD=LOW:HIGH in
+its file unit or relative to the vehicle's value) the gains must hold for every vehicle of
+that box (``robust/box_synthesis.py``), the sizing's smallest I_g Omega too, and
+``gyrodesign synthesise`` certifies them over the box.
 """
 
 from __future__ import annotations
@@ -42,10 +49,12 @@ from ..errors import ParameterError
 from ..files import atomic_write_text, read_toml
 from ..ranges import parse_interval
 from ..optimal.sizing import impulse_capacity
+from ..robust.box_certificate import BoxScheduleCertificate, certify_over_box
 from ..robust.certificate import ScheduleCertificate, certify_schedule
 from ..robust.region import Region
 from ..robust.lmi_sizing import LMISizing, PassiveSearch, minimum_momentum_lmi
 from ..robust.synthesis import Limits, Synthesis, synthesise
+from ..robust.uncertainty import MAX_UNCERTAIN, Uncertainty, parse_uncertain
 from ..validate import check_keys, integer, number, positive_interval, shown, text
 from ..vehicle.io import vehicle_source
 from ..vehicle.overrides import file_vehicle
@@ -54,13 +63,13 @@ __all__ = ["SizingRun", "SynthesisProblem", "SynthesisRun", "load_problem", "run
            "run_synthesis"]
 
 _KEYS = {"": {"kind", "vehicle", "overrides", "region", "limits", "design", "title", "sizing",
-             "passive"},
+             "passive", "uncertain"},
          "sizing": {"angular_momentum", "tolerance"},
          "passive": {"stiffness", "points", "damping_ratio"},
          "region": {"speeds", "accelerations"},
          "limits": {"swing_angle_deg", "swing_torque", "initial_roll_deg", "disturbance",
                     "disturbance_to_swing"},
-         "design": {"nodes", "decay", "pieces", "gains"}}
+         "design": {"nodes", "decay", "pieces", "gains", "box_pieces"}}
 
 
 @dataclass(frozen=True)
@@ -78,6 +87,16 @@ class SynthesisProblem:
     tolerance: float = 0.02                                # relative, lmi_sizing only
     passive: object = None        # lmi_sizing of a passive unit: ``lmi_sizing.PassiveSearch``
     smallest_gains: bool = True   # minimise the gains' size (False: any gains, feasibility)
+    uncertain: tuple[str, ...] = ()   # FIELD=LOW:HIGH specs, relative ones to the vehicle
+    box_pieces: int = 1
+
+    def uncertainty(self, vehicle=None) -> Uncertainty | None:
+        """The box of ``uncertain`` read against ``vehicle`` (default the problem's: a
+        relative interval is of that vehicle's value), or None without one."""
+        if not self.uncertain:
+            return None
+        vehicle = self.vehicle if vehicle is None else vehicle
+        return Uncertainty(tuple(parse_uncertain(x, vehicle) for x in self.uncertain))
 
 
 def load_problem(path: str | Path, base_vehicle: str | None = None) -> SynthesisProblem:
@@ -124,12 +143,37 @@ def load_problem(path: str | Path, base_vehicle: str | None = None) -> Synthesis
         vehicle = file_vehicle(data)
     except ParameterError as exc:
         raise ParameterError(f"{where}{exc}") from None
+    uncertain = _uncertain(data, vehicle, kind, where)
     return SynthesisProblem(path, title, vehicle, region, lim,
                             integer(design, "nodes", f"{where}design.", 2, 65, "nodes", 5),
                             number(design, "decay", f"{where}design.", 0.0, 100.0, "1/s", 0.0),
                             integer(design, "pieces", f"{where}design.", 1, 16, "cells", 2),
                             kind, bounds, tolerance, _passive(data.get("passive"), where),
-                            _gains(design, where))
+                            _gains(design, where), uncertain,
+                            integer(design, "box_pieces", f"{where}design.", 1, 4, "cells", 1))
+
+
+def _uncertain(data, vehicle, kind: str, where: str) -> tuple[str, ...]:
+    """The ``uncertain`` specs, each parsed against the problem's vehicle (so a bad one is
+    named before any solve)."""
+    specs = data.get("uncertain", [])
+    if not isinstance(specs, list) or not all(isinstance(x, str) for x in specs):
+        raise ParameterError(f"{where}uncertain = {shown(specs)}: must be a list of "
+                             "'FIELD=LOW:HIGH' texts")
+    try:
+        box = Uncertainty(tuple(parse_uncertain(x, vehicle) for x in specs))
+    except ParameterError as exc:
+        raise ParameterError(f"{where}uncertain: {exc}") from None
+    if len(box) > MAX_UNCERTAIN:
+        raise ParameterError(f"{where}uncertain: {len(box)} fields; a synthesis over a box "
+                             f"takes at most {MAX_UNCERTAIN}")
+    if kind == "lmi_sizing" and any(p.field.startswith("gyroscope.") for p in box.parameters):
+        raise ParameterError(f"{where}uncertain: a gyroscope field cannot be uncertain in a "
+                             "sizing (the sizing chooses the rotor)")
+    if "disturbance" in data.get("limits", {}) and len(box):
+        raise ParameterError(f"{where}limits.disturbance: not with uncertain fields (the "
+                             "disturbance's column moves with the box)")
+    return tuple(specs)
 
 
 def _gains(design, where) -> bool:
@@ -159,7 +203,7 @@ class SynthesisRun:
 
     problem: SynthesisProblem
     synthesis: Synthesis
-    certificate: ScheduleCertificate | None
+    certificate: ScheduleCertificate | BoxScheduleCertificate | None
 
     @property
     def ok(self) -> bool:
@@ -189,17 +233,37 @@ def run_synthesis(spec: SynthesisProblem, folder: str | Path,
     certify the gains on the full model (one refinement round) and write
     ``certificate.json`` into ``folder``."""
     folder = Path(folder)
+    box = spec.uncertainty()
     syn = synthesise(spec.vehicle, spec.region, nodes=spec.nodes,
                      decay=spec.decay, limits=spec.limits, feasibility=not spec.smallest_gains,
-                     diagnose=True)
+                     diagnose=True, uncertainty=box, box_pieces=spec.box_pieces)
     cert = None
     if syn.feasible:
         syn.schedule.save(folder / "schedule.json")
-        progress("certifying the gains on the full model")
-        cert = certify_schedule(spec.vehicle, syn.schedule, spec.region,
-                                pieces=spec.pieces, decay=spec.decay, refine=1)
+        if box is None:
+            progress("certifying the gains on the full model")
+            cert = certify_schedule(spec.vehicle, syn.schedule, spec.region,
+                                    pieces=spec.pieces, decay=spec.decay, refine=1)
+        else:
+            cert = _certified_over_box(spec, syn.schedule, box, progress)
         cert.save(folder / "certificate.json")
     return SynthesisRun(spec, syn, cert)
+
+
+def _certified_over_box(spec: SynthesisProblem, schedule, box: Uncertainty, progress):
+    """The gains over the box on the full model: with P common to the box first (the
+    synthesis's own Lyapunov function is, and it is the cheaper: 6 s against 67 s on
+    problems/synthesis_box.toml), multilinear in the box where that is not proved and no
+    counterexample refutes it."""
+    cert = None
+    for p_over_box in ("common", "multilinear"):
+        progress(f"certifying the gains on the full model over the box (P {p_over_box})")
+        cert = certify_over_box(spec.vehicle, schedule, spec.region, box, pieces=spec.pieces,
+                                box_pieces=spec.box_pieces, decay=spec.decay,
+                                p_over_box=p_over_box, progress=progress)
+        if cert.proved or cert.counterexample is not None:
+            break
+    return cert
 
 
 @dataclass(frozen=True)
@@ -243,8 +307,8 @@ def run_lmi_sizing(spec: SynthesisProblem, folder: str | Path,
     result = minimum_momentum_lmi(
         spec.vehicle, spec.region, spec.limits,
         bounds=spec.momentum_bounds, tolerance=spec.tolerance, nodes=spec.nodes,
-        decay=spec.decay, passive=spec.passive,
-        progress=progress)
+        decay=spec.decay, passive=spec.passive, uncertainty=spec.uncertainty(),
+        box_pieces=spec.box_pieces, progress=progress)
     run = SizingRun(spec, result, time.perf_counter() - start)
     folder.mkdir(parents=True, exist_ok=True)
     atomic_write_text(folder / "result.json", json.dumps(run.to_dict(), indent=1) + "\n")

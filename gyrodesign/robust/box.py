@@ -41,9 +41,10 @@ from .lpv import (_PROBE_SPEEDS, _SIDES, _SPEEDS, _braking_accelerations, _degre
 from .region import Region
 from .uncertainty import Uncertainty
 
-__all__ = ["BoxCell", "BoxForm", "box_cells", "box_form", "monomials"]
+__all__ = ["BoxCell", "BoxForm", "box_cells", "box_form", "monomials", "nonsingular"]
 
 RESIDUAL_LIMIT = 1e-9       # relative: the form against the model at random points of the box
+DET_MARGIN = 1e-6           # relative: det E's least Bernstein coefficient over its largest
 _CHECK_POINTS = 24
 
 
@@ -363,3 +364,26 @@ def _cell(form: BoxForm, schedule, spans, piece: str, degrees, rng, scale=None) 
                                      f" m/s: not a polynomial of the stated degree (relative "
                                      f"residual {err:.1e} inside the cell)")
     return cell
+
+
+def nonsingular(E: np.ndarray, dims: int) -> bool:
+    """E (Bernstein coefficients over a cell's ``dims`` coordinates, then a batch axis of 1
+    and n x n) is nonsingular on the whole cell: det E is a polynomial whose degree in a
+    coordinate is at most the sum over the rows of their degree in it, and its Bernstein
+    coefficients there, from its values on that grid, are all positive.  det E does not
+    change with the balancing, and is 1 at the box's centre (E(centre) = I).  (E + E^T > 0
+    would show it too, but fails on the calibrated reading's 50-120 kg rider box, where
+    det E ranges over 0.28-2.1 at the corners.)"""
+    M = E.reshape(E.shape[:dims] + E.shape[-2:])
+    n, size = M.shape[-1], np.abs(M).max()
+    degrees = []
+    for axis in range(dims):
+        varies = np.ptp(M, axis=axis).reshape(-1, n, n)
+        rows = int((np.abs(varies).max(axis=(0, 2)) > 1e-12 * size).sum())
+        degrees.append((M.shape[axis] - 1) * rows)
+    local = [np.linspace(0, 1, d + 1) if d else np.array([0.0]) for d in degrees]
+    values = np.array([np.linalg.det(bernstein.tensor_evaluate(M, x, dims))
+                       for x in _grid(local)]).reshape(tuple(d + 1 for d in degrees))
+    coeffs = bernstein.tensor_coefficients(values, dims)
+    return bool(coeffs.min() > DET_MARGIN * np.abs(coeffs).max())
+

@@ -8,7 +8,7 @@ is a Lyapunov function when
     A^T P E + E^T P A + E^T (a_x dP/du + a_x' dP/da + 2 alpha P) E <= -eps I
 
 on the whole cell (V' = z^T (...) z since E' = 0: rho does not move).  E is nonsingular on
-the cell where E + E^T > 0, which is proved by its Bernstein coefficients as well.  With no
+the cell where det E > 0, which is proved by its Bernstein coefficients (``box.nonsingular``).  With no
 uncertain parameter E = I and this is the inequality of ``lyapunov.py``.
 
 P on a cell is given by its values at the cell's corners: affine in u (between the speed
@@ -22,7 +22,7 @@ form (u' = 0).
 
 The left side is a polynomial on the cell; its Bernstein coefficients (``bernstein.tensor_*``)
 all <= -margin I prove it on the cell.  ``verify_box`` re-checks every inequality with numpy,
-the continuity of P where the form needs it, E + E^T > 0, and samples the inequality itself.
+the continuity of P where the form needs it, det E > 0, and samples the inequality itself.
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from . import bernstein
-from .box import BoxCell
+from .box import BoxCell, nonsingular
 from .lyapunov import ROUND_OFF, Check, Verdict, solver_defaults, verdict_of
 from .unknowns import Unknowns
 
@@ -44,7 +44,6 @@ __all__ = ["BOX_FORMS", "P_OVER_BOX", "BoxCertificate", "box_blocks", "certify_b
 BOX_FORMS = ("frozen-speed", "parameter-dependent", "jerk-bounded")
 P_OVER_BOX = ("common", "multilinear")
 _CONTINUITY = 1e-9       # relative: P at a shared node, seen from the two cells
-_E_DEFINITE = 1e-9       # E + E^T coefficients must have eigenvalues above this
 
 
 def _t(M):
@@ -263,7 +262,7 @@ def _solve_group(cells, keys, cert: BoxCertificate, options: dict):
 
 def verify_box(cert: BoxCertificate, samples: int = 12) -> Check:
     """Re-check ``cert`` with numpy: P >= I at every corner, P continuous where the form
-    needs it, E + E^T > 0 (E nonsingular) and every coefficient block <= -margin/2 on every
+    needs it, det E > 0 (E nonsingular) and every coefficient block <= -margin/2 on every
     cell, and the inequality itself at random points of each cell."""
     if cert.P is None:
         return Check()
@@ -292,9 +291,8 @@ def verify_box(cert: BoxCertificate, samples: int = 12) -> Check:
             notes.append(f"{where}: P is not symmetric")
         if np.linalg.eigvalsh(Ps.reshape((-1,) + Ps.shape[-2:])).min() < 1 - 1e-6:
             notes.append(f"{where}: P >= I fails at a corner")
-        sym_E = cell.E + _t(cell.E)
-        if np.linalg.eigvalsh(sym_E.reshape((-1,) + sym_E.shape[-2:])).min() <= _E_DEFINITE:
-            notes.append(f"{where}: E + E^T > 0 not shown (E may be singular)")
+        if not nonsingular(cell.E, 2 + len(cell.box)):
+            notes.append(f"{where}: det E > 0 not shown (E may be singular)")
         blocks = box_blocks(cell, Ps[..., None, :, :], cert.decay, cert.jerk,
                             cert.form != "frozen-speed")
         worst = float(max(np.linalg.eigvalsh(0.5 * (b + _t(b))).max() for b in blocks))

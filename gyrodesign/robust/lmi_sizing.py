@@ -88,10 +88,15 @@ class LMISizing:
 def minimum_momentum_lmi(vehicle, region: Region, limits: Limits, *,
                          bounds=(5.0, 400.0), tolerance: float = 0.02, nodes: int = 5,
                          decay: float = 0.0, passive: PassiveSearch | None = None,
-                         probes: int = 3, progress=lambda text: None) -> LMISizing:
+                         probes: int = 3, uncertainty=None, box_pieces: int = 1,
+                         progress=lambda text: None) -> LMISizing:
     """Bisect I_g Omega in ``bounds`` (N m s) to a relative ``tolerance`` over ``region``, the gains
     synthesised or (``passive``) a spring searched (see module doc); ``progress(text)``
-    after each trial."""
+    after each trial.  With ``uncertainty`` (a box of uncertain fields, not the rotor's) every
+    trial's gains or spring must hold for every vehicle of the box (``box_synthesis.py``)."""
+    if uncertainty and any(p.field.startswith("gyroscope.") for p in uncertainty.parameters):
+        raise ParameterError("uncertain: a gyroscope field cannot be uncertain in a sizing "
+                             "(the sizing chooses the rotor)")
     lo, hi = (float(b) for b in bounds)
     if not 0 < lo < hi:
         raise ParameterError(f"bounds = {bounds!r} N m s: need 0 < LOW < HIGH")
@@ -108,7 +113,8 @@ def minimum_momentum_lmi(vehicle, region: Region, limits: Limits, *,
             candidates.sort(key=lambda spring: abs(math.log(spring[0] / k_last)))
         for spring in candidates:
             syn = synthesise(sized, region, nodes=nodes, decay=decay,
-                             limits=limits, passive=spring, feasibility=True)
+                             limits=limits, passive=spring, feasibility=True,
+                             uncertainty=uncertainty, box_pieces=box_pieces)
             if syn.feasible:
                 break
         status = syn.status if passive is None else (

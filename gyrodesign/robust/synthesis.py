@@ -55,7 +55,9 @@ from ..results import Result, array, plain
 from ..stabilisers.active import GainSchedule
 from .lyapunov import solver_defaults
 from .region import Region
+from .box_synthesis import BoxSynthesisLMIs
 from .synthesis_lmis import Limits, SynthesisLMIs
+from .uncertainty import Uncertainty
 
 __all__ = ["Limits", "Synthesis", "synthesise"]
 
@@ -84,6 +86,7 @@ class Synthesis(Result):
     relaxations: tuple[dict, ...] = ()   # the diagnosis's re-solves (``_diagnosis``)
     witnesses: tuple = ()   # for each, the verified Synthesis its "feasible" rests on, or None
     diagnosis_time_s: float = 0.0
+    uncertainty: tuple = ()    # the box the gains hold over (``Uncertainty.to_dict``), or ()
 
     @property
     def feasible(self) -> bool:
@@ -103,7 +106,8 @@ class Synthesis(Result):
                 "verified": self.verified, "notes": list(self.notes),
                 "reached": plain(self.reached), "relaxations": plain(self.relaxations),
                 "witnesses": [None if w is None else w.to_dict() for w in self.witnesses],
-                "diagnosis_time_s": self.diagnosis_time_s}
+                "diagnosis_time_s": self.diagnosis_time_s,
+                "uncertainty": list(self.uncertainty)}
 
     @classmethod
     def from_dict(cls, data: dict) -> "Synthesis":
@@ -116,7 +120,7 @@ class Synthesis(Result):
                    Limits(**data["limits"]), data["verified"], tuple(data["notes"]),
                    data["reached"], tuple(data["relaxations"]),
                    tuple(None if w is None else cls.from_dict(w) for w in data["witnesses"]),
-                   data["diagnosis_time_s"])
+                   data["diagnosis_time_s"], tuple(data.get("uncertainty", ())))
 
     @property
     def binding(self) -> list[dict]:
@@ -133,9 +137,13 @@ class Synthesis(Result):
         held = [f"{text} {value:g} {unit}" for text, value, unit in (
             ("|sigma| <=", lim.swing_angle and np.degrees(lim.swing_angle), "deg"),
             ("|T_sigma| <=", lim.swing_torque, "N m")) if value]
+        box = "" if not self.uncertainty else (
+            ", for every vehicle of the box " + Uncertainty.from_dict(list(self.uncertainty)).text()
+            + " in the model's coordinates (the paper's tyre-force gains are the model's at the "
+            "box's centre: certify the schedule over the box)")
         return ("the linear design model (rider lean locked), with no saturation and no rate "
-                "limit" + (f"; its gains hold {', '.join(held)} from every initial roll up to "
-                           f"{np.degrees(lim.initial_roll):g} deg" if held else ""))
+                "limit" + box + (f"; its gains hold {', '.join(held)} from every initial roll "
+                                 f"up to {np.degrees(lim.initial_roll):g} deg" if held else ""))
 
     @property
     def verdict(self) -> str:
@@ -152,12 +160,15 @@ class Synthesis(Result):
 def synthesise(vehicle, region: Region = Region((5.0, 60.0)), *, nodes: int = 5,
                decay: float = 0.0, limits: Limits = Limits(), margin: float = 1e-3,
                solver: str = "CLARABEL", passive: tuple[float, float] | None = None,
-               feasibility: bool = False, diagnose: bool = False) -> Synthesis:
+               feasibility: bool = False, diagnose: bool = False,
+               uncertainty: Uncertainty | None = None, box_pieces: int = 1) -> Synthesis:
     """Gains K(u) for ``vehicle``'s active gyroscope over ``region`` (the smallest, or with
     ``feasibility`` any), or with ``passive = (k_s, c_s)`` (N m/rad, N m s/rad) the check of
     that spring and damper (module text).  With ``diagnose``, a synthesis that fails is
     re-solved with each limit relaxed to say which binds (``_diagnosis``: a few trials, so
-    off for the sizing's bisection).
+    off for the sizing's bisection).  With ``uncertainty`` (a box of uncertain fields) the
+    gains hold for every vehicle of the box on the design model (``box_synthesis.py``),
+    ``box_pieces`` cells along each parameter.
 
     Examples
     --------
@@ -177,7 +188,9 @@ def synthesise(vehicle, region: Region = Region((5.0, 60.0)), *, nodes: int = 5,
                              "bound (Q(u) depends on speed only); certify its gains with one")
     trial = functools.partial(_synthesise, vehicle, region, nodes=nodes,
                               decay=decay, margin=margin, solver=solver, passive=passive,
-                              feasibility=feasibility)
+                              feasibility=feasibility,
+                              uncertainty=uncertainty if uncertainty else None,
+                              box_pieces=box_pieces)
     result = trial(limits)
     if diagnose and not result.feasible:
         start = time.perf_counter()
@@ -188,14 +201,20 @@ def synthesise(vehicle, region: Region = Region((5.0, 60.0)), *, nodes: int = 5,
 
 
 def _synthesise(vehicle, region: Region, limits: Limits, *, nodes, decay, margin,
-                solver, passive, feasibility, relax: str | None = None) -> Synthesis:
+                solver, passive, feasibility, uncertainty, box_pieces,
+                relax: str | None = None) -> Synthesis:
     """One synthesis (``synthesise``); with ``relax`` (a name of ``RELAXABLE``) that limit's
     squared bound is a variable, minimised with the other limits kept, and the result's
     ``limits`` carry the value the gains found reach (so the re-check holds it to that)."""
     import cvxpy as cp
 
-    lmis = SynthesisLMIs.of(vehicle, region, limits, nodes=nodes, decay=decay,
-                             margin=margin, passive=passive)
+    if uncertainty is None:
+        lmis = SynthesisLMIs.of(vehicle, region, limits, nodes=nodes, decay=decay,
+                                margin=margin, passive=passive)
+    else:
+        lmis = BoxSynthesisLMIs.of_box(vehicle, region, limits, uncertainty, nodes=nodes,
+                                       decay=decay, margin=margin, passive=passive,
+                                       box_pieces=box_pieces)
     Q, Y = lmis.split(*lmis.unknowns.matrices)
     decrease = lmis.unknowns.affine(lambda *M: lmis.stability_blocks(*lmis.split(*M)),
                                     stacked=True)
@@ -222,7 +241,8 @@ def _synthesise(vehicle, region: Region, limits: Limits, *, nodes, decay, margin
         status = f"unknown (solver error: {str(exc).splitlines()[0]})"
     elapsed = time.perf_counter() - start
     result = Synthesis(None, status, elapsed, lmis.unknowns.size,
-                       decrease.shape[0] + len(constraints) - 1, lmis.edges, decay, limits)
+                       decrease.shape[0] + len(constraints) - 1, lmis.edges, decay, limits,
+                       uncertainty=() if uncertainty is None else tuple(uncertainty.to_dict()))
     if status not in _SOLVED:
         return result
     Qv, Yv = lmis.split(*lmis.unknowns.values())

@@ -19,7 +19,7 @@ from .lyapunov import Cell, lmi_blocks
 from .region import Region
 from .unknowns import Unknowns
 
-__all__ = ["Limits", "SynthesisLMIs", "bordered"]
+__all__ = ["Limits", "SynthesisLMIs", "balanced_start", "bordered", "passive_gain"]
 
 
 @dataclass(frozen=True)
@@ -85,20 +85,27 @@ class SynthesisLMIs:
         j = lpv.input_names.index("swing_torque")
         scale = _balancing(lpv, region, j)   # one for the region: Q(u) and Y(u)
         cells = closed_loop_cells(lpv, None, region, edges=edges, scale=scale)
-        n = len(lpv.state_names)
-        # Q(u) and Y(u) at the nodes, one vector of unknowns (``unknowns.py``)
-        unknowns = Unknowns([(n, n, True)] * len(edges)
-                            + ([(1, n, False)] * len(edges) if passive is None else []))
+        unknowns, x0, c_sigma = cls.unknowns_and_vectors(lpv.state_names, edges, scale, limits,
+                                                         passive is None)
         # T = -K x, K = (k_s, c_s) on (sigma, sigma'); balanced: K D
         k_balanced = None if passive is None else \
-            _passive_gain(lpv, passive, edges, region.acceleration_range) * scale
-        index = {s: k for k, s in enumerate(lpv.state_names)}
-        x0, c_sigma = np.zeros(n), np.zeros(n)
-        x0[index["roll"]] = limits.initial_roll / scale[index["roll"]]
-        c_sigma[index["swing"]] = scale[index["swing"]]
+            passive_gain(lpv, passive, edges, region.acceleration_range) * scale
         return cls(lpv, edges, tuple(cells), scale, (lpv.B[:, j] / scale)[:, None],
                    _disturbance_column(lpv, limits, scale), unknowns, k_balanced, x0, c_sigma,
                    decay, margin)
+
+    @staticmethod
+    def unknowns_and_vectors(state_names, edges, scale, limits, gains: bool):
+        """Q(u) and (with ``gains``) Y(u) at the nodes as one vector of unknowns
+        (``unknowns.py``), the initial roll x0 and c_sigma (sigma = c_sigma^T z), balanced."""
+        n = len(state_names)
+        unknowns = Unknowns([(n, n, True)] * len(edges)
+                            + ([(1, n, False)] * len(edges) if gains else []))
+        index = {s: k for k, s in enumerate(state_names)}
+        x0, c_sigma = np.zeros(n), np.zeros(n)
+        x0[index["roll"]] = limits.initial_roll / scale[index["roll"]]
+        c_sigma[index["swing"]] = scale[index["swing"]]
+        return unknowns, x0, c_sigma
 
     def split(self, *M):
         """(Q's, Y's) of the unknowns (numpy, batched, or cvxpy)."""
@@ -197,7 +204,7 @@ class SynthesisLMIs:
                             f"{accelerations[0]:g}..{accelerations[1]:g} m/s^2", tuple(accels))
 
 
-def _passive_gain(lpv, passive, edges, accelerations) -> np.ndarray:
+def passive_gain(lpv, passive, edges, accelerations) -> np.ndarray:
     """K in the model's coordinates for T_sigma = -k_s sigma - c_s sigma' (the paper's gains
     mapped by its coordinate change, which must leave the swing states alone: checked)."""
     k_s, c_s = passive
@@ -223,12 +230,17 @@ def _balancing(lpv, region: Region, j) -> np.ndarray:
     dynamics hardly feel (its column is zero or nearly), and the open-loop balancing gave it
     any scale from 1 to 1e6 as the rotor changed, and the solver's verdicts jumped with it
     (measured: verified 26 and 50 N m s, "infeasible" 45 N m s)."""
-    import scipy.linalg
-
     (u0, u1), (a0, a1) = region.speed_range, region.acceleration_range
     u, a = 0.5 * (u0 + u1), 0.5 * (a0 + a1)
-    A = closed_loop_matrix(lpv, None, u, a, lpv.piece_at(u, a))[0]
-    b = lpv.B[:, [j]]
+    return balanced_start(closed_loop_matrix(lpv, None, u, a, lpv.piece_at(u, a))[0],
+                          lpv.B[:, [j]])
+
+
+def balanced_start(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The diagonal balancing of A - b K_lqr, K_lqr the LQR gain with Q = I, R = 1
+    (``_balancing``)."""
+    import scipy.linalg
+
     P = scipy.linalg.solve_continuous_are(A, b, np.eye(len(A)), np.eye(1))
     _, (scale, _) = scipy.linalg.matrix_balance(A - b @ (b.T @ P), permute=False, separate=True)
     return np.asarray(scale, dtype=float)

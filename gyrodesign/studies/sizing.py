@@ -123,7 +123,8 @@ def _lmi_sizings(path, variant, angles, quick: bool = False):
         limits = dataclasses.replace(spec.limits, swing_angle=math.radians(angle))
         r = minimum_momentum_lmi(spec.vehicle, spec.region, limits,
                                  bounds=spec.momentum_bounds, tolerance=tolerance,
-                                 nodes=spec.nodes, decay=spec.decay, probes=1 if quick else 3)
+                                 nodes=spec.nodes, decay=spec.decay, probes=1 if quick else 3,
+                                 uncertainty=spec.uncertainty(), box_pieces=spec.box_pieces)
         yield dict(lmi_angular_momentum=r.angular_momentum, lmi_found=r.found,
                    lmi_infeasible_below=r.infeasible_below, lmi_title=spec.title)
 

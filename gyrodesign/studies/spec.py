@@ -285,7 +285,9 @@ def _schedule(value: Any, vehicle: Vehicle, base_dir: Path | None, design: bool 
         if not design:
             return None, ""
         result = synthesise(vehicle, problem.region, nodes=problem.nodes,
-                            decay=problem.decay, limits=problem.limits)
+                            decay=problem.decay, limits=problem.limits,
+                            uncertainty=problem.uncertainty(vehicle),
+                            box_pieces=problem.box_pieces)
         if not result.feasible:
             raise ParameterError(f"synthesis from {path}: no gains ({result.status}"
                                  + (f"; {'; '.join(result.notes)}" if result.notes else "") + ")")

@@ -727,6 +727,15 @@ def _problem_cases(c: _Corpus) -> dict[str, str]:
                 "speeds-5": _set(base, "region.speeds", 5),
                 "nodes-0": _set(base, "design.nodes", 0),
                 "nodes-true": _set(base, "design.nodes", True),
+                "uncertain-string": _set(base, "uncertain", "rider.scaled_mass=30:40"),
+                "uncertain-no-field": _set(base, "uncertain", ["rider.mas=30:40"]),
+                "uncertain-empty": _set(base, "uncertain", ["rider.mass=40:30"]),
+                "uncertain-out-of-range": _set(base, "uncertain", ["rider.mass=-5:40"]),
+                "uncertain-five": _set(base, "uncertain", [f"{t}_tyre.{f}=-20%:+20%" for t, f in (
+                    ("rear", "cornering_stiffness"), ("front", "cornering_stiffness"),
+                    ("rear", "relaxation_length"), ("front", "relaxation_length"),
+                    ("rear", "camber_stiffness"))]),
+                "box-pieces-9": _set(base, "design.box_pieces", 9),
             })
         if verb == "solve-lmi":
             bad.update({
