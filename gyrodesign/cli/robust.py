@@ -41,7 +41,8 @@ def certify(
                                         "of the box."),
     p_over_box: str = typer.Option("multilinear", help="With --uncertain: P multilinear in "
                                    "the uncertain parameters (parameter-dependent) | common "
-                                   "(one P for every vehicle)."),
+                                   "(one P for every vehicle) | dual (x^T Q^-1 x, one Q for "
+                                   "every vehicle: the box synthesis's form)."),
     box_pieces: int = typer.Option(1, min=1, max=4, help="With --uncertain: cells along each "
                                    "uncertain parameter."),
     out: str = typer.Option(None, help="Write the certificate here (JSON)."),
@@ -119,10 +120,12 @@ def _vehicle_and_region(vehicle: str, gyro, speeds: str, accel: str, jerk):
 
 def _box(vehicle, specs, p_over_box: str, exact_only: dict):
     """The uncertainty box of --uncertain, validated before any computation."""
+    from ..robust.box_lyapunov import P_OVER_BOX
     from ..robust.uncertainty import MAX_UNCERTAIN, Uncertainty, parse_uncertain
 
-    if p_over_box not in ("multilinear", "common"):
-        raise ParameterError(f"p_over_box = {p_over_box!r}: must be multilinear or common")
+    if p_over_box not in P_OVER_BOX:
+        raise ParameterError(f"p_over_box = {p_over_box!r}: must be one of "
+                             + ", ".join(P_OVER_BOX))
     given = [name for name, value in exact_only.items() if value]
     if given:
         raise ParameterError(f"--{given[0]}: not with --uncertain (a certificate over a box "

@@ -251,12 +251,11 @@ def run_synthesis(spec: SynthesisProblem, folder: str | Path,
 
 
 def _certified_over_box(spec: SynthesisProblem, schedule, box: Uncertainty, progress):
-    """The gains over the box on the full model: with P common to the box first (the
-    synthesis's own Lyapunov function is, and it is the cheaper: 6 s against 67 s on
-    problems/synthesis_box.toml), multilinear in the box where that is not proved and no
-    counterexample refutes it."""
+    """The gains over the box on the full model: in the dual form first (x^T Q^-1 x with one
+    Q for the box, the synthesis's own Lyapunov function), then with P multilinear in the box
+    where that is not proved and no counterexample refutes it."""
     cert = None
-    for p_over_box in ("common", "multilinear"):
+    for p_over_box in ("dual", "multilinear"):
         progress(f"certifying the gains on the full model over the box (P {p_over_box})")
         cert = certify_over_box(spec.vehicle, schedule, spec.region, box, pieces=spec.pieces,
                                 box_pieces=spec.box_pieces, decay=spec.decay,

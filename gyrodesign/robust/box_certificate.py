@@ -96,10 +96,11 @@ class BoxScheduleCertificate(Attempt):
                     "parameter-dependent": "continuous and piecewise affine in speed"}.get(
                 r.form, f"continuous and piecewise bilinear in (u, a_x), with |a_x'| <= "
                         f"{r.jerk or 0:g} m/s^3")
-            over = ("one for every vehicle of each sub-box" if r.p_over_box == "common" else
-                    "multilinear in the uncertain parameters")
+            over = ("multilinear in the uncertain parameters" if r.p_over_box == "multilinear"
+                    else "one for every vehicle of each sub-box")
+            function = "x^T Q^-1 x with Q" if r.p_over_box == "dual" else "x^T E^T P E x with P"
             return (f"proved: the closed loop is stable {rate} for {where}, by a Lyapunov "
-                    f"function x^T E^T P E x with P {kind}, {over}, checked by numpy on "
+                    f"function {function} {kind}, {over}, checked by numpy on "
                     f"{len(r.cells)} cells")
         why = r.status
         if r.failing:

@@ -20,6 +20,16 @@ parameter-dependent Lyapunov function of Gahinet, Apkarian and Chilali, IEEE TAC
 of rho (no trajectory crosses from one vehicle to another), nor along u in the frozen-speed
 form (u' = 0).
 
+The dual form (``p_over_box = "dual"``) is the Lyapunov function the synthesis over the box
+builds (``box_synthesis.py``): V = x^T Q(u)^-1 x with one Q for every vehicle of each
+sub-box, affine in u, for which (the congruence of V' < 0 with E, linear in Q since E is known)
+
+    A Q E^T + E Q A^T + E (2 alpha Q - a_x dQ/du) E^T <= -eps I.
+
+One P of V = z^T E^T P E z for the whole box is a different class (E^-T Q^-1 E^-1 is rational
+in rho), so neither form contains the other: on the calibrated reading the synthesised gains
+are proved by the dual form and by neither P.  It has no jerk-bounded version here.
+
 The left side is a polynomial on the cell; its Bernstein coefficients (``bernstein.tensor_*``)
 all <= -margin I prove it on the cell.  ``verify_box`` re-checks every inequality with numpy,
 the continuity of P where the form needs it, det E > 0, and samples the inequality itself.
@@ -42,7 +52,7 @@ from .unknowns import Unknowns
 __all__ = ["BOX_FORMS", "P_OVER_BOX", "BoxCertificate", "box_blocks", "certify_box", "verify_box"]
 
 BOX_FORMS = ("frozen-speed", "parameter-dependent", "jerk-bounded")
-P_OVER_BOX = ("common", "multilinear")
+P_OVER_BOX = ("common", "multilinear", "dual")
 _CONTINUITY = 1e-9       # relative: P at a shared node, seen from the two cells
 
 
@@ -85,12 +95,49 @@ def _corner_shape(cell: BoxCell, form: str, p_over_box: str) -> tuple[int, ...]:
                                                         else (1,) * k)
 
 
+def _ratio(cell_scale, node_scale, p_over_box: str) -> np.ndarray:
+    """S with (the variable in the cell's coordinates) = S X S from a node's: D_cell / D_node
+    for P (V = z^T E^T P E z, z = D^-1 x), its inverse for the dual form's Q (x^T Q^-1 x)."""
+    ratio = cell_scale / node_scale
+    return 1 / ratio if p_over_box == "dual" else ratio
+
+
+def dual_polynomial(cell: BoxCell, Q: np.ndarray, decay: float, rate: bool,
+                    feedback=None) -> np.ndarray:
+    """The dual form's left side on ``cell`` (module text) as Bernstein coefficients over the
+    cell's coordinates, Q by its corner values (``_corner_shape`` + (b, n, n)); ``rate``:
+    the -a_x E dQ/du E^T term; ``feedback`` = (b, Y): minus b Y E^T + E Y^T b^T, the
+    synthesis's (b as E's coefficients with one column, Y as Q's with one row)."""
+    dims = 2 + len(cell.box)
+    E, Et = cell.E, _t(cell.E)
+    AQE = bernstein.tensor_product(bernstein.tensor_product(cell.A, Q, dims), Et, dims)
+    terms = [AQE, _t(AQE)]
+    if feedback is not None:
+        bYE = bernstein.tensor_product(bernstein.tensor_product(*feedback, dims), Et, dims)
+        terms += [-bYE, -_t(bYE)]
+    inner = [2 * decay * Q] if decay else []
+    (u_a, u_b), (a_lo, a_hi) = cell.speed_range, cell.acceleration_range
+    if rate and not a_lo == a_hi == 0.0:
+        accel = np.zeros((1, 2) + (1,) * (Q.ndim - 2))
+        accel[0, 0], accel[0, 1] = a_lo, a_hi       # a_x in Bernstein form along its axis
+        inner.append(-bernstein.tensor_product(
+            accel, bernstein.tensor_derivative(Q, 0, u_b - u_a), dims))
+    for X in inner:
+        terms.append(bernstein.tensor_product(bernstein.tensor_product(E, X, dims), Et, dims))
+    degrees = [max(t.shape[d] - 1 for t in terms) for d in range(dims)]
+    return sum(bernstein.tensor_elevate(t, degrees, dims) for t in terms)
+
+
 def box_blocks(cell: BoxCell, P: np.ndarray, decay: float, jerk: float | None,
-               rate: bool) -> list:
+               rate: bool, dual: bool = False) -> list:
     """Bernstein coefficients of the decrease condition on ``cell`` for P given by its corner
     values (shape ``_corner_shape`` + (b, n, n), b a batch axis), at a_x' = -jerk and +jerk
-    with a jerk bound; ``rate``: the a_x dP/du term (not in the frozen-speed form)."""
+    with a jerk bound; ``rate``: the a_x dP/du term (not in the frozen-speed form); ``dual``:
+    the dual form's, P being Q."""
     dims = 2 + len(cell.box)
+    if dual:
+        total = dual_polynomial(cell, P, decay, rate)
+        return list(total.reshape((-1,) + total.shape[dims:]))
     (u_a, u_b), (a_lo, a_hi) = cell.speed_range, cell.acceleration_range
     Et = _t(cell.E)
     EtP = bernstein.tensor_product(Et, P, dims)
@@ -145,11 +192,13 @@ def _node_scales(cells, keys):
     return scales
 
 
-def _cell_corners(P_of, cell: BoxCell, corner: dict, scales, shape) -> np.ndarray:
+def _cell_corners(P_of, cell: BoxCell, corner: dict, scales, shape,
+                  p_over_box: str) -> np.ndarray:
     """The cell's corner tensor from the variables (in its own coordinates, S P S with
-    S = D_cell / D_node: the same Lyapunov function of the physical state)."""
-    values = {index: (cell.scale / scales[key])[:, None] * P_of[key]
-              * (cell.scale / scales[key])[None, :] for index, key in corner.items()}
+    S = ``_ratio``: the same Lyapunov function of the physical state)."""
+    ratio = {key: _ratio(cell.scale, scales[key], p_over_box) for key in corner.values()}
+    values = {index: ratio[key][:, None] * P_of[key] * ratio[key][None, :]
+              for index, key in corner.items()}
     batch = np.broadcast_shapes(*(v.shape for v in values.values()))
     out = np.zeros(shape + batch)
     for index, value in values.items():
@@ -192,6 +241,9 @@ def certify_box(cells: list[BoxCell], *, form: str, p_over_box: str = "multiline
     if form not in BOX_FORMS or p_over_box not in P_OVER_BOX:
         raise ParameterError(f"form = {form!r}, p_over_box = {p_over_box!r}: must be one of "
                              f"{', '.join(BOX_FORMS)} and of {', '.join(P_OVER_BOX)}")
+    if p_over_box == "dual" and form == "jerk-bounded":
+        raise ParameterError("p_over_box = 'dual': not with a jerk bound (the dual form has "
+                             "no a_x-dependent Q here); use multilinear or common")
     cert = BoxCertificate(form, p_over_box, decay, margin, tuple(cells), jerk, solver=solver)
     keys = _node_keys(cells, form, p_over_box)
     groups = _groups(keys)
@@ -236,8 +288,10 @@ def _solve_group(cells, keys, cert: BoxCertificate, options: dict):
     def all_blocks(*Ps):
         P_of = dict(zip(order, Ps))
         return [b for cell, corner, shape in zip(cells, keys, shapes)
-                for b in box_blocks(cell, _cell_corners(P_of, cell, corner, scales, shape),
-                                    cert.decay, cert.jerk, cert.form != "frozen-speed")]
+                for b in box_blocks(cell, _cell_corners(P_of, cell, corner, scales, shape,
+                                                        cert.p_over_box),
+                                    cert.decay, cert.jerk, cert.form != "frozen-speed",
+                                    cert.p_over_box == "dual")]
 
     blocks = unknowns.affine(all_blocks, stacked=True)
     eye = np.eye(n)
@@ -256,7 +310,7 @@ def _solve_group(cells, keys, cert: BoxCertificate, options: dict):
     if status not in ("optimal", "optimal_inaccurate"):
         return None, status, sizes, seconds
     P_of = dict(zip(order, unknowns.values()))
-    return ([_cell_corners(P_of, c, corner, scales, shape)
+    return ([_cell_corners(P_of, c, corner, scales, shape, cert.p_over_box)
              for c, corner, shape in zip(cells, keys, shapes)], status, sizes, seconds)
 
 
@@ -274,6 +328,8 @@ def verify_box(cert: BoxCertificate, samples: int = 12) -> Check:
         return Check(False, (), ("decay must be >= 0 and margin > 0, both finite",))
     if (cert.form == "jerk-bounded") != (cert.jerk is not None):
         return Check(False, (), ("a jerk bound belongs to the jerk-bounded form, and only to it",))
+    if cert.p_over_box == "dual" and cert.jerk is not None:
+        return Check(False, (), ("the dual form has no jerk-bounded version",))
     P = np.asarray(cert.P, dtype=float)
     if P.shape[0] != len(cert.cells) or not np.all(np.isfinite(P)):
         return Check(False, (), ("P: one finite corner tensor per cell needed",))
@@ -294,7 +350,7 @@ def verify_box(cert: BoxCertificate, samples: int = 12) -> Check:
         if not nonsingular(cell.E, 2 + len(cell.box)):
             notes.append(f"{where}: det E > 0 not shown (E may be singular)")
         blocks = box_blocks(cell, Ps[..., None, :, :], cert.decay, cert.jerk,
-                            cert.form != "frozen-speed")
+                            cert.form != "frozen-speed", cert.p_over_box == "dual")
         worst = float(max(np.linalg.eigvalsh(0.5 * (b + _t(b))).max() for b in blocks))
         worsts.append(worst)
         needed = max(0.5 * cert.margin, ROUND_OFF * np.abs(Ps).max() * np.abs(cell.A).max())
@@ -312,7 +368,8 @@ def _continuity(cert: BoxCertificate, P: np.ndarray) -> list[str]:
     seen, notes = {}, []
     for cell, corner, Pc in zip(cert.cells, keys, P):
         for index, key in corner.items():
-            physical = Pc[index] / (cell.scale[:, None] * cell.scale[None, :])
+            outer = cell.scale[:, None] * cell.scale[None, :]
+            physical = Pc[index] * outer if cert.p_over_box == "dual" else Pc[index] / outer
             if key in seen:
                 other = seen[key]
                 if np.abs(physical - other).max() > _CONTINUITY * np.abs(other).max():
@@ -335,8 +392,12 @@ def _sampled_fails(cert: BoxCertificate, cell: BoxCell, Ps, rng, samples: int) -
         Pm = bernstein.tensor_evaluate(Ps, x, dims)
         dPu = bernstein.tensor_evaluate(bernstein.tensor_derivative(Ps, 0, u_b - u_a), x, dims)
         a = a_lo + x[1] * (a_hi - a_lo)
-        inner = 2 * cert.decay * Pm + (a * dPu if rate else 0)
-        base = A.T @ Pm @ E + E.T @ Pm @ A + E.T @ inner @ E
+        if cert.p_over_box == "dual":
+            AQE = A @ Pm @ E.T
+            base = AQE + AQE.T + E @ (2 * cert.decay * Pm - (a * dPu if rate else 0)) @ E.T
+        else:
+            inner = 2 * cert.decay * Pm + (a * dPu if rate else 0)
+            base = A.T @ Pm @ E + E.T @ Pm @ A + E.T @ inner @ E
         sides = [base]
         if cert.jerk is not None:
             dPa = bernstein.tensor_evaluate(bernstein.tensor_derivative(Ps, 1, a_hi - a_lo),

@@ -36,15 +36,12 @@ from ..stabilisers.active import CONTROLLED_STATES, active_vehicle
 from ..vehicle.overrides import with_rider_lean
 from . import bernstein
 from .box import BoxForm, box_cells, box_form, monomials, nonsingular
+from .box_lyapunov import dual_polynomial
 from .region import Region
 from .synthesis_lmis import SynthesisLMIs, balanced_start, passive_gain
 from .uncertainty import MAX_UNCERTAIN, Uncertainty
 
 __all__ = ["BoxSynthesisLMIs", "cell_polynomial"]
-
-def _t(M):
-    return np.swapaxes(M, -1, -2)
-
 
 @dataclass(frozen=True)
 class _CentreCoordinates:
@@ -170,19 +167,5 @@ def cell_polynomial(cell, b, Q_ends, Y_ends, decay: float) -> np.ndarray:
         ends = np.broadcast_arrays(*(np.asarray(e) if batched else np.asarray(e)[None]
                                      for e in ends))
         return np.stack(ends).reshape((2,) + (1,) * (dims - 1) + ends[0].shape)
-    Q, Y = affine_in_u(Q_ends), affine_in_u(Y_ends)
-    E, Et = cell.E, _t(cell.E)
-    AQE = bernstein.tensor_product(bernstein.tensor_product(cell.A, Q, dims), Et, dims)
-    bYE = bernstein.tensor_product(bernstein.tensor_product(b, Y, dims), Et, dims)
-    terms = [AQE, _t(AQE), -bYE, -_t(bYE)]
-    inner = [2 * decay * Q] if decay else []
-    (u_a, u_b), (a_lo, a_hi) = cell.speed_range, cell.acceleration_range
-    if not a_lo == a_hi == 0.0:
-        accel = np.zeros((1, 2) + (1,) * (Q.ndim - 2))
-        accel[0, 0], accel[0, 1] = a_lo, a_hi       # a_x in Bernstein form along its axis
-        inner.append(-bernstein.tensor_product(
-            accel, bernstein.tensor_derivative(Q, 0, u_b - u_a), dims))
-    for X in inner:
-        terms.append(bernstein.tensor_product(bernstein.tensor_product(E, X, dims), Et, dims))
-    degrees = [max(t.shape[d] - 1 for t in terms) for d in range(dims)]
-    return sum(bernstein.tensor_elevate(t, degrees, dims) for t in terms)
+    return dual_polynomial(cell, affine_in_u(Q_ends), decay, True,
+                           (b, affine_in_u(Y_ends)))

@@ -29,6 +29,7 @@ from ..ranges import parse_interval, parse_range
 from ..robust.box_certificate import certify_over_box
 from ..robust.certificate import certify_schedule
 from ..robust.region import Region
+from ..robust.box_lyapunov import P_OVER_BOX
 from ..robust.uncertainty import MAX_UNCERTAIN, Uncertainty, parse_uncertain
 from ..simulation import (RiderGains, simulate, tune_rider)
 from ..stabilisers.active import closed_loop
@@ -174,8 +175,7 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         # uncertain vehicle fields, "FIELD=LOW:HIGH" or "FIELD=-20%:+20%" (each checked
         # against each variant's vehicle before anything is computed)
         "uncertain": ([], _uncertain_list),
-        "p_over_box": ("multilinear", lambda v, k, w: _choice(v, k, w, ("multilinear",
-                                                                       "common"))),
+        "p_over_box": ("multilinear", lambda v, k, w: _choice(v, k, w, P_OVER_BOX)),
         "box_pieces": (1, lambda v, k, w: _whole(v, k, w, 1, 4, "cells")),
     },
     "monte_carlo": {     # the box sampled, a manoeuvre per sample (monte_carlo.py)

@@ -134,6 +134,8 @@ def test_stable_for_every_frozen_parameter_but_not_quadratically_stable():
     assert np.hypot(*run.y[:, -1]) > 1e6
     common = certify_box(_oscillators(k1, k2, c), form="frozen-speed", p_over_box="common")
     assert not common.proved and common.verdict is Verdict.NOT_PROVED
+    # the dual form's x^T Q^-1 x with one Q is a common quadratic function too (E = I)
+    assert not certify_box(_oscillators(k1, k2, c), form="frozen-speed", p_over_box="dual").proved
     dependent = certify_box(_oscillators(k1, k2, c), form="frozen-speed",
                             p_over_box="multilinear")
     assert dependent.proved and verify_box(dependent).ok

@@ -8,6 +8,7 @@ the nominal vehicle alone miss it; a sizing over a box needing at least the nomi
 angular momentum (the box contains it); and bad input refused with the reason."""
 
 import itertools
+import json
 import math
 
 import numpy as np
@@ -17,6 +18,7 @@ from gyrodesign.errors import ParameterError
 from gyrodesign.problems.synthesis import load_problem
 from gyrodesign.robust import bernstein
 from gyrodesign.robust.box import nonsingular
+from gyrodesign.robust.box_certificate import certify_over_box, verify_file
 from gyrodesign.robust.box_synthesis import BoxSynthesisLMIs, cell_polynomial
 from gyrodesign.robust.lmi_sizing import minimum_momentum_lmi
 from gyrodesign.robust.lpv import lpv_form
@@ -24,6 +26,7 @@ from gyrodesign.robust.region import Region
 from gyrodesign.robust.synthesis import Limits, Synthesis, synthesise
 from gyrodesign.robust.uncertainty import Uncertainty, parse_uncertain
 from gyrodesign.stabilisers.active import CONTROLLED_STATES, active_vehicle
+from gyrodesign.vehicle.io import load_vehicle
 from gyrodesign.vehicle.overrides import with_rider_lean
 
 RIDER_AND_FRONT = ("rider.scaled_mass=21.875:52.5", "front_tyre.cornering_stiffness=-20%:+20%")
@@ -180,3 +183,54 @@ def test_nonsingularity_is_shown_by_the_determinant_not_the_symmetric_part():
     # degree-1 reading of det, one row's degree, would miss it)
     assert not nonsingular(_tensor(lambda r: np.array([[1.0 - 2.2 * r, 0.0],
                                                        [0.0, 1.0 - 2.2 * r]])), 3)
+
+
+# -- the dual form: the synthesis's own Lyapunov function, on the full model ---------------------
+
+@pytest.fixture(scope="module")
+def calibrated_box(tmp_path_factory):
+    """The gains synthesised over the rider x tyres box on the calibrated reading, and their
+    certificate in the dual form on the full model (rider lean free), saved."""
+    vehicle = load_vehicle("paper_calibrated")
+    box = _box(vehicle, "rider.scaled_mass=21.875:52.5", "rear_tyre.cornering_stiffness=-20%:+20%",
+               "front_tyre.cornering_stiffness=-20%:+20%")
+    region = Region((20.0, 60.0))
+    syn = synthesise(vehicle, region, nodes=3, uncertainty=box,
+                     limits=Limits(math.radians(20.0), 100.0, math.radians(2.0)))
+    assert syn.feasible, syn.verdict
+    dual = certify_over_box(vehicle, syn.schedule, region, box, pieces=1, p_over_box="dual")
+    path = tmp_path_factory.mktemp("dual") / "cert.json"
+    dual.save(path)
+    return vehicle, box, region, syn, dual, path
+
+
+def test_the_dual_form_proves_the_synthesised_gains_where_one_P_over_the_box_does_not(
+        calibrated_box):
+    vehicle, box, region, syn, dual, _ = calibrated_box
+    assert dual.proved and "x^T Q^-1 x" in dual.statement()
+    # V = x^T E^T P E x with one P is another class (E^-T Q^-1 E^-1 is rational in the box):
+    # measured not proved here, with no counterexample (the gains are stable: dual above)
+    common = certify_over_box(vehicle, syn.schedule, region, box, pieces=1, p_over_box="common",
+                              search=False)
+    assert not common.proved
+
+
+def _halved_at_first_corner(P):
+    P = np.array(P)
+    P[0, 0] *= 0.5
+    return P.tolist()
+
+
+@pytest.mark.parametrize("what, change", [
+    (None, lambda d: None),
+    ("Q read as the primal form's P", lambda d: d.__setitem__("p_over_box", "common")),
+    ("Q halved at one node", lambda d: d.__setitem__("P", _halved_at_first_corner(d["P"]))),
+])
+def test_a_dual_certificate_file_verifies_and_tampering_is_refused(calibrated_box, tmp_path,
+                                                                   what, change):
+    vehicle, *_, path = calibrated_box
+    data = json.loads(path.read_text())
+    change(data)
+    out = tmp_path / "cert.json"
+    out.write_text(json.dumps(data))
+    assert verify_file(out, vehicle).valid is (what is None), what
