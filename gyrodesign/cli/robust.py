@@ -42,7 +42,8 @@ def certify(
     p_over_box: str = typer.Option("multilinear", help="With --uncertain: P multilinear in "
                                    "the uncertain parameters (parameter-dependent) | common "
                                    "(one P for every vehicle) | dual (x^T Q^-1 x, one Q for "
-                                   "every vehicle: the box synthesis's form)."),
+                                   "every vehicle: the box synthesis's form; also without "
+                                   "--uncertain, for the vehicle as given)."),
     box_pieces: int = typer.Option(1, min=1, max=4, help="With --uncertain: cells along each "
                                    "uncertain parameter."),
     out: str = typer.Option(None, help="Write the certificate here (JSON)."),
@@ -70,8 +71,10 @@ def certify(
     base, region = _vehicle_and_region(vehicle, gyro, speeds, accel, jerk)
     if solver is not None and solver.upper() not in ("CLARABEL", "SCS"):
         raise ParameterError(f"solver = {solver!r}: must be CLARABEL or SCS")
-    box = _box(base, uncertain, p_over_box,
-               dict(form=form == "quadratic", refine=refine, polish=polish)) if uncertain else None
+    # over a box, or in the dual form (which only the box machinery has; an empty box then)
+    box = _box(base, uncertain or [], p_over_box,
+               dict(form=form == "quadratic", refine=refine, polish=polish)) \
+        if uncertain or p_over_box == "dual" else None
     gains = resolve_schedule(active_vehicle(base), schedule)
     if box is not None:
         given = {k: v for k, v in dict(pieces=pieces, decay=decay, accel_pieces=accel_pieces,
@@ -128,8 +131,9 @@ def _box(vehicle, specs, p_over_box: str, exact_only: dict):
                              + ", ".join(P_OVER_BOX))
     given = [name for name, value in exact_only.items() if value]
     if given:
-        raise ParameterError(f"--{given[0]}: not with --uncertain (a certificate over a box "
-                             "uses P affine in speed, no refinement rounds and no polish)")
+        raise ParameterError(f"--{given[0]}: not with --uncertain or --p-over-box dual (a "
+                             "certificate over a box uses P affine in speed, no refinement "
+                             "rounds and no polish)")
     box = Uncertainty(tuple(parse_uncertain(spec, vehicle) for spec in specs))
     if len(box) > MAX_UNCERTAIN:
         raise ParameterError(f"--uncertain: {len(box)} parameters; a certificate takes at "

@@ -66,9 +66,9 @@ class BoxScheduleCertificate(Attempt):
     counterexample: Counterexample | None = None
     searched: bool = False
 
-
     def assumptions(self) -> str:
-        return assumptions(self.vehicle) + "; the uncertain parameters constant in time"
+        return assumptions(self.vehicle) + ("; the uncertain parameters constant in time"
+                                            if len(self.uncertainty) else "")
 
     def segments(self) -> list[dict]:
         """Per speed cell: proved, failing (its LMI problem not solved) and the margin."""
@@ -84,6 +84,8 @@ class BoxScheduleCertificate(Attempt):
         return list(out.values())
 
     def box_text(self) -> str:
+        if not len(self.uncertainty):
+            return "the vehicle as given"
         return "every vehicle with " + "; ".join(p.text() for p in self.uncertainty.parameters)
 
     def statement(self) -> str:
@@ -96,11 +98,12 @@ class BoxScheduleCertificate(Attempt):
                     "parameter-dependent": "continuous and piecewise affine in speed"}.get(
                 r.form, f"continuous and piecewise bilinear in (u, a_x), with |a_x'| <= "
                         f"{r.jerk or 0:g} m/s^3")
-            over = ("multilinear in the uncertain parameters" if r.p_over_box == "multilinear"
-                    else "one for every vehicle of each sub-box")
+            over = ("" if not len(self.uncertainty) else
+                    ", multilinear in the uncertain parameters" if r.p_over_box == "multilinear"
+                    else ", one for every vehicle of each sub-box")
             function = "x^T Q^-1 x with Q" if r.p_over_box == "dual" else "x^T E^T P E x with P"
             return (f"proved: the closed loop is stable {rate} for {where}, by a Lyapunov "
-                    f"function {function} {kind}, {over}, checked by numpy on "
+                    f"function {function} {kind}{over}, checked by numpy on "
                     f"{len(r.cells)} cells")
         why = r.status
         if r.failing:
@@ -196,9 +199,9 @@ def certify_over_box(vehicle, schedule: GainSchedule, region: Region,
     >>> cert.verdict.value, dict(cert.counterexample.parameters)
     ('refuted', {'gyroscope.spin_speed_rpm': 5000.0})
     """
-    if not len(uncertainty):
+    if not len(uncertainty) and p_over_box != "dual":
         raise ParameterError("certify_over_box: no uncertain parameter (certify_schedule "
-                             "certifies the exact vehicle)")
+                             "certifies the exact vehicle; or p_over_box = 'dual')")
     if len(uncertainty) > MAX_UNCERTAIN:
         raise ParameterError(f"uncertain: {len(uncertainty)} parameters; a certificate takes "
                              f"at most {MAX_UNCERTAIN} (its cells grow as (degree + 1)^k)")

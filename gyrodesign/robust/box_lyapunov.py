@@ -28,7 +28,8 @@ sub-box, affine in u, for which (the congruence of V' < 0 with E, linear in Q si
 
 One P of V = z^T E^T P E z for the whole box is a different class (E^-T Q^-1 E^-1 is rational
 in rho), so neither form contains the other: on the calibrated reading the synthesised gains
-are proved by the dual form and by neither P.  It has no jerk-bounded version here.
+are proved by the dual form and by neither P.  With a jerk bound Q(u, a_x) is bilinear and
+the term -a_x' E dQ/da_x E^T is imposed at a_x' = -jerk and +jerk.
 
 The left side is a polynomial on the cell; its Bernstein coefficients (``bernstein.tensor_*``)
 all <= -margin I prove it on the cell.  ``verify_box`` re-checks every inequality with numpy,
@@ -133,38 +134,41 @@ def box_blocks(cell: BoxCell, P: np.ndarray, decay: float, jerk: float | None,
     """Bernstein coefficients of the decrease condition on ``cell`` for P given by its corner
     values (shape ``_corner_shape`` + (b, n, n), b a batch axis), at a_x' = -jerk and +jerk
     with a jerk bound; ``rate``: the a_x dP/du term (not in the frozen-speed form); ``dual``:
-    the dual form's, P being Q."""
+    the dual form's, P being Q (its a_x' term is -a_x' E dQ/da E^T: both signs are imposed, so
+    the sign does not matter)."""
     dims = 2 + len(cell.box)
-    if dual:
-        total = dual_polynomial(cell, P, decay, rate)
-        return list(total.reshape((-1,) + total.shape[dims:]))
+    base = dual_polynomial(cell, P, decay, rate) if dual else \
+        _primal_polynomial(cell, P, decay, rate)
+    if jerk is None:
+        return list(base.reshape((-1,) + base.shape[dims:]))
+    dPa = bernstein.tensor_derivative(P, 1, cell.acceleration_range[1] - cell.acceleration_range[0])
+    first, last = (cell.E, _t(cell.E)) if dual else (_t(cell.E), cell.E)
+    slope = bernstein.tensor_product(bernstein.tensor_product(first, dPa, dims), last, dims)
+    degrees = [max(base.shape[d], slope.shape[d]) - 1 for d in range(dims)]
+    base, slope = (bernstein.tensor_elevate(t, degrees, dims) for t in (base, slope))
+    flat, slope = (t.reshape((-1,) + t.shape[dims:]) for t in (base, slope))
+    return [x for b, s in zip(flat, slope) for x in (b - jerk * s, b + jerk * s)]
+
+
+def _primal_polynomial(cell: BoxCell, P: np.ndarray, decay: float, rate: bool) -> np.ndarray:
+    """A^T P E + E^T P A + E^T (a_x dP/du + 2 alpha P) E on ``cell`` (module text) as
+    Bernstein coefficients (``rate``: with the a_x dP/du term)."""
+    dims = 2 + len(cell.box)
     (u_a, u_b), (a_lo, a_hi) = cell.speed_range, cell.acceleration_range
     Et = _t(cell.E)
-    EtP = bernstein.tensor_product(Et, P, dims)
-    main = bernstein.tensor_product(EtP, cell.A, dims)
-    main = main + _t(main)
+    main = bernstein.tensor_product(bernstein.tensor_product(Et, P, dims), cell.A, dims)
+    terms = [main, _t(main)]
     inner = [2 * decay * P] if decay else []
     if rate and not (a_lo == a_hi == 0.0):
-        accel = np.zeros((1, 2) + (1,) * (dims - 2) + (1, 1, 1))
+        accel = np.zeros((1, 2) + (1,) * (P.ndim - 2))
         accel[0, 0], accel[0, 1] = a_lo, a_hi        # a_x in Bernstein form along its axis
         inner.append(bernstein.tensor_product(
             accel, bernstein.tensor_derivative(P, 0, u_b - u_a), dims))
-    terms = [main]
     for X in inner:
         terms.append(bernstein.tensor_product(bernstein.tensor_product(Et, X, dims), cell.E,
                                               dims))
-    slope = None
-    if jerk is not None:
-        dPa = bernstein.tensor_derivative(P, 1, a_hi - a_lo)
-        slope = bernstein.tensor_product(bernstein.tensor_product(Et, dPa, dims), cell.E, dims)
-    degrees = [max(t.shape[d] - 1 for t in terms + ([slope] if slope is not None else []))
-               for d in range(dims)]
-    base = sum(bernstein.tensor_elevate(t, degrees, dims) for t in terms)
-    flat = base.reshape((-1,) + base.shape[dims:])
-    if slope is None:
-        return list(flat)
-    slope = bernstein.tensor_elevate(slope, degrees, dims).reshape(flat.shape)
-    return [x for b, s in zip(flat, slope) for x in (b - jerk * s, b + jerk * s)]
+    degrees = [max(t.shape[d] - 1 for t in terms) for d in range(dims)]
+    return sum(bernstein.tensor_elevate(t, degrees, dims) for t in terms)
 
 
 def _node_keys(cells, form: str, p_over_box: str):
@@ -241,9 +245,6 @@ def certify_box(cells: list[BoxCell], *, form: str, p_over_box: str = "multiline
     if form not in BOX_FORMS or p_over_box not in P_OVER_BOX:
         raise ParameterError(f"form = {form!r}, p_over_box = {p_over_box!r}: must be one of "
                              f"{', '.join(BOX_FORMS)} and of {', '.join(P_OVER_BOX)}")
-    if p_over_box == "dual" and form == "jerk-bounded":
-        raise ParameterError("p_over_box = 'dual': not with a jerk bound (the dual form has "
-                             "no a_x-dependent Q here); use multilinear or common")
     cert = BoxCertificate(form, p_over_box, decay, margin, tuple(cells), jerk, solver=solver)
     keys = _node_keys(cells, form, p_over_box)
     groups = _groups(keys)
@@ -328,8 +329,6 @@ def verify_box(cert: BoxCertificate, samples: int = 12) -> Check:
         return Check(False, (), ("decay must be >= 0 and margin > 0, both finite",))
     if (cert.form == "jerk-bounded") != (cert.jerk is not None):
         return Check(False, (), ("a jerk bound belongs to the jerk-bounded form, and only to it",))
-    if cert.p_over_box == "dual" and cert.jerk is not None:
-        return Check(False, (), ("the dual form has no jerk-bounded version",))
     P = np.asarray(cert.P, dtype=float)
     if P.shape[0] != len(cert.cells) or not np.all(np.isfinite(P)):
         return Check(False, (), ("P: one finite corner tensor per cell needed",))
@@ -402,7 +401,7 @@ def _sampled_fails(cert: BoxCertificate, cell: BoxCell, Ps, rng, samples: int) -
         if cert.jerk is not None:
             dPa = bernstein.tensor_evaluate(bernstein.tensor_derivative(Ps, 1, a_hi - a_lo),
                                             x, dims)
-            slope = E.T @ dPa @ E
+            slope = E @ dPa @ E.T if cert.p_over_box == "dual" else E.T @ dPa @ E
             sides = [base - cert.jerk * slope, base + cert.jerk * slope]
         if any(np.linalg.eigvalsh(0.5 * (L + L.T)).max() >= 0 for L in sides):
             return True

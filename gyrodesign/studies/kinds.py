@@ -381,7 +381,7 @@ def _run_certificate(spec, quick: bool, progress) -> KindResult:
              for v in spec.variants}
     certs = {}
     for variant in spec.variants:
-        if len(boxes[variant.name]):
+        if len(boxes[variant.name]) or s["p_over_box"] == "dual":
             certs[variant.name] = certify_over_box(
                 variant.vehicle, variant.schedule, region, boxes[variant.name],
                 p_over_box=s["p_over_box"], pieces=s["pieces"], decay=s["decay"],

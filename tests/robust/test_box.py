@@ -272,3 +272,40 @@ def test_a_field_the_model_reaches_non_affinely_is_refused(reference):
     with pytest.raises(ParameterError, match="swing_spring_inverse_square does not depend "
                                              "affinely"):
         _box(spring, "gyroscope.swing_spring_scale=0.4:0.6").affine_parameters(spring)
+
+
+# -- the dual form with a jerk bound, for the vehicle as given (no uncertain parameter) ----------
+
+@pytest.fixture(scope="module")
+def dual_braking(paper_like, tmp_path_factory):
+    schedule = table2_schedule(active_vehicle(paper_like))
+    cert = certify_over_box(paper_like, schedule, Region((36.0, 44.0), (-4.0, 0.0), jerk=1.0),
+                            Uncertainty(()), p_over_box="dual", pieces=2, accel_pieces=4)
+    path = tmp_path_factory.mktemp("dual") / "cert.json"
+    cert.save(path)
+    return cert, path
+
+
+def test_the_dual_form_proves_braking_under_a_jerk_bound_and_its_file_verifies(dual_braking,
+                                                                               paper_like):
+    cert, path = dual_braking
+    # 36-44 m/s x [-4, 0]: no P(u) proves it without a jerk bound (README)
+    assert cert.proved, cert.statement()
+    assert "x^T Q^-1 x" in cert.statement() and "|a_x'| <= 1 m/s^3" in cert.statement()
+    report = verify_file(path, paper_like)
+    assert report.valid and report.statement == cert.statement()
+
+
+@pytest.mark.parametrize("what, change", [
+    ("a larger jerk bound claimed", lambda d: d["region"].__setitem__("jerk_m_s3", 100.0)),
+    ("Q read as the primal P", lambda d: d.__setitem__("p_over_box", "common")),
+])
+def test_a_tampered_dual_certificate_is_refused(dual_braking, tmp_path, what, change):
+    _, path = dual_braking
+    assert not _tampered(path, tmp_path, change).valid, what
+
+
+def test_without_uncertain_parameters_only_the_dual_form_goes_over_the_box(paper_like):
+    with pytest.raises(ParameterError, match="no uncertain parameter"):
+        certify_over_box(paper_like, table2_schedule(active_vehicle(paper_like)),
+                         Region((20.0, 30.0)), Uncertainty(()), p_over_box="common")
