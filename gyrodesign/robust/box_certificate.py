@@ -217,6 +217,17 @@ def certify_over_box(vehicle, schedule: GainSchedule, region: Region,
     form = _form(active, uncertainty, region)
     cells = box_cells(form, schedule, region, pieces=pieces, accel_pieces=accel_pieces,
                       box_pieces=box_pieces)
+    if search:
+        # the search over the whole region first: a fraction of a second where the LMIs take
+        # a minute, and a counterexample refutes the region whatever they would say
+        found = find_box_counterexample(vehicle, schedule, region, form, (), decay)
+        if found is not None:
+            result = BoxCertificate(_form_of(region), p_over_box, decay, margin, tuple(cells),
+                                    region.jerk, status="not solved (a counterexample found "
+                                    "first)", solver=solver)
+            return BoxScheduleCertificate(vehicle, schedule, region, uncertainty, pieces,
+                                          accel_pieces, box_pieces, form, result,
+                                          counterexample=found, searched=True)
     result = certify_box(cells, form=_form_of(region), p_over_box=p_over_box, decay=decay,
                          margin=margin, jerk=region.jerk, solver=solver,
                          solver_options=solver_options, progress=progress)

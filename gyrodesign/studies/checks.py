@@ -500,8 +500,9 @@ def certified(ctx, claim, *, variant: str, expect: bool = True, paper: str = "st
     refuted: a counterexample found, unknown), the note its statement."""
     cert = ctx.measurements[variant]
     r = cert.result
-    ours = cert.verdict.value + \
-        f" ({r.variables} variables, {r.blocks} LMI blocks, {r.solver})"   # no timing: data
+    ours = cert.verdict.value + (   # no timing: data
+        f" ({r.variables} variables, {r.blocks} LMI blocks, {r.solver})" if r.variables
+        else " (by a counterexample, before any LMI)")
     met = cert.verdict.value == verdict if verdict else cert.proved == expect
     return CheckResult(claim, paper, ours, met, cert.statement())
 
