@@ -44,6 +44,7 @@ from .stabilisers import with_stabiliser
 from .stabilisers.active import active_vehicle, named_schedule, table2_schedule
 from .stabilisers.discrete import discrete_controller
 from .studies.monte_carlo import run_monte_carlo
+from .sweeps import Engine
 from .vehicle import load_vehicle
 from .vehicle.overrides import with_rider_lean
 
@@ -350,12 +351,12 @@ def _monte_carlo_row(vehicle) -> BenchRow:
 
     def run(workers):
         return run_monte_carlo(active, schedule, box, manoeuvre, rider,
-                               samples=MONTE_CARLO_SAMPLES, workers=workers)
+                               samples=MONTE_CARLO_SAMPLES, engine=Engine(workers))
     two = _best(lambda: run(2), 1)
     one = _best(lambda: run(1), 1)
     return BenchRow(f"Monte Carlo: {MONTE_CARLO_SAMPLES} vehicles of the box through the 40 deg "
-                    "corner", "two local worker processes (each builds its simulator)", two,
-                    "one process", one)
+                    "corner", "the sweep engine, two local Dask workers (each builds its "
+                    "simulator)", two, "one local Dask worker", one)
 
 
 def _ocp_rows(intervals: int = 200, repeats: int = 1) -> list[BenchRow]:

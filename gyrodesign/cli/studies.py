@@ -16,6 +16,17 @@ from .options import output_folder
 from .terminal import console, errors, print_json, progress_bar, safe
 
 
+def _engine(workers, scheduler):
+    """The sweep engine the options ask for, or None: the study's own settings.workers."""
+    import os
+
+    from ..sweeps import SCHEDULER_VARIABLE, Engine
+
+    if workers is None and not scheduler and not os.environ.get(SCHEDULER_VARIABLE):
+        return None
+    return Engine.of(workers, scheduler)
+
+
 @study_app.command("run")
 def study_run(
     file: str = typer.Argument(..., help="A study TOML file, or a shipped study's name "
@@ -28,10 +39,17 @@ def study_run(
     vehicle: str = typer.Option(None, help="Shipped set name or vehicle TOML file in place of "
                                 "the study's base vehicle."),
     json_out: bool = typer.Option(False, "--json", help="Print the claims as JSON."),
+    workers: int = typer.Option(None, min=0, max=64, help="A sweep's local worker processes "
+                                "(design maps, Monte Carlo; 0: in this process; default the "
+                                "study's settings.workers, 'auto': one per core)."),
+    scheduler: str = typer.Option(None, help="A Dask scheduler address (tcp://HOST:PORT) to "
+                                  "run a sweep's tasks on; default $GYRODESIGN_SCHEDULER."),
 ) -> None:
-    """Run a study: data (CSV/JSON), figures (PNG) and summary.md with each claim met or not.
+    """Run a study: data (CSV/JSON, NetCDF for sweeps), figures (PNG) and summary.md with
+    each claim met or not.
 
-    Exit code 1 when a claim is not met (the files are written all the same).
+    Exit code 1 when a claim is not met, or a sweep's task failed (the files are written all
+    the same, the failed tasks named).
 
     Example: gyrodesign study run studies/fig05a_fixed_gyroscope.toml --out results/fig5a
     """
@@ -43,7 +61,8 @@ def study_run(
     spec = load_study(shipped_file(file, "studies"), dict(parse_setting(text) for text in set_ or []), vehicle)
     out_dir = out_dir or output_folder(Path("results") / spec.name)
     with progress_bar(progress_steps(spec, quick), quiet, spec.name) as tick:
-        result = run_study(spec, out_dir, quick=quick, progress=tick)
+        result = run_study(spec, out_dir, quick=quick, progress=tick,
+                           engine=_engine(workers, scheduler))
     if json_out:
         print_json({"study": spec.name, "out": str(out_dir), "all_met": result.all_met,
                     "checks": [c.__dict__ for c in result.checks]})

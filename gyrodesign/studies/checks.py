@@ -418,14 +418,19 @@ def minimum_speed(ctx, claim, *, variant: str, low: float, high: float, paper: s
                        else "minimum at the end of the range")
 
 
-def map_point(ctx, claim, *, variant: str, x: float, y: float, paper: str = "stable"):
-    """At the design point (x, y) of a map every counted mode is damped (computed, not read off)."""
+def map_point(ctx, claim, *, variant: str, x: float, y: float, z: float | None = None,
+              paper: str = "stable"):
+    """At the design point (x, y[, z]) of a map every counted mode is damped (computed, not
+    read off; ``z`` for a map of three fields)."""
     m = ctx.measurements[variant]
-    vehicle = with_overrides(ctx.spec.variant(variant).vehicle, {m.x_field: x, m.y_field: y})
+    if (z is None) != (m.z_field is None):
+        return _missing(claim, paper, "a map of three fields needs z, one of two has none")
+    fields = {m.x_field: x, m.y_field: y, **({} if z is None else {m.z_field: z})}
+    vehicle = with_overrides(ctx.spec.variant(variant).vehicle, fields)
     zeta, real = worst_damping(vehicle, m.speeds, m.modes == "oscillatory")
     return CheckResult(claim, paper, f"least zeta {zeta:+.3f}, max real part {real:+.3f} 1/s",
-                       bool(real < 0), f"{m.x_field} = {x:g}, {m.y_field} = {y:g}, {m.modes} modes "
-                       f"over {m.speeds[0]:g}-{m.speeds[-1]:g} m/s")
+                       bool(real < 0), ", ".join(f"{k} = {v:g}" for k, v in fields.items())
+                       + f", {m.modes} modes over {m.speeds[0]:g}-{m.speeds[-1]:g} m/s")
 
 
 def peak(ctx, claim, *, variant: str, quantity: str, paper: float, tolerance: float = 0.2,

@@ -32,6 +32,7 @@ from ..robust.region import Region
 from ..robust.box_lyapunov import P_OVER_BOX
 from ..robust.uncertainty import MAX_UNCERTAIN, Uncertainty, parse_uncertain
 from ..simulation import (RiderGains, simulate, tune_rider)
+from ..sweeps import MAX_WORKERS, Engine
 from ..stabilisers.active import closed_loop
 from ..stabilisers.observer import design_observer, observer_closed_loop
 from ..validate import number_array, real, shown, whole
@@ -39,7 +40,7 @@ from ..vehicle.overrides import with_overrides
 from .calibration import run_calibration_study
 from .lean_in import run_lean_in
 from .monte_carlo import manoeuvre_of, monte_carlo_steps, run_monte_carlo_study
-from .outputs import KindResult, slug
+from .outputs import KindResult, netcdf_bytes, slug
 from .sizing import run_sizing
 
 __all__ = ["KINDS", "KindResult", "validate_settings", "validate_on_vehicle", "run_kind",
@@ -59,6 +60,11 @@ def _number(value, key, where, lo, hi, unit):
 
 def _whole(value, key, where, lo, hi, unit):
     return whole(value, f"{where}: settings.{key}", unit, lo, hi)
+
+
+def _workers(value, key, where):
+    """Sweep workers: "auto" (one local process per core), 0 (in this process) or a count."""
+    return None if value == "auto" else _whole(value, key, where, 0, MAX_WORKERS, "processes")
 
 
 def _choice(value, key, where, choices):
@@ -152,7 +158,9 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         "speeds": ("10:80:36", lambda v, k, w: (v, _range(v, k, w))),
         "x": ({"field": "gyroscope.angular_momentum", "range": "0:200:21"}, _axis),
         "y": ({"field": "gyroscope.swing_stiffness", "range": "0:1000:21"}, _axis),
+        "z": (None, lambda v, k, w: None if v is None else _axis(v, k, w)),   # a third field
         "modes": ("oscillatory", lambda v, k, w: _choice(v, k, w, ("oscillatory", "all"))),
+        "workers": ("auto", _workers),
     },
     "manoeuvre": _MANOEUVRE,
     "observer": {
@@ -184,7 +192,7 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         "sampler": ("sobol", lambda v, k, w: _choice(v, k, w, ("sobol", "latin_hypercube"))),
         "seed": (0, lambda v, k, w: _whole(v, k, w, 0, 2 ** 31 - 1, "")),
         # local processes (the outcome does not depend on them)
-        "workers": (2, lambda v, k, w: _whole(v, k, w, 1, 64, "processes")),
+        "workers": ("auto", _workers),
         **{key: _MANOEUVRE[key] for key in _MANOEUVRE},
     },
     "sizing": {
@@ -508,21 +516,34 @@ def _run_gyroscopic_torque(spec, quick: bool, progress) -> KindResult:
 
 # -- design map (beyond the paper) ------------------------------------------------------------
 
-def _run_design_map(spec, quick: bool, progress) -> KindResult:
+def _run_design_map(spec, quick: bool, progress, engine: Engine | None = None) -> KindResult:
     s = spec.settings
     speeds = _grid(s["speeds"], quick)
     (x_field, x), (y_field, y) = s["x"], s["y"]
+    z_field, z = s["z"] or (None, None)
     if quick:
         x, y = np.linspace(x[0], x[-1], min(x.size, 7)), np.linspace(y[0], y[-1], min(y.size, 7))
+        z = None if z is None else np.linspace(z[0], z[-1], min(z.size, 3))
     base = spec.variants[0].vehicle
-    result_map = design_map(lambda xv, yv: with_overrides(base, {x_field: xv, y_field: yv}),
-                            x_field, x, y_field, y, speeds,
-                            oscillatory_only=s["modes"] == "oscillatory", progress=progress)
-    result = KindResult({spec.variants[0].name: result_map})
+
+    def vehicle(xv, yv, zv=None):
+        return with_overrides(base, {x_field: xv, y_field: yv,
+                                     **({} if zv is None else {z_field: zv})})
+    result_map = design_map(vehicle, x_field, x, y_field, y, speeds,
+                            oscillatory_only=s["modes"] == "oscillatory", progress=progress,
+                            engine=engine or Engine.of(s["workers"]), z_field=z_field, z=z)
+    result = KindResult({spec.variants[0].name: result_map},
+                        failures=tuple(f.text() for f in result_map.failures))
     result.data["design_map.csv"] = result_map.to_csv()
-    fig, axes = plots.new_axes(1, 1, size=(7.0, 5.2))
-    plots.design_map(result_map, ax=axes[0, 0],
-                     chosen=(_field_number(base, x_field), _field_number(base, y_field)))
+    result.data["design_map.nc"] = netcdf_bytes(result_map.to_dataset())
+    chosen = (_field_number(base, x_field), _field_number(base, y_field))
+    layers = [None] if z is None else \
+        sorted({int(round(k)) for k in np.linspace(0, z.size - 1, min(z.size, 4))})
+    fig, axes = plots.new_axes(1, len(layers), size=(7.0 if z is None else 4.2, 5.2))
+    for ax, k in zip(axes[0], layers):
+        plots.design_map(result_map if k is None else result_map.at_z(k), ax=ax, chosen=chosen)
+        if k is not None:
+            ax.set_title(f"{z_field} = {z[k]:g}", fontsize=9)
     result.figures["design_map.png"] = fig
     return result
 
@@ -645,6 +666,13 @@ _RUNNERS = {"design_map": _run_design_map, "manoeuvre": _run_manoeuvre, "modes":
             "monte_carlo": run_monte_carlo_study}
 
 
-def run_kind(spec, quick: bool = False, progress=lambda name: None) -> KindResult:
-    """Run the study's analysis on every variant."""
+_SWEEPING = ("design_map", "monte_carlo")    # the kinds that run on the sweep engine
+
+
+def run_kind(spec, quick: bool = False, progress=lambda name: None,
+             engine: Engine | None = None) -> KindResult:
+    """Run the study's analysis on every variant (a sweep on ``engine``, default the
+    study's ``settings.workers``)."""
+    if spec.kind in _SWEEPING:
+        return _RUNNERS[spec.kind](spec, quick, progress, engine=engine)
     return _RUNNERS[spec.kind](spec, quick, progress)

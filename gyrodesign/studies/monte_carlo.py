@@ -8,32 +8,31 @@ runs the manoeuvre with the rider and gains held (a rider does not retune to a t
 the stabiliser to a passenger), and what happened is counted: falls, swing-stop hits, and
 the peak swing angle and torque as distributions.
 
-Each sample is a task that carries its vehicle (a dataclass, never a CasADi object); a
-worker builds its simulator once per configuration.  Tasks run on local processes (spawn,
-one BLAS thread each) until the sweep engine of issue 21 exists; inside a process that may
-not start children (a report worker) they run in it, one after the other.  The outcome does
-not depend on the number of workers: each sample is computed alone and the rows are sorted
-by sample.
+Chunks of samples are the tasks of a sweep (``sweeps.run_sweep``: local worker processes, a
+cluster, or this process; inside a report worker, which may not start children, this one),
+each sample carrying its vehicle (a dataclass, never a CasADi object); a worker builds its
+simulator once per configuration.  The outcome does not depend on the number of workers:
+each sample is computed alone and the rows come back in sample order.  ``to_dataset`` labels
+the rows by sample (an ``xarray.Dataset``, written as NetCDF).
 """
 
 from __future__ import annotations
 
 import json
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.stats import qmc
 
 from ..errors import ParameterError
-from ..processes import one_thread_each
 from .. import plots
 from ..files import csv_text
 from ..robust.uncertainty import Uncertainty, parse_uncertain
 from ..simulation import RiderGains, braking, cornering, simulate, standstill_recovery, tune_rider
 from ..simulation.integrate import Stop
-from .outputs import KindResult, slug
+from ..sweeps import Engine, TaskFailure, run_sweep
+from ..vehicle.io import field_unit
+from .outputs import KindResult, netcdf_bytes, slug
 
 __all__ = ["SAMPLERS", "MonteCarlo", "box_samples", "manoeuvre_of", "monte_carlo_steps",
            "run_monte_carlo",
@@ -61,6 +60,7 @@ class MonteCarlo:
     sampler: str
     seed: int
     rows: tuple[dict, ...]
+    failures: tuple[TaskFailure, ...] = ()   # chunks of samples whose task failed (no rows)
 
     def rate(self, outcome: str) -> float:
         """The share of samples whose run ended by ``outcome`` (a ``Stop`` value: "fell",
@@ -78,6 +78,23 @@ class MonteCarlo:
         for key in ("peak_roll_deg", "peak_swing_deg", "peak_swing_torque_N_m", "end_time_s"):
             out[key] = [r[key] for r in self.rows]
         return out
+
+    def to_dataset(self):
+        """The rows as an ``xarray.Dataset`` over the dimension ``sample`` (the uncertain
+        values, the outcome as text, the peaks; units as attributes)."""
+        import xarray as xr
+
+        units = {"peak_roll_deg": "deg", "peak_swing_deg": "deg",
+                 "peak_swing_torque_N_m": "N m", "end_time_s": "s"}
+        index = [r["sample"] for r in self.rows]
+        data = {p.field: ("sample", [r[p.field] for r in self.rows],
+                          {"units": p.unit or field_unit(p.field)})
+                for p in self.uncertainty.parameters}
+        data["stop"] = ("sample", np.array([r["stop"] for r in self.rows], dtype=object))
+        data.update({k: ("sample", [r[k] for r in self.rows], {"units": u})
+                     for k, u in units.items()})
+        return xr.Dataset(data, {"sample": index},
+                          attrs={"sampler": self.sampler, "seed": self.seed})
 
     def summary(self) -> dict:
         swing = np.array([r["peak_swing_deg"] for r in self.rows], dtype=float)
@@ -114,35 +131,26 @@ def _chunk(task) -> list[dict]:
 
 def run_monte_carlo(vehicle, schedule, uncertainty: Uncertainty, manoeuvre, rider, *,
                     samples: int = 256, sampler: str = "sobol", seed: int = 0,
-                    workers: int = 1, samples_per_second: int = 100,
+                    engine: Engine | None = None, samples_per_second: int = 100,
                     progress=lambda text: None) -> MonteCarlo:
-    """Every sample of the box run through ``manoeuvre`` (module doc) on ``workers`` local
-    processes (1: in this one)."""
+    """Every sample of the box run through ``manoeuvre`` (module doc), chunks of samples the
+    tasks of a sweep on ``engine`` (default: in this process)."""
     if not len(uncertainty):
         raise ParameterError("Monte Carlo: no uncertain parameter to sample")
-    if not 1 <= samples <= 4096 or not 1 <= workers <= 64:
-        raise ParameterError(f"samples = {samples}, workers = {workers}: need 1-4096 samples "
-                             "and 1-64 workers")
+    if not 1 <= samples <= 4096:
+        raise ParameterError(f"samples = {samples}: need 1-4096 samples")
     points = box_samples(len(uncertainty), samples, sampler, seed)
     tasks = []
     for start in range(0, samples, _CHUNK):
         chunk = [(i, uncertainty.values_at(points[i]), uncertainty.vehicle_at(vehicle, points[i]))
                  for i in range(start, min(start + _CHUNK, samples))]
         tasks.append((chunk, manoeuvre, rider, schedule, samples_per_second))
-    rows = []
-    if workers == 1 or multiprocessing.current_process().daemon:
-        for k, task in enumerate(tasks):
-            rows += _chunk(task)
-            progress(f"samples {len(rows)}/{samples}")
-    else:
-        context = multiprocessing.get_context("spawn")
-        with one_thread_each(), ProcessPoolExecutor(max_workers=workers,
-                                                    mp_context=context) as pool:
-            for chunk in pool.map(_chunk, tasks):
-                rows += chunk
-                progress(f"samples {len(rows)}/{samples}")
-    rows.sort(key=lambda r: r["sample"])
-    return MonteCarlo(uncertainty, sampler, seed, tuple(rows))
+    sweep = run_sweep(_chunk, tasks, engine=Engine(0) if engine is None else engine,
+                      name="chunk", progress=progress,
+                      describe=lambda k: f"samples {k * _CHUNK}-"
+                                         f"{min((k + 1) * _CHUNK, samples) - 1}")
+    rows = [row for chunk in sweep.values if chunk is not None for row in chunk]
+    return MonteCarlo(uncertainty, sampler, seed, tuple(rows), sweep.failures)
 
 
 def manoeuvre_of(s: dict):
@@ -163,9 +171,10 @@ def monte_carlo_steps(samples: int, quick: bool) -> int:
     return -(-count // _CHUNK)
 
 
-def run_monte_carlo_study(spec, quick: bool, progress) -> KindResult:
+def run_monte_carlo_study(spec, quick: bool, progress, engine: Engine | None = None) -> KindResult:
     """The study kind: every variant's box sampled through the manoeuvre (quick: the first
-    ``QUICK_SAMPLES`` samples, at most 50 samples per second)."""
+    ``QUICK_SAMPLES`` samples, at most 50 samples per second), on ``engine`` (default the
+    study's ``settings.workers``)."""
     s = spec.settings
     man = manoeuvre_of(s)
     rate = min(s["samples_per_second"], 50) if quick else s["samples_per_second"]
@@ -178,12 +187,14 @@ def run_monte_carlo_study(spec, quick: bool, progress) -> KindResult:
                  if s["rider"] == "tuned" else RiderGains(0.0, 0.0, float("nan")))
         runs[variant.name] = run_monte_carlo(
             variant.vehicle, variant.schedule, box, man, rider, samples=count,
-            sampler=s["sampler"], seed=s["seed"], workers=s["workers"],
+            sampler=s["sampler"], seed=s["seed"], engine=engine or Engine.of(s["workers"]),
             samples_per_second=rate,
             progress=lambda text, name=variant.name: progress(f"{name} ({text})"))
-    result = KindResult(runs)
+    result = KindResult(runs, failures=tuple(f"{name}: {f.text()}" for name, mc in runs.items()
+                                             for f in mc.failures))
     for name, mc in runs.items():
         result.data[f"monte_carlo_{slug(name)}.csv"] = csv_text(mc.columns())
+        result.data[f"monte_carlo_{slug(name)}.nc"] = netcdf_bytes(mc.to_dataset())
     result.data["monte_carlo.json"] = json.dumps({name: mc.summary()
                                                   for name, mc in runs.items()}, indent=1)
     result.figures["monte_carlo.png"] = _figure(spec, runs)

@@ -17,9 +17,10 @@ from importlib import resources
 from pathlib import Path
 
 from .. import __version__
-from ..files import atomic_write_text, finish_output, start_output
+from ..files import atomic_write_bytes, atomic_write_text, finish_output, start_output
 from ..mdtext import md_cell, md_code, md_text
 from ..plots import save_figure
+from ..sweeps import Engine
 from .checks import CheckResult, evaluate
 from .kinds import run_kind
 from .spec import StudySpec
@@ -63,9 +64,11 @@ def shipped_file(name_or_path: str, folder: str) -> str:
 
 
 def run_study(spec: StudySpec, out_dir: str | Path, quick: bool = False,
-              progress=lambda name: None, svg: bool = False) -> StudyResult:
+              progress=lambda name: None, svg: bool = False,
+              engine: Engine | None = None) -> StudyResult:
     """Run ``spec``, write its files under ``out_dir`` and return the verdicts (``svg``:
-    every figure as SVG too).
+    every figure as SVG too; ``engine``: where a sweep's tasks run, default the study's
+    ``settings.workers``; a sweep task that fails is a claim not met, named).
 
     Examples
     --------
@@ -77,12 +80,16 @@ def run_study(spec: StudySpec, out_dir: str | Path, quick: bool = False,
     True
     """
     out = Path(out_dir)
-    result = run_kind(spec, quick=quick, progress=progress)
+    result = run_kind(spec, quick=quick, progress=progress, engine=engine)
     checks = tuple(evaluate(spec, result.measurements))
+    if result.failures:    # the sweep completed the other tasks; the study is not met
+        checks += (CheckResult("every task of the sweep completed", "", f"{len(result.failures)} "
+                               "failed", False, "; ".join(result.failures)),)
     start_output(out, f"study {spec.name}", remove=("summary.md", "checks.json"))
     written = []
-    for name, text in result.data.items():
-        atomic_write_text(out / name, text)
+    for name, content in result.data.items():
+        (atomic_write_bytes if isinstance(content, bytes) else atomic_write_text)(out / name,
+                                                                                 content)
         written.append(name)
     for name, fig in result.figures.items():
         save_figure(fig, out / name, spec.title, svg=svg)

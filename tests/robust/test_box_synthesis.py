@@ -52,7 +52,7 @@ def test_the_decrease_condition_over_the_box_is_the_polynomial_it_claims(paper_l
     j = form.input_names.index("swing_torque")
     for cell, b in zip(lmis.cells, lmis.b_cells):
         total = cell_polynomial(cell, b, Qs, Ys, decay)
-        (u_a, u_b), width = cell.speed_range, cell.speed_range[1] - cell.speed_range[0]
+        u_a, width = cell.speed_range[0], cell.speed_range[1] - cell.speed_range[0]
         for x in rng.uniform(0, 1, (4, 2 + len(box))):
             point = cell.physical(x)
             E, A, _, B = (M[0] for M in form.matrices(point, cell.piece))

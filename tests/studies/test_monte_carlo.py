@@ -10,6 +10,8 @@ from gyrodesign.robust.uncertainty import Uncertainty, parse_uncertain
 from gyrodesign.simulation import RiderGains, simulate, standstill_recovery
 from gyrodesign.stabilisers.active import active_vehicle, named_schedule
 from gyrodesign.studies.monte_carlo import box_samples, run_monte_carlo
+from gyrodesign.studies.outputs import netcdf_bytes
+from gyrodesign.sweeps import Engine
 
 
 @pytest.mark.parametrize("sampler", ["sobol", "latin_hypercube"])
@@ -42,12 +44,12 @@ def setting(paper_like):
 
 def test_the_outcome_does_not_depend_on_the_workers(setting):
     bike, schedule, box, man, rider = setting
-    one = run_monte_carlo(bike, schedule, box, man, rider, samples=6, workers=1,
-                          samples_per_second=50)
-    two = run_monte_carlo(bike, schedule, box, man, rider, samples=6, workers=2,
-                          samples_per_second=50)
-    assert one.rows == two.rows
+    here, one, two = (run_monte_carlo(bike, schedule, box, man, rider, samples=6,
+                                      engine=Engine(n), samples_per_second=50)
+                      for n in (0, 1, 2))
+    assert here.rows == one.rows == two.rows and not two.failures
     assert [r["sample"] for r in one.rows] == list(range(6))
+    assert netcdf_bytes(one.to_dataset()) == netcdf_bytes(two.to_dataset())
 
 
 def test_each_row_is_what_its_vehicle_does_alone(setting):

@@ -1,0 +1,172 @@
+"""One sweep engine on ``dask.distributed`` (issue 21).
+
+A sweep is a list of independent tasks (a design map's rows, a Monte-Carlo study's chunks of
+samples) and one function applied to each.  Where it runs is the ``Engine``'s business:
+
+- by default a ``LocalCluster`` of worker processes, one per core, each with one BLAS thread
+  (``processes.one_thread_each``), started and stopped by the command;
+- ``scheduler = "tcp://HOST:PORT"`` (or the environment variable ``GYRODESIGN_SCHEDULER``): an
+  existing cluster, e.g. one started by ``dask-jobqueue`` on Slurm;
+- ``workers = 0``, or inside a daemonic process (a report worker, which may not have
+  children): in this process, one task after the other.
+
+A task carries plain data (vehicles as dataclasses, settings), never a CasADi object: each
+worker builds its model once per configuration and keeps it (``model.vehicle_model`` caches
+it by structure).  The results come back in task order whatever order the tasks finish in, so
+the data written from them does not depend on the number of workers.  A task that raises is
+recorded with the task it was and its error (``TaskFailure``); the others complete.  A worker
+that dies mid-sweep loses nothing: the scheduler runs its tasks again elsewhere (a task whose
+workers die three times is a failure, ``KilledWorker``).  Interrupting the command closes the
+local cluster (the ``with`` blocks) and cancels what is left.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import multiprocessing
+import os
+import time
+import uuid
+from dataclasses import dataclass
+
+from .errors import ParameterError
+from .processes import one_thread_each
+
+__all__ = ["SCHEDULER_VARIABLE", "Engine", "Sweep", "TaskFailure", "run_sweep"]
+
+SCHEDULER_VARIABLE = "GYRODESIGN_SCHEDULER"
+MAX_WORKERS = 64
+
+
+@dataclass(frozen=True)
+class Engine:
+    """Where a sweep runs (module doc): ``workers`` local processes (None: one per core; 0:
+    in this process), or the cluster at ``scheduler``."""
+
+    workers: int | None = None
+    scheduler: str | None = None
+
+    def __post_init__(self):
+        if self.workers is not None and (isinstance(self.workers, bool) or
+                                         not isinstance(self.workers, int) or
+                                         not 0 <= self.workers <= MAX_WORKERS):
+            raise ParameterError(f"workers = {self.workers!r}: must be a whole number from 0 "
+                                 f"(in this process) to {MAX_WORKERS} (local processes)")
+        if self.scheduler is not None and (not isinstance(self.scheduler, str) or
+                                           "://" not in self.scheduler):
+            raise ParameterError(f"scheduler = {self.scheduler!r}: must be a Dask scheduler "
+                                 "address such as tcp://HOST:8786")
+
+    @classmethod
+    def of(cls, workers: int | None = None, scheduler: str | None = None) -> "Engine":
+        """The engine a command asks for: ``scheduler`` or ``$GYRODESIGN_SCHEDULER``, else
+        ``workers`` local processes."""
+        return cls(workers, scheduler or os.environ.get(SCHEDULER_VARIABLE) or None)
+
+    @property
+    def in_process(self) -> bool:
+        return self.scheduler is None and (
+            self.workers == 0 or multiprocessing.current_process().daemon)
+
+    def text(self) -> str:
+        if self.scheduler:
+            return f"the cluster at {self.scheduler}"
+        if self.in_process:
+            return "this process"
+        n = self.workers or os.cpu_count() or 1
+        return f"{n} local worker process{'es' if n > 1 else ''}"
+
+
+@dataclass(frozen=True)
+class TaskFailure:
+    """A task that raised: its place in the sweep, what it was, and the error (one line)."""
+
+    index: int
+    task: str
+    error: str
+
+    def text(self) -> str:
+        return f"{self.task}: {self.error}"
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """The results in task order (None where a task failed), the failures, where it ran."""
+
+    values: tuple
+    failures: tuple[TaskFailure, ...]
+    engine: str
+    seconds: float
+
+    @property
+    def ok(self) -> bool:
+        return not self.failures
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
+@contextlib.contextmanager
+def _client(engine: Engine):
+    """A Dask client of ``engine``'s cluster; a local one is started and stopped here."""
+    from dask.distributed import Client, LocalCluster
+
+    if engine.scheduler:
+        with Client(engine.scheduler, timeout="20s") as client:
+            yield client
+        return
+    n = engine.workers or os.cpu_count() or 1
+    with one_thread_each(), LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                         dashboard_address=":0",
+                                         silence_logs=logging.ERROR) as cluster, \
+            Client(cluster) as client:
+        yield client
+
+
+def _progress_text(name: str, done: int, total: int, start: float, dashboard: str) -> str:
+    elapsed = time.perf_counter() - start
+    rate = done / elapsed if elapsed > 0 else 0.0
+    left = f", about {(total - done) / rate:.0f} s left" if rate > 0 and done < total else ""
+    return (f"{done} of {total} {name}s done ({rate:.2g}/s{left})"
+            + (f"; dashboard {dashboard}" if dashboard else ""))
+
+
+def run_sweep(fn, tasks, *, engine: Engine | None = None, describe=None, name: str = "task",
+              progress=lambda text: None) -> Sweep:
+    """``fn(task)`` for every task on ``engine`` (module doc); ``describe(index)`` names a
+    task in its failure (default: its number), ``progress(text)`` after each one done."""
+    tasks = list(tasks)
+    engine = Engine.of() if engine is None else engine
+    describe = describe or (lambda i: f"{name} {i + 1}")
+    values, failures, start = [None] * len(tasks), [], time.perf_counter()
+    if engine.in_process:
+        for i, task in enumerate(tasks):
+            try:
+                values[i] = fn(task)
+            except Exception as exc:          # the sweep goes on; the failure is reported
+                failures.append(TaskFailure(i, describe(i), _one_line(exc)))
+            progress(_progress_text(name, i + 1, len(tasks), start, ""))
+        return Sweep(tuple(values), tuple(failures), engine.text(), time.perf_counter() - start)
+    from dask.distributed import as_completed
+
+    token = uuid.uuid4().hex[:12]
+    with _client(engine) as client:
+        dashboard = client.dashboard_link if engine.scheduler is None else ""
+        futures = client.map(fn, tasks, key=[f"{name}-{token}-{i}" for i in range(len(tasks))],
+                             pure=False)
+        where, submitted = {f.key: i for i, f in enumerate(futures)}, time.perf_counter()
+        try:
+            for done, future in enumerate(as_completed(futures), 1):
+                i = where[future.key]
+                if future.status == "error":
+                    failures.append(TaskFailure(i, describe(i), _one_line(future.exception())))
+                else:
+                    values[i] = future.result()
+                progress(_progress_text(name, done, len(tasks), submitted, dashboard))
+        finally:
+            client.cancel(futures)
+    failures.sort(key=lambda f: f.index)
+    return Sweep(tuple(values), tuple(failures), engine.text(), time.perf_counter() - start)

@@ -1,0 +1,164 @@
+"""The sweep engine on dask.distributed (issue 21), with real processes on localhost only.
+
+Checked: the results and the data files written from them do not depend on the number of
+workers (0, 1, 2, 3: byte-identical NetCDF and CSV); a task that raises is named with its
+error while the others complete; a worker killed with SIGKILL mid-sweep loses nothing (a
+real ``dask scheduler`` and two ``dask worker`` processes); an interrupted command leaves no
+worker process behind and no data file; a design map whose row fails is a study not met."""
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from gyrodesign.analysis import design_map as design_map_module
+from gyrodesign.analysis.design_map import design_map
+from gyrodesign.errors import ParameterError
+from gyrodesign.studies import load_study, run_study
+from gyrodesign.studies.outputs import netcdf_bytes
+from gyrodesign.sweeps import Engine, run_sweep
+from gyrodesign.vehicle.overrides import with_overrides
+from tests.sweep_tasks import slow_square
+
+ROOT = Path(__file__).resolve().parents[1]
+X, Y = "gyroscope.angular_momentum", "gyroscope.swing_stiffness"
+
+
+def _map(reference, engine):
+    passive = with_overrides(reference, {})
+    return design_map(lambda x, y: with_overrides(passive, {X: x, Y: y}), X, [40.0, 100.0, 160.0],
+                      Y, [0.0, 150.0, 300.0, 450.0], np.linspace(10.0, 80.0, 8), engine=engine)
+
+
+def test_the_results_do_not_depend_on_the_number_of_workers(reference):
+    maps = [_map(reference, Engine(n)) for n in (0, 1, 2, 3)]
+    files = {(netcdf_bytes(m.to_dataset()), m.to_csv()) for m in maps}
+    assert len(files) == 1 and not any(m.failures for m in maps)
+    ds = maps[0].to_dataset()
+    assert ds[X].attrs["units"] == "N m s" and ds["worst_real_part"].attrs["units"] == "1/s"
+    assert ds["worst_damping_ratio"].dims == (Y, X)
+
+
+@pytest.mark.parametrize("workers", [0, 2])
+def test_a_failing_task_is_named_and_the_others_complete(workers):
+    sweep = run_sweep(slow_square, range(16), engine=Engine(workers),
+                      describe=lambda i: f"point x = {i}")
+    assert [f.task for f in sweep.failures] == ["point x = 13"]
+    assert "ValueError: thirteen is refused" in sweep.failures[0].error
+    assert [v for i, v in enumerate(sweep.values) if i != 13] == \
+        [i * i for i in range(16) if i != 13] and sweep.values[13] is None
+
+
+def test_a_failed_row_of_a_design_map_is_a_study_not_met(monkeypatch, tmp_path):
+    real = design_map_module.worst_damping
+
+    def failing(vehicle, speeds, oscillatory_only=True, ev=None):
+        if vehicle.gyroscope.swing_stiffness == 500.0:
+            raise RuntimeError("no eigenvalues today")
+        return real(vehicle, speeds, oscillatory_only, ev)
+    monkeypatch.setattr(design_map_module, "worst_damping", failing)
+    spec = load_study(ROOT / "studies" / "map_passive_momentum_stiffness.toml")
+    result = run_study(spec, tmp_path, quick=True, engine=Engine(0))
+    failed = [c for c in result.checks if c.claim == "every task of the sweep completed"]
+    assert failed and not failed[0].met and not result.all_met
+    assert "gyroscope.swing_stiffness = 500" in failed[0].note and "no eigenvalues" in failed[0].note
+    assert (tmp_path / "design_map.nc").is_file()        # the other rows are written
+
+
+def test_bad_engine_settings_are_refused():
+    with pytest.raises(ParameterError, match="workers = -1"):
+        Engine(-1)
+    with pytest.raises(ParameterError, match="scheduler = 'localhost'"):
+        Engine(scheduler="localhost")
+
+
+def _scheduler_address(path: Path, timeout: float = 60.0) -> str:
+    import json
+
+    end = time.time() + timeout
+    while time.time() < end:
+        if path.exists():
+            try:
+                return json.loads(path.read_text())["address"]
+            except (ValueError, KeyError):
+                pass
+        time.sleep(0.2)
+    raise TimeoutError("the dask scheduler did not start")
+
+
+@pytest.mark.slow
+def test_a_worker_killed_mid_sweep_loses_nothing(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "OPENBLAS_NUM_THREADS": "1"}
+    file = tmp_path / "scheduler.json"
+    dask = [sys.executable, "-m", "distributed.cli.dask_scheduler"]
+    scheduler = subprocess.Popen(dask + ["--scheduler-file", str(file), "--port", "0",
+                                         "--no-dashboard"], env=env, cwd=ROOT,
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    workers = []
+    try:
+        address = _scheduler_address(file)
+        workers = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker", address,
+                                     "--nthreads", "1", "--no-nanny", "--no-dashboard"],
+                                    env=env, cwd=ROOT, stdout=subprocess.DEVNULL,
+                                    stderr=subprocess.DEVNULL) for _ in range(2)]
+        done = threading.Event()
+        count = []
+
+        def progress(text):
+            count.append(text)
+            if len(count) == 5:
+                workers[0].send_signal(signal.SIGKILL)     # mid-sweep: 5 of 40 done
+                done.set()
+        tasks = [x for x in range(40) if x != 13]
+        sweep = run_sweep(slow_square, tasks, engine=Engine(scheduler=address),
+                          progress=progress)
+        assert done.is_set() and workers[0].wait(10) == -signal.SIGKILL
+        assert sweep.ok and list(sweep.values) == [x * x for x in tasks]
+    finally:
+        for p in workers + [scheduler]:
+            p.kill()
+            p.wait(10)
+
+
+def _alive_with(mark: str) -> list[int]:
+    """The processes whose environment holds ``mark``."""
+    alive = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                if mark.encode() in (entry / "environ").read_bytes():
+                    alive.append(int(entry.name))
+            except OSError:
+                pass
+    return alive
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not Path("/proc").is_dir(), reason="reads /proc to find the workers")
+def test_an_interrupted_sweep_stops_its_workers_and_writes_nothing(tmp_path):
+    mark = f"GYRODESIGN_TEST_MARK={uuid.uuid4().hex}"
+    env = {**os.environ, mark.split("=")[0]: mark.split("=")[1]}
+    out = tmp_path / "out"
+    run = subprocess.Popen([sys.executable, "-m", "gyrodesign", "study", "run",
+                            "map_passive_momentum_stiffness", "--out", str(out),
+                            "--workers", "2", "--set", "speeds=10:80:720"],   # about a minute
+                           env=env, cwd=tmp_path,
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    end = time.time() + 120
+    while time.time() < end and len(_alive_with(mark)) < 3:   # the command and its workers
+        time.sleep(0.2)
+    time.sleep(3.0)                                        # the sweep under way
+    run.send_signal(signal.SIGINT)
+    code = run.wait(60)
+    time.sleep(2.0)
+    said = run.stdout.read()
+    assert _alive_with(mark) == [], said
+    assert code != 0 and "Traceback" not in said, said
+    assert not (out / "design_map.nc").exists() and not (out / "design_map.csv").exists()
