@@ -21,6 +21,7 @@ import numpy as np
 
 from .analysis import vehicle_modes
 from .analysis.calibration import calibrate
+from .analysis.design_map import design_map
 from .analysis.eig import stacked_eigvals
 from .export import write_controller_library
 from .export.c_library import operation_count
@@ -46,7 +47,7 @@ from .stabilisers.discrete import discrete_controller
 from .studies.monte_carlo import run_monte_carlo
 from .sweeps import Engine
 from .vehicle import load_vehicle
-from .vehicle.overrides import with_rider_lean
+from .vehicle.overrides import with_overrides, with_rider_lean
 
 __all__ = ["BenchRow", "Timing", "run_benchmarks", "hardware_line", "load_line"]
 
@@ -216,8 +217,41 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
         *ocp_rows,
         *_calibration_rows(slow),
         _monte_carlo_row(vehicle),
+        *_design_map_rows(vehicle),
         *_controller_rows(vehicle, repeats),
     ]
+
+
+MAP_POINTS, MAP_SPEEDS = 40, 200      # issue 21's design map: 40 x 40 points x 200 speeds
+
+
+def _design_map_rows(vehicle) -> list[BenchRow]:
+    """The 40 x 40 design map at 200 speeds (I_g Omega x k_s, the passive unit) on the sweep
+    engine with two local Dask workers against one, and one worker against today's loop in
+    this process (the engine's overhead); the time per design point and the largest task's
+    pickled size in the task's name."""
+    import cloudpickle
+
+    passive = with_stabiliser(vehicle, "passive")
+    x, y = np.linspace(0.0, 200.0, MAP_POINTS), np.linspace(0.0, 1000.0, MAP_POINTS)
+    speeds = np.linspace(10.0, 80.0, MAP_SPEEDS)
+    fields = ("gyroscope.angular_momentum", "gyroscope.swing_stiffness")
+
+    def make(xv, yv):
+        return with_overrides(passive, dict(zip(fields, (xv, yv))))
+
+    def run(workers):
+        return design_map(make, fields[0], x, fields[1], y, speeds, engine=Engine(workers))
+    two, one, here = (_best(lambda n=n: run(n), 1) for n in (2, 1, 0))
+    task = ([make(xv, y[0]) for xv in x], speeds, True)     # a row: every task is this size
+    size = len(cloudpickle.dumps(task)) / 1024
+    per_point = 1e3 * here.wall_s / MAP_POINTS ** 2
+    name = (f"design map {MAP_POINTS} x {MAP_POINTS} x {MAP_SPEEDS} speeds ({per_point:.1f} ms "
+            f"a point in one process; a task, one row, {size:.0f} kB pickled)")
+    return [BenchRow(name, "the sweep engine, two local Dask workers", two,
+                     "one local Dask worker", one),
+            BenchRow(name, "the sweep engine, one local Dask worker", one,
+                     "the plain loop in this process (no engine)", here)]
 
 
 def _controller_rows(vehicle, repeats: int, calls: int = 200000) -> list[BenchRow]:

@@ -21,6 +21,7 @@ from pathlib import Path
 from .errors import ParameterError
 
 __all__ = ["INCOMPLETE", "atomic_write_text", "atomic_write_bytes", "csv_text", "finish_output",
+           "remove_temporaries",
            "is_file", "parse_text", "read_json", "read_text", "read_toml", "start_output"]
 
 # The marker file of a folder that a run is changing (or that a killed run left part-written).
@@ -58,15 +59,22 @@ def start_output(folder: str | os.PathLike, what: str, remove: tuple[str, ...] =
     a killed run left in its tree, write the ``INCOMPLETE`` marker, then delete ``remove``
     (an earlier run's summaries, which would describe data this run replaces)."""
     folder = Path(folder)
-    for path in folder.rglob(".*.tmp"):
-        if _TEMPORARY.fullmatch(path.name) and path.is_file():
-            path.unlink(missing_ok=True)
+    remove_temporaries(folder)
     atomic_write_text(folder / INCOMPLETE, f"{what} is being written here, or its run was "
                       "stopped: the files beside this one may be partly from an earlier run. "
                       "A finished run removes this file.\n")
     for name in remove:
         (folder / name).unlink(missing_ok=True)
     return folder / INCOMPLETE
+
+
+def remove_temporaries(folder: str | os.PathLike) -> None:
+    """Remove the temporary files of atomic writes a stopped process left under ``folder``."""
+    folder = Path(folder)
+    if folder.is_dir():
+        for path in folder.rglob(".*.tmp"):
+            if _TEMPORARY.fullmatch(path.name) and path.is_file():
+                path.unlink(missing_ok=True)
 
 
 def finish_output(folder: str | os.PathLike) -> None:

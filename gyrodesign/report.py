@@ -1,7 +1,8 @@
 """The paper end to end: every shipped study run into one report (``gyrodesign report paper``).
 
 Each study runs as it would under ``gyrodesign study run`` (its data, figures and
-``summary.md`` under ``DIR/studies/<name>/``), on two worker processes, longest first; then
+``summary.md`` under ``DIR/studies/<name>/``), on two worker processes (Dask's), longest
+first; then
 ``DIR/index.html`` and ``DIR/report.md`` gather, per study, its figures (PNG, with SVG
 beside except in a quick report), its settings and its claims table (claim, the paper's
 value, ours, met / not met, note), under a summary table, the paper-notes claims and where
@@ -20,10 +21,11 @@ depends on the run (the date, the machine, how long each study took) is only in
 A stopped run leaves nothing running and says what it left: the run starts by writing
 ``DIR/INCOMPLETE`` (and removing the earlier run's ``index.html`` and ``report.md`` and any
 temporary file a killed run left) and removes the marker only after ``index.html``, so a
-folder without it holds one run's complete set.  The workers die with the parent however it
-ends (Linux's parent-death signal, else a thread watching the parent); SIGINT (Ctrl-C) and
-SIGTERM stop the workers at once (SIGINT, so their temporary files go, then SIGKILL after
-a second) and end the run with KeyboardInterrupt / ``SystemExit(143)``.
+folder without it holds one run's complete set.  The studies run on the sweep engine
+(``sweeps.py``: a local Dask cluster of ``workers`` processes, or a cluster's scheduler), whose
+workers end with the parent however it ends; SIGINT (Ctrl-C) and SIGTERM close the cluster,
+remove the temporary files its workers left, and end the run with KeyboardInterrupt /
+``SystemExit(143)``.
 
 Every name, title and text of a study reaches ``index.html`` HTML-escaped (attributes too;
 anchors are ``[A-Za-z0-9_-]`` slugs, file links URL-quoted) and ``report.md`` through
@@ -33,22 +35,17 @@ anchors are ``[A-Za-z0-9_-]`` slugs, file links URL-quoted) and ``report.md`` th
 from __future__ import annotations
 
 import contextlib
-import ctypes
 import datetime
 import hashlib
 import html
 import json
 import math
-import os
 import re
 import signal
-import sys
 import threading
 import time
 import traceback
 from dataclasses import dataclass
-from multiprocessing import get_context
-from multiprocessing.connection import wait
 from pathlib import Path
 from urllib.parse import quote
 
@@ -56,10 +53,10 @@ from . import __version__
 from .analysis.summary import summarise
 from .bench import hardware_line
 from .errors import ParameterError
-from .files import atomic_write_text, finish_output, start_output
+from .files import atomic_write_text, finish_output, remove_temporaries, start_output
 from .mdtext import md_cell, md_code, md_text
-from .processes import one_thread_each
 from .studies import load_study, run_study, shipped_studies_dir
+from .sweeps import Engine, run_sweep
 from .studies.claims import PaperClaims
 from .studies.runner import setting_text, variant_row
 from .vehicle import load_vehicle
@@ -231,15 +228,17 @@ def paper_studies(paths: list[Path]) -> list[Path]:
 def run_report(out_dir: str | Path, paths: list[Path], *, quick: bool = False,
                workers: int = 2, vehicle: str | None = None, compare: str | None = None,
                claims: PaperClaims = PaperClaims(), heading: Heading = PAPER,
-               progress=lambda name: None) -> Report:
+               progress=lambda name: None, scheduler: str | None = None) -> Report:
     """Run the studies at ``paths`` on ``workers`` processes (on ``vehicle`` in place of each
     study's own, if given) and, with ``compare`` (a shipped set or vehicle file), the paper's
     studies among them a second time on that vehicle (into ``DIR/compare/<name>/``); write
     the report with both readings side by side, and ``claims`` (``studies.claims``: the
     paper's claims, what each compared vehicle was fitted to) in its claims table;
-    ``heading`` names it (default: the paper reproduced)."""
+    ``heading`` names it (default: the paper reproduced); ``scheduler``: a Dask cluster's
+    address to run the studies on (its workers must see ``out_dir``: a shared file system)."""
     if not 1 <= workers <= 16:
         raise ParameterError(f"workers = {workers}: must be from 1 to 16 processes")
+    engine = Engine.of(workers, scheduler)       # validated before anything is written
     out = Path(out_dir)
     start = time.perf_counter()
     first, second = {}, {}
@@ -261,11 +260,11 @@ def run_report(out_dir: str | Path, paths: list[Path], *, quick: bool = False,
     with _sigterm_exits():
         start_output(out, "a report", remove=("index.html", "report.md"))
         ordered_jobs = _order(jobs, out)
-        if workers == 1:
+        if workers == 1 and engine.scheduler is None:
             for job in ordered_jobs:
                 done(job, _run_one(*job))
         else:
-            _run_parallel(ordered_jobs, workers, done)
+            _run_parallel(ordered_jobs, engine, done)
         report = Report([first[p.stem] for p in paths], second,
                         next(iter(second.values())).vehicle if second else None,
                         time.perf_counter() - start, claims, heading)
@@ -281,7 +280,7 @@ def run_report(out_dir: str | Path, paths: list[Path], *, quick: bool = False,
     return report
 
 
-# -- stopping: SIGTERM, and workers that cannot outlive the parent ------------------------------
+# -- stopping: SIGTERM ends the run on the way out, the workers with it -------------------------
 
 def _exit_143(signum, frame):
     raise SystemExit(128 + signal.SIGTERM)
@@ -302,129 +301,25 @@ def _sigterm_exits():
         signal.signal(signal.SIGTERM, previous)
 
 
-# Linux's prctl option: the signal this process gets when its parent ends.
-_PR_SET_PDEATHSIG = 1
-# Seconds a stopped worker has to end on SIGINT (removing its temporary file) before SIGKILL.
-_GRACE_S = 1.0
+def _run_job(job: tuple) -> StudyOutcome:
+    """A sweep task: one study (``_run_one``)."""
+    return _run_one(*job)
 
 
-def _die_with(parent: int) -> None:
-    """Make this worker end when ``parent`` ends, however it ends (SIGKILL included, which
-    runs no clean-up in the parent): the kernel's parent-death signal on Linux, and on every
-    system a thread that sees the parent change."""
-    if sys.platform.startswith("linux"):
-        with contextlib.suppress(OSError, AttributeError):
-            ctypes.CDLL(None).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
-    if os.getppid() != parent:           # the parent ended before the signal was armed
-        os._exit(1)
-    threading.Thread(target=_watch_parent, args=(parent,), daemon=True).start()
-
-
-def _watch_parent(parent: int) -> None:
-    """End the process as soon as it has been orphaned (polled each second)."""
-    while os.getppid() == parent:
-        time.sleep(1.0)
-    os._exit(1)
-
-
-class _RemoteTraceback(Exception):
-    """A worker's traceback text, as the cause of the exception it raised."""
-
-    def __str__(self) -> str:
-        return str(self.args[0])
-
-
-def _worker_main(conn, parent: int) -> None:
-    """A worker process: tied to the parent, it runs each job the parent sends and answers
-    ("ok", outcome) or ("error", exception, traceback) until sent None; Ctrl-C ends it
-    quietly (its atomic writes remove their temporary files on the way)."""
-    _die_with(parent)
-    with contextlib.suppress(KeyboardInterrupt, EOFError):
-        while (job := conn.recv()) is not None:
-            try:
-                reply = ("ok", _run_one(*job))
-            except Exception as exc:  # noqa: BLE001 - re-raised in the parent
-                reply = ("error", exc, traceback.format_exc())
-            try:
-                conn.send(reply)
-            except Exception:  # noqa: BLE001 - an exception that does not pickle
-                conn.send(("error", RuntimeError(reply[-1]), reply[-1]))
-
-
-class _Worker:
-    """One spawn process of the report and the job it is running (None when idle)."""
-
-    def __init__(self, context):
-        self.conn, child = context.Pipe()
-        self.process = context.Process(target=_worker_main, args=(child, os.getpid()),
-                                       daemon=True)
-        self.process.start()
-        child.close()
-        self.job = None
-
-    def give(self, pending: list) -> None:
-        """Start the next pending job, if any."""
-        if pending:
-            self.job = pending.pop(0)
-            self.conn.send(self.job)
-
-    def take(self) -> tuple:
-        """The finished job and its outcome; its exception re-raised, or an error if the
-        worker died (killed, out of memory)."""
-        try:
-            kind, *reply = self.conn.recv()
-        except (EOFError, OSError):
-            self.process.join(_GRACE_S)
-            raise RuntimeError(f"the worker running {Path(self.job[0]).stem} ended "
-                               f"(exit code {self.process.exitcode})") from None
-        job, self.job = self.job, None
-        if kind == "error":
-            exc, text = reply
-            raise exc from _RemoteTraceback(text)
-        return job, reply[0]
-
-
-def _run_parallel(jobs: list, workers: int, done) -> None:
-    """Run ``jobs`` in order on ``workers`` spawn processes, each taking the next job when it
-    finishes one, and call ``done`` with each job and its outcome.  Any exception (a study's, Ctrl-C,
-    SIGTERM) stops every worker before it propagates.  Plain processes and pipes rather than
-    concurrent.futures: no manager thread that a killed worker can leave hanging."""
-    pending = list(jobs)
-    pool: list[_Worker] = []
+def _run_parallel(jobs: list, engine: Engine, done) -> None:
+    """Run ``jobs`` on the sweep engine (``sweeps.run_sweep``: local Dask worker processes, or
+    a cluster's), the earlier first, calling ``done`` with each
+    job and its outcome as it finishes.  Any exception (a job's, Ctrl-C, SIGTERM) closes the
+    cluster before it propagates (Dask's workers also end within a second of a parent killed
+    outright); the temporary files a stopped worker left are then removed, so no half-written
+    file stays."""
     try:
-        with one_thread_each():
-            for _ in range(min(workers, len(jobs))):
-                pool.append(_Worker(get_context("spawn")))
-        for worker in pool:
-            worker.give(pending)
-        while busy := [w for w in pool if w.job is not None]:
-            ready = wait([w.conn for w in busy])
-            for worker in busy:
-                if worker.conn in ready:
-                    done(*worker.take())
-                    worker.give(pending)
-    finally:
-        _stop(pool)
-
-
-def _stop(pool: list) -> None:
-    """End every worker within about a second: an idle one is told to stop, a busy one gets
-    SIGINT (so its atomic writes remove their temporary files), and whatever is left after
-    the grace time SIGKILL."""
-    for worker in pool:
-        with contextlib.suppress(OSError, ValueError):
-            if worker.job is None:
-                worker.conn.send(None)
-            elif worker.process.is_alive():
-                os.kill(worker.process.pid, signal.SIGINT)
-    deadline = time.monotonic() + _GRACE_S
-    for worker in pool:
-        worker.process.join(max(0.0, deadline - time.monotonic()))
-    for worker in pool:
-        if worker.process.is_alive():
-            worker.process.kill()
-        worker.process.join()
-        worker.conn.close()
+        run_sweep(_run_job, jobs, engine=engine, name="study",
+                  fail_fast=True, on_result=lambda i, outcome: done(jobs[i], outcome))
+    except BaseException:
+        for job in jobs:
+            remove_temporaries(job[1])
+        raise
 
 
 # -- what the report says about its run --------------------------------------------------------

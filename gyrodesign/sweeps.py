@@ -26,6 +26,7 @@ import contextlib
 import logging
 import multiprocessing
 import os
+import signal
 import time
 import uuid
 from dataclasses import dataclass
@@ -123,7 +124,19 @@ def _client(engine: Engine):
                                          dashboard_address=":0",
                                          silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
-        yield client
+        try:
+            yield client
+        except BaseException:
+            _kill_workers(cluster)    # stopped: no waiting for busy workers to finish
+            raise
+
+
+def _kill_workers(cluster) -> None:
+    """SIGKILL every worker process of a local cluster (a graceful close waits up to 5 s for
+    a busy one); the cluster's close then finds them gone."""
+    for nanny in list(getattr(cluster, "workers", {}).values()):
+        with contextlib.suppress(Exception):    # a worker already gone, or no process
+            os.kill(nanny.process.process.pid, signal.SIGKILL)
 
 
 def _progress_text(name: str, done: int, total: int, start: float, dashboard: str) -> str:
@@ -135,37 +148,48 @@ def _progress_text(name: str, done: int, total: int, start: float, dashboard: st
 
 
 def run_sweep(fn, tasks, *, engine: Engine | None = None, describe=None, name: str = "task",
-              progress=lambda text: None) -> Sweep:
-    """``fn(task)`` for every task on ``engine`` (module doc); ``describe(index)`` names a
-    task in its failure (default: its number), ``progress(text)`` after each one done."""
+              progress=lambda text: None, on_result=lambda index, value: None,
+              fail_fast: bool = False) -> Sweep:
+    """``fn(task)`` for every task on ``engine`` (module doc), the earlier tasks first;
+    ``describe(index)`` names a task in its failure (default: its number), ``progress(text)``
+    after each one done, ``on_result(index, value)`` with each result as it comes.  With
+    ``fail_fast`` the first task that raises stops the sweep and its exception propagates."""
     tasks = list(tasks)
     engine = Engine.of() if engine is None else engine
     describe = describe or (lambda i: f"{name} {i + 1}")
     values, failures, start = [None] * len(tasks), [], time.perf_counter()
+
+    def finished(i, value, error, done, since, dashboard=""):
+        if error is not None:
+            if fail_fast:
+                raise error
+            failures.append(TaskFailure(i, describe(i), _one_line(error)))
+        else:
+            values[i] = value
+            on_result(i, value)
+        progress(_progress_text(name, done, len(tasks), since, dashboard))
     if engine.in_process:
         for i, task in enumerate(tasks):
             try:
-                values[i] = fn(task)
+                value, error = fn(task), None
             except Exception as exc:          # the sweep goes on; the failure is reported
-                failures.append(TaskFailure(i, describe(i), _one_line(exc)))
-            progress(_progress_text(name, i + 1, len(tasks), start, ""))
+                value, error = None, exc
+            finished(i, value, error, i + 1, start)
         return Sweep(tuple(values), tuple(failures), engine.text(), time.perf_counter() - start)
     from dask.distributed import as_completed
 
     token = uuid.uuid4().hex[:12]
     with _client(engine) as client:
         dashboard = client.dashboard_link if engine.scheduler is None else ""
-        futures = client.map(fn, tasks, key=[f"{name}-{token}-{i}" for i in range(len(tasks))],
-                             pure=False)
+        # one submission each, so that the earlier tasks have the higher priority
+        futures = [client.submit(fn, task, key=f"{name}-{token}-{i}", pure=False,
+                                 priority=len(tasks) - i) for i, task in enumerate(tasks)]
         where, submitted = {f.key: i for i, f in enumerate(futures)}, time.perf_counter()
         try:
             for done, future in enumerate(as_completed(futures), 1):
-                i = where[future.key]
-                if future.status == "error":
-                    failures.append(TaskFailure(i, describe(i), _one_line(future.exception())))
-                else:
-                    values[i] = future.result()
-                progress(_progress_text(name, done, len(tasks), submitted, dashboard))
+                error = future.exception() if future.status == "error" else None
+                finished(where[future.key], None if error else future.result(), error, done,
+                         submitted, dashboard)
         finally:
             client.cancel(futures)
     failures.sort(key=lambda f: f.index)

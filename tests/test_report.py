@@ -364,12 +364,13 @@ def test_an_error_in_a_worker_stops_the_others_and_is_raised(tmp_path):
 
     from gyrodesign.errors import ParameterError
     from gyrodesign.report import _run_parallel
+    from gyrodesign.sweeps import Engine
 
     jobs = [(str(ROOT / "studies" / "certificate_table2.toml"), str(tmp_path / "c"), True, None),
             (str(tmp_path / "missing.toml"), str(tmp_path / "m"), True, None)]
     started = time.time()
     with pytest.raises(ParameterError, match="missing.toml"):
-        _run_parallel(jobs, 2, lambda job, outcome: None)
+        _run_parallel(jobs, Engine(2), lambda job, outcome: None)
     assert time.time() - started < 30 and not multiprocessing.active_children()
 
 

@@ -61,7 +61,6 @@ def certify(
     Example: gyrodesign certify --speeds 20:60 --out cert.json --uncertain
     rear_tyre.cornering_stiffness=-20%:+20%
     """
-    from ..robust.certificate import certify_schedule
     from ..stabilisers.active import active_vehicle, resolve_schedule
 
     if out:
@@ -87,9 +86,15 @@ def certify(
     given = {k: v for k, v in dict(form=form, pieces=pieces, decay=decay, refine=refine,
                                    accel_pieces=accel_pieces,
                                    solver=solver and solver.upper()).items() if v is not None}
+    _certify_exact(base, gains, region, dict(given, polish=polish), out, json_out, quiet)
+
+
+def _certify_exact(base, gains, region, options: dict, out, json_out: bool, quiet: bool):
+    """certify for the vehicle as given (``certify_schedule``), printed; exit 1 unproved."""
+    from ..robust.certificate import certify_schedule
+
     with spinner(quiet, "solving the Lyapunov LMIs") as status:
-        cert = certify_schedule(base, gains, region, polish=polish,
-                                progress=status.update, **given)
+        cert = certify_schedule(base, gains, region, progress=status.update, **options)
     if out:
         cert.save(out)
     if json_out:

@@ -131,6 +131,9 @@ def report_paper(
                                 "vehicle (shipped set or TOML file) and show its claims beside; "
                                 "'none' for one reading (default: paper_calibrated, none with "
                                 "--vehicle)."),
+    scheduler: str = typer.Option(None, help="Run the studies on this Dask cluster "
+                                  "(tcp://HOST:PORT; default $GYRODESIGN_SCHEDULER; its "
+                                  "workers must see --out)."),
 ) -> None:
     """Run every shipped study (the paper's figures and beyond) into one report:
     index.html and report.md with each figure, its settings and its claims table; the
@@ -161,7 +164,8 @@ def report_paper(
     try:
         with progress_bar(len(paths) + len(twice), quiet, "report") as tick:
             report = run_report(out, paths, quick=quick, workers=workers, progress=tick,
-                                vehicle=vehicle, compare=compare, claims=claims)
+                                vehicle=vehicle, compare=compare, claims=claims,
+                                scheduler=scheduler)
     except KeyboardInterrupt:  # SIGTERM ends as SystemExit(143) from run_report
         raise _interrupted(out) from None
     _summarise(report, out, quick, json_out)

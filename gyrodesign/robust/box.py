@@ -41,7 +41,8 @@ from .lpv import (_PROBE_SPEEDS, _SIDES, _SPEEDS, _braking_accelerations, _degre
 from .region import Region
 from .uncertainty import Uncertainty
 
-__all__ = ["BoxCell", "BoxForm", "box_cells", "box_form", "monomials", "nonsingular"]
+__all__ = ["BoxCell", "BoxForm", "box_cells", "box_form", "monomials", "nonsingular",
+           "region_form"]
 
 RESIDUAL_LIMIT = 1e-9       # relative: the form against the model at random points of the box
 DET_MARGIN = 1e-6           # relative: det E's least Bernstein coefficient over its largest
@@ -196,6 +197,20 @@ def box_form(vehicle, uncertainty: Uncertainty, acceleration: float | None = Non
     return BoxForm(names, uncertainty, pieces, force_terms,
                    ("steer_torque", "swing_torque", "lean_torque"),
                    {k_: tuple(int(x) for x in d) for k_, d in degrees.items()}, residual)
+
+
+def region_form(vehicle, uncertainty: Uncertainty, region: Region, remedy: str) -> BoxForm:
+    """``box_form`` for ``region``: at its one acceleration, or over its interval (refused
+    with the reason, and ``remedy``, where the model is not polynomial there)."""
+    a_lo, a_hi = region.acceleration_range
+    try:
+        return box_form(vehicle, uncertainty, a_lo if a_lo == a_hi else None)
+    except ParameterError as exc:
+        if a_lo == a_hi:
+            raise
+        raise ParameterError(f"{exc}; over an acceleration interval the normal loads make the "
+                             f"model rational in the masses: {remedy} at one acceleration "
+                             "or without uncertain masses") from None
 
 
 def _grid(nodes) -> np.ndarray:

@@ -26,7 +26,7 @@ from ..files import read_json
 from ..stabilisers.active import GainSchedule, active_vehicle
 from ..vehicle import Vehicle, load_vehicle
 from ..vehicle.io import vehicle_from_dict, vehicle_to_dict
-from .box import BoxCell, BoxForm, box_cells, box_form
+from .box import BoxCell, BoxForm, box_cells, region_form
 from .box_lyapunov import BOX_FORMS, P_OVER_BOX, BoxCertificate, certify_box, verify_box
 from .box_search import find_box_counterexample
 from .certificate import Attempt, assumptions
@@ -244,17 +244,8 @@ def certify_over_box(vehicle, schedule: GainSchedule, region: Region,
 
 
 def _form(active, uncertainty: Uncertainty, region: Region) -> BoxForm:
-    """The form for ``region``: at its one acceleration, or over its interval (refused with
-    the reason where the model is not polynomial there)."""
-    a_lo, a_hi = region.acceleration_range
-    try:
-        return box_form(active, uncertainty, a_lo if a_lo == a_hi else None)
-    except ParameterError as exc:
-        if a_lo == a_hi:
-            raise
-        raise ParameterError(f"{exc}; over an acceleration interval the normal loads make the "
-                             "model rational in the masses: certify at one acceleration "
-                             "(--accel A) or without uncertain masses") from None
+    """The form for ``region`` (``box.region_form``)."""
+    return region_form(active, uncertainty, region, "certify (--accel A)")
 
 
 # -- the re-check of a file -------------------------------------------------------------------

@@ -35,7 +35,7 @@ from ..errors import ParameterError
 from ..stabilisers.active import CONTROLLED_STATES, active_vehicle
 from ..vehicle.overrides import with_rider_lean
 from . import bernstein
-from .box import BoxForm, box_cells, box_form, monomials, nonsingular
+from .box import BoxForm, box_cells, monomials, nonsingular, region_form
 from .box_lyapunov import dual_polynomial
 from .region import Region
 from .synthesis_lmis import SynthesisLMIs, balanced_start, passive_gain
@@ -123,16 +123,8 @@ class BoxSynthesisLMIs(SynthesisLMIs):
 
 def _design_form(vehicle, uncertainty: Uncertainty, region: Region) -> BoxForm:
     """The design model's (rider lean locked) form over the box for ``region``."""
-    a_lo, a_hi = region.acceleration_range
-    design = active_vehicle(with_rider_lean(vehicle, "locked"))
-    try:
-        return box_form(design, uncertainty, a_lo if a_lo == a_hi else None)
-    except ParameterError as exc:
-        if a_lo == a_hi:
-            raise
-        raise ParameterError(f"{exc}; over an acceleration interval the normal loads make the "
-                             "model rational in the masses: synthesise at one acceleration "
-                             "or without uncertain masses") from None
+    return region_form(active_vehicle(with_rider_lean(vehicle, "locked")), uncertainty, region,
+                       "synthesise")
 
 
 def _b_coefficients(form: BoxForm, cell, j: int) -> np.ndarray:

@@ -206,6 +206,7 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
                                     for x in (v if isinstance(v, list) else [v])]),
         "intervals": (30, lambda v, k, w: _whole(v, k, w, 5, 2000, "intervals")),
         "lmi_problem": ("", _path),
+        "workers": ("auto", _workers),
     },
     "lean_in": {
         "problem": ("../problems/optimal_lean_in.toml", _path),
@@ -666,7 +667,7 @@ _RUNNERS = {"design_map": _run_design_map, "manoeuvre": _run_manoeuvre, "modes":
             "monte_carlo": run_monte_carlo_study}
 
 
-_SWEEPING = ("design_map", "monte_carlo")    # the kinds that run on the sweep engine
+_SWEEPING = ("design_map", "monte_carlo", "sizing")   # the kinds on the sweep engine
 
 
 def run_kind(spec, quick: bool = False, progress=lambda name: None,

@@ -34,6 +34,7 @@ from ..problems.ocp import load_problem as load_ocp
 from ..problems.ocp import run_problem
 from ..problems.synthesis import load_problem as load_synthesis
 from ..robust.lmi_sizing import minimum_momentum_lmi
+from ..sweeps import Engine, run_sweep
 from ..vehicle.rotor import with_scaled_rotor
 from .outputs import KindResult, slug
 
@@ -45,8 +46,11 @@ SWEEPS = {"swing_angle_deg": ("min_angular_momentum", "swing-angle limit sigma_m
           "angular_momentum": ("largest_recoverable_roll", "rotor I_g Omega (N m s)")}
 
 
-def run_sizing(spec, quick: bool, progress) -> KindResult:
-    """One row per swept value and variant: measurements, a CSV per variant, the figure."""
+def run_sizing(spec, quick: bool, progress, engine: Engine | None = None) -> KindResult:
+    """One row per swept value and variant: measurements, a CSV per variant, the figure; the
+    optimisations of every value and variant are the tasks of one sweep on ``engine``
+    (default the study's ``settings.workers``; a task that raises ends the study, as a
+    failed solve is reported in its row)."""
     result = KindResult({})
     s = spec.settings
     base = Path(spec.path).parent if spec.path else Path(".")
@@ -57,9 +61,14 @@ def run_sizing(spec, quick: bool, progress) -> KindResult:
                              "compared along a swing_angle_deg sweep only")
     if quick and len(values) > 2:   # the ends of the sweep; the mesh as the study says
         values = [values[0], values[-1]]
+    where = str(spec.path or spec.name)
+    tasks = [(where, path, s, variant.vehicle, value) for variant in spec.variants
+             for value in values]
+    solved = iter(run_sweep(_solve_task, tasks, engine=engine or Engine.of(s["workers"]),
+                            name="optimisation", fail_fast=True).values)
     measurements = {}
     for variant in spec.variants:
-        rows = [_solve_one(spec, path, s, variant.vehicle, value) for value in values]
+        rows = [next(solved) for _ in values]
         if s["lmi_problem"]:
             for row, lmi in zip(rows, _lmi_sizings(base / s["lmi_problem"], variant, values,
                                                    quick)):
@@ -75,14 +84,19 @@ def run_sizing(spec, quick: bool, progress) -> KindResult:
     return result
 
 
-def _solve_one(spec, path, s, vehicle, value) -> dict:
+def _solve_task(task) -> dict:
+    """A sweep's task: one optimisation of the sweep (``_solve_one``)."""
+    return _solve_one(*task)
+
+
+def _solve_one(where: str, path, s, vehicle, value) -> dict:
     sweep, kind = s["sweep"], SWEEPS[s["sweep"]][0]
     limits = {sweep: value} if sweep != "angular_momentum" else None
     if sweep == "angular_momentum":
         vehicle = with_scaled_rotor(vehicle, value)
     pf = load_ocp(path, intervals=s["intervals"], vehicle=vehicle, limits=limits)
     if pf.kind != kind:
-        raise ParameterError(f"{spec.path or spec.name}: settings.problem: a sweep of {sweep} "
+        raise ParameterError(f"{where}: settings.problem: a sweep of {sweep} "
                              f"needs a {kind} problem, not {pf.kind}")
     r = run_problem(pf)
     bound = r.checks.get("impulse_bound", {})

@@ -473,6 +473,11 @@ def _option_cases(c: _Corpus, good: dict[str, str]) -> None:
          "--out", "{o}"),
         ("solve", "--method-on-lmi-sizing", good["lmi_sizing"], "--method", "collocation",
          "--out", "{o}"),
+        ("study", "--workers=-1", "run", good["study"], "--workers", "-1", "--out", "{o}"),
+        ("study", "--scheduler=no-address", "run", good["study"], "--scheduler", "localhost",
+         "--out", "{o}"),
+        ("report", "--scheduler=no-address", "paper", "--scheduler", "localhost", "--out",
+         "{o}"),
         ("report", "--workers=0", "paper", "--workers", "0", "--out", "{o}"),
         ("report", "--workers=17", "paper", "--workers", "17", "--out", "{o}"),
         ("report", "--workers=abc", "paper", "--workers", "abc", "--out", "{o}"),
@@ -639,7 +644,11 @@ def _study_cases(c: _Corpus) -> dict[str, str]:
     bad["monte-carlo-uncertain-none"] = _set(monte_carlo, "settings.uncertain", [])
     bad["monte-carlo-samples-0"] = _set(monte_carlo, "settings.samples", 0)
     bad["monte-carlo-sampler-bogus"] = _set(monte_carlo, "settings.sampler", "halton")
-    bad["monte-carlo-workers-0"] = _set(monte_carlo, "settings.workers", 0)
+    bad["monte-carlo-workers--1"] = _set(monte_carlo, "settings.workers", -1)
+    bad["monte-carlo-workers-text"] = _set(monte_carlo, "settings.workers", "many")
+    design_map = _toml("studies/map_passive_momentum_stiffness.toml")
+    bad["design-map-workers-65"] = _set(design_map, "settings.workers", 65)
+    bad["design-map-z-string"] = _set(design_map, "settings.z", "alpha")
     bad["certificate-uncertain-five"] = _set(certificate, "settings.uncertain", [
         f"{f}=-10%:+10%" for f in ("rider.mass", "rear_tyre.cornering_stiffness",
                                    "front_tyre.cornering_stiffness", "rear_tyre.relaxation_length",
