@@ -110,9 +110,17 @@ def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
 
 
+# A local worker computes, and each task is long: no statistical profiler (a stack sample
+# every 10 ms) and a slow event-loop tick, which otherwise take the GIL from the task.
+_QUIET_WORKERS = {"distributed.worker.profile.enabled": False,
+                  "distributed.admin.tick.interval": "1s",
+                  "distributed.worker.memory.monitor-interval": "1s"}
+
+
 @contextlib.contextmanager
 def _client(engine: Engine):
     """A Dask client of ``engine``'s cluster; a local one is started and stopped here."""
+    import dask
     from dask.distributed import Client, LocalCluster
 
     if engine.scheduler:
@@ -120,7 +128,8 @@ def _client(engine: Engine):
             yield client
         return
     n = engine.workers or os.cpu_count() or 1
-    with one_thread_each(), LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+    with one_thread_each(), dask.config.set(_QUIET_WORKERS), \
+            LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                          dashboard_address=":0",
                                          silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
