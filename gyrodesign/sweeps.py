@@ -130,8 +130,7 @@ def _client(engine: Engine):
     n = engine.workers or os.cpu_count() or 1
     with one_thread_each(), dask.config.set(_QUIET_WORKERS), \
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                                         dashboard_address=":0",
-                                         silence_logs=logging.ERROR) as cluster, \
+                         dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         try:
             yield client

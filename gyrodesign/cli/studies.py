@@ -148,7 +148,9 @@ def report_paper(
     """
     from ..report import COMPARE_DEFAULT, paper_studies, run_report, study_paths
     from ..studies.claims import PaperClaims, claims_path, load_claims
+    from ..sweeps import Engine
 
+    Engine.of(workers, scheduler)      # a bad --scheduler: one line before anything runs
     output_folder(out)
     paths = study_paths(folder, only, vehicle)
     base = paths[0].parent

@@ -98,10 +98,10 @@ class BoxSynthesisLMIs(SynthesisLMIs):
                           scales=itertools.repeat(scale))
         k_balanced = None if passive is None else \
             passive_gain(coordinates, passive, edges, region.acceleration_range) * scale
-        base = SynthesisLMIs.unknowns_and_vectors(coordinates.state_names, edges, scale,
-                                                  limits, passive is None)
-        return cls(coordinates, edges, tuple(cells), scale, None, None, base[0], k_balanced,
-                   base[1], base[2], decay, margin,
+        unknowns, x0, c_sigma = SynthesisLMIs.unknowns_and_vectors(
+            coordinates.state_names, edges, scale, limits, passive is None)
+        return cls(coordinates, edges, tuple(cells), scale, None, None, unknowns, k_balanced,
+                   x0, c_sigma, decay, margin,
                    tuple(_b_coefficients(form, cell, j) for cell in cells), uncertainty)
 
     def stability_blocks(self, Qs, Ys):

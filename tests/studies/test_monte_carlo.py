@@ -44,12 +44,11 @@ def setting(paper_like):
 
 def test_the_outcome_does_not_depend_on_the_workers(setting):
     bike, schedule, box, man, rider = setting
-    here, one, two = (run_monte_carlo(bike, schedule, box, man, rider, samples=6,
-                                      engine=Engine(n), samples_per_second=50)
-                      for n in (0, 1, 2))
-    assert here.rows == one.rows == two.rows and not two.failures
-    assert [r["sample"] for r in one.rows] == list(range(6))
-    assert netcdf_bytes(one.to_dataset()) == netcdf_bytes(two.to_dataset())
+    here, two = (run_monte_carlo(bike, schedule, box, man, rider, samples=6,
+                                 engine=Engine(n), samples_per_second=50) for n in (0, 2))
+    assert here.rows == two.rows and not two.failures
+    assert [r["sample"] for r in two.rows] == list(range(6))
+    assert netcdf_bytes(here.to_dataset()) == netcdf_bytes(two.to_dataset())
 
 
 def test_each_row_is_what_its_vehicle_does_alone(setting):

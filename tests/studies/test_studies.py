@@ -288,12 +288,13 @@ def test_the_paper_studies_run_on_paper_calibrated_and_meet_its_targets(quick_re
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name", ["certificate_table2", "certificate_table2_constant_speed"])
+@pytest.mark.parametrize("name", ["certificate_table2_constant_speed"])
 def test_shipped_certificates_get_clarabels_verdicts_from_scs(name, tmp_path):
-    """Solver independence: with SCS in place of Clarabel every claim of the study (proved, or
-    for the reference as read not proved) is met again.  The jerk-bounded study takes SCS about
-    two minutes and is measured by `gyrodesign study run
-    studies/certificate_table2_braking_jerk.toml --set solver=SCS` (README), not here."""
+    """Solver independence: with SCS in place of Clarabel every claim of the study is met
+    again.  certificate_table2 (whose refusal of the reference as read takes SCS about three
+    minutes: a diagnosis per cell, four kappas each) and the jerk-bounded study are measured
+    by `gyrodesign study run studies/NAME.toml --set solver=SCS` (README), not here: the CI
+    run's budget."""
     spec = load_study(ROOT / "studies" / f"{name}.toml", {"solver": "SCS"})
     result = run_study(spec, tmp_path)
     assert result.all_met, [(c.claim, c.ours) for c in result.checks if not c.met]
