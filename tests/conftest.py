@@ -1,11 +1,19 @@
-"""Shared fixtures: the shipped vehicles and their variants."""
+"""Shared fixtures: the shipped vehicles and their variants.
+
+The suite runs the interpreter (``GYRODESIGN_COMPILE=never`` unless set): on a fresh machine
+every OCP structure solved twice would otherwise be compiled, minutes in all, and compiled
+code computes the interpreter's bits (``tests/test_native.py``, which compiles).
+"""
 
 import dataclasses
+import os
 
 import pytest
 
 from gyrodesign.model import vehicle_model
 from gyrodesign.vehicle import load_vehicle
+
+os.environ.setdefault("GYRODESIGN_COMPILE", "never")
 
 
 @pytest.fixture(scope="session")

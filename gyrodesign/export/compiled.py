@@ -6,7 +6,6 @@ from __future__ import annotations
 
 import ctypes
 import json
-import os
 import shutil
 import subprocess
 import tempfile
@@ -14,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..native import compiler
 from .c_library import LIBRARY_FILES
 
 __all__ = ["STRICT_FLAGS", "BuildFailed", "CompiledController", "build_library", "compiler", "host_test",
@@ -25,14 +25,6 @@ STRICT_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror")
 
 class BuildFailed(RuntimeError):
     """The generated library did not build, or its host test failed."""
-
-
-def compiler() -> str | None:
-    """The C compiler: $CC, else cc or gcc on the PATH; None without one."""
-    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if name and shutil.which(name):
-            return shutil.which(name)
-    return None
 
 
 def _run(command: list[str], folder: Path) -> None:

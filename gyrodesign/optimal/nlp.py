@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
+from .. import native
 from ..errors import ParameterError
 
 __all__ = ["SparseNLP"]
@@ -211,16 +212,31 @@ class SparseNLP:
 
 
 class _Solver:
-    """IPOPT on the assembled NLP, with the chain-rule derivatives of the module doc."""
+    """IPOPT on the assembled NLP, with the chain-rule derivatives of the module doc; its
+    interval functions compiled (``native``) when the cache holds them or when the NLP is
+    solved a second time, the solver then assembled again on them (the same numbers)."""
 
     def __init__(self, nlp: SparseNLP, ipopt: dict, name: str):
-        self.nlp = nlp
-        x, p, blocks = nlp.x, nlp.p, nlp._blocks
-        g, lbg, ubg = (ca.vertcat(*column) for column in zip(*(nlp._g or [(ca.MX(0, 1),) * 3])))
-        f = nlp.f
-        self.bounds_of = ca.Function("bounds", [p], [lbg, ubg, *[e for b in nlp._bounds
-                                                                for e in b[1:]]])
+        self.nlp, self.ipopt, self.name = nlp, ipopt, name
+        _, lbg, ubg = (ca.vertcat(*column) for column in zip(*(nlp._g or [(ca.MX(0, 1),) * 3])))
+        self.bounds_of = ca.Function("bounds", [nlp.p], [lbg, ubg, *[e for b in nlp._bounds
+                                                                    for e in b[1:]]])
         self.entries = [nlp._entries(b[0]) for b in nlp._bounds]
+        self.functions = [f for b in nlp._blocks for f in (b.flat, *b.derivatives())]
+        # the flat functions are in the NLP's f and g, which nlpsol differentiates once
+        self.reverse = [k % 4 == 0 for k in range(len(self.functions))]
+        cached = [native.cached(f, r) for f, r in zip(self.functions, self.reverse)]
+        self.compiled = bool(cached) and all(f is not None for f in cached)
+        self.solves = 0
+        self.solver = self._assembled(cached if self.compiled else self.functions)
+
+    def _assembled(self, functions: list[ca.Function]):
+        """nlpsol on the interval functions ``functions`` (flat, Jacobian, vector-Jacobian
+        product, Hessian of each block)."""
+        nlp = self.nlp
+        x, p, blocks = nlp.x, nlp.p, nlp._blocks
+        g = ca.vertcat(*[rows for rows, _, _ in nlp._g]) if nlp._g else ca.MX(0, 1)
+        f = nlp.f
         # the rest of the NLP, differentiated by CasADi with the mapped outputs Y symbols;
         # one function per NLP callback (a call computes all its function's outputs)
         Ys = [b.Y for b in blocks]
@@ -234,16 +250,16 @@ class _Solver:
                                   [g, ca.jacobian(g, x), ca.jacobian(g, Y)])
         second = ca.Function("second_order", [x, p, *Ys, sigma, lam],
                              [ca.jacobian(L_x, x), ca.jacobian(L_x, Y), ca.jacobian(L_Y, Y), L_Y])
-        Yv = [b.value() for b in blocks]
+        per_block = [functions[4 * k:4 * k + 4] for k in range(len(blocks))]
+        Yv = [ca.vec(b.map(fns[0])(b.W)) for b, fns in zip(blocks, per_block)]
         f_, f_x, f_Y = objective(x, p, *Yv)
         g_, g_x, g_Y = constraints(x, p, *Yv)
         L_xx, L_xY, L_YY, mu = second(x, p, *Yv, sigma, lam)
         # each block's part: A = dW/dx (constant), its intervals' derivatives
         grad, H, M_x, offset = f_x, L_xx, [], 0
-        for b in blocks:
+        for b, (_, jacobian, vjp, hessian) in zip(blocks, per_block):
             n = b.Y.numel()
             A = b.input_jacobian(x, p)
-            jacobian, vjp, hessian = b.derivatives()
             # the objective's gradient by one reverse sweep per interval
             y_bar = ca.reshape(f_Y[:, offset:offset + n].T, -1, b.N)
             grad += A.T @ ca.vec(b.map(vjp)(b.W, y_bar))
@@ -255,14 +271,25 @@ class _Solver:
         jac = g_x + g_Y @ M_x
         cross = L_xY @ M_x
         H = ca.triu(H + cross + cross.T + M_x.T @ L_YY @ M_x)
-        options = {"print_time": False, "ipopt": ipopt,
+        options = {"print_time": False, "ipopt": self.ipopt,
                    "grad_f": ca.Function("grad_f", [x, p], [f_, grad]),
                    "jac_g": ca.Function("jac_g", [x, p], [g_, jac]),
                    "hess_lag": ca.Function("hess_lag", [x, p, sigma, lam], [H])}
-        self.solver = ca.nlpsol(name, "ipopt", {"x": x, "p": p, "f": f_, "g": g_}, options)
+        return ca.nlpsol(self.name, "ipopt", {"x": x, "p": p, "f": f_, "g": g_}, options)
+
+    def _compile_if_worth_it(self) -> None:
+        """Compile the interval functions on the second solve (``native.want_compiled``)."""
+        if self.compiled or not self.functions or not native.want_compiled(self.solves):
+            return
+        compiled = native.compile_all(self.functions, self.reverse)
+        if any(c is not f for c, f in zip(compiled, self.functions)):
+            self.solver = self._assembled(compiled)
+            self.compiled = True
 
     def __call__(self):
         """Solve from the NLP's initial values and parameter values."""
+        self.solves += 1
+        self._compile_if_worth_it()
         nlp = self.nlp
         pv = np.concatenate(nlp._p_value) if nlp._p_value else np.zeros(0)
         lbg, ubg, *bounds = [np.asarray(v, dtype=float).ravel() for v in self.bounds_of(pv)]
