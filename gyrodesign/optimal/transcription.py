@@ -126,10 +126,18 @@ def forget_transcriptions() -> None:
 
 
 def _structure(problem: OptimalControlProblem, transcription, relax: bool) -> tuple:
-    """What fixes the NLP's graph; the numbers (limits, initial state, final targets, design
-    bounds, objective weights) are NLP parameters and may differ between solves."""
+    """What fixes the NLP's graph, with the scales it is built with; the other numbers
+    (limits, initial state, final targets, design bounds, objective weights) are NLP
+    parameters and may differ between solves.  The scales are in the key because they are
+    fixed when the NLP is built: an NLP scaled for another problem solves this one to a
+    slightly different optimum, so a sweep's results depended on which of its problems came
+    first (the swing-torque sizing moved by 1e-5 with the studies run before it)."""
     plant = problem.plant
-    return (plant.model.vehicle, plant.steer, plant.speed, plant.control_names,
+    scales = (tuple(problem.scale(q) for q in (*plant.state_names, *plant.control_names)),
+              tuple(d.scale for d in problem.design),
+              tuple(problem.design[k].guess for k in problem.plant_design),
+              tuple(lim.scale for lim in problem.limits))
+    return (scales, plant.model.vehicle, plant.steer, plant.speed, plant.control_names,
             plant.design_names, problem.free_duration is None, transcription, relax,
             tuple((lim.quantity, lim.label, lim.relaxable) for lim in problem.limits),
             tuple(problem.initial), tuple(problem.final), tuple(problem.effort),

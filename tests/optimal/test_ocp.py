@@ -239,24 +239,30 @@ def test_vehicle_option_replaces_the_problems_vehicle(tmp_path):
 
 
 def test_kept_nlp_with_new_numbers_solves_like_a_fresh_one():
-    """The NLP is built once per structure; limits and initial state are parameters."""
+    """The NLP is built once per structure and scales: a new horizon (a parameter) keeps it
+    and solves to a fresh NLP's bits; a new swing limit (the swing's scale) builds another,
+    so that no result depends on the problems solved before it."""
     import math as m
 
     from gyrodesign.optimal import transcription
 
     tr = Collocation(20, 3)
     wide = load_problem(STANDSTILL).problem
+    shorter = dataclasses.replace(wide, duration=2.5)
     narrow = load_problem(STANDSTILL, limits={"swing_angle_deg": 30.0}).problem  # binds: 39 deg free
     transcription._CACHE.clear()
     first = transcription.solve(wide, tr, diagnose=False)
-    kept = transcription.solve(narrow, tr, diagnose=False)
+    kept = transcription.solve(shorter, tr, diagnose=False)
     assert len(transcription._CACHE) == 1          # the second solve reused the first NLP
-    transcription._CACHE.clear()
-    fresh = transcription.solve(narrow, tr, diagnose=False)
-    assert first.success and kept.success and fresh.success
-    assert kept.objective == pytest.approx(fresh.objective, rel=1e-5)
-    assert np.abs(kept.states["swing"] - fresh.states["swing"]).max() < 1e-4
-    assert kept.peak("swing") <= m.radians(30.0) * (1 + 1e-6) < first.peak("swing")
+    after = transcription.solve(narrow, tr, diagnose=False)
+    assert len(transcription._CACHE) == 2          # another scale, another NLP
+    for solved, problem in ((kept, shorter), (after, narrow)):
+        transcription._CACHE.clear()
+        fresh = transcription.solve(problem, tr, diagnose=False)
+        assert solved.success and fresh.success and solved.objective == fresh.objective
+        for name, series in fresh.states.items():
+            assert np.array_equal(series, solved.states[name]), name
+    assert after.peak("swing") <= m.radians(30.0) * (1 + 1e-6) < first.peak("swing")
 
 
 def test_recovery_at_walking_pace(tmp_path):
