@@ -8,6 +8,7 @@ start and end.  No test asserts a time; these numbers are for people.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
 import os
@@ -25,6 +26,7 @@ from .analysis.design_map import design_map
 from .analysis.eig import stacked_eigvals
 from .export import write_controller_library
 from .export.c_library import operation_count
+from . import native
 from .export.compiled import compiler, host_test
 from .model import linearise, vehicle_model
 from .model.assembly import derive
@@ -112,6 +114,24 @@ def _load() -> float:
     return os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
 
 
+@contextlib.contextmanager
+def _compiling(mode: str, cache: str | None = None):
+    """``GYRODESIGN_COMPILE`` = ``mode`` (and ``GYRODESIGN_CACHE`` = ``cache``) inside: the
+    bench interprets unless a row measures compiled code, in a scratch cache of its own (the
+    user's is left alone, and a compilation is measured from empty)."""
+    changes = {native.MODE_VARIABLE: mode, **({native.CACHE_VARIABLE: cache} if cache else {})}
+    saved = {k: os.environ.get(k) for k in changes}
+    os.environ.update(changes)
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
+
+
 def _measure(fn, repeats: int):
     """(the best of ``repeats`` runs of ``fn`` as a Timing, the last run's result)."""
     load, best, result = _load(), (math.inf, math.inf), None
@@ -143,7 +163,14 @@ def hardware_line() -> str:
 
 def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
                    repeats: int = 5) -> list[BenchRow]:
-    """Model build and batched linearisation against their obvious alternatives."""
+    """Every row: ours against the obvious alternative (interpreted unless a row says it
+    runs compiled code, with a scratch cache of compiled code: ``_compiling``)."""
+    with tempfile.TemporaryDirectory(prefix="gyrodesign-bench-") as scratch, \
+            _compiling("never", scratch):
+        return _rows(vehicle_name, speeds, repeats)
+
+
+def _rows(vehicle_name: str, speeds: int, repeats: int) -> list[BenchRow]:
     vehicle = load_vehicle(vehicle_name)
     values = flatten(vehicle)
     key = (vehicle.configuration, tuple(values))
@@ -191,8 +218,8 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
     control_t = _best(python_control_loop, max(1, repeats // 2))
     floor_t = _best(lambda: np.linalg.eigvals(a_std), repeats)
     modes_t = _best(lambda: vehicle_modes(vehicle, grid), max(1, repeats // 2))
-    sim_ours, sim_compiled, sim_compile, sim_scipy = _simulation_times(vehicle,
-                                                                       max(2, repeats // 2))
+    sim_ours, sim_default, sim_compile, sim_scipy = _simulation_times(vehicle,
+                                                                      max(2, repeats // 2))
     slow = max(1, repeats // 2)      # best of fewer runs where one run takes seconds
     cert_rows = _certificate_rows(vehicle, slow)
     ocp_rows = _ocp_rows(repeats=slow)
@@ -207,12 +234,15 @@ def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
                  "floor: numpy eig on the ready stack", floor_t),
         BenchRow(f"mode analysis at {speeds} speeds", "tracked, labelled, critical speeds",
                  modes_t, "eigenvalues only (batched linearise + eig)", sweep_t),
-        BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)", "CVODES in CasADi, 0.5 s a call",
-                 sim_ours, "scipy solve_ivp (BDF) on the same CasADi RHS", sim_scipy),
-        BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)", "the same, compiled (warm)",
-                 sim_compiled, "scipy solve_ivp (BDF) on the same CasADi RHS", sim_scipy),
-        BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)", "the same, compiled (warm)",
-                 sim_compiled, "its one-off compilation (gcc -O1)", sim_compile),
+        BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)",
+                 "CVODES in CasADi, interpreted, 0.5 s a call", sim_ours,
+                 "scipy solve_ivp (BDF) on the same CasADi RHS", sim_scipy),
+        BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)",
+                 "the default call, its compiled code in the cache", sim_default,
+                 "scipy solve_ivp (BDF) on the same CasADi RHS", sim_scipy),
+        BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)",
+                 "the default call, its compiled code in the cache", sim_default,
+                 "its one-off compilation into the cache (gcc -O1)", sim_compile),
         *cert_rows,
         *ocp_rows,
         *_calibration_rows(slow),
@@ -395,9 +425,10 @@ def _monte_carlo_row(vehicle) -> BenchRow:
 
 def _ocp_rows(intervals: int = 200, repeats: int = 1) -> list[BenchRow]:
     """The standstill recovery of ``problems/standstill_recovery.toml`` (the builder's
-    defaults on the reference motorcycle) at ``intervals``: our collocation (build + solve,
-    and a second solve with the NLP kept) against scipy's SLSQP single shooting on the same
-    plant, controls, objective and limits (``_single_shooting``)."""
+    defaults on the reference motorcycle) at ``intervals``: our collocation (build + solve;
+    a second solve with the NLP kept, interpreted, and compiled from the cache) against
+    scipy's SLSQP single shooting on the same plant, controls, objective and limits
+    (``_single_shooting``)."""
     problem = standstill_recovery(load_vehicle("reference"))
     transcription = Collocation(intervals, 3)
 
@@ -406,18 +437,28 @@ def _ocp_rows(intervals: int = 200, repeats: int = 1) -> list[BenchRow]:
         return solve(problem, transcription, diagnose=False)
 
     ours_t, ours = _measure(cold, repeats)
-    # the same NLP kept, new numbers (a 4 deg initial roll): the solve without the build
-    other = dataclasses.replace(problem, initial={"roll": math.radians(4.0)})
+    # the same NLP kept, new numbers (a 2.8 s horizon): the solve without the build
+    other = dataclasses.replace(problem, duration=2.8)
     warm_t, warm = _measure(lambda: solve(other, transcription, diagnose=False), repeats)
+    with _compiling("always"):    # compiled into the scratch cache, then kept
+        compile_t, _ = _measure(cold, 1)
+        fast_t, fast = _measure(lambda: solve(other, transcription, diagnose=False), repeats)
+    forget_transcriptions()
     verdict, alt_t, failed, stopped = _single_shooting(problem, intervals)
     task = f"standstill recovery OCP, {intervals} intervals (3 s, 5 deg)"
     alternative = f"SLSQP single shooting, FD gradients ({verdict})"
+    kept = "the same NLP kept, a 2.8 s horizon"
     return [BenchRow(task, f"Radau collocation, IPOPT, NLP built and solved ({ours.iterations} "
                      f"iterations, objective {ours.objective:.4g})", ours_t, alternative, alt_t,
                      failed, stopped),
-            BenchRow(task.replace("5 deg", "4 deg"), "the same NLP kept, new initial roll "
-                     f"({'solved' if warm.success else 'failed'}, {warm.iterations} iterations)",
-                     warm_t, alternative, alt_t, failed, stopped)]
+            BenchRow(task, f"{kept} ({'solved' if warm.success else 'failed'}, "
+                     f"{warm.iterations} iterations)", warm_t, alternative, alt_t, failed,
+                     stopped),
+            BenchRow(task, f"{kept}, compiled code in the cache ("
+                     f"{'solved' if fast.success else 'failed'}, {fast.iterations} iterations)",
+                     fast_t, alternative, alt_t, failed, stopped),
+            BenchRow(task, f"{kept}, compiled code in the cache", fast_t,
+                     "build, compile into the cache (gcc -O1) and solve", compile_t)]
 
 
 def _single_shooting(problem, intervals: int, budget: float = 60.0):
@@ -486,22 +527,25 @@ def _single_shooting(problem, intervals: int, budget: float = 60.0):
 
 
 def _simulation_times(vehicle, repeats: int) -> tuple[Timing, Timing, Timing, Timing]:
-    """Our simulate() (default; compiled, after its one-off compilation) against solve_ivp
-    calling the same closed-loop RHS from Python.  Ours are best-of-N after a first run, so
-    the graph and the integrator come from the cache, as in any sweep; the compilation
-    itself is returned as the fourth number."""
+    """Our simulate() (interpreted; the default call with its compiled code in the cache)
+    against solve_ivp calling the same closed-loop RHS from Python.  Ours are best-of-N after
+    a first run, so the graph and the integrator come from the cache, as in any sweep; the
+    compilation itself is returned as the third number."""
 
     from scipy.integrate import solve_ivp
 
     passive = with_stabiliser(with_rider_lean(vehicle, "locked"), "passive")
     man = cornering()
     rider = RiderGains(-500.0, -75.0, 0.0)
-    ours = _best(lambda: simulate(passive, man, rider, samples_per_second=100), repeats)
-    forget_compiled()                          # its one-off compilation, measured
-    compile_t = _best(lambda: simulate(passive, man, rider, samples_per_second=100,
-                                       compiled=True), 1)
-    compiled = _best(lambda: simulate(passive, man, rider, samples_per_second=100,
-                                      compiled=True), repeats)
+    ours = _best(lambda: simulate(passive, man, rider, samples_per_second=100,
+                                  compiled=False), repeats)
+    with _compiling("auto"):
+        forget_compiled()                      # its one-off compilation into the scratch cache
+        compile_t = _best(lambda: simulate(passive, man, rider, samples_per_second=100,
+                                           compiled=True), 1)
+        forget_compiled()                      # the default call finds it in the cache
+        default = _best(lambda: simulate(passive, man, rider, samples_per_second=100),
+                        repeats)
     x, t, _, xdot, _ = closed_loop_expressions(passive, man, rider)
     f = ca.Function("f", [t, x], [xdot]).expand()  # the same SX graph simulate() integrates
     x0 = vehicle_model(passive).zero_state(man.speed)
@@ -511,4 +555,4 @@ def _simulation_times(vehicle, repeats: int) -> tuple[Timing, Timing, Timing, Ti
         solve_ivp(lambda tt, xx: np.asarray(f(tt, xx)).ravel(), (0.0, man.duration), x0,
                   method="BDF", t_eval=grid, rtol=1e-6, atol=1e-8, max_step=man.ramp / 10)
 
-    return ours, compiled, compile_t, _best(scipy_run, repeats)
+    return ours, default, compile_t, _best(scipy_run, repeats)

@@ -1,16 +1,19 @@
-"""CasADi Functions as C code compiled by the system's C compiler, kept in a cache on disk.
+"""CasADi Functions compiled to machine code by the system's C compiler, kept on disk.
 
-Evaluating an expanded (SX) Function runs CasADi's virtual machine; its generated C code,
-compiled, computes the same operations in the same order, to the same bits (checked:
-``tests/test_native.py``), 10-13x faster for the OCPs' interval functions.  Compiling costs
-seconds (the standstill OCP's interval Hessian, 1 MB of C, 14 s at -O1), so a compiled
-Function is kept on disk under the hash of its C code, the compiler's identity and flags, and
-CasADi's version: the same structure in a later process loads in milliseconds.
+An expanded (SX) Function runs in CasADi's virtual machine; compiled (CasADi's ``jit``) it
+computes the same operations in the same order, to the same bits (checked:
+``tests/test_native.py``), 10-13x faster for the OCPs' interval functions and 4x for a
+simulation.  Compiling costs seconds (the standstill OCP's interval Hessian, 43 000
+instructions, 14 s at -O1), so a compiled Function is saved with its machine code embedded
+(``jit_serialize = "embed"``) under the hash of what it was made from, the compiler's
+identity and flags, and CasADi's version: the same structure in a later process loads in
+milliseconds.
 
-``GYRODESIGN_COMPILE`` chooses when: ``auto`` (the default) uses what the cache holds and
-compiles a structure when it is solved a second time (``want_compiled``), ``always`` compiles
-at once, ``never`` keeps to the interpreter.  Without a C compiler, or when a build fails
-(a warning says why), the interpreted Function serves: the results are the same.
+``GYRODESIGN_COMPILE`` says when (``Tier``): ``auto`` (the default) uses what the cache holds
+and compiles a structure once the interpreter has spent on it the time compiling it would
+take (so it never costs more than twice the better choice in hindsight), ``always`` compiles
+at once, ``never`` keeps to the interpreter.  Without a C compiler, or when a build fails (a
+warning says why), the interpreted Function serves: the results are the same.
 ``GYRODESIGN_CACHE`` moves the cache (default ``$XDG_CACHE_HOME/gyrodesign``, else
 ``~/.cache/gyrodesign``).
 """
@@ -26,20 +29,26 @@ import tempfile
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+from typing import Callable
 
 import casadi as ca
 
 from .errors import ParameterError
 
-__all__ = ["CACHE_VARIABLE", "FLAGS", "MODE_VARIABLE", "cache_folder", "cached", "compile_all",
-           "compiler", "mode", "want_compiled"]
+__all__ = ["CACHE_VARIABLE", "FLAGS", "MODE_VARIABLE", "Tier", "cache_folder", "compiled",
+           "compiler", "mode"]
 
 MODE_VARIABLE, CACHE_VARIABLE = "GYRODESIGN_COMPILE", "GYRODESIGN_CACHE"
 MODES = ("auto", "always", "never")
-# -O1: the interval functions 10-13x the interpreter's speed, compiled in 22 s together
+# -O1: the OCP's interval functions 10-13x the interpreter's speed, compiled in 22 s together
 # (-O2: 31 s, no faster; -O0: 5 s, only 3-4x).  No contraction into fused multiply-adds, so
 # that the compiled code rounds as the interpreter does on every target.
-FLAGS = ("-O1", "-ffp-contract=off", "-fPIC", "-shared")
+FLAGS = ("-O1", "-ffp-contract=off")
+# s per SX instruction, compiling at FLAGS on this project's 2-core machine (the standstill
+# OCP's interval functions: 0.15-0.33 ms; the larger bound, so that a compilation is not
+# started before it has paid)
+COMPILE_S_PER_INSTRUCTION = 3.3e-4
+SUFFIX = ".casadi"
 
 
 def compiler() -> str | None:
@@ -59,12 +68,6 @@ def mode() -> str:
     return asked
 
 
-def want_compiled(solves: int) -> bool:
-    """Whether a structure solved ``solves`` times in this process should be compiled now."""
-    chosen = mode()
-    return compiler() is not None and (chosen == "always" or (chosen == "auto" and solves >= 2))
-
-
 def cache_folder() -> Path:
     """Where compiled Functions are kept (module doc)."""
     asked = os.environ.get(CACHE_VARIABLE)
@@ -81,81 +84,149 @@ def _identity(cc: str) -> str:
     return f"{os.path.realpath(cc)} {(done.stdout or done.stderr).splitlines()[:1]}"
 
 
-def _source(function: ca.Function, reverse: bool) -> str:
-    """C code of ``function``; with ``reverse``, of its reverse derivative too (named as
-    ``ca.external`` looks for it: an NLP solver differentiates the functions in f and g once,
-    for the multipliers)."""
-    generator = ca.CodeGenerator(f"{function.name()}.c", {"with_header": False})
-    generator.add(function)
-    if reverse:
-        generator.add(function.reverse(1))
-    return generator.dump()
+def jit_options(cc: str, folder: Path) -> dict:
+    """CasADi's options for a Function compiled by ``cc`` into ``folder``, and saved with a
+    link to its library there (loading it compiles nothing and unpacks nothing)."""
+    # derivatives interpreted: they would inherit the jit and compile in every process that
+    # differentiates (an NLP solver does, once, for its multipliers: 3 s at each start)
+    return {"jit": True, "compiler": "shell", "jit_serialize": "link",
+            # the C source in the directory below, beside the library; CasADi writes it on
+            # every load too, and removes it when the Function goes
+            "jit_name": "source",
+            "jit_options": {"compiler": cc, "linker": cc, "flags": list(FLAGS),
+                            "directory": str(folder) + os.sep, "cleanup": False},
+            "der_options": {"jit": False}}
 
 
-def _library(function: ca.Function, cc: str, reverse: bool) -> tuple[Path, str]:
-    """The cache file of ``function`` and its C source."""
-    source = _source(function, reverse)
-    key = hashlib.sha256("\0".join([source, _identity(cc), " ".join(FLAGS),
-                                    ca.__version__]).encode()).hexdigest()[:32]
-    return cache_folder() / f"{function.name()}-{key}.so", source
+class Recipe:
+    """How to make one compiled Function: ``make(options)`` builds it with CasADi's options
+    (``jit_options``), ``made_from()`` gives what it is made from (the bytes of its key,
+    computed only when the cache is looked in) and ``instructions`` the SX instructions to
+    compile (the estimate of its cost)."""
+
+    def __init__(self, name: str, make: Callable[[dict], ca.Function],
+                 made_from: Callable[[], bytes], instructions: int):
+        self.name, self.make, self.made_from, self.instructions = \
+            name, make, made_from, instructions
+
+    @classmethod
+    def of(cls, function: ca.Function) -> "Recipe | None":
+        """An expanded Function, compiled as it is (None for another kind: an MX Function
+        with a root-finder, say, stays interpreted)."""
+        if not function.is_a("SXFunction"):
+            return None
+        def make(options):
+            inputs = function.sx_in()
+            return ca.Function(function.name(), inputs, function.call(inputs),
+                               function.name_in(), function.name_out(), options)
+        return cls(function.name(), make, lambda: function.serialize().encode(),
+                   function.n_instructions())
+
+    @functools.cached_property
+    def _digest(self) -> bytes:
+        return hashlib.sha256(self.made_from()).digest()
+
+    def path(self, cc: str) -> Path:
+        """The saved Function, in its folder beside its compiled library."""
+        key = hashlib.sha256(b"\0".join([self._digest, _identity(cc).encode(),
+                                         " ".join(FLAGS).encode(), ca.__version__.encode()]))
+        return cache_folder() / f"{self.name}-{key.hexdigest()[:32]}" / f"function{SUFFIX}"
 
 
 @functools.lru_cache(maxsize=64)
-def _load(path: str, name: str) -> ca.Function:
-    return ca.external(name, path)
+def _load(path: str) -> ca.Function:
+    return ca.Function.load(path)
 
 
-def cached(function: ca.Function, reverse: bool = False) -> ca.Function | None:
-    """The compiled ``function`` (with its reverse derivative: ``_source``) if the cache
-    holds it (and a compiler exists, for the key), else None."""
-    cc = compiler()
-    if cc is None or mode() == "never":
-        return None
-    path, _ = _library(function, cc, reverse)
+def _cached(recipe: Recipe, cc: str) -> ca.Function | None:
+    path = recipe.path(cc)
     if not path.is_file():
         return None
     try:
-        return _load(str(path), function.name())
-    except RuntimeError:            # a damaged file: compile_all builds it again
+        return _load(str(path))
+    except RuntimeError:            # a damaged file: built again
         path.unlink(missing_ok=True)
         return None
 
 
-def _build(function: ca.Function, cc: str, reverse: bool) -> ca.Function:
-    path, source = _library(function, cc, reverse)
+def _build(recipe: Recipe, cc: str) -> ca.Function:
+    """Compile ``recipe`` into its folder of the cache, and save it there last (atomically:
+    a reader finds no Function or one whose library is in place)."""
+    path = recipe.path(cc)
     path.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(dir=path.parent, prefix=".build-") as folder:
-        c_file, library = Path(folder) / f"{function.name()}.c", Path(folder) / path.name
-        c_file.write_text(source)
-        done = subprocess.run([cc, *FLAGS, str(c_file), "-o", str(library), "-lm"],
-                              capture_output=True, text=True)
-        if done.returncode:
-            said = (done.stderr or done.stdout).strip().splitlines()
-            raise RuntimeError(f"{cc} failed (exit {done.returncode})"
-                               + (f": {said[0]}" if said else ""))
-        os.replace(library, path)   # atomic: a reader sees no file or the whole library
-    return _load(str(path), function.name())
+    fd, saved = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        recipe.make(jit_options(cc, path.parent)).save(saved)
+        os.replace(saved, path)
+        return _load(str(path))
+    finally:
+        Path(saved).unlink(missing_ok=True)
+        for leftover in path.parent.glob("*.o"):
+            leftover.unlink(missing_ok=True)         # the library is what is linked
 
 
-def compile_all(functions: list[ca.Function], reverse: list[bool]) -> list[ca.Function]:
-    """Each of ``functions`` compiled (with its reverse derivative where ``reverse`` says),
-    from the cache or built into it, the builds in parallel on the cores; where no compiler
-    exists or a build fails, the Function itself, with a warning that says why."""
+def compiled(recipes: list[Recipe], build: bool) -> list[ca.Function] | None:
+    """The compiled Functions of ``recipes`` from the cache, the missing ones built into it
+    when ``build`` (in parallel on the cores); None where no compiler exists, the mode is
+    ``never``, one is missing and not built, or a build fails (with a warning saying why)."""
     cc = compiler()
     if cc is None or mode() == "never":
-        return list(functions)
-    found = [cached(f, r) for f, r in zip(functions, reverse)]
-    missing = [(f, r) for f, r, hit in zip(functions, reverse, found) if hit is None]
-
-    def build(job):
-        function, with_reverse = job
-        try:
-            return _build(function, cc, with_reverse)
-        except (OSError, RuntimeError) as failure:
-            warnings.warn(f"{function.name()} not compiled, interpreted instead: {failure}",
-                          RuntimeWarning, stacklevel=3)
-            return function
-
-    with ThreadPoolExecutor(max(1, min(len(missing), os.cpu_count() or 1))) as pool:
-        built = iter(list(pool.map(build, missing)))
+        return None
+    found = [_cached(r, cc) for r in recipes]
+    missing = [r for r, hit in zip(recipes, found) if hit is None]
+    if missing and not build:
+        return None
+    try:
+        with ThreadPoolExecutor(max(1, min(len(missing), os.cpu_count() or 1))) as pool:
+            built = iter(list(pool.map(lambda r: _build(r, cc), missing)))
+    except (OSError, RuntimeError) as failure:
+        warnings.warn(f"{', '.join(r.name for r in missing)} not compiled, interpreted "
+                      f"instead: {str(failure).strip().splitlines()[-1]}", RuntimeWarning,
+                      stacklevel=2)
+        return None
     return [hit if hit is not None else next(built) for hit in found]
+
+
+class Tier:
+    """One structure's Functions (``interpreted``, and ``recipes`` to compile them), run
+    interpreted until compiling pays (module doc): ``current`` are the Functions to use,
+    ``charge(seconds)`` counts the interpreter's time and says whether ``current`` changed."""
+
+    def __init__(self, interpreted: list[ca.Function], recipes: list[Recipe | None]):
+        self.interpreted, self.recipes, self.spent = interpreted, recipes, 0.0
+        self.compiled, self.current = False, list(interpreted)
+        chosen = mode()
+        if chosen != "never" and any(recipes):
+            self._use(compiled([r for r in recipes if r], build=chosen == "always"))
+
+    def _use(self, hits: list[ca.Function] | None) -> bool:
+        """Put the compiled Functions ``hits`` (those of the recipes given) in ``current``."""
+        if hits is None:
+            return False
+        hits = iter(hits)
+        self.current = [next(hits) if r else f for f, r in zip(self.interpreted, self.recipes)]
+        self.compiled = True
+        return True
+
+    @property
+    def cost_s(self) -> float:
+        """Estimated seconds to compile the recipes (in parallel on the cores)."""
+        each = [COMPILE_S_PER_INSTRUCTION * r.instructions for r in self.recipes if r]
+        return max(max(each, default=0.0), sum(each) / (os.cpu_count() or 1))
+
+    def compile_now(self) -> bool:
+        """Compile (or load) the recipes now, whatever the mode but ``never``; whether the
+        compiled Functions are ``current``."""
+        if not self.compiled and any(self.recipes):
+            self._use(compiled([r for r in self.recipes if r], build=True))
+        return self.compiled
+
+    def charge(self, seconds: float) -> bool:
+        if self.compiled or not any(self.recipes) or mode() != "auto":
+            return False
+        self.spent += seconds
+        if self.spent < self.cost_s:
+            return False
+        self.spent = -float("inf")       # compiled now, or failed (then not tried again)
+        return self._use(compiled([r for r in self.recipes if r], build=True))

@@ -1,21 +1,23 @@
 """Compiled Functions kept on disk (``gyrodesign/native.py``) and the NLPs that use them.
 
 What is asserted and why:
-- compiled C code computes what CasADi's interpreter computes, to the last bit (a Function
+- compiled code computes what CasADi's interpreter computes, to the last bit (a Function
   with the operations the model uses), so that a compiled solve is the interpreted one;
 - a compiled Function is found again in the cache by a fresh process (not rebuilt), under a
   key that changes with the Function, and a damaged cache file is built again;
 - GYRODESIGN_COMPILE is checked; ``never``, no compiler, or a failing build leave the
-  interpreted Function (with a warning for the failure);
-- an NLP is compiled on its second solve under ``auto``, at once under ``always``, and its
-  solution is the interpreted one bit for bit: a small NLP, and the standstill recovery OCP
-  on the full motorcycle.
+  interpreter (with a warning for the failure); an MX Function stays interpreted;
+- ``Tier``: compiled once the interpreter's time reaches the estimated cost, at once under
+  ``always``, from the cache at once when it holds the Functions;
+- an NLP solved compiled gives the interpreted solution bit for bit: a small NLP, and the
+  standstill recovery OCP on the full motorcycle.
 Skipped, with the reason, where no C compiler exists.
 """
 
 import math
 import subprocess
 import sys
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -30,6 +32,7 @@ needs_compiler = pytest.mark.skipif(native.compiler() is None, reason="no C comp
 
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)          # nothing may be left in the working folder
     monkeypatch.setenv(native.CACHE_VARIABLE, str(tmp_path / "cache"))
     monkeypatch.setenv(native.MODE_VARIABLE, "auto")
     return tmp_path / "cache"
@@ -42,42 +45,52 @@ def _sample(scale: float = 1.0) -> ca.Function:
     return ca.Function("sample", [x], [y, ca.jacobian(y, x)])
 
 
+def _compiled(function):
+    (done,) = native.compiled([native.Recipe.of(function)], build=True)
+    return done
+
+
 @needs_compiler
 def test_compiled_code_computes_the_interpreters_bits(cache):
     function = _sample()
-    (compiled,) = native.compile_all([function], [False])
-    assert compiled.is_a("External")
+    compiled = _compiled(function)
     points = np.random.default_rng(3).normal(size=(3, 500))
     for a, b in zip(function.map(500)(points), compiled.map(500)(points)):
         assert np.array_equal(np.asarray(a), np.asarray(b))
+    # differentiable still (interpreted derivatives, ``der_options``)
+    assert np.array_equal(np.asarray(function.reverse(1)(points[:, 0], 0, 0, [1, 2, 3], 0)[0]),
+                          np.asarray(compiled.reverse(1)(points[:, 0], 0, 0, [1, 2, 3], 0)[0]))
 
 
 @needs_compiler
 def test_a_fresh_process_finds_the_compiled_function_in_the_cache(cache):
-    native.compile_all([_sample()], [True])
-    (library,) = cache.glob("sample-*.so")
-    probe = ("import casadi as ca, sys; sys.path.insert(0, %r); from test_native import _sample;"
-             "from gyrodesign import native; f = native.cached(_sample(), True);"
-             "print(f.is_a('External'), f.reverse(1).name())") % str(__file__.rsplit("/", 1)[0])
-    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True,
-                          cwd=str(cache.parent))
-    assert done.stdout.split() == ["True", "adj1_sample"], done.stderr
-    assert list(cache.glob("*.so")) == [library]      # found, not built again
-    # another Function, another key; without the reverse derivative, another key too
-    native.compile_all([_sample(2.0), _sample()], [True, False])
-    assert len(list(cache.glob("sample-*.so"))) == 3
-    assert native.cached(_sample(3.0)) is None
+    _compiled(_sample())
+    (saved,) = cache.glob("sample-*/function" + native.SUFFIX)
+    before = sorted(saved.parent.iterdir())   # and the C source while this process holds it
+    probe = ("import sys; sys.path.insert(0, %r); from test_native import _sample;"
+             "from gyrodesign import native;"
+             "print(native.compiled([native.Recipe.of(_sample())], build=False) is not None)"
+             % str(Path(__file__).parent))
+    done = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert done.stdout.split() == ["True"], done.stderr
+    assert sorted(saved.parent.iterdir()) == before       # found: nothing built, nothing left
+    assert {p.suffix for p in before} <= {native.SUFFIX, ".so", ".c"}
+    assert sorted(p.name for p in cache.parent.iterdir()) == ["cache"]   # none in the cwd
+    # another Function, another key
+    _compiled(_sample(2.0))
+    assert len(list(cache.glob("sample-*"))) == 2
+    assert native.compiled([native.Recipe.of(_sample(3.0))], build=False) is None
 
 
 @needs_compiler
 def test_a_damaged_cache_file_is_built_again(cache):
-    native.compile_all([_sample(5.0)], [False])
-    (library,) = cache.glob("sample-*.so")
+    _compiled(_sample(5.0))
+    (saved,) = cache.glob("sample-*/function" + native.SUFFIX)
     native._load.cache_clear()
-    library.write_bytes(b"not a library")
-    assert native.cached(_sample(5.0)) is None and not library.exists()
-    (again,) = native.compile_all([_sample(5.0)], [False])
-    assert again.is_a("External") and library.stat().st_size > 1000
+    saved.write_bytes(b"not a function")
+    assert native.compiled([native.Recipe.of(_sample(5.0))], build=False) is None
+    assert not saved.exists()
+    assert _compiled(_sample(5.0)) is not None and saved.stat().st_size > 1000
 
 
 def test_the_mode_is_checked(monkeypatch):
@@ -86,20 +99,36 @@ def test_the_mode_is_checked(monkeypatch):
         native.mode()
 
 
-def test_never_no_compiler_or_a_failed_build_leave_the_interpreter(cache, monkeypatch):
-    function = _sample(7.0)
+def test_never_no_compiler_a_failed_build_or_mx_leave_the_interpreter(cache, monkeypatch):
+    recipe = native.Recipe.of(_sample(7.0))
     monkeypatch.setenv(native.MODE_VARIABLE, "never")
-    assert native.compile_all([function], [False]) == [function]
-    assert not native.want_compiled(5)
+    assert native.compiled([recipe], build=True) is None
     monkeypatch.setenv(native.MODE_VARIABLE, "always")
     monkeypatch.setattr(native, "compiler", lambda: None)
-    assert native.compile_all([function], [False]) == [function]
-    assert not native.want_compiled(5)
+    assert native.compiled([recipe], build=True) is None
     monkeypatch.setattr(native, "compiler", lambda: "/bin/false")
-    with pytest.warns(RuntimeWarning, match="sample not compiled, interpreted instead: "
-                                            "/bin/false failed"):
-        assert native.compile_all([function], [False]) == [function]
-    assert not cache.exists() or not list(cache.glob("*.so"))
+    with pytest.warns(RuntimeWarning, match="sample not compiled, interpreted instead"):
+        assert native.compiled([recipe], build=True) is None
+    assert not list(cache.glob("*/*" + native.SUFFIX))
+    x = ca.MX.sym("x")
+    assert native.Recipe.of(ca.Function("mx", [x], [2 * x])) is None
+
+
+@needs_compiler
+def test_a_tier_compiles_once_the_interpreter_has_spent_the_cost(cache, monkeypatch):
+    function = _sample(11.0)
+    tier = native.Tier([function], [native.Recipe.of(function)])
+    assert not tier.compiled and tier.current == [function]
+    cost = tier.cost_s
+    assert cost == pytest.approx(native.COMPILE_S_PER_INSTRUCTION * function.n_instructions())
+    assert not tier.charge(0.6 * cost) and not tier.compiled
+    assert tier.charge(0.6 * cost) and tier.compiled and tier.current[0] is not function
+    assert not tier.charge(10.0)                               # once
+    again = native.Tier([function], [native.Recipe.of(function)])
+    assert again.compiled                                      # from the cache, at once
+    monkeypatch.setenv(native.MODE_VARIABLE, "always")
+    other = _sample(13.0)
+    assert native.Tier([other], [native.Recipe.of(other)]).compiled
 
 
 def _small_nlp() -> SparseNLP:
@@ -115,21 +144,33 @@ def _small_nlp() -> SparseNLP:
 
 
 @needs_compiler
-def test_an_nlp_is_compiled_on_its_second_solve_and_solves_alike(cache, monkeypatch):
+def test_an_nlp_solved_compiled_is_the_interpreted_one(cache, monkeypatch):
+    monkeypatch.setenv(native.MODE_VARIABLE, "never")
+    _, interpreted = _small_nlp().solver({"print_level": 0})()
+    monkeypatch.setenv(native.MODE_VARIABLE, "always")
+    solver = _small_nlp().solver({"print_level": 0})
+    assert solver.tier.compiled and len(list(cache.glob("*/*" + native.SUFFIX))) == 4
+    _, compiled = solver()
+    assert np.array_equal(compiled.x, interpreted.x)
+    assert np.allclose(interpreted.x * 2.0, math.log(2.0), atol=1e-7)
+
+
+@needs_compiler
+def test_an_nlp_compiled_between_two_solves_solves_alike(cache, monkeypatch):
+    """Under ``auto``, a solve that pays for the compilation (here the first: the cost set to
+    nothing) returns its own result and leaves the compiled solver for the next."""
     monkeypatch.setenv(native.MODE_VARIABLE, "never")
     _, interpreted = _small_nlp().solver({"print_level": 0})()
     monkeypatch.setenv(native.MODE_VARIABLE, "auto")
+    monkeypatch.setattr(native, "COMPILE_S_PER_INSTRUCTION", 0.0)
     solver = _small_nlp().solver({"print_level": 0})
-    solver()
-    assert not solver.compiled and not list(cache.glob("*.so"))
-    _, second = solver()
-    assert solver.compiled and len(list(cache.glob("*.so"))) == 4   # flat and 3 derivatives
-    fresh = _small_nlp().solver({"print_level": 0})
-    assert fresh.compiled                       # the cache holds it: compiled from the start
-    _, third = fresh()
-    for solution in (second, third):
+    assert not solver.tier.compiled
+    stats, first = solver()
+    assert solver.tier.compiled and stats["success"]
+    stats, second = solver()
+    assert stats["success"]
+    for solution in (first, second):
         assert np.array_equal(solution.x, interpreted.x)
-    assert np.allclose(interpreted.x * 2.0, math.log(2.0), atol=1e-7)
 
 
 @needs_compiler
@@ -146,7 +187,7 @@ def test_a_compiled_standstill_recovery_is_the_interpreted_one(cache, monkeypatc
     forget_transcriptions()
     compiled = solve(problem, transcription, diagnose=False)
     forget_transcriptions()
-    assert len(list(cache.glob("interval_*.so"))) == 4
+    assert len(list(cache.glob("interval_*/*" + native.SUFFIX))) == 4
     assert compiled.iterations == interpreted.iterations
     for name, series in interpreted.states.items():
         assert np.array_equal(series, compiled.states[name]), name

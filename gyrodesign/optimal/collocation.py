@@ -43,16 +43,21 @@ class Collocation:
         xk, xc = ca.SX.sym("xk", nx), ca.SX.sym("xc", nx, deg)
         ck = ca.SX.sym("c", len(plant.control_names))
         d, h = ca.SX.sym("d", len(plant.design_names)), ca.SX.sym("h")
+        # the defect rows' scales an input, not numbers: then the interval function (and its
+        # compiled code, ``native``) is one for every problem of the plant and transcription
+        rows = ca.SX.sym("rows", nx)
         Z = ca.horzcat(xk, xc)
         slopes = Z @ C / h
-        defects = ca.vertcat(*[nlp.rows * plant.residual(xc[:, j], slopes[:, j], ck, d)
+        defects = ca.vertcat(*[rows * plant.residual(xc[:, j], slopes[:, j], ck, d)
                                for j in range(deg)])
         squares = h * (xc ** 2 @ B)   # the Radau quadrature of x_i^2 over the interval
-        interval = ca.Function("interval", [xk, xc, ck, d, h], [defects, Z @ D_end, squares])
+        interval = ca.Function("interval", [xk, xc, ck, d, h, rows],
+                               [defects, Z @ D_end, squares])
         # one column per interval: its collocation states stacked
         defects, ends, squares = program.mapped(interval, [
             nlp.X[:, :N], ca.reshape(XC, nx * deg, N), nlp.U,
-            ca.repmat(nlp.plant_design, 1, N), ca.repmat(nlp.h, 1, N)])
+            ca.repmat(nlp.plant_design, 1, N), ca.repmat(nlp.h, 1, N),
+            ca.repmat(nlp.row_scale, 1, N)])
         program.subject_to(defects)
 
         def guess(x):  # collocation points interpolated between the mesh values

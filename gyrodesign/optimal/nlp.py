@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import functools
 import os
+import time
 from dataclasses import dataclass
 
 import casadi as ca
@@ -207,14 +208,22 @@ class SparseNLP:
             raise ValueError("a simple bound must apply to entries of declared variables")
         return jac.indices, jac.data
 
+    @functools.cached_property
+    def tier(self) -> native.Tier:
+        """Every block's interval functions (flat, Jacobian, vector-Jacobian product,
+        Hessian), interpreted or compiled (``native.Tier``), one for all the NLP's solvers:
+        their solves together pay for the compilation, and all switch to it."""
+        functions = [f for b in self._blocks for f in (b.flat, *b.derivatives())]
+        return native.Tier(functions, [native.Recipe.of(f) for f in functions])
+
     def solver(self, ipopt: dict, name: str = "ocp") -> "_Solver":
         return _Solver(self, ipopt, name)
 
 
 class _Solver:
     """IPOPT on the assembled NLP, with the chain-rule derivatives of the module doc; its
-    interval functions compiled (``native``) when the cache holds them or when the NLP is
-    solved a second time, the solver then assembled again on them (the same numbers)."""
+    interval functions compiled (``SparseNLP.tier``) when the cache holds them or once
+    compiling has paid, the solver then assembled again on them (the same numbers)."""
 
     def __init__(self, nlp: SparseNLP, ipopt: dict, name: str):
         self.nlp, self.ipopt, self.name = nlp, ipopt, name
@@ -222,13 +231,8 @@ class _Solver:
         self.bounds_of = ca.Function("bounds", [nlp.p], [lbg, ubg, *[e for b in nlp._bounds
                                                                     for e in b[1:]]])
         self.entries = [nlp._entries(b[0]) for b in nlp._bounds]
-        self.functions = [f for b in nlp._blocks for f in (b.flat, *b.derivatives())]
-        # the flat functions are in the NLP's f and g, which nlpsol differentiates once
-        self.reverse = [k % 4 == 0 for k in range(len(self.functions))]
-        cached = [native.cached(f, r) for f, r in zip(self.functions, self.reverse)]
-        self.compiled = bool(cached) and all(f is not None for f in cached)
-        self.solves = 0
-        self.solver = self._assembled(cached if self.compiled else self.functions)
+        self.tier = nlp.tier
+        self.solver, self._on = self._assembled(self.tier.current), self.tier.current
 
     def _assembled(self, functions: list[ca.Function]):
         """nlpsol on the interval functions ``functions`` (flat, Jacobian, vector-Jacobian
@@ -277,19 +281,10 @@ class _Solver:
                    "hess_lag": ca.Function("hess_lag", [x, p, sigma, lam], [H])}
         return ca.nlpsol(self.name, "ipopt", {"x": x, "p": p, "f": f_, "g": g_}, options)
 
-    def _compile_if_worth_it(self) -> None:
-        """Compile the interval functions on the second solve (``native.want_compiled``)."""
-        if self.compiled or not self.functions or not native.want_compiled(self.solves):
-            return
-        compiled = native.compile_all(self.functions, self.reverse)
-        if any(c is not f for c, f in zip(compiled, self.functions)):
-            self.solver = self._assembled(compiled)
-            self.compiled = True
-
     def __call__(self):
         """Solve from the NLP's initial values and parameter values."""
-        self.solves += 1
-        self._compile_if_worth_it()
+        if self._on is not self.tier.current:    # compiled since, after a solve of any solver
+            self.solver, self._on = self._assembled(self.tier.current), self.tier.current
         nlp = self.nlp
         pv = np.concatenate(nlp._p_value) if nlp._p_value else np.zeros(0)
         lbg, ubg, *bounds = [np.asarray(v, dtype=float).ravel() for v in self.bounds_of(pv)]
@@ -298,9 +293,12 @@ class _Solver:
         for (idx, coef), lo, up in zip(self.entries, bounds[0::2], bounds[1::2]):
             np.maximum.at(lbx, idx, lo / coef)
             np.minimum.at(ubx, idx, up / coef)
+        start = time.perf_counter()
         sol = self.solver(x0=nlp._x0, p=pv, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
-        return self.solver.stats(), Solution(nlp, np.asarray(sol["x"]).ravel(), pv,
-                                             np.asarray(sol["g"]).ravel(), lbg, ubg)
+        stats = self.solver.stats()
+        self.tier.charge(time.perf_counter() - start)   # compiled, if paid: the next solves
+        return stats, Solution(nlp, np.asarray(sol["x"]).ravel(), pv,
+                               np.asarray(sol["g"]).ravel(), lbg, ubg)
 
 
 @dataclass

@@ -183,6 +183,7 @@ class _Transcribed:
         self.plant_design = (ca.vertcat(*[self.D[k] for k in problem.plant_design])
                              if problem.plant_design else ca.MX(0, 1))
         self.rows = _residual_scale(problem, self.sx)
+        self.row_scale = self._number(lambda pr, rows=self.rows: rows, nx)   # fixed (key)
         # the states between mesh points that are NLP variables (limits hold there too)
         ends, self.inner, self._guess_inner, self.squares = transcription.impose(self)
         # each interval's end meets the next mesh state, in units of the state scales

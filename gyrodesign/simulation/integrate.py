@@ -34,12 +34,14 @@ from __future__ import annotations
 import enum
 import functools
 import math
+import time
 import types
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
+from .. import native
 from ..errors import ParameterError
 from ..files import atomic_write_text, csv_text
 from ..results import Result, array, arrays, plain
@@ -374,55 +376,66 @@ CHUNK_S = 0.5
 
 
 @functools.lru_cache(maxsize=16)
-def _integrator(rhs: ca.Function, times: tuple[float, ...], opts_key: tuple, compiled: bool):
+def _integrator(rhs: ca.Function, times: tuple[float, ...], opts_key: tuple) -> ca.Function:
     """CVODES from 0 over ``times`` with (t0, theta) as its parameter, t0 the start's time
     (cached: one chunk's integrator serves every chunk of every run of a configuration)."""
+    return _make_integrator(rhs, times, dict(opts_key))
+
+
+def _make_integrator(rhs: ca.Function, times: tuple[float, ...], opts: dict) -> ca.Function:
     xs = ca.SX.sym("x", rhs.size1_in(0))
     ts, t0, theta = ca.SX.sym("t"), ca.SX.sym("t0"), ca.SX.sym("theta", rhs.size1_in(2))
-    opts = dict(opts_key)
-    if compiled:
-        opts.update(_JIT)
     dae = {"x": xs, "t": ts, "p": ca.vertcat(t0, theta), "ode": rhs(xs, ts + t0, theta)}
     return ca.integrator("closed_loop", "cvodes", dae, 0.0, list(times), opts)
 
 
-_JIT = {"jit": True, "compiler": "shell", "jit_options": {"flags": ["-O1"]}}
+def _integrator_recipe(rhs: ca.Function, times: tuple[float, ...], opts_key: tuple):
+    """The integrator compiled (``native``): what CVODES evaluates, f and its Jacobian in x
+    (their instructions, the estimate of the compilation: 38 000, 11 s, for the motorcycle)."""
+    x, t, theta = ca.SX.sym("x", rhs.size1_in(0)), ca.SX.sym("t"), ca.SX.sym("th", rhs.size1_in(2))
+    jacobian = ca.Function("f_x", [x, t, theta], [ca.jacobian(rhs(x, t, theta), x)])
+    return native.Recipe(
+        "closed_loop", lambda options: _make_integrator(rhs, times, {**dict(opts_key), **options}),
+        lambda: "\0".join([rhs.serialize(), repr(times), repr(opts_key)]).encode(),
+        rhs.n_instructions() + jacobian.n_instructions())
 
 
 @functools.lru_cache(maxsize=16)
-def _post_map(post: ca.Function, count: int, compiled: bool) -> ca.Function:
+def _tier(rhs: ca.Function, post: ca.Function, chunks: tuple, opts_key: tuple) -> native.Tier:
+    """A configuration's integrators (one per chunk grid of ``chunks``) and output function,
+    interpreted or compiled (``native.Tier``: from the cache, or once runs have spent the
+    compilation's time)."""
+    return native.Tier([*(_integrator(rhs, times, opts_key) for times in chunks), post],
+                       [*(_integrator_recipe(rhs, times, opts_key) for times in chunks),
+                        native.Recipe.of(post)])
+
+
+@functools.lru_cache(maxsize=16)
+def _post_map(post: ca.Function, count: int) -> ca.Function:
     """``post`` mapped over ``count`` samples (kept: building the map of 6000 samples took
-    43 ms a run); ``compiled``, of its C code: the outputs cost 2/3 of a compiled run when
-    interpreted (~9500 instructions a sample)."""
-    return (_compiled(post) if compiled else post).map(count)
-
-
-@functools.lru_cache(maxsize=16)
-def _compiled(function: ca.Function) -> ca.Function:
-    """An expanded (SX) Function as C code compiled once (per configuration, in-process)."""
-    inputs = function.sx_in()
-    return ca.Function(f"{function.name()}_compiled", inputs, function.call(inputs), _JIT)
+    43 ms a run)."""
+    return post.map(count)
 
 
 def forget_compiled() -> None:
-    """Drop the compiled integrators and output functions (the next compiled run compiles
-    again: ``gyrodesign bench`` times that)."""
-    for cached in (_integrator, _post_map, _compiled):
-        cached.cache_clear()
+    """Forget which configurations run compiled in this process (the next run looks in the
+    cache again; ``gyrodesign bench`` times a compilation with an empty cache)."""
+    _tier.cache_clear()
 
 
 def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
              samples_per_second: int = 200, rtol: float = 1e-6, atol: float = 1e-8,
              fall_limit: float = FALLEN_ROLL, swing_stop: float = math.radians(85.0),
-             saturation: float = 0.98, initial_state=None, compiled: bool = False
+             saturation: float = 0.98, initial_state=None, compiled: bool | None = None
              ) -> SimulationResult:
     """Run ``manoeuvre`` on the non-linear model of ``vehicle``.
 
     ``rider`` steers on the roll target; ``schedule`` (a ``GainSchedule``) closes the active
     swing loop, otherwise the swing is passive (spring and damper of the vehicle file).
-    ``compiled``: CVODES calls C code compiled from the closed loop (seconds, once per
-    configuration, output grid and tolerances in this process; then several times faster),
-    worth it for many runs of one set-up.
+    ``compiled``: None (the default) runs CVODES on C code compiled from the closed loop when
+    the cache holds it, or once the runs of this configuration have spent the time compiling
+    takes (``native``); True compiles now (seconds, once per configuration, output grid and
+    tolerances, kept on disk); False interprets.  The numbers are the same every way.
 
     Examples
     --------
@@ -437,20 +450,41 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
     if samples_per_second < 1:
         raise ParameterError(f"samples_per_second = {samples_per_second}: must be >= 1")
     _check_end_stop(vehicle, swing_stop)
+    start = time.perf_counter()
     model, loop = _loop_for(vehicle, manoeuvre, schedule)
     theta = _theta(vehicle, model, manoeuvre, rider, schedule)
     grid = np.linspace(0.0, manoeuvre.duration,
                        int(round(manoeuvre.duration * samples_per_second)) + 1)
     x0 = start_state(vehicle, model, manoeuvre, initial_state, schedule is not None)
     opts = cvodes_options(float(grid[1] - grid[0]), manoeuvre, rtol, atol)
-    traj, grid, failure = _integrate(loop.rhs, theta, grid, x0, opts, compiled,
-                                     stop_limits(model, fall_limit, swing_stop))
-    return assembled(vehicle, manoeuvre, model, loop, (traj, grid, theta, failure), compiled,
-                     (fall_limit, swing_stop, saturation),
-                     dict(rider=rider, schedule=None if schedule is None else schedule.source,
-                          integrator="CVODES (BDF)" + (", compiled" if compiled else ""),
-                          rtol=rtol, atol=atol, samples_per_second=samples_per_second,
-                          actuator=_actuator_settings(vehicle)))
+    chunks = _chunk_grids(grid)
+    tier = _tier(loop.rhs, loop.post, chunks, opts) if compiled is not False else None
+    if compiled and not tier.compiled and not tier.compile_now():
+        raise ParameterError("compiled=True: no C compiler, GYRODESIGN_COMPILE=never, or the "
+                             "build failed (its warning says why)")
+    functions = (tier.current if tier is not None else
+                 [*(_integrator(loop.rhs, times, opts) for times in chunks), loop.post])
+    traj, grid, failure = _integrate(loop.rhs, theta, grid, x0, opts,
+                                     stop_limits(model, fall_limit, swing_stop),
+                                     dict(zip(chunks, functions)))
+    result = assembled(vehicle, manoeuvre, model, loop, (traj, grid, theta, failure),
+                       functions[-1], (fall_limit, swing_stop, saturation),
+                       dict(rider=rider, schedule=None if schedule is None else schedule.source,
+                            integrator="CVODES (BDF)", rtol=rtol, atol=atol,
+                            samples_per_second=samples_per_second,
+                            actuator=_actuator_settings(vehicle)))
+    if tier is not None:
+        tier.charge(time.perf_counter() - start)
+    return result
+
+
+def _chunk_grids(grid: np.ndarray) -> tuple:
+    """The output times of each distinct chunk of ``_integrate`` on ``grid``: a full chunk
+    of ``CHUNK_S``, and the shorter last one where the grid does not divide."""
+    step, N = float(grid[1] - grid[0]), grid.size - 1
+    per = max(1, int(round(CHUNK_S / step)))
+    sizes = dict.fromkeys(s for s in (min(per, N), N % per) if s)
+    return tuple(tuple(step * np.arange(1, m + 1)) for m in sizes)
 
 
 def start_state(vehicle, model, manoeuvre: Manoeuvre, initial_state, active: bool) -> np.ndarray:
@@ -483,18 +517,17 @@ def stop_limits(model, fall_limit: float, swing_stop: float) -> list[tuple[int, 
         [(names.index("swing"), swing_stop)] if "swing" in names else [])
 
 
-def assembled(vehicle, manoeuvre, model, loop: _Loop, run: tuple, compiled: bool,
+def assembled(vehicle, manoeuvre, model, loop: _Loop, run: tuple, post: ca.Function,
               events: tuple, settings: dict) -> SimulationResult:
     """The result of ``run`` = (states, their grid, theta (one column, or one per sample),
-    failure text): inputs, outputs and the roll target along the grid, cut at the first
-    event of ``events`` = (fall limit, swing stop, tyre saturation)."""
+    failure text): inputs, outputs and the roll target along the grid (by ``post``, the
+    loop's output function, interpreted or compiled), cut at the first event of ``events`` =
+    (fall limit, swing stop, tyre saturation)."""
     traj, grid, theta, failure = run
     idx = {name: i for i, name in enumerate(model.state_names)}
     # One expanded (SX) function mapped over the samples, 3x faster than the MX graph
-    # (compiled too when the integration is).
     count = grid.size
-    W, target, *O = (np.asarray(v) for v in _post_map(loop.post, count, compiled)(
-        traj, grid[None, :], theta))
+    W, target, *O = (np.asarray(v) for v in _post_map(post, count)(traj, grid[None, :], theta))
     target = target.ravel()
     outputs = {k: (v.T if v.shape[0] > 1 else v[0]) for k, v in zip(loop.output_names, O)}
     first, stop, detail = _first_event(traj, idx, outputs, vehicle, *events)
@@ -508,10 +541,11 @@ def assembled(vehicle, manoeuvre, model, loop: _Loop, run: tuple, compiled: bool
         {k: v[:end] for k, v in outputs.items()}, target[:end], stop, detail, settings)
 
 
-def _integrate(rhs, theta, grid, x0, opts, compiled, limits):
-    """The states on ``grid`` from ``x0``, integrated ``CHUNK_S`` at a time, up to the chunk
-    in which a state first leaves its limit ((index, bound) of ``limits``: the fall, the
-    swing stop) or the solver fails; returns (states, their grid, failure text or "").
+def _integrate(rhs, theta, grid, x0, opts, limits, integrators: dict | None = None):
+    """The states on ``grid`` from ``x0``, integrated ``CHUNK_S`` at a time (by
+    ``integrators[chunk's output times]``, default interpreted ones), up to the chunk in
+    which a state first leaves its limit ((index, bound) of ``limits``: the fall, the swing
+    stop) or the solver fails; returns (states, their grid, failure text or "").
 
     Past a stop the model is singular (the gimbal turns over) and CVODES only gives up
     after its whole step budget, twice: the study "synthesis_cornering" spent 6 s of a
@@ -523,11 +557,12 @@ def _integrate(rhs, theta, grid, x0, opts, compiled, limits):
     states, k = [np.asarray(x0, dtype=float)], 0
     while k < N:
         m = min(per, N - k)
-        chunk = _integrator(rhs, tuple(step * np.arange(1, m + 1)), opts, compiled)
+        times = tuple(step * np.arange(1, m + 1))
+        chunk = (integrators or {}).get(times) or _integrator(rhs, times, opts)
         try:
             xs = np.asarray(chunk(x0=states[-1], p=np.concatenate([[grid[k]], theta]))["xf"])
         except RuntimeError as exc:
-            one, xs = _integrator(rhs, (step,), opts, False), []
+            one, xs = _integrator(rhs, (step,), opts), []
             for j in range(k, k + m):
                 try:
                     p = np.concatenate([[grid[j]], theta])

@@ -65,7 +65,7 @@ def simulate_sampled(vehicle, manoeuvre: Manoeuvre, rider: RiderGains,
     count = int(round(manoeuvre.duration / T))
     grid = T * np.arange(count + 1)
     x = start_state(vehicle, model, manoeuvre, initial_state, True)
-    one = _integrator(loop.rhs, (T,), cvodes_options(T, manoeuvre, rtol, atol), False)
+    one = _integrator(loop.rhs, (T,), cvodes_options(T, manoeuvre, rtol, atol))
     limits = stop_limits(model, fall_limit, swing_stop)
     pick = [CONTROLLED_STATES.index(name) for name in controller.measurements]
     estimate = np.zeros(len(CONTROLLED_STATES))
@@ -88,7 +88,7 @@ def simulate_sampled(vehicle, manoeuvre: Manoeuvre, rider: RiderGains,
     n = len(states)
     return assembled(vehicle, manoeuvre, model, loop,
                        (np.column_stack(states), grid[:n], np.column_stack(thetas[:n]), failure),
-                       False, (fall_limit, swing_stop, saturation),
+                       loop.post, (fall_limit, swing_stop, saturation),
                        dict(rider=rider, schedule=controller.schedule.source,
                             controller=dict(rate_hz=controller.rate,
                                             observer=controller.observed,

@@ -103,7 +103,7 @@ def test_integration_ends_with_the_chunk_of_the_first_event():
     grid = np.linspace(0.0, 5.0, 501)
     opts = (("abstol", 1e-10), ("reltol", 1e-10))
     traj, times, failure = _integrate(_scalar_rhs(lambda x: 1 + 0 * x), [0.0], grid, [0.0],
-                                      opts, False, [(0, 1.0)])
+                                      opts, [(0, 1.0)])
     assert failure == ""
     assert times[-1] == pytest.approx(math.ceil(1.01 / CHUNK_S) * CHUNK_S)
     np.testing.assert_allclose(traj[0], times, atol=1e-8)
@@ -115,7 +115,7 @@ def test_integration_reports_where_the_solver_failed():
     grid = np.linspace(0.0, 2.0, 201)
     opts = (("abstol", 1e-10), ("reltol", 1e-10), ("max_num_steps", 500))
     traj, times, failure = _integrate(_scalar_rhs(lambda x: x ** 2), [0.0], grid, [1.0],
-                                      opts, False, [])
+                                      opts, [])
     assert "integrator failed at t = 0.99" in failure
     assert times[-1] == pytest.approx(0.99)
     np.testing.assert_allclose(traj[0], 1 / (1 - times), rtol=1e-5)
