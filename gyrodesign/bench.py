@@ -8,7 +8,6 @@ start and end.  No test asserts a time; these numbers are for people.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import math
 import os
@@ -35,6 +34,7 @@ from .model.parameters import flatten
 from .optimal import Collocation, solve, standstill_recovery
 from .optimal.guess import initial_guess
 from .optimal.transcription import forget_transcriptions
+from .processes import environment
 from .problems.calibration import load_calibration
 from .robust.lpv import closed_loop_cells, lpv_form
 from .robust.box_certificate import certify_over_box
@@ -114,22 +114,12 @@ def _load() -> float:
     return os.getloadavg()[0] if hasattr(os, "getloadavg") else math.nan
 
 
-@contextlib.contextmanager
 def _compiling(mode: str, cache: str | None = None):
     """``GYRODESIGN_COMPILE`` = ``mode`` (and ``GYRODESIGN_CACHE`` = ``cache``) inside: the
     bench interprets unless a row measures compiled code, in a scratch cache of its own (the
     user's is left alone, and a compilation is measured from empty)."""
-    changes = {native.MODE_VARIABLE: mode, **({native.CACHE_VARIABLE: cache} if cache else {})}
-    saved = {k: os.environ.get(k) for k in changes}
-    os.environ.update(changes)
-    try:
-        yield
-    finally:
-        for k, v in saved.items():
-            if v is None:
-                os.environ.pop(k, None)
-            else:
-                os.environ[k] = v
+    return environment({native.MODE_VARIABLE: mode,
+                        **({native.CACHE_VARIABLE: cache} if cache else {})})
 
 
 def _measure(fn, repeats: int):

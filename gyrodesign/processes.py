@@ -11,19 +11,18 @@ from __future__ import annotations
 import contextlib
 import os
 
-__all__ = ["THREAD_LIMITS", "one_thread_each"]
+__all__ = ["THREAD_LIMITS", "environment", "one_thread_each"]
 
 THREAD_LIMITS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
                  "GYRODESIGN_THREADS")
 
 
 @contextlib.contextmanager
-def one_thread_each():
-    """Processes spawned inside start with one thread each (module doc); the parent's
-    environment is restored after."""
-    saved = {k: os.environ.get(k) for k in THREAD_LIMITS}
-    for k in THREAD_LIMITS:
-        os.environ.setdefault(k, "1")
+def environment(values: dict[str, str]):
+    """The environment variables ``values`` set inside (for this process and those it
+    spawns); the earlier environment is restored after."""
+    saved = {k: os.environ.get(k) for k in values}
+    os.environ.update(values)
     try:
         yield
     finally:
@@ -32,3 +31,9 @@ def one_thread_each():
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+
+
+def one_thread_each():
+    """Processes spawned inside start with one thread each (module doc), unless the caller
+    set a limit; the parent's environment is restored after."""
+    return environment({k: os.environ.get(k, "1") for k in THREAD_LIMITS})

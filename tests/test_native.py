@@ -191,3 +191,15 @@ def test_a_compiled_standstill_recovery_is_the_interpreted_one(cache, monkeypatc
     assert compiled.iterations == interpreted.iterations
     for name, series in interpreted.states.items():
         assert np.array_equal(series, compiled.states[name]), name
+
+
+def test_a_bad_mode_stops_the_command_line_before_any_work(monkeypatch):
+    from typer.testing import CliRunner
+
+    from gyrodesign import cli
+
+    monkeypatch.setenv(native.MODE_VARIABLE, "fast")
+    result = CliRunner().invoke(cli.app, ["vehicle", "list"])
+    assert result.exit_code == 2
+    assert result.output.strip() == ("error: GYRODESIGN_COMPILE = 'fast': must be one of auto, "
+                                     "always, never")

@@ -87,6 +87,10 @@ def _version(value: bool) -> None:
 def _root(version: bool = typer.Option(False, "--version", callback=_version, is_eager=True,
                                        help="Print the version and exit.")) -> None:
     """Design gyroscopic stabilisers for motorcycles (Lot & Fleming)."""
+    if os.environ.get("GYRODESIGN_COMPILE"):   # checked before any work, not deep in a run
+        from ..native import mode
+
+        mode()
 
 
 vehicle_app = typer.Typer(no_args_is_help=True, help="Check, show and list vehicle parameter sets.")

@@ -458,7 +458,8 @@ def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,
     x0 = start_state(vehicle, model, manoeuvre, initial_state, schedule is not None)
     opts = cvodes_options(float(grid[1] - grid[0]), manoeuvre, rtol, atol)
     chunks = _chunk_grids(grid)
-    tier = _tier(loop.rhs, loop.post, chunks, opts) if compiled is not False else None
+    tier = (_tier(loop.rhs, loop.post, chunks, opts)
+            if compiled or (compiled is None and native.mode() != "never") else None)
     if compiled and not tier.compiled and not tier.compile_now():
         raise ParameterError("compiled=True: no C compiler, GYRODESIGN_COMPILE=never, or the "
                              "build failed (its warning says why)")

@@ -19,11 +19,16 @@ needs_compiler = pytest.mark.skipif(native.compiler() is None, reason="no C comp
 
 @pytest.fixture
 def cache(tmp_path, monkeypatch):
-    monkeypatch.setenv(native.CACHE_VARIABLE, str(tmp_path))
+    """A cache of its own; the working folder is left as it was (CasADi writes an
+    integrator's DAE source there: ``native._remove_working_copies``)."""
+    (tmp_path / "work").mkdir()
+    monkeypatch.chdir(tmp_path / "work")
+    monkeypatch.setenv(native.CACHE_VARIABLE, str(tmp_path / "cache"))
     monkeypatch.setenv(native.MODE_VARIABLE, "auto")
     forget_compiled()
-    yield tmp_path
+    yield tmp_path / "cache"
     forget_compiled()
+    assert not list((tmp_path / "work").iterdir())
 
 
 def _same(a, b):
