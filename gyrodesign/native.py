@@ -2,12 +2,12 @@
 
 An expanded (SX) Function runs in CasADi's virtual machine; compiled (CasADi's ``jit``) it
 computes the same operations in the same order, to the same bits (checked:
-``tests/test_native.py``), 10-13x faster for the OCPs' interval functions and 4x for a
-simulation.  Compiling costs seconds (the standstill OCP's interval Hessian, 43 000
-instructions, 14 s at -O1), so a compiled Function is saved with its machine code embedded
-(``jit_serialize = "embed"``) under the hash of what it was made from, the compiler's
-identity and flags, and CasADi's version: the same structure in a later process loads in
-milliseconds.
+``tests/test_native.py``), 10-13x faster for the OCPs' interval functions and 5-10x for a
+simulation's integrator and outputs.  Compiling costs seconds (the standstill OCP's interval
+Hessian, 43 000 instructions, 14 s at -O1), so a compiled Function is saved in a folder of the
+cache beside its library and linked to it (``jit_serialize = "link"``), under the hash of what
+it was made from, the compiler's identity and flags, and CasADi's version: the same structure
+in a later process loads in milliseconds, compiling nothing.
 
 ``GYRODESIGN_COMPILE`` says when (``Tier``): ``auto`` (the default) uses what the cache holds
 and compiles a structure once the interpreter has spent on it the time compiling it would
@@ -36,8 +36,8 @@ import casadi as ca
 
 from .errors import ParameterError
 
-__all__ = ["CACHE_VARIABLE", "FLAGS", "MODE_VARIABLE", "Tier", "cache_folder", "compiled",
-           "compiler", "mode"]
+__all__ = ["CACHE_VARIABLE", "FLAGS", "MODE_VARIABLE", "Recipe", "Tier", "cache_folder",
+           "compiled", "compiler", "mode"]
 
 MODE_VARIABLE, CACHE_VARIABLE = "GYRODESIGN_COMPILE", "GYRODESIGN_CACHE"
 MODES = ("auto", "always", "never")
@@ -243,6 +243,9 @@ class Tier:
         return self.compiled
 
     def charge(self, seconds: float) -> bool:
+        """Count ``seconds`` of the interpreter's time; under ``auto``, compile once they
+        reach ``cost_s`` (once: a failed build is not tried again).  Whether ``current``
+        changed."""
         if self.compiled or not any(self.recipes) or mode() != "auto":
             return False
         self.spent += seconds
