@@ -88,7 +88,7 @@ def _root(version: bool = typer.Option(False, "--version", callback=_version, is
                                        help="Print the version and exit.")) -> None:
     """Design gyroscopic stabilisers for motorcycles (Lot & Fleming)."""
     if os.environ.get("GYRODESIGN_COMPILE"):   # checked before any work, not deep in a run
-        from ..native import mode
+        from ..native import mode   # lazy on purpose: native imports CasADi
 
         mode()
 
