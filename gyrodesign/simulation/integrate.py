@@ -390,14 +390,21 @@ def _make_integrator(rhs: ca.Function, times: tuple[float, ...], opts: dict) -> 
 
 
 def _integrator_recipe(rhs: ca.Function, times: tuple[float, ...], opts_key: tuple):
-    """The integrator compiled (``native``): what CVODES evaluates, f and its Jacobian in x
-    (their instructions, the estimate of the compilation: 38 000, 11 s, for the motorcycle)."""
-    x, t, theta = ca.SX.sym("x", rhs.size1_in(0)), ca.SX.sym("t"), ca.SX.sym("th", rhs.size1_in(2))
-    jacobian = ca.Function("f_x", [x, t, theta], [ca.jacobian(rhs(x, t, theta), x)])
+    """The integrator compiled (``native``)."""
     return native.Recipe(
         "closed_loop", lambda options: _make_integrator(rhs, times, {**dict(opts_key), **options}),
         lambda: "\0".join([rhs.serialize(), repr(times), repr(opts_key)]).encode(),
-        rhs.n_instructions() + jacobian.n_instructions())
+        _cvodes_instructions(rhs))
+
+
+@functools.lru_cache(maxsize=16)
+def _cvodes_instructions(rhs: ca.Function) -> int:
+    """What CVODES evaluates, f and its Jacobian in x: their instructions, the estimate of
+    the compilation (38 000, 11 s, for the motorcycle); derived once per right-hand side,
+    not per chunk grid."""
+    x, t, theta = ca.SX.sym("x", rhs.size1_in(0)), ca.SX.sym("t"), ca.SX.sym("th", rhs.size1_in(2))
+    jacobian = ca.Function("f_x", [x, t, theta], [ca.jacobian(rhs(x, t, theta), x)])
+    return rhs.n_instructions() + jacobian.n_instructions()
 
 
 @functools.lru_cache(maxsize=16)
