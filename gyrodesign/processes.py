@@ -1,4 +1,4 @@
-"""Child processes that keep to one core each.
+"""Child processes that keep to one core each, and the threads a process may use.
 
 OpenBLAS starts a thread per core in every process: two workers on two cores would run four
 threads (the quick report 137 -> 130 s of work with one each), and the OCPs' interval maps
@@ -11,10 +11,15 @@ from __future__ import annotations
 import contextlib
 import os
 
-__all__ = ["THREAD_LIMITS", "environment", "one_thread_each"]
+from .errors import ParameterError
+
+__all__ = ["THREADS_VARIABLE", "THREAD_LIMITS", "environment", "free_threads",
+           "one_thread_each"]
+
+THREADS_VARIABLE = "GYRODESIGN_THREADS"
 
 THREAD_LIMITS = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS",
-                 "GYRODESIGN_THREADS")
+                 THREADS_VARIABLE)
 
 
 @contextlib.contextmanager
@@ -37,3 +42,21 @@ def one_thread_each():
     """Processes spawned inside start with one thread each (module doc), unless the caller
     set a limit; the parent's environment is restored after."""
     return environment({k: os.environ.get(k, "1") for k in THREAD_LIMITS})
+
+
+def free_threads() -> int:
+    """Threads for work that runs side by side in this process (the OCPs' interval maps, the
+    LMI problems of a certificate over a box): ``GYRODESIGN_THREADS`` if set (the report's
+    workers set 1), else the cores free now -- the cores less the one-minute load average
+    beyond our own process -- one or two.  Measured on 2 cores, the standstill OCP at 200
+    intervals (warm, best of 3): two threads 1.80 s against one 2.30 s on an idle machine, but
+    2.86 s against 2.72 s with the other core busy."""
+    asked = os.environ.get(THREADS_VARIABLE)
+    if asked is not None:
+        if not asked.strip().isdigit() or not 1 <= int(asked) <= 64:
+            raise ParameterError(f"{THREADS_VARIABLE} = {asked!r}: must be a whole number of "
+                                 "threads from 1 to 64")
+        return int(asked)
+    cores = os.cpu_count() or 1
+    others = max(0.0, os.getloadavg()[0] - 1.0) if hasattr(os, "getloadavg") else 0.0
+    return max(1, min(2, cores, round(cores - others)))

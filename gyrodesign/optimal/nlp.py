@@ -26,7 +26,6 @@ simple bound; everything else is a constraint row.  Numbers that change between 
 from __future__ import annotations
 
 import functools
-import os
 import time
 from dataclasses import dataclass
 
@@ -34,29 +33,9 @@ import casadi as ca
 import numpy as np
 
 from .. import native
-from ..errors import ParameterError
+from ..processes import free_threads
 
 __all__ = ["SparseNLP"]
-
-THREADS_VARIABLE = "GYRODESIGN_THREADS"
-
-
-def interval_threads() -> int:
-    """Threads for the map over the intervals: ``GYRODESIGN_THREADS`` if set (the report's
-    workers set 1), else the cores free now -- the cores less the one-minute load average
-    beyond our own process -- one or two.  Measured on 2 cores, the standstill OCP at 200
-    intervals (warm, best of 3): two threads 1.80 s against one 2.30 s on an idle machine, but
-    2.86 s against 2.72 s with the other core busy."""
-    asked = os.environ.get(THREADS_VARIABLE)
-    if asked is not None:
-        if not asked.strip().isdigit() or not 1 <= int(asked) <= 64:
-            raise ParameterError(f"{THREADS_VARIABLE} = {asked!r}: must be a whole number of "
-                                 "threads from 1 to 64")
-        return int(asked)
-    cores = os.cpu_count() or 1
-    others = max(0.0, os.getloadavg()[0] - 1.0) if hasattr(os, "getloadavg") else 0.0
-    return max(1, min(2, cores, round(cores - others)))
-
 
 @dataclass
 class _Block:
@@ -71,9 +50,9 @@ class _Block:
         return self.W.shape[1]
 
     def map(self, fn: ca.Function) -> ca.Function:
-        """``fn`` over the intervals, on ``interval_threads()`` threads (the solver's
+        """``fn`` over the intervals, on ``free_threads()`` threads (the solver's
         evaluations are most of a solve's time, and IPOPT itself is single-threaded)."""
-        return fn.map(self.N, "thread", interval_threads())
+        return fn.map(self.N, "thread", free_threads())
 
     @functools.cached_property
     def mapped_flat(self) -> ca.Function:  # built once: every read of a solution uses it

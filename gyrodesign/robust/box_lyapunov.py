@@ -40,11 +40,13 @@ from __future__ import annotations
 
 import time
 import warnings
+from concurrent.futures import ThreadPoolExecutor, as_completed
 from dataclasses import dataclass, replace
 
 import numpy as np
 
 from ..errors import ParameterError
+from ..processes import free_threads
 from . import bernstein
 from .box import BoxCell, nonsingular
 from .lyapunov import ROUND_OFF, Check, Verdict, solver_defaults, verdict_of
@@ -54,6 +56,10 @@ __all__ = ["BOX_FORMS", "P_OVER_BOX", "BoxCertificate", "box_blocks", "certify_b
 
 BOX_FORMS = ("frozen-speed", "parameter-dependent", "jerk-bounded")
 P_OVER_BOX = ("common", "multilinear", "dual")
+# solvers whose Python binding releases the GIL while it solves, so that the LMI problems of
+# a certificate run side by side on threads (two Clarabel solves of the bench's box, 28 s
+# each alone: 39 s together on 2 cores; two SCS solves took twice one)
+SIDE_BY_SIDE = ("CLARABEL",)
 _CONTINUITY = 1e-9       # relative: P at a shared node, seen from the two cells
 
 
@@ -75,7 +81,7 @@ class BoxCertificate:
     P: np.ndarray | None = None
     status: str = "not solved"
     solver: str = ""
-    solve_time_s: float = 0.0
+    solve_time_s: float = 0.0     # wall clock: the LMI problems built and solved
     variables: int = 0
     blocks: int = 0
     check: Check = Check()
@@ -241,28 +247,35 @@ def certify_box(cells: list[BoxCell], *, form: str, p_over_box: str = "multiline
     that share no variable (every group, so that the failing ones are all named:
     ``BoxCertificate.failing``), and verify the answer with numpy (``verify_box``).
     ``solver_options`` go to the solver on top of ours; a ``time_limit_secs`` among them is
-    one budget for all the groups (a group it stops is "unknown")."""
+    one budget of wall-clock time for all the groups (a group it stops is "unknown").  The
+    groups are solved side by side on ``processes.free_threads()`` threads with a solver of
+    ``SIDE_BY_SIDE``, else one after another."""
     if form not in BOX_FORMS or p_over_box not in P_OVER_BOX:
         raise ParameterError(f"form = {form!r}, p_over_box = {p_over_box!r}: must be one of "
                              f"{', '.join(BOX_FORMS)} and of {', '.join(P_OVER_BOX)}")
     cert = BoxCertificate(form, p_over_box, decay, margin, tuple(cells), jerk, solver=solver)
     keys = _node_keys(cells, form, p_over_box)
     groups = _groups(keys)
-    corners, statuses = [None] * len(cells), []
     options = {**solver_defaults(solver), **(solver_options or {})}
     budget = options.pop("time_limit_secs", None)
-    for g, members in enumerate(groups):
-        progress(f"LMI problem {g + 1}/{len(groups)}: {len(members)} cells")
+    start = time.perf_counter()
+
+    def solve(members):
+        group_options = dict(options)
         if budget is not None:
-            if cert.solve_time_s >= budget:
-                statuses.append("unknown (time limit)")
-                cert = replace(cert, failing=cert.failing + tuple(members))
-                continue
-            options["time_limit_secs"] = budget - cert.solve_time_s
-        found, status, sizes, seconds = _solve_group([cells[i] for i in members],
-                                                     [keys[i] for i in members], cert, options)
-        cert = replace(cert, variables=cert.variables + sizes[0], blocks=cert.blocks + sizes[1],
-                       solve_time_s=cert.solve_time_s + seconds)
+            group_options["time_limit_secs"] = budget - (time.perf_counter() - start)
+            if group_options["time_limit_secs"] <= 0:
+                return None, "unknown (time limit)", (0, 0)
+        return _solve_group([cells[i] for i in members], [keys[i] for i in members], cert,
+                            group_options)
+
+    threads = min(len(groups), free_threads() if solver.upper() in SIDE_BY_SIDE else 1)
+    progress(f"{len(groups)} LMI problems, {threads} at a time")
+    outcomes = _side_by_side(solve, groups, threads, progress)
+    cert = replace(cert, solve_time_s=time.perf_counter() - start)
+    corners, statuses = [None] * len(cells), []
+    for members, (found, status, sizes) in zip(groups, outcomes):
+        cert = replace(cert, variables=cert.variables + sizes[0], blocks=cert.blocks + sizes[1])
         statuses.append(status)
         if found is None:    # the region is not proved; the other groups say where else
             cert = replace(cert, failing=cert.failing + tuple(members))
@@ -276,8 +289,28 @@ def certify_box(cells: list[BoxCell], *, form: str, p_over_box: str = "multiline
     return replace(cert, check=verify_box(cert))
 
 
+def _side_by_side(solve, groups, threads: int, progress) -> list:
+    """``solve`` of every group, in the groups' order, ``threads`` at a time.  Each answer is
+    the group's alone (no group waits for or reads another), so the threads change no
+    number; once one raises or the user interrupts, no further group starts."""
+    if threads <= 1:
+        outcomes = []
+        for done, members in enumerate(groups, 1):
+            outcomes.append(solve(members))
+            progress(f"LMI problems solved: {done}/{len(groups)}")
+        return outcomes
+    pool = ThreadPoolExecutor(threads, thread_name_prefix="lmi")
+    try:
+        futures = [pool.submit(solve, members) for members in groups]
+        for done, _ in enumerate(as_completed(futures), 1):
+            progress(f"LMI problems solved: {done}/{len(groups)}")
+        return [f.result() for f in futures]
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
 def _solve_group(cells, keys, cert: BoxCertificate, options: dict):
-    """(corner tensors per cell or None, status, (variables, blocks), seconds) of one group."""
+    """(corner tensors per cell or None, status, (variables, blocks)) of one group."""
     import cvxpy as cp
 
     n = cells[0].A.shape[-1]
@@ -299,7 +332,6 @@ def _solve_group(cells, keys, cert: BoxCertificate, options: dict):
     problem = cp.Problem(cp.Minimize(0), [blocks << -cert.margin * eye]
                          + [p >> eye for p in unknowns.matrices])
     sizes = (unknowns.size, blocks.shape[0] + len(order))
-    start = time.perf_counter()
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", UserWarning)
@@ -307,12 +339,11 @@ def _solve_group(cells, keys, cert: BoxCertificate, options: dict):
         status = problem.status
     except cp.error.SolverError as exc:
         status = f"unknown (solver error: {str(exc).splitlines()[0]})"
-    seconds = time.perf_counter() - start
     if status not in ("optimal", "optimal_inaccurate"):
-        return None, status, sizes, seconds
+        return None, status, sizes
     P_of = dict(zip(order, unknowns.values()))
     return ([_cell_corners(P_of, c, corner, scales, shape, cert.p_over_box)
-             for c, corner, shape in zip(cells, keys, shapes)], status, sizes, seconds)
+             for c, corner, shape in zip(cells, keys, shapes)], status, sizes)
 
 
 def verify_box(cert: BoxCertificate, samples: int = 12) -> Check:

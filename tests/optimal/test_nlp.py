@@ -102,8 +102,8 @@ def test_the_interval_threads_follow_the_setting_and_change_no_answer(monkeypatc
     import gyrodesign as gd
     from gyrodesign.errors import ParameterError
     from gyrodesign.optimal import Collocation, solve, standstill_recovery
-    from gyrodesign.optimal.nlp import interval_threads
     from gyrodesign.optimal.transcription import forget_transcriptions
+    from gyrodesign.processes import free_threads as interval_threads
 
     monkeypatch.delenv("GYRODESIGN_THREADS", raising=False)
     assert interval_threads() in (1, 2)

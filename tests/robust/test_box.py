@@ -9,6 +9,7 @@ unstable, refuted there with the eigenvalue recomputed from a fresh linearisatio
 eigenvalue sensitivity against finite differences; and forged certificate files."""
 
 import json
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -139,6 +140,30 @@ def test_stable_for_every_frozen_parameter_but_not_quadratically_stable():
     dependent = certify_box(_oscillators(k1, k2, c), form="frozen-speed",
                             p_over_box="multilinear")
     assert dependent.proved and verify_box(dependent).ok
+
+
+def test_lmi_problems_side_by_side_give_the_answers_of_one_after_another(monkeypatch):
+    """The groups of cells (one LMI problem each) solved on two threads and on one: the same
+    P to the last bit, the same statuses and the same failing cells, in the groups' order;
+    the progress counts every problem."""
+    stable = _oscillators(1.0, 9.0, 0.2, pieces=3)
+    unstable = _oscillators(-2.0, -1.0, 0.2, pieces=1)[0]     # k < 0: a saddle, no P exists
+    unstable = replace(unstable, box=((1.0, 2.0),))            # a sub-box of its own
+    cells = stable[:2] + [unstable] + stable[2:]
+    answers = []
+    for threads in ("1", "2"):
+        monkeypatch.setenv("GYRODESIGN_THREADS", threads)
+        said = []
+        answers.append(certify_box(cells, form="frozen-speed", progress=said.append))
+        assert said[0] == f"4 LMI problems, {threads} at a time"
+        assert said[-1] == "LMI problems solved: 4/4"
+    one, two = answers
+    assert one.failing == two.failing == (2,) and not one.proved
+    assert one.status == two.status and "infeasible" in one.status
+    monkeypatch.setenv("GYRODESIGN_THREADS", "2")
+    proved = certify_box(stable, form="frozen-speed")
+    monkeypatch.setenv("GYRODESIGN_THREADS", "1")
+    assert proved.proved and np.array_equal(proved.P, certify_box(stable, form="frozen-speed").P)
 
 
 def test_a_forged_P_over_the_box_is_refused():
