@@ -48,9 +48,9 @@ SWEEPS = {"swing_angle_deg": ("min_angular_momentum", "swing-angle limit sigma_m
 
 def run_sizing(spec, quick: bool, progress, engine: Engine | None = None) -> KindResult:
     """One row per swept value and variant: measurements, a CSV per variant, the figure; the
-    optimisations of every value and variant are the tasks of one sweep on ``engine``
-    (default the study's ``settings.workers``; a task that raises ends the study, as a
-    failed solve is reported in its row)."""
+    optimisations of every value and variant, and the LMI sizing of every value, are the
+    tasks of one sweep on ``engine`` (default the study's ``settings.workers``; a task that
+    raises ends the study, as a failed solve is reported in its row)."""
     result = KindResult({})
     s = spec.settings
     base = Path(spec.path).parent if spec.path else Path(".")
@@ -62,17 +62,22 @@ def run_sizing(spec, quick: bool, progress, engine: Engine | None = None) -> Kin
     if quick and len(values) > 2:   # the ends of the sweep; the mesh as the study says
         values = [values[0], values[-1]]
     where = str(spec.path or spec.name)
-    tasks = [(where, path, s, variant.vehicle, value) for variant in spec.variants
-             for value in values]
+    # the LMI sizings first: one per limit, the longest tasks, shared by every variant (the
+    # LMI problem names its own vehicle)
+    lmi = []
+    if s["lmi_problem"]:
+        _lmi_problem(base / s["lmi_problem"])     # a wrong file stops the study before any work
+        lmi = [("lmi", base / s["lmi_problem"], value, quick) for value in values]
+    tasks = lmi + [("ocp", where, path, s, variant.vehicle, value)
+                   for variant in spec.variants for value in values]
     solved = iter(run_sweep(_solve_task, tasks, engine=engine or Engine.of(s["workers"]),
                             name="optimisation", fail_fast=True).values)
+    lmi_rows = [next(solved) for _ in lmi]
     measurements = {}
     for variant in spec.variants:
         rows = [next(solved) for _ in values]
-        if s["lmi_problem"]:
-            for row, lmi in zip(rows, _lmi_sizings(base / s["lmi_problem"], variant, values,
-                                                   quick)):
-                row.update(lmi)
+        for row, lmi_row in zip(rows, lmi_rows):
+            row.update(lmi_row)
         measurements[variant.name] = rows
         columns = ["value", "angular_momentum", "initial_roll_deg", "needed", "capacity",
                    "pendulum"] + (["lmi_angular_momentum"] if s["lmi_problem"] else [])
@@ -85,8 +90,9 @@ def run_sizing(spec, quick: bool, progress, engine: Engine | None = None) -> Kin
 
 
 def _solve_task(task) -> dict:
-    """A sweep's task: one optimisation of the sweep (``_solve_one``)."""
-    return _solve_one(*task)
+    """A sweep's task: one optimisation (``_solve_one``) or one LMI sizing (``_lmi_sizing``)."""
+    kind, *arguments = task
+    return (_lmi_sizing if kind == "lmi" else _solve_one)(*arguments)
 
 
 def _solve_one(where: str, path, s, vehicle, value) -> dict:
@@ -121,26 +127,31 @@ def _solve_one(where: str, path, s, vehicle, value) -> dict:
                 pendulum=limit)
 
 
-def _lmi_sizings(path, variant, angles, quick: bool = False):
-    """The robust LMI minimum I_g Omega of ``path`` at each swing-angle limit (deg); quick:
-    bisected to a tolerance four times looser, one larger rotor probed instead of three.
+def _lmi_problem(path):
+    spec = load_synthesis(path)
+    if spec.kind != "lmi_sizing":
+        raise ParameterError(f"{path}: settings.lmi_problem must be an lmi_sizing problem")
+    return spec
+
+
+def _lmi_sizing(path, angle: float, quick: bool) -> dict:
+    """The robust LMI minimum I_g Omega of ``path`` at the swing-angle limit ``angle`` (deg);
+    quick: bisected to a tolerance four times looser, one larger rotor probed instead of
+    three.
 
     (Each bisection starts from the problem's own interval: starting one from the answer
     at a tighter limit, valid in principle, met the solver's non-monotone verdicts near
     the boundary -- at 90 deg a failure at 4.18 N m s above a verified 3.89 -- and answered
     4.24 instead of 3.89.)"""
-    spec = load_synthesis(path)
-    if spec.kind != "lmi_sizing":
-        raise ParameterError(f"{path}: settings.lmi_problem must be an lmi_sizing problem")
+    spec = _lmi_problem(path)
     tolerance = min(4 * spec.tolerance, 0.5) if quick else spec.tolerance
-    for angle in angles:
-        limits = dataclasses.replace(spec.limits, swing_angle=math.radians(angle))
-        r = minimum_momentum_lmi(spec.vehicle, spec.region, limits,
-                                 bounds=spec.momentum_bounds, tolerance=tolerance,
-                                 nodes=spec.nodes, decay=spec.decay, probes=1 if quick else 3,
-                                 uncertainty=spec.uncertainty(), box_pieces=spec.box_pieces)
-        yield dict(lmi_angular_momentum=r.angular_momentum, lmi_found=r.found,
-                   lmi_infeasible_below=r.infeasible_below, lmi_title=spec.title)
+    limits = dataclasses.replace(spec.limits, swing_angle=math.radians(angle))
+    r = minimum_momentum_lmi(spec.vehicle, spec.region, limits, bounds=spec.momentum_bounds,
+                             tolerance=tolerance, nodes=spec.nodes, decay=spec.decay,
+                             probes=1 if quick else 3, uncertainty=spec.uncertainty(),
+                             box_pieces=spec.box_pieces)
+    return dict(lmi_angular_momentum=r.angular_momentum, lmi_found=r.found,
+                lmi_infeasible_below=r.infeasible_below, lmi_title=spec.title)
 
 
 def _figure(measurements, sweep):

@@ -363,3 +363,27 @@ def test_a_calibration_study_judges_the_fit_against_its_truth(tmp_path):
     assert [c.met for c in result.checks] == [True, False, False]
     assert "rider.lean_stiffness: 700 -> 441.8 (truth 486" in result.checks[1].ours
     assert json.loads((tmp_path / "out" / "calibration.json").read_text())["seconds"] is None
+
+
+def test_a_sizing_study_whose_lmi_problem_is_not_an_lmi_sizing_stops_before_any_work(
+        tmp_path, monkeypatch):
+    """settings.lmi_problem names a synthesis problem, or an OCP: one line, and no task of
+    the sweep (OCP or LMI) has started."""
+    from gyrodesign.studies import sizing
+
+    text = (ROOT / "studies" / "sizing_angular_momentum.toml").read_text()
+    text = text.replace('"../problems/min_angular_momentum.toml"',
+                        f'"{(ROOT / "problems" / "min_angular_momentum.toml").as_posix()}"')
+
+    def no_work(*args, **kwargs):
+        raise AssertionError("a sweep started")
+    monkeypatch.setattr(sizing, "run_sweep", no_work)
+    for problem, message in (("synthesis_limits", "must be an lmi_sizing problem"),
+                             ("min_angular_momentum", "kind = 'min_angular_momentum': must be "
+                                                      "'synthesis' or 'lmi_sizing'")):
+        wrong = text.replace('"../problems/lmi_min_angular_momentum.toml"',
+                             f'"{(ROOT / "problems" / f"{problem}.toml").as_posix()}"')
+        (tmp_path / "sizing_wrong_lmi.toml").write_text(wrong)
+        spec = load_study(tmp_path / "sizing_wrong_lmi.toml")
+        with pytest.raises(ParameterError, match=message):
+            sizing.run_sizing(spec, True, lambda text: None)
