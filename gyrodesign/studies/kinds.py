@@ -211,6 +211,7 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
     "lean_in": {
         "problem": ("../problems/optimal_lean_in.toml", _path),
         "intervals": (40, lambda v, k, w: _whole(v, k, w, 5, 2000, "intervals")),
+        "workers": ("auto", _workers),
     },
     "calibration": {
         "problem": ("", _path),
@@ -667,7 +668,7 @@ _RUNNERS = {"design_map": _run_design_map, "manoeuvre": _run_manoeuvre, "modes":
             "monte_carlo": run_monte_carlo_study}
 
 
-_SWEEPING = ("design_map", "monte_carlo", "sizing")   # the kinds on the sweep engine
+_SWEEPING = ("design_map", "monte_carlo", "sizing", "lean_in")   # the kinds on the sweep engine
 
 
 def run_kind(spec, quick: bool = False, progress=lambda name: None,
