@@ -34,7 +34,7 @@ from .model.parameters import flatten
 from .optimal import Collocation, solve, standstill_recovery
 from .optimal.guess import initial_guess
 from .optimal.transcription import forget_transcriptions
-from .processes import environment
+from .processes import THREADS_VARIABLE, environment
 from .problems.calibration import load_calibration
 from .robust.lpv import closed_loop_cells, lpv_form
 from .robust.box_certificate import certify_over_box
@@ -247,9 +247,9 @@ MAP_POINTS, MAP_SPEEDS = 40, 200      # issue 21's design map: 40 x 40 points x 
 
 def _design_map_rows(vehicle) -> list[BenchRow]:
     """The 40 x 40 design map at 200 speeds (I_g Omega x k_s, the passive unit) on the sweep
-    engine with two local Dask workers against one, and one worker against today's loop in
-    this process (the engine's overhead); the time per design point and the largest task's
-    pickled size in the task's name."""
+    engine with two local Dask workers against one, and one worker against the plain loop in
+    this process on one core, as a worker has it (the engine's overhead); the time per design
+    point and the largest task's pickled size in the task's name."""
     import cloudpickle
 
     passive = with_stabiliser(vehicle, "passive")
@@ -262,16 +262,18 @@ def _design_map_rows(vehicle) -> list[BenchRow]:
 
     def run(workers):
         return design_map(make, fields[0], x, fields[1], y, speeds, engine=Engine(workers))
-    two, one, here = (_best(lambda n=n: run(n), 1) for n in (2, 1, 0))
+    two, one = (_best(lambda n=n: run(n), 1) for n in (2, 1))
+    with environment({THREADS_VARIABLE: "1"}):   # the loop on one core, as one worker has
+        here = _best(lambda: run(0), 1)
     task = ([make(xv, y[0]) for xv in x], speeds, True)     # a row: every task is this size
     size = len(cloudpickle.dumps(task)) / 1024
     per_point = 1e3 * here.wall_s / MAP_POINTS ** 2
     name = (f"design map {MAP_POINTS} x {MAP_POINTS} x {MAP_SPEEDS} speeds ({per_point:.1f} ms "
-            f"a point in one process; a task, one row, {size:.0f} kB pickled)")
+            f"a point on one core; a task, one row, {size:.0f} kB pickled)")
     return [BenchRow(name, "the sweep engine, two local Dask workers", two,
                      "one local Dask worker", one),
             BenchRow(name, "the sweep engine, one local Dask worker", one,
-                     "the plain loop in this process (no engine)", here)]
+                     "the plain loop in this process, on one core (no engine)", here)]
 
 
 def _controller_rows(vehicle, repeats: int, calls: int = 200000) -> list[BenchRow]:

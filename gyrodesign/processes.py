@@ -44,13 +44,14 @@ def one_thread_each():
     return environment({k: os.environ.get(k, "1") for k in THREAD_LIMITS})
 
 
-def free_threads() -> int:
+def free_threads(most: int = 2) -> int:
     """Threads for work that runs side by side in this process (the OCPs' interval maps, the
-    LMI problems of a certificate over a box): ``GYRODESIGN_THREADS`` if set (the report's
-    workers set 1), else the cores free now -- the cores less the one-minute load average
-    beyond our own process -- one or two.  Measured on 2 cores, the standstill OCP at 200
-    intervals (warm, best of 3): two threads 1.80 s against one 2.30 s on an idle machine, but
-    2.86 s against 2.72 s with the other core busy."""
+    LMI problems of a certificate over a box, the eigenvalues of a stack): ``GYRODESIGN_THREADS``
+    if set (the sweep engine's and the report's workers set 1), else the cores free now -- the
+    cores less the one-minute load average beyond our own process -- at most ``most``.
+    Measured on 2 cores, the standstill OCP at 200 intervals (warm, best of 3): two threads
+    1.80 s against one 2.30 s on an idle machine, but 2.86 s against 2.72 s with the other
+    core busy."""
     asked = os.environ.get(THREADS_VARIABLE)
     if asked is not None:
         if not asked.strip().isdigit() or not 1 <= int(asked) <= 64:
@@ -59,4 +60,4 @@ def free_threads() -> int:
         return int(asked)
     cores = os.cpu_count() or 1
     others = max(0.0, os.getloadavg()[0] - 1.0) if hasattr(os, "getloadavg") else 0.0
-    return max(1, min(2, cores, round(cores - others)))
+    return max(1, min(most, cores, round(cores - others)))

@@ -2,7 +2,11 @@
 
 ``numpy.linalg.eig`` loops over a stack in one thread; LAPACK releases the GIL,
 so splitting the stack across a thread pool uses the other cores (measured on
-2 cores: 1000 12x12 matrices, 19 ms -> 10 ms for eigenvalues).
+2 cores: 1000 12x12 matrices, 19 ms -> 10 ms for eigenvalues).  The threads are the free
+cores (``processes.free_threads``): one in a sweep engine's worker, whose neighbours have
+the other cores (two threads in each of two workers ran the 40 x 40 design map 1.1-1.3x
+faster than one worker, not 2x).  Each matrix is decomposed alone, so the split changes
+no number.
 """
 
 from __future__ import annotations
@@ -12,6 +16,8 @@ from concurrent.futures import ThreadPoolExecutor
 from functools import lru_cache
 
 import numpy as np
+
+from ..processes import free_threads
 
 __all__ = ["stacked_eig", "stacked_eigvals"]
 
@@ -24,7 +30,7 @@ def _pool() -> ThreadPoolExecutor:
 
 
 def _split(stack: np.ndarray) -> list[np.ndarray]:
-    workers = min(os.cpu_count() or 1, max(1, stack.shape[0] // _MIN_PER_THREAD))
+    workers = min(free_threads(os.cpu_count() or 1), max(1, stack.shape[0] // _MIN_PER_THREAD))
     return np.array_split(stack, workers)
 
 

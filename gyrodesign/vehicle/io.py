@@ -9,6 +9,7 @@ range.  A failure raises :class:`ParameterError` with one line such as
 from __future__ import annotations
 
 import dataclasses
+import functools
 import tomllib
 import types
 import typing
@@ -208,10 +209,10 @@ def _field(dotted: str):
     cls = Vehicle
     *tables, key = dotted.split(".")
     for t in tables:
-        hints = typing.get_type_hints(cls)
+        hints = _hints(cls)
         if t not in hints:
             return None
-        cls = _strip_optional(hints[t])
+        cls = hints[t]
     if not dataclasses.is_dataclass(cls):
         return None
     return next((f for f in dataclasses.fields(cls) if (f.metadata.get("key") or f.name) == key),
@@ -239,11 +240,24 @@ def _join(path: str, key: str) -> str:
     return f"{path}.{key}" if path else key
 
 
+@functools.cache
+def _hints(cls) -> dict:
+    """The field types of a dataclass of the file, Optional removed (cached: resolving the
+    annotations was half the cost of building a vehicle, 4 ms, and a design map builds one
+    per point)."""
+    return {name: _strip_optional(tp) for name, tp in typing.get_type_hints(cls).items()}
+
+
+@functools.cache
+def _by_key(cls) -> dict:
+    """The fields of a dataclass of the file by their key in the file."""
+    return {(f.metadata.get("key") or f.name): f for f in dataclasses.fields(cls)}
+
+
 def _load_section(cls, data: Any, path: str):
     if not isinstance(data, dict):
         raise ParameterError(f"{path or 'file'}: must be a table, got {type(data).__name__}")
-    hints = typing.get_type_hints(cls)
-    by_key = {(f.metadata.get("key") or f.name): f for f in dataclasses.fields(cls)}
+    hints, by_key = _hints(cls), _by_key(cls)
     unknown = sorted(set(data) - set(by_key))
     if unknown:
         raise ParameterError(
@@ -258,7 +272,7 @@ def _load_section(cls, data: Any, path: str):
             what = f.metadata.get("doc", "")
             unit = _file_unit(f)
             raise ParameterError(f"{fpath}: missing (required: {what}{', ' + unit if unit else ''})")
-        values[f.name] = _convert(_strip_optional(hints[f.name]), f, data[key], fpath)
+        values[f.name] = _convert(hints[f.name], f, data[key], fpath)
     return cls(**values)
 
 
