@@ -29,8 +29,7 @@ def run_lean_in(spec, quick: bool, progress, engine: Engine | None = None) -> Ki
     tasks = [((base / s["problem"]).resolve(), s["intervals"], variant.vehicle, tolerance)
              for variant in spec.variants]
     solved = run_sweep(_lean_in, tasks, engine=engine or Engine.of(s["workers"]),
-                       name="lean-in", fail_fast=True,
-                       describe=lambda i: f"variant {spec.variants[i].name!r}")
+                       name="lean-in", fail_fast=True)
     measurements = {}
     for variant, m in zip(spec.variants, solved.values):
         measurements[variant.name] = m

@@ -103,19 +103,19 @@ def test_the_interval_threads_follow_the_setting_and_change_no_answer(monkeypatc
     from gyrodesign.errors import ParameterError
     from gyrodesign.optimal import Collocation, solve, standstill_recovery
     from gyrodesign.optimal.transcription import forget_transcriptions
-    from gyrodesign.processes import free_threads as interval_threads
+    from gyrodesign.processes import free_threads
 
     monkeypatch.delenv("GYRODESIGN_THREADS", raising=False)
-    assert interval_threads() in (1, 2)
+    assert free_threads() in (1, 2)
     for bad in ("0", "two", "-1", "1e3"):
         monkeypatch.setenv("GYRODESIGN_THREADS", bad)
         with pytest.raises(ParameterError, match="GYRODESIGN_THREADS"):
-            interval_threads()
+            free_threads()
     problem = standstill_recovery(gd.load_vehicle("reference"))
     answers = []
     for threads in ("1", "2"):
         monkeypatch.setenv("GYRODESIGN_THREADS", threads)
-        assert interval_threads() == int(threads)
+        assert free_threads() == int(threads)
         forget_transcriptions()
         answers.append(solve(problem, Collocation(20, 3), diagnose=False))
     forget_transcriptions()
