@@ -271,7 +271,12 @@ def certify_box(cells: list[BoxCell], *, form: str, p_over_box: str = "multiline
 
     threads = min(len(groups), free_threads() if solver.upper() in SIDE_BY_SIDE else 1)
     progress(f"{len(groups)} LMI problems, {threads} at a time")
-    outcomes = _side_by_side(solve, groups, threads, progress)
+    # cvxpy's notes on its canonicalisation silenced here, in the calling thread: the
+    # warning filters are global, and catch_warnings in threads side by side restores them
+    # out of order
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UserWarning)
+        outcomes = _side_by_side(solve, groups, threads, progress)
     cert = replace(cert, solve_time_s=time.perf_counter() - start)
     corners, statuses = [None] * len(cells), []
     for members, (found, status, sizes) in zip(groups, outcomes):
@@ -333,9 +338,7 @@ def _solve_group(cells, keys, cert: BoxCertificate, options: dict):
                          + [p >> eye for p in unknowns.matrices])
     sizes = (unknowns.size, blocks.shape[0] + len(order))
     try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UserWarning)
-            problem.solve(solver=cert.solver, **options)
+        problem.solve(solver=cert.solver, **options)
         status = problem.status
     except cp.error.SolverError as exc:
         status = f"unknown (solver error: {str(exc).splitlines()[0]})"
