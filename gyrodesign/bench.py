@@ -2,16 +2,21 @@
 
 Each comparison returns a :class:`BenchRow` with the best-of-N wall time of both sides
 (``Timing``: with the CPU time of that run and the load average when the side started) and
-their ratio.  ``gyrodesign bench`` prints them with a hardware line and the load average at
-start and end.  No test asserts a time; these numbers are for people.
+their ratio.  The sides of a row are run in turn, round after round (``_interleaved``): on a
+shared machine whose speed drifts by 2x between runs a few minutes apart, each side's best
+then comes from the same stretch of time, and the ratio reproduces where the times do not.
+``gyrodesign bench`` prints them with a hardware line and the load average at start and end.
+No test asserts a time; these numbers are for people.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import gc
 import math
 import os
 import platform
+import shutil
 import tempfile
 import time
 from dataclasses import dataclass
@@ -65,6 +70,7 @@ class Timing:
     cpu_s: float
     runs: int
     load: float
+    calls: int = 1     # calls timed together in each run (a run of one call is too short)
 
 
 # two sides whose starting load averages differ by more than this ran on a machine busy in a
@@ -104,7 +110,7 @@ class BenchRow:
     def note(self) -> str:
         """How the row was measured, and whether its sides ran under different load."""
         a, b = self.ours_time, self.alternative_time
-        text = f"best of {a.runs} and {b.runs}"
+        text = f"best of {_runs_text(a)} and {_runs_text(b)}"
         if abs(a.load - b.load) > LOAD_DIFFERENCE:
             text += f"; ran under different load ({a.load:.2f} and {b.load:.2f})"
         return text
@@ -122,15 +128,50 @@ def _compiling(mode: str, cache: str | None = None):
                         **({native.CACHE_VARIABLE: cache} if cache else {})})
 
 
+def _runs_text(t: Timing) -> str:
+    return f"{t.runs}" + (f" (of {t.calls} calls each)" if t.calls > 1 else "")
+
+
+# a run shorter than this is timed over a loop of calls (as timeit's autorange): a timer
+# reading and a scheduler tick are not small against a run of 0.1 ms
+MIN_RUN_S = 0.05
+# runs of a side that takes well under a second, spread over ten seconds or so: on a shared
+# machine the same Python loop took 35 ms for seconds on end, then 58 ms (either core), and
+# five runs within half a second may all fall in a slow stretch
+SPREAD_RUNS = 20
+
+
+def _interleaved(sides: dict, runs, budgets: dict | None = None) -> dict:
+    """{name: (Timing, the last result)} of each side of ``sides`` ({name: fn}) run ``runs``
+    times (an int, or {name: int}), the sides in turn: one run of each, then the next round
+    (module doc).  A side whose first run took under MIN_RUN_S is timed from then on over
+    enough calls to last MIN_RUN_S, per call; one whose run lasted its ``budgets[name]``
+    seconds (stopped there) is not run again."""
+    runs = dict(runs) if isinstance(runs, dict) else dict.fromkeys(sides, runs)
+    best = {name: (math.inf, math.inf) for name in sides}
+    calls, loads, results = dict.fromkeys(sides, 1), {}, {}
+    for round_ in range(max(runs.values())):
+        for name, fn in sides.items():
+            if round_ >= runs[name]:
+                continue
+            loads.setdefault(name, _load())
+            n = calls[name]
+            wall, cpu = time.perf_counter(), time.process_time()
+            for _ in range(n):
+                results[name] = fn()
+            wall, cpu = (time.perf_counter() - wall) / n, (time.process_time() - cpu) / n
+            best[name] = min(best[name], (wall, cpu))
+            if round_ == 0 and wall < MIN_RUN_S:
+                calls[name] = math.ceil(MIN_RUN_S / max(wall, 1e-9))
+            if wall >= (budgets or {}).get(name, math.inf):
+                runs[name] = round_ + 1
+    return {name: (Timing(*best[name], runs[name], loads[name], calls[name]), results[name])
+            for name in sides}
+
+
 def _measure(fn, repeats: int):
     """(the best of ``repeats`` runs of ``fn`` as a Timing, the last run's result)."""
-    load, best, result = _load(), (math.inf, math.inf), None
-    for _ in range(repeats):
-        wall, cpu = time.perf_counter(), time.process_time()
-        result = fn()
-        wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
-        best = min(best, (wall, cpu))
-    return Timing(best[0], best[1], repeats, load), result
+    return _interleaved({"": fn}, repeats)[""]
 
 
 def _best(fn, repeats: int) -> Timing:
@@ -151,13 +192,38 @@ def hardware_line() -> str:
             f"CasADi {ca.__version__}, NumPy {np.__version__}")
 
 
+SCRATCH = "gyrodesign-bench-"     # the prefix of the bench's scratch cache of compiled code
+
+
 def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
                    repeats: int = 5) -> list[BenchRow]:
     """Every row: ours against the obvious alternative (interpreted unless a row says it
     runs compiled code, with a scratch cache of compiled code: ``_compiling``)."""
-    with tempfile.TemporaryDirectory(prefix="gyrodesign-bench-") as scratch, \
-            _compiling("never", scratch):
-        return _rows(vehicle_name, speeds, repeats)
+    with tempfile.TemporaryDirectory(prefix=SCRATCH) as scratch, _compiling("never", scratch):
+        try:
+            return _rows(vehicle_name, speeds, repeats)
+        finally:
+            _free_compiled()
+
+
+def _free_compiled() -> None:
+    """The compiled Functions of this process freed: before their cache goes (a Function
+    freed later looks for its files, and warns)."""
+    forget_compiled()
+    forget_transcriptions()
+    native.forget_loaded()
+    gc.collect()
+
+
+def _compiled_from_nothing(fn):
+    """``fn()`` with the bench's scratch cache of compiled code emptied first: it compiles
+    again (a user's cache is never emptied)."""
+    folder = native.cache_folder()
+    if not folder.name.startswith(SCRATCH):
+        raise RuntimeError(f"{folder} is not the bench's scratch cache")
+    _free_compiled()
+    shutil.rmtree(folder, ignore_errors=True)
+    return fn()
 
 
 def _rows(vehicle_name: str, speeds: int, repeats: int) -> list[BenchRow]:
@@ -169,21 +235,14 @@ def _rows(vehicle_name: str, speeds: int, repeats: int) -> list[BenchRow]:
         derivation = derive.__wrapped__(*key)
         descriptor_function.__wrapped__(derivation)
 
-    build_t = _best(cold_build, max(1, repeats // 2))
     model = vehicle_model(vehicle)
-    linearise(model, [1.0])  # warm the caches
-    cached_t = _best(lambda: vehicle_model(vehicle), repeats)
-
     grid = np.linspace(0.5, 80.0, speeds)
-    linearise(model, grid)
-    batched_t = _best(lambda: linearise(model, grid), repeats)
+    linearise(model, grid)  # warm the caches
     single = descriptor_function(model.derivation)[0]
 
     def loop():
         for u in grid:
             single(u, 0.0, model.p)
-
-    loop_t = _best(loop, max(1, repeats // 2))
 
     # Eigen sweep: batched linearisation + E^-1 A + one stacked eig, against python-control
     # (a StateSpace per speed and its poles) and against bare eig on the same stack (the floor).
@@ -204,26 +263,27 @@ def _rows(vehicle_name: str, speeds: int, repeats: int) -> list[BenchRow]:
             k = a.shape[1]
             control.ss(a[0], b[0], np.eye(k), np.zeros((k, 3))).poles()
 
-    sweep_t = _best(eigen_sweep, repeats)
-    control_t = _best(python_control_loop, max(1, repeats // 2))
-    floor_t = _best(lambda: np.linalg.eigvals(a_std), repeats)
-    modes_t = _best(lambda: vehicle_modes(vehicle, grid), max(1, repeats // 2))
-    sim_ours, sim_default, sim_compile, sim_scipy = _simulation_times(vehicle,
-                                                                      max(2, repeats // 2))
-    slow = max(1, repeats // 2)      # best of fewer runs where one run takes seconds
+    t = {name: timing for name, (timing, _) in _interleaved({
+        "build": cold_build, "cached": lambda: vehicle_model(vehicle),
+        "batched": lambda: linearise(model, grid), "loop": loop, "sweep": eigen_sweep,
+        "control": python_control_loop, "floor": lambda: np.linalg.eigvals(a_std),
+        "modes": lambda: vehicle_modes(vehicle, grid)}, max(repeats, SPREAD_RUNS)).items()}
+    sim_ours, sim_default, sim_compile, sim_scipy = _simulation_times(vehicle, repeats)
+    slow = max(2, repeats // 2)      # best of fewer runs where one run takes seconds
     cert_rows = _certificate_rows(vehicle, slow)
     ocp_rows = _ocp_rows(repeats=slow)
     return [
-        BenchRow(f"model for one configuration ({vehicle_name})", "cached lookup", cached_t,
-                 "derive symbolically + generate Functions", build_t),
-        BenchRow(f"E, A, B at {speeds} speeds", "one batched CasADi map call", batched_t,
-                 "Python loop of single-speed calls", loop_t),
-        BenchRow(f"eigenvalues at {speeds} speeds", "batched linearise + threaded eig", sweep_t,
-                 "per speed: linearise, python-control StateSpace, poles", control_t),
-        BenchRow(f"eigenvalues at {speeds} speeds", "batched linearise + threaded eig", sweep_t,
-                 "floor: numpy eig on the ready stack", floor_t),
+        BenchRow(f"model for one configuration ({vehicle_name})", "cached lookup",
+                 t["cached"], "derive symbolically + generate Functions", t["build"]),
+        BenchRow(f"E, A, B at {speeds} speeds", "one batched CasADi map call", t["batched"],
+                 "Python loop of single-speed calls", t["loop"]),
+        BenchRow(f"eigenvalues at {speeds} speeds", "batched linearise + threaded eig",
+                 t["sweep"], "per speed: linearise, python-control StateSpace, poles",
+                 t["control"]),
+        BenchRow(f"eigenvalues at {speeds} speeds", "batched linearise + threaded eig",
+                 t["sweep"], "floor: numpy eig on the ready stack", t["floor"]),
         BenchRow(f"mode analysis at {speeds} speeds", "tracked, labelled, critical speeds",
-                 modes_t, "eigenvalues only (batched linearise + eig)", sweep_t),
+                 t["modes"], "eigenvalues only (batched linearise + eig)", t["sweep"]),
         BenchRow("5 s cornering manoeuvre (15 m/s, 40 deg)",
                  "CVODES in CasADi, interpreted, 0.5 s a call", sim_ours,
                  "scipy solve_ivp (BDF) on the same CasADi RHS", sim_scipy),
@@ -286,7 +346,7 @@ def _controller_rows(vehicle, repeats: int, calls: int = 200000) -> list[BenchRo
     law = discrete_controller(bike, named_schedule(bike, "braking"), 500.0, observer=True)
     y, estimate = np.full(len(law.measurements), 0.01), np.zeros(10)
     python_t = _best(lambda: [law.step(12.0 + 0.01 * k, -1.0, y, estimate)
-                              for k in range(1000)], max(1, repeats // 2))
+                              for k in range(1000)], SPREAD_RUNS)
     python_t = dataclasses.replace(python_t, wall_s=python_t.wall_s / 1000,
                                    cpu_s=python_t.cpu_s / 1000)
     with tempfile.TemporaryDirectory(prefix="gyrodesign-bench-") as folder:
@@ -313,9 +373,9 @@ def _calibration_rows(repeats: int) -> list[BenchRow]:
     if not path.is_file():
         return []
     spec = load_calibration(path)
-    runs = {how: _measure(lambda how=how: calibrate(spec.fitted, spec.fields, spec.targets,
-                                                    starts=spec.starts, jacobian=how), repeats)
-            for how in ("exact", "2-point")}
+    runs = _interleaved({how: lambda how=how: calibrate(spec.fitted, spec.fields, spec.targets,
+                                                        starts=spec.starts, jacobian=how)
+                         for how in ("exact", "2-point")}, repeats)
     fits = {how: fit for how, (_, fit) in runs.items()}
     met = {how: f"{sum(f.met)}/{len(f.met)} targets met" for how, f in fits.items()}
     return [BenchRow(f"calibrate paper_calibrated ({len(spec.fields)} fields, "
@@ -348,12 +408,11 @@ def _certificate_rows(vehicle, repeats: int) -> list[BenchRow]:
         def run(solver, options=None, region=Region(speeds, accelerations)):
             cells = closed_loop_cells(lpv, schedule, region, 2)      # built on both sides
             return certify(cells, solver=solver, solver_options=options)
-        ours_t, ours = _measure(lambda: run("CLARABEL"), repeats)
-        alt_t, alt = _measure(lambda: run("SCS", {"time_limit_secs": SCS_BUDGET}), 1)
+        t = _interleaved({"ours": lambda: run("CLARABEL"),
+                          "alt": lambda: run("SCS", {"time_limit_secs": SCS_BUDGET})},
+                         repeats, budgets={"alt": SCS_BUDGET})
+        (ours_t, ours), (alt_t, alt) = t["ours"], t["alt"]
         stopped = alt_t.wall_s >= SCS_BUDGET
-        if not stopped and repeats > 1:       # a run stopped at its budget is not repeated
-            alt_t, alt = _measure(lambda: run("SCS", {"time_limit_secs": SCS_BUDGET}),
-                                  repeats)
         verdict = "proved" if alt.proved else (
             f"stopped at {SCS_BUDGET:g} s, " if stopped else "") + f"not proved: {alt.status}"
         rows.append(BenchRow(
@@ -428,12 +487,14 @@ def _ocp_rows(intervals: int = 200, repeats: int = 1) -> list[BenchRow]:
         forget_transcriptions()
         return solve(problem, transcription, diagnose=False)
 
-    ours_t, ours = _measure(cold, repeats)
     # the same NLP kept, new numbers (a 2.8 s horizon): the solve without the build
     other = dataclasses.replace(problem, duration=2.8)
-    warm_t, warm = _measure(lambda: solve(other, transcription, diagnose=False), repeats)
+    t = _interleaved({"cold": cold,
+                      "warm": lambda: solve(other, transcription, diagnose=False)}, repeats)
+    (ours_t, ours), (warm_t, warm) = t["cold"], t["warm"]
     with _compiling("always"):    # compiled into the scratch cache, then kept
-        compile_t, _ = _measure(cold, 1)
+        # best of two: a compilation's time varies by a third
+        compile_t, _ = _measure(lambda: _compiled_from_nothing(cold), 2)
         fast_t, fast = _measure(lambda: solve(other, transcription, diagnose=False), repeats)
     forget_transcriptions()
     verdict, alt_t, failed, stopped = _single_shooting(problem, intervals)
@@ -520,24 +581,15 @@ def _single_shooting(problem, intervals: int, budget: float = 60.0):
 
 def _simulation_times(vehicle, repeats: int) -> tuple[Timing, Timing, Timing, Timing]:
     """Our simulate() (interpreted; the default call with its compiled code in the cache)
-    against solve_ivp calling the same closed-loop RHS from Python.  Ours are best-of-N after
-    a first run, so the graph and the integrator come from the cache, as in any sweep; the
-    compilation itself is returned as the third number."""
+    against solve_ivp calling the same closed-loop RHS from Python, in turn.  Ours are
+    best-of-N after a first run, so the graph and the integrator come from the cache, as in
+    any sweep; the compilation itself is returned as the third number."""
 
     from scipy.integrate import solve_ivp
 
     passive = with_stabiliser(with_rider_lean(vehicle, "locked"), "passive")
     man = cornering()
     rider = RiderGains(-500.0, -75.0, 0.0)
-    ours = _best(lambda: simulate(passive, man, rider, samples_per_second=100,
-                                  compiled=False), repeats)
-    with _compiling("auto"):
-        forget_compiled()                      # its one-off compilation into the scratch cache
-        compile_t = _best(lambda: simulate(passive, man, rider, samples_per_second=100,
-                                           compiled=True), 1)
-        forget_compiled()                      # the default call finds it in the cache
-        default = _best(lambda: simulate(passive, man, rider, samples_per_second=100),
-                        repeats)
     x, t, _, xdot, _ = closed_loop_expressions(passive, man, rider)
     f = ca.Function("f", [t, x], [xdot]).expand()  # the same SX graph simulate() integrates
     x0 = vehicle_model(passive).zero_state(man.speed)
@@ -547,4 +599,14 @@ def _simulation_times(vehicle, repeats: int) -> tuple[Timing, Timing, Timing, Ti
         solve_ivp(lambda tt, xx: np.asarray(f(tt, xx)).ravel(), (0.0, man.duration), x0,
                   method="BDF", t_eval=grid, rtol=1e-6, atol=1e-8, max_step=man.ramp / 10)
 
-    return ours, default, compile_t, _best(scipy_run, repeats)
+    def ours(compiled=None):
+        return simulate(passive, man, rider, samples_per_second=100, compiled=compiled)
+
+    ours(False)                                # the graph and the integrator into the cache
+    with _compiling("auto"):
+        forget_compiled()                      # its one-off compilation into the scratch cache
+        compile_t = _best(lambda: ours(True), 1)
+        forget_compiled()                      # the default call finds it in the cache
+        t = _interleaved({"interpreted": lambda: ours(False), "default": ours,
+                          "scipy": scipy_run}, repeats)
+    return t["interpreted"][0], t["default"][0], compile_t, t["scipy"][0]

@@ -37,7 +37,7 @@ import casadi as ca
 from .errors import ParameterError
 
 __all__ = ["CACHE_VARIABLE", "FLAGS", "MODE_VARIABLE", "Recipe", "Tier", "cache_folder",
-           "compiled", "compiler", "mode"]
+           "compiled", "compiler", "forget_loaded", "mode"]
 
 MODE_VARIABLE, CACHE_VARIABLE = "GYRODESIGN_COMPILE", "GYRODESIGN_CACHE"
 MODES = ("auto", "always", "never")
@@ -138,6 +138,12 @@ class Recipe:
 @functools.lru_cache(maxsize=64)
 def _load(path: str) -> ca.Function:
     return ca.Function.load(path)
+
+
+def forget_loaded() -> None:
+    """Drop the compiled Functions loaded from the cache (``gyrodesign bench`` frees its
+    scratch cache's before removing it: a Function freed later looks for its files)."""
+    _load.cache_clear()
 
 
 def _cached(recipe: Recipe, cc: str) -> ca.Function | None:

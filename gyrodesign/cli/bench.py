@@ -19,16 +19,15 @@ def bench(
     json_out: bool = typer.Option(False, "--json", help="Print the rows as JSON."),
 ) -> None:
     """Time our paths against the obvious alternatives, side by side, with the ratio: each
-    side best of --repeats runs (of half as many where a run takes seconds), its CPU time
-    beside its wall time, and the load average at start and end (a row whose sides started
-    under different load says so).
+    side best of --repeats runs (of half as many where a run takes seconds), the sides of a
+    row in turn, its CPU time beside its wall time, and the load average at start and end (a
+    row whose sides started under different load says so).
 
     Example: gyrodesign bench --speeds 1000
     """
     import dataclasses
-    from ..bench import hardware_line, run_benchmarks
 
-    from ..bench import load_line
+    from ..bench import hardware_line, load_line, run_benchmarks
 
     start = load_line()
     rows = run_benchmarks(speeds=speeds, repeats=repeats)

@@ -428,6 +428,7 @@ def forget_compiled() -> None:
     """Forget which configurations run compiled in this process (the next run looks in the
     cache again; ``gyrodesign bench`` times a compilation with an empty cache)."""
     _tier.cache_clear()
+    _post_map.cache_clear()       # the maps of compiled output functions among them
 
 
 def simulate(vehicle, manoeuvre: Manoeuvre, rider: RiderGains, schedule=None, *,

@@ -1,0 +1,60 @@
+"""The bench's timing (gyrodesign/bench.py): the sides of a row run in turn, a short side is
+timed over a loop of calls, and a side stopped at its budget is not run again.  Nothing
+here asserts a time: the functions count their calls."""
+
+import gyrodesign.bench as bench
+
+
+def _counting(log, name):
+    def fn():
+        log.append(name)
+        return len(log)
+    return fn
+
+
+def test_the_sides_of_a_row_run_in_turn(monkeypatch):
+    monkeypatch.setattr(bench, "MIN_RUN_S", 0.0)       # every run one call
+    log = []
+    t = bench._interleaved({"a": _counting(log, "a"), "b": _counting(log, "b")},
+                           {"a": 3, "b": 2})
+    assert log == ["a", "b", "a", "b", "a"]
+    assert (t["a"][0].runs, t["b"][0].runs) == (3, 2)
+    assert (t["a"][1], t["b"][1]) == (5, 4)            # each side's last result
+
+
+def test_a_short_side_is_timed_over_a_loop_of_calls_per_call(monkeypatch):
+    monkeypatch.setattr(bench, "MIN_RUN_S", 0.02)      # far longer than one append
+    log = []
+    timing, _ = bench._interleaved({"a": _counting(log, "a")}, 3)["a"]
+    assert timing.calls > 1
+    assert len(log) == 1 + 2 * timing.calls            # the first run, then two loops
+    assert timing.wall_s < 0.02                        # per call, not per loop
+    row = bench.BenchRow("task", "ours", timing, "alternative", timing)
+    assert f"best of 3 (of {timing.calls} calls each)" in row.note()
+
+
+def test_a_side_stopped_at_its_budget_is_not_run_again(monkeypatch):
+    monkeypatch.setattr(bench, "MIN_RUN_S", 0.0)
+    log = []
+    t = bench._interleaved({"ours": _counting(log, "ours"), "alt": _counting(log, "alt")},
+                           3, budgets={"alt": 0.0})    # every run of alt reaches 0 s
+    assert log == ["ours", "alt", "ours", "ours"]
+    assert (t["ours"][0].runs, t["alt"][0].runs) == (3, 1)
+
+
+def test_the_bench_empties_only_its_own_scratch_cache(monkeypatch, tmp_path):
+    mine = tmp_path / "my-cache"
+    (mine / "kept").mkdir(parents=True)
+    monkeypatch.setenv(bench.native.CACHE_VARIABLE, str(mine))
+    try:
+        bench._compiled_from_nothing(lambda: None)
+    except RuntimeError as exc:
+        assert "not the bench's scratch cache" in str(exc)
+    else:
+        raise AssertionError("a user's cache was emptied")
+    assert (mine / "kept").is_dir()
+    scratch = tmp_path / f"{bench.SCRATCH}x"
+    (scratch / "old").mkdir(parents=True)
+    monkeypatch.setenv(bench.native.CACHE_VARIABLE, str(scratch))
+    assert bench._compiled_from_nothing(lambda: "ran") == "ran"
+    assert not scratch.exists()
