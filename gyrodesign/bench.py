@@ -135,10 +135,10 @@ def _runs_text(t: Timing) -> str:
 # a run shorter than this is timed over a loop of calls (as timeit's autorange): a timer
 # reading and a scheduler tick are not small against a run of 0.1 ms
 MIN_RUN_S = 0.05
-# runs of a side that takes well under a second, spread over ten seconds or so: on a shared
-# machine the same Python loop took 35 ms for seconds on end, then 58 ms (either core), and
-# five runs within half a second may all fall in a slow stretch
-SPREAD_RUNS = 20
+# a side that takes well under a second runs this many times --repeats, over ten seconds or
+# so: on a shared machine the same Python loop took 35 ms for seconds on end, then 58 ms
+# (either core), and five runs within half a second may all fall in a slow stretch
+SPREAD = 4
 
 
 def _interleaved(sides: dict, runs, budgets: dict | None = None) -> dict:
@@ -267,9 +267,9 @@ def _rows(vehicle_name: str, speeds: int, repeats: int) -> list[BenchRow]:
         "build": cold_build, "cached": lambda: vehicle_model(vehicle),
         "batched": lambda: linearise(model, grid), "loop": loop, "sweep": eigen_sweep,
         "control": python_control_loop, "floor": lambda: np.linalg.eigvals(a_std),
-        "modes": lambda: vehicle_modes(vehicle, grid)}, max(repeats, SPREAD_RUNS)).items()}
+        "modes": lambda: vehicle_modes(vehicle, grid)}, SPREAD * repeats).items()}
     sim_ours, sim_default, sim_compile, sim_scipy = _simulation_times(vehicle, repeats)
-    slow = max(2, repeats // 2)      # best of fewer runs where one run takes seconds
+    slow = max(1, repeats // 2)      # best of fewer runs where one run takes seconds
     cert_rows = _certificate_rows(vehicle, slow)
     ocp_rows = _ocp_rows(repeats=slow)
     return [
@@ -346,7 +346,7 @@ def _controller_rows(vehicle, repeats: int, calls: int = 200000) -> list[BenchRo
     law = discrete_controller(bike, named_schedule(bike, "braking"), 500.0, observer=True)
     y, estimate = np.full(len(law.measurements), 0.01), np.zeros(10)
     python_t = _best(lambda: [law.step(12.0 + 0.01 * k, -1.0, y, estimate)
-                              for k in range(1000)], SPREAD_RUNS)
+                              for k in range(1000)], SPREAD * repeats)
     python_t = dataclasses.replace(python_t, wall_s=python_t.wall_s / 1000,
                                    cpu_s=python_t.cpu_s / 1000)
     with tempfile.TemporaryDirectory(prefix="gyrodesign-bench-") as folder:
