@@ -135,22 +135,23 @@ def _runs_text(t: Timing) -> str:
 # a run shorter than this is timed over a loop of calls (as timeit's autorange): a timer
 # reading and a scheduler tick are not small against a run of 0.1 ms
 MIN_RUN_S = 0.05
-# a side that takes well under a second runs this many times --repeats, over ten seconds or
+# a side whose first run took under SHORT_S runs SPREAD times as often, over ten seconds or
 # so: on a shared machine the same Python loop took 35 ms for seconds on end, then 58 ms
 # (either core), and five runs within half a second may all fall in a slow stretch
-SPREAD = 4
+SHORT_S, SPREAD = 1.0, 4
 
 
 def _interleaved(sides: dict, runs, budgets: dict | None = None) -> dict:
     """{name: (Timing, the last result)} of each side of ``sides`` ({name: fn}) run ``runs``
     times (an int, or {name: int}), the sides in turn: one run of each, then the next round
-    (module doc).  A side whose first run took under MIN_RUN_S is timed from then on over
-    enough calls to last MIN_RUN_S, per call; one whose run lasted its ``budgets[name]``
-    seconds (stopped there) is not run again."""
+    (module doc).  A side whose first run took under SHORT_S runs SPREAD times as often,
+    under MIN_RUN_S it is timed from then on over enough calls to last MIN_RUN_S, per call;
+    one whose run lasted its ``budgets[name]`` seconds (stopped there) is not run again."""
     runs = dict(runs) if isinstance(runs, dict) else dict.fromkeys(sides, runs)
     best = {name: (math.inf, math.inf) for name in sides}
     calls, loads, results = dict.fromkeys(sides, 1), {}, {}
-    for round_ in range(max(runs.values())):
+    round_ = 0
+    while round_ < max(runs.values()):
         for name, fn in sides.items():
             if round_ >= runs[name]:
                 continue
@@ -161,10 +162,12 @@ def _interleaved(sides: dict, runs, budgets: dict | None = None) -> dict:
                 results[name] = fn()
             wall, cpu = (time.perf_counter() - wall) / n, (time.process_time() - cpu) / n
             best[name] = min(best[name], (wall, cpu))
-            if round_ == 0 and wall < MIN_RUN_S:
-                calls[name] = math.ceil(MIN_RUN_S / max(wall, 1e-9))
+            if round_ == 0 and wall < SHORT_S:
+                runs[name] *= SPREAD
+                calls[name] = math.ceil(MIN_RUN_S / max(wall, 1e-9)) if wall < MIN_RUN_S else 1
             if wall >= (budgets or {}).get(name, math.inf):
                 runs[name] = round_ + 1
+        round_ += 1
     return {name: (Timing(*best[name], runs[name], loads[name], calls[name]), results[name])
             for name in sides}
 
@@ -267,7 +270,7 @@ def _rows(vehicle_name: str, speeds: int, repeats: int) -> list[BenchRow]:
         "build": cold_build, "cached": lambda: vehicle_model(vehicle),
         "batched": lambda: linearise(model, grid), "loop": loop, "sweep": eigen_sweep,
         "control": python_control_loop, "floor": lambda: np.linalg.eigvals(a_std),
-        "modes": lambda: vehicle_modes(vehicle, grid)}, SPREAD * repeats).items()}
+        "modes": lambda: vehicle_modes(vehicle, grid)}, repeats).items()}
     sim_ours, sim_default, sim_compile, sim_scipy = _simulation_times(vehicle, repeats)
     slow = max(1, repeats // 2)      # best of fewer runs where one run takes seconds
     cert_rows = _certificate_rows(vehicle, slow)
@@ -322,9 +325,13 @@ def _design_map_rows(vehicle) -> list[BenchRow]:
 
     def run(workers):
         return design_map(make, fields[0], x, fields[1], y, speeds, engine=Engine(workers))
-    two, one = (_best(lambda n=n: run(n), 1) for n in (2, 1))
-    with environment({THREADS_VARIABLE: "1"}):   # the loop on one core, as one worker has
-        here = _best(lambda: run(0), 1)
+
+    def loop():
+        with environment({THREADS_VARIABLE: "1"}):   # on one core, as one worker has
+            return run(0)
+    # best of two rounds: one run of each side took 9.8 then 14.1 s in two bench runs
+    t = _interleaved({"two": lambda: run(2), "one": lambda: run(1), "here": loop}, 2)
+    two, one, here = (t[k][0] for k in ("two", "one", "here"))
     task = ([make(xv, y[0]) for xv in x], speeds, True)     # a row: every task is this size
     size = len(cloudpickle.dumps(task)) / 1024
     per_point = 1e3 * here.wall_s / MAP_POINTS ** 2
@@ -345,10 +352,11 @@ def _controller_rows(vehicle, repeats: int, calls: int = 200000) -> list[BenchRo
     bike = active_vehicle(vehicle)
     law = discrete_controller(bike, named_schedule(bike, "braking"), 500.0, observer=True)
     y, estimate = np.full(len(law.measurements), 0.01), np.zeros(10)
+    steps = 5000               # a run of a quarter of a second or so, over several seconds
     python_t = _best(lambda: [law.step(12.0 + 0.01 * k, -1.0, y, estimate)
-                              for k in range(1000)], SPREAD * repeats)
-    python_t = dataclasses.replace(python_t, wall_s=python_t.wall_s / 1000,
-                                   cpu_s=python_t.cpu_s / 1000)
+                              for k in range(steps)], repeats)
+    python_t = dataclasses.replace(python_t, wall_s=python_t.wall_s / steps,
+                                   cpu_s=python_t.cpu_s / steps)
     with tempfile.TemporaryDirectory(prefix="gyrodesign-bench-") as folder:
         write_controller_library(law, folder)
         load, best, size = _load(), math.inf, 0
@@ -604,8 +612,8 @@ def _simulation_times(vehicle, repeats: int) -> tuple[Timing, Timing, Timing, Ti
 
     ours(False)                                # the graph and the integrator into the cache
     with _compiling("auto"):
-        forget_compiled()                      # its one-off compilation into the scratch cache
-        compile_t = _best(lambda: ours(True), 1)
+        # its one-off compilation into the emptied scratch cache, best of two
+        compile_t = _best(lambda: _compiled_from_nothing(lambda: ours(True)), 2)
         forget_compiled()                      # the default call finds it in the cache
         t = _interleaved({"interpreted": lambda: ours(False), "default": ours,
                           "scipy": scipy_run}, repeats)

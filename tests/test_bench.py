@@ -12,8 +12,14 @@ def _counting(log, name):
     return fn
 
 
+def _plain(monkeypatch):
+    """Every run one call, and no side counts as short."""
+    monkeypatch.setattr(bench, "MIN_RUN_S", 0.0)
+    monkeypatch.setattr(bench, "SHORT_S", 0.0)
+
+
 def test_the_sides_of_a_row_run_in_turn(monkeypatch):
-    monkeypatch.setattr(bench, "MIN_RUN_S", 0.0)       # every run one call
+    _plain(monkeypatch)
     log = []
     t = bench._interleaved({"a": _counting(log, "a"), "b": _counting(log, "b")},
                            {"a": 3, "b": 2})
@@ -22,19 +28,20 @@ def test_the_sides_of_a_row_run_in_turn(monkeypatch):
     assert (t["a"][1], t["b"][1]) == (5, 4)            # each side's last result
 
 
-def test_a_short_side_is_timed_over_a_loop_of_calls_per_call(monkeypatch):
+def test_a_short_side_runs_more_often_over_a_loop_of_calls_per_call(monkeypatch):
     monkeypatch.setattr(bench, "MIN_RUN_S", 0.02)      # far longer than one append
     log = []
     timing, _ = bench._interleaved({"a": _counting(log, "a")}, 3)["a"]
-    assert timing.calls > 1
-    assert len(log) == 1 + 2 * timing.calls            # the first run, then two loops
+    runs = 3 * bench.SPREAD                            # shorter than SHORT_S
+    assert timing.runs == runs and timing.calls > 1
+    assert len(log) == 1 + (runs - 1) * timing.calls   # the first run, then the loops
     assert timing.wall_s < 0.02                        # per call, not per loop
     row = bench.BenchRow("task", "ours", timing, "alternative", timing)
-    assert f"best of 3 (of {timing.calls} calls each)" in row.note()
+    assert f"best of {runs} (of {timing.calls} calls each)" in row.note()
 
 
 def test_a_side_stopped_at_its_budget_is_not_run_again(monkeypatch):
-    monkeypatch.setattr(bench, "MIN_RUN_S", 0.0)
+    _plain(monkeypatch)
     log = []
     t = bench._interleaved({"ours": _counting(log, "ours"), "alt": _counting(log, "alt")},
                            3, budgets={"alt": 0.0})    # every run of alt reaches 0 s
