@@ -117,6 +117,18 @@ _QUIET_WORKERS = {"distributed.worker.profile.enabled": False,
                   "distributed.worker.memory.monitor-interval": "1s"}
 
 
+# Dask's nannies start every worker with MALLOC_TRIM_THRESHOLD_=65536, so that freed memory
+# goes back to the system at once; our tasks allocate and free many small arrays (CasADi
+# calls, numpy temporaries), and a design map's half ran slower so in 6 of 7 alternated pairs
+# of plain processes (up to 35 %).  glibc's own threshold, which adapts, is kept instead.
+_SPAWN_ENVIRON = "distributed.nanny.pre-spawn-environ"
+
+
+def _spawn_environ(dask) -> dict:
+    return {k: v for k, v in dask.config.get(_SPAWN_ENVIRON, {}).items()
+            if k != "MALLOC_TRIM_THRESHOLD_"}
+
+
 @contextlib.contextmanager
 def _client(engine: Engine):
     """A Dask client of ``engine``'s cluster; a local one is started and stopped here."""
@@ -128,7 +140,8 @@ def _client(engine: Engine):
             yield client
         return
     n = engine.workers or os.cpu_count() or 1
-    with one_thread_each(), dask.config.set(_QUIET_WORKERS), \
+    with one_thread_each(), dask.config.set({**_QUIET_WORKERS,
+                                             _SPAWN_ENVIRON: _spawn_environ(dask)}), \
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                          dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
