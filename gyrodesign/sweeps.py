@@ -119,8 +119,8 @@ _QUIET_WORKERS = {"distributed.worker.profile.enabled": False,
 
 # Dask's nannies start every worker with MALLOC_TRIM_THRESHOLD_=65536, so that freed memory
 # goes back to the system at once; our tasks allocate and free many small arrays (CasADi
-# calls, numpy temporaries), and a design map's half ran slower so in 6 of 7 alternated pairs
-# of plain processes (up to 35 %).  glibc's own threshold, which adapts, is kept instead.
+# calls, numpy temporaries), and half a design map ran 4-35 % slower so in 11 of 12
+# alternated pairs of plain processes.  glibc's own threshold, which adapts, is kept instead.
 _SPAWN_ENVIRON = "distributed.nanny.pre-spawn-environ"
 
 

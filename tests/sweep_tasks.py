@@ -10,3 +10,9 @@ def slow_square(x: int) -> int:
         raise ValueError("thirteen is refused")
     time.sleep(0.1)
     return x * x
+
+
+def environment_variable(name: str):
+    """The worker's value of the environment variable ``name`` (None if unset)."""
+    import os
+    return os.environ.get(name)

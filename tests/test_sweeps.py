@@ -25,7 +25,7 @@ from gyrodesign.studies import load_study, run_study
 from gyrodesign.studies.outputs import netcdf_bytes
 from gyrodesign.sweeps import Engine, run_sweep
 from gyrodesign.vehicle.overrides import with_overrides
-from tests.sweep_tasks import slow_square
+from tests.sweep_tasks import environment_variable, slow_square
 
 ROOT = Path(__file__).resolve().parents[1]
 X, Y = "gyroscope.angular_momentum", "gyroscope.swing_stiffness"
@@ -162,3 +162,11 @@ def test_an_interrupted_sweep_stops_its_workers_and_writes_nothing(tmp_path):
     assert _alive_with(mark) == [], said
     assert code != 0 and "Traceback" not in said, said
     assert not (out / "design_map.nc").exists() and not (out / "design_map.csv").exists()
+
+
+def test_local_workers_start_without_dasks_malloc_trim_setting():
+    # Dask's nannies would set it (sweeps.py: our tasks ran slower with it); the one-thread
+    # limit stays (one, unless the caller set one: processes.one_thread_each)
+    sweep = run_sweep(environment_variable, ["MALLOC_TRIM_THRESHOLD_", "OPENBLAS_NUM_THREADS"],
+                      engine=Engine(2))
+    assert sweep.values == (None, os.environ.get("OPENBLAS_NUM_THREADS", "1"))
