@@ -4,7 +4,8 @@ Checked: the results and the data files written from them do not depend on the n
 workers (0, 1, 2, 3: byte-identical NetCDF and CSV); a task that raises is named with its
 error while the others complete; a worker killed with SIGKILL mid-sweep loses nothing (a
 real ``dask scheduler`` and two ``dask worker`` processes); an interrupted command leaves no
-worker process behind and no data file; a design map whose row fails is a study not met."""
+worker process behind and no data file; a design map whose row fails is a study not met;
+local workers start without Dask's MALLOC_TRIM_THRESHOLD_."""
 
 import os
 import signal
