@@ -117,18 +117,6 @@ _QUIET_WORKERS = {"distributed.worker.profile.enabled": False,
                   "distributed.worker.memory.monitor-interval": "1s"}
 
 
-# Dask's nannies start every worker with MALLOC_TRIM_THRESHOLD_=65536, so that freed memory
-# goes back to the system at once; our tasks allocate and free many small arrays (CasADi
-# calls, numpy temporaries), and half a design map ran 4-35 % slower so in 11 of 12
-# alternated pairs of plain processes.  glibc's own threshold, which adapts, is kept instead.
-_SPAWN_ENVIRON = "distributed.nanny.pre-spawn-environ"
-
-
-def _spawn_environ(dask) -> dict:
-    return {k: v for k, v in dask.config.get(_SPAWN_ENVIRON, {}).items()
-            if k != "MALLOC_TRIM_THRESHOLD_"}
-
-
 @contextlib.contextmanager
 def _client(engine: Engine):
     """A Dask client of ``engine``'s cluster; a local one is started and stopped here."""
@@ -140,8 +128,14 @@ def _client(engine: Engine):
             yield client
         return
     n = engine.workers or os.cpu_count() or 1
-    with one_thread_each(), dask.config.set({**_QUIET_WORKERS,
-                                             _SPAWN_ENVIRON: _spawn_environ(dask)}), \
+    # Dask's nannies start every worker with MALLOC_TRIM_THRESHOLD_=65536, so that freed
+    # memory goes back to the system at once; our tasks allocate and free many small arrays
+    # (CasADi calls, numpy temporaries), and half a design map ran 4-35 % slower so in 11 of
+    # 12 alternated pairs of plain processes.  glibc's own threshold, which adapts, is kept.
+    spawn = "distributed.nanny.pre-spawn-environ"
+    environ = {k: v for k, v in dask.config.get(spawn, {}).items()
+               if k != "MALLOC_TRIM_THRESHOLD_"}
+    with one_thread_each(), dask.config.set({**_QUIET_WORKERS, spawn: environ}), \
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                          dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:

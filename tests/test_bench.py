@@ -2,6 +2,8 @@
 timed over a loop of calls, and a side stopped at its budget is not run again.  Nothing
 here asserts a time: the functions count their calls."""
 
+import pytest
+
 import gyrodesign.bench as bench
 
 
@@ -53,12 +55,8 @@ def test_the_bench_empties_only_its_own_scratch_cache(monkeypatch, tmp_path):
     mine = tmp_path / "my-cache"
     (mine / "kept").mkdir(parents=True)
     monkeypatch.setenv(bench.native.CACHE_VARIABLE, str(mine))
-    try:
+    with pytest.raises(RuntimeError, match="not the bench's scratch cache"):
         bench._compiled_from_nothing(lambda: None)
-    except RuntimeError as exc:
-        assert "not the bench's scratch cache" in str(exc)
-    else:
-        raise AssertionError("a user's cache was emptied")
     assert (mine / "kept").is_dir()
     scratch = tmp_path / f"{bench.SCRATCH}x"
     (scratch / "old").mkdir(parents=True)
