@@ -122,6 +122,7 @@ def _client(engine: Engine):
     """A Dask client of ``engine``'s cluster; a local one is started and stopped here."""
     import dask
     from dask.distributed import Client, LocalCluster
+    from distributed.utils import silence_logging_cmgr
 
     if engine.scheduler:
         with Client(engine.scheduler, timeout="20s") as client:
@@ -135,7 +136,11 @@ def _client(engine: Engine):
     spawn = "distributed.nanny.pre-spawn-environ"
     environ = {k: v for k, v in dask.config.get(spawn, {}).items()
                if k != "MALLOC_TRIM_THRESHOLD_"}
+    # LocalCluster's own silence_logs ends inside its close, before its event loop stops: a
+    # connection to a killed worker that closes after that logs its traceback at INFO (seen
+    # on a report stopped by SIGTERM).  This silence outlasts the loop.
     with one_thread_each(), dask.config.set({**_QUIET_WORKERS, spawn: environ}), \
+            silence_logging_cmgr(logging.ERROR), \
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                          dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:

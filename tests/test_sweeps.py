@@ -5,7 +5,8 @@ workers (0, 1, 2, 3: byte-identical NetCDF and CSV); a task that raises is named
 error while the others complete; a worker killed with SIGKILL mid-sweep loses nothing (a
 real ``dask scheduler`` and two ``dask worker`` processes); an interrupted command leaves no
 worker process behind and no data file; a design map whose row fails is a study not met;
-local workers start without Dask's MALLOC_TRIM_THRESHOLD_."""
+local workers start without Dask's MALLOC_TRIM_THRESHOLD_; what Dask logs while the local
+cluster closes stays quiet."""
 
 import os
 import signal
@@ -171,3 +172,37 @@ def test_local_workers_start_without_dasks_malloc_trim_setting():
     sweep = run_sweep(environment_variable, ["MALLOC_TRIM_THRESHOLD_", "OPENBLAS_NUM_THREADS"],
                       engine=Engine(2))
     assert sweep.values == (None, os.environ.get("OPENBLAS_NUM_THREADS", "1"))
+
+
+_LOG_AFTER_CLOSE = """
+import logging
+from distributed.deploy.spec import SpecCluster
+from gyrodesign.sweeps import Engine, run_sweep
+from tests.sweep_tasks import slow_square
+
+close = SpecCluster._close
+
+async def close_then_log(self):
+    await close(self)
+    try:
+        raise ConnectionError("closed")
+    except ConnectionError:
+        logging.getLogger("distributed.batched").info("Batched Comm Closed", exc_info=True)
+
+if __name__ == "__main__":
+    SpecCluster._close = close_then_log
+    print(run_sweep(slow_square, [3], engine=Engine(1)).values)
+"""
+
+
+def test_what_dask_logs_while_the_local_cluster_closes_stays_quiet(tmp_path):
+    # A report stopped by SIGTERM printed a CommClosedError traceback that Dask logs at INFO
+    # when a connection closes after LocalCluster has ended its own silence, inside its close:
+    # the script logs such a message at that very point (a process of its own: Dask's log
+    # handler writes to the stderr it found at import)
+    script = tmp_path / "log_after_close.py"
+    script.write_text(_LOG_AFTER_CLOSE)
+    run = subprocess.run([sys.executable, str(script)], cwd=ROOT, capture_output=True,
+                         text=True, timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert run.returncode == 0 and run.stdout.strip() == "(9,)", run.stdout + run.stderr
+    assert "Batched Comm Closed" not in run.stderr and "Traceback" not in run.stderr, run.stderr
