@@ -31,7 +31,7 @@ from .analysis.eig import stacked_eigvals
 from .export import write_controller_library
 from .export.c_library import operation_count
 from . import native
-from .export.compiled import compiler, host_test
+from .export.compiled import compiler, host_bench
 from .model import linearise, vehicle_model
 from .model.assembly import derive
 from .model.linearise import descriptor_function
@@ -135,40 +135,48 @@ def _runs_text(t: Timing) -> str:
 # a run shorter than this is timed over a loop of calls (as timeit's autorange): a timer
 # reading and a scheduler tick are not small against a run of 0.1 ms
 MIN_RUN_S = 0.05
-# a side whose first run took under SHORT_S runs SPREAD times as often, over ten seconds or
-# so: on a shared machine the same Python loop took 35 ms for seconds on end, then 58 ms
-# (either core), and five runs within half a second may all fall in a slow stretch
-SHORT_S, SPREAD = 1.0, 4
+# a side runs until its runs have lasted SPAN_S in all, SPREAD times its runs at most: on a
+# shared machine the same Python loop took 35 ms for seconds on end, then 58 ms (either core),
+# and five runs within half a second may all fall in a slow stretch.  A time, not a threshold
+# on the first run: a side of 0.99 s and one of 1.01 s run as often
+SPAN_S, SPREAD = 8.0, 4
 
 
 def _interleaved(sides: dict, runs, budgets: dict | None = None) -> dict:
     """{name: (Timing, the last result)} of each side of ``sides`` ({name: fn}) run ``runs``
-    times (an int, or {name: int}), the sides in turn: one run of each, then the next round
-    (module doc).  A side whose first run took under SHORT_S runs SPREAD times as often,
-    under MIN_RUN_S it is timed from then on over enough calls to last MIN_RUN_S, per call;
-    one whose run lasted its ``budgets[name]`` seconds (stopped there) is not run again."""
+    times (an int, or {name: int}) or more, the sides in turn: one run of each, then the next
+    round (module doc).  A side runs again while its runs have lasted under SPAN_S in all, up
+    to SPREAD times its runs; one whose first run took under MIN_RUN_S is timed from then on
+    over enough calls to last MIN_RUN_S, per call; one whose run lasted its
+    ``budgets[name]`` seconds (stopped there) is not run again."""
     runs = dict(runs) if isinstance(runs, dict) else dict.fromkeys(sides, runs)
+    most = {name: SPREAD * n for name, n in runs.items()}
     best = {name: (math.inf, math.inf) for name in sides}
-    calls, loads, results = dict.fromkeys(sides, 1), {}, {}
-    round_ = 0
-    while round_ < max(runs.values()):
+    calls, done = dict.fromkeys(sides, 1), dict.fromkeys(sides, 0)
+    spent = dict.fromkeys(sides, 0.0)
+    loads, results = {}, {}
+
+    def again(name):
+        return done[name] < runs[name] or (spent[name] < SPAN_S and done[name] < most[name])
+
+    while any(again(name) for name in sides):
         for name, fn in sides.items():
-            if round_ >= runs[name]:
+            if not again(name):
                 continue
             loads.setdefault(name, _load())
             n = calls[name]
             wall, cpu = time.perf_counter(), time.process_time()
             for _ in range(n):
                 results[name] = fn()
-            wall, cpu = (time.perf_counter() - wall) / n, (time.process_time() - cpu) / n
-            best[name] = min(best[name], (wall, cpu))
-            if round_ == 0 and wall < SHORT_S:
-                runs[name] *= SPREAD
-                calls[name] = math.ceil(MIN_RUN_S / max(wall, 1e-9)) if wall < MIN_RUN_S else 1
+            wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+            spent[name] += wall
+            best[name] = min(best[name], (wall / n, cpu / n))
+            done[name] += 1
+            if done[name] == 1 and wall < MIN_RUN_S:
+                calls[name] = math.ceil(MIN_RUN_S / max(wall, 1e-9))
             if wall >= (budgets or {}).get(name, math.inf):
-                runs[name] = round_ + 1
-        round_ += 1
-    return {name: (Timing(*best[name], runs[name], loads[name], calls[name]), results[name])
+                runs[name] = most[name] = done[name]
+    return {name: (Timing(*best[name], done[name], loads[name], calls[name]), results[name])
             for name in sides}
 
 
@@ -353,22 +361,25 @@ def _controller_rows(vehicle, repeats: int, calls: int = 200000) -> list[BenchRo
     law = discrete_controller(bike, named_schedule(bike, "braking"), 500.0, observer=True)
     y, estimate = np.full(len(law.measurements), 0.01), np.zeros(10)
     steps = 5000               # a run of a quarter of a second or so, over several seconds
-    python_t = _best(lambda: [law.step(12.0 + 0.01 * k, -1.0, y, estimate)
-                              for k in range(steps)], repeats)
-    python_t = dataclasses.replace(python_t, wall_s=python_t.wall_s / steps,
-                                   cpu_s=python_t.cpu_s / steps)
+
+    def python():
+        for k in range(steps):
+            law.step(12.0 + 0.01 * k, -1.0, y, estimate)
+
     with tempfile.TemporaryDirectory(prefix="gyrodesign-bench-") as folder:
         write_controller_library(law, folder)
-        load, best, size = _load(), math.inf, 0
-        for _ in range(max(1, repeats // 2)):
-            tested = host_test(folder, calls)
-            best, size = min(best, tested["ns_per_call"] * 1e-9), tested["object_bytes"]
+        c_ns = []              # the host program's own timing of each run, not its start-up
+        with host_bench(folder, calls) as (size, timed):
+            t = {name: timing for name, (timing, _) in _interleaved(
+                {"c": lambda: c_ns.append(timed()), "python": python}, repeats).items()}
+    c_t = dataclasses.replace(t["c"], wall_s=min(c_ns) * 1e-9, cpu_s=min(c_ns) * 1e-9)
+    python_t = dataclasses.replace(t["python"], wall_s=t["python"].wall_s / steps,
+                                   cpu_s=t["python"].cpu_s / steps)
     count = operation_count(law)
     return [BenchRow("one stabiliser step (braking schedule, observer, 500 Hz)",
                      f"generated C gd_step, -O2 ({size} bytes; worst case {count['flops']} "
                      f"flops, {count['comparisons']} comparisons)",
-                     Timing(best, best, max(1, repeats // 2), load),
-                     "the same law called from Python (CasADi Function)", python_t)]
+                     c_t, "the same law called from Python (CasADi Function)", python_t)]
 
 
 def _calibration_rows(repeats: int) -> list[BenchRow]:

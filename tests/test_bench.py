@@ -2,6 +2,8 @@
 timed over a loop of calls, and a side stopped at its budget is not run again.  Nothing
 here asserts a time: the functions count their calls."""
 
+import math
+
 import pytest
 
 import gyrodesign.bench as bench
@@ -17,7 +19,7 @@ def _counting(log, name):
 def _plain(monkeypatch):
     """Every run one call, and no side counts as short."""
     monkeypatch.setattr(bench, "MIN_RUN_S", 0.0)
-    monkeypatch.setattr(bench, "SHORT_S", 0.0)
+    monkeypatch.setattr(bench, "SPAN_S", 0.0)
 
 
 def test_the_sides_of_a_row_run_in_turn(monkeypatch):
@@ -34,12 +36,37 @@ def test_a_short_side_runs_more_often_over_a_loop_of_calls_per_call(monkeypatch)
     monkeypatch.setattr(bench, "MIN_RUN_S", 0.02)      # far longer than one append
     log = []
     timing, _ = bench._interleaved({"a": _counting(log, "a")}, 3)["a"]
-    runs = 3 * bench.SPREAD                            # shorter than SHORT_S
+    runs = 3 * bench.SPREAD                            # far shorter than SPAN_S
     assert timing.runs == runs and timing.calls > 1
     assert len(log) == 1 + (runs - 1) * timing.calls   # the first run, then the loops
     assert timing.wall_s < 0.02                        # per call, not per loop
     row = bench.BenchRow("task", "ours", timing, "alternative", timing)
     assert f"best of {runs} (of {timing.calls} calls each)" in row.note()
+
+
+class _Clock:
+    """A stand-in for the time module: each call of ``work(seconds)`` advances it."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def perf_counter(self):
+        return self.now
+
+    process_time = perf_counter
+
+    def work(self, seconds):
+        return lambda: setattr(self, "now", self.now + seconds)
+
+
+@pytest.mark.parametrize("seconds", [0.3, 0.99, 1.01, 2.5, 9.0])
+def test_a_side_runs_until_its_runs_have_lasted_the_span(monkeypatch, seconds):
+    clock = _Clock()
+    monkeypatch.setattr(bench, "time", clock)
+    timing, _ = bench._interleaved({"a": clock.work(seconds)}, 2)["a"]
+    # the fewest runs lasting SPAN_S in all, at least 2 and at most SPREAD x 2: no jump
+    assert timing.runs == min(2 * bench.SPREAD, max(2, math.ceil(bench.SPAN_S / seconds)))
+    assert timing.wall_s == pytest.approx(seconds) and timing.calls == 1
 
 
 def test_a_side_stopped_at_its_budget_is_not_run_again(monkeypatch):

@@ -4,6 +4,7 @@ generated code where the Python controller was (``simulation/sampled.py``)."""
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import json
 import shutil
@@ -16,8 +17,8 @@ import numpy as np
 from ..native import compiler
 from .c_library import LIBRARY_FILES
 
-__all__ = ["STRICT_FLAGS", "BuildFailed", "CompiledController", "build_library", "compiler", "host_test",
-           "text_size"]
+__all__ = ["STRICT_FLAGS", "BuildFailed", "CompiledController", "build_library", "compiler",
+           "host_bench", "host_test", "text_size"]
 
 # The issue's flags: C99, optimised, every warning an error.
 STRICT_FLAGS = ("-std=c99", "-O2", "-Wall", "-Wextra", "-Werror")
@@ -103,22 +104,42 @@ class CompiledController:
         return o.swing_torque, o.swing_torque_command, np.array(s.estimate[:])
 
 
-def host_test(folder: str | Path, bench_calls: int = 0) -> dict:
-    """Build a copy of the exported library in ``folder`` with ``STRICT_FLAGS`` (the folder
-    itself is left as written) and run its host test: {"vectors": the test's line,
-    "passed", "object_bytes", and with ``bench_calls`` "ns_per_call"}."""
+@contextlib.contextmanager
+def _host_build(folder: str | Path):
+    """(scratch folder, build paths) of a copy of the exported library in ``folder`` built
+    with ``STRICT_FLAGS`` (the folder itself is left as written), while inside."""
     folder = Path(folder)
     with tempfile.TemporaryDirectory(prefix="gyrodesign-build-") as scratch:
         scratch = Path(scratch)
         for name in LIBRARY_FILES:              # the library's files, nothing else of --out
             shutil.copy2(folder / name, scratch / name)
-        paths = build_library(scratch)
+        yield scratch, build_library(scratch)
+
+
+def _ns_per_call(scratch: Path, paths: dict, calls: int) -> float:
+    timed = subprocess.run([str(paths["test"]), "--bench", str(calls)], cwd=scratch,
+                           capture_output=True, text=True)
+    return float(timed.stdout.split()[0])
+
+
+def host_test(folder: str | Path, bench_calls: int = 0) -> dict:
+    """Build a copy of the exported library in ``folder`` (``_host_build``) and run its host
+    test: {"vectors": the test's line, "passed", "object_bytes", and with ``bench_calls``
+    "ns_per_call"}."""
+    with _host_build(folder) as (scratch, paths):
         done = subprocess.run([str(paths["test"]), "gd_test_vectors.csv"], cwd=scratch,
                               capture_output=True, text=True)
         out = {"vectors": done.stdout.strip() or done.stderr.strip(),
                "passed": done.returncode == 0, "object_bytes": text_size(paths["object"])}
         if bench_calls:
-            timed = subprocess.run([str(paths["test"]), "--bench", str(bench_calls)],
-                                   cwd=scratch, capture_output=True, text=True)
-            out["ns_per_call"] = float(timed.stdout.split()[0])
+            out["ns_per_call"] = _ns_per_call(scratch, paths, bench_calls)
     return out
+
+
+@contextlib.contextmanager
+def host_bench(folder: str | Path, calls: int):
+    """(object bytes, a callable timing ``calls`` steps of the host program: ns per call) of
+    the library in ``folder`` built once (``_host_build``), while inside: a bench may time it
+    again and again, in turn with something else."""
+    with _host_build(folder) as (scratch, paths):
+        yield text_size(paths["object"]), lambda: _ns_per_call(scratch, paths, calls)
