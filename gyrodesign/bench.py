@@ -204,6 +204,9 @@ def hardware_line() -> str:
 
 
 SCRATCH = "gyrodesign-bench-"     # the prefix of the bench's scratch cache of compiled code
+# a compilation is timed this many times: best of two, the simulation's took 10.5 s in one
+# bench run and 7.7 s in the next (gcc, on a machine whose speed drifts for tens of seconds)
+COMPILATIONS = 3
 
 
 def run_benchmarks(vehicle_name: str = "reference", speeds: int = 1000,
@@ -512,8 +515,8 @@ def _ocp_rows(intervals: int = 200, repeats: int = 1) -> list[BenchRow]:
                       "warm": lambda: solve(other, transcription, diagnose=False)}, repeats)
     (ours_t, ours), (warm_t, warm) = t["cold"], t["warm"]
     with _compiling("always"):    # compiled into the scratch cache, then kept
-        # best of two: a compilation's time varies by a third
-        compile_t, _ = _measure(lambda: _compiled_from_nothing(cold), 2)
+        # best of three: a compilation's time varies by a third (gcc and the machine)
+        compile_t, _ = _measure(lambda: _compiled_from_nothing(cold), COMPILATIONS)
         fast_t, fast = _measure(lambda: solve(other, transcription, diagnose=False), repeats)
     forget_transcriptions()
     verdict, alt_t, failed, stopped = _single_shooting(problem, intervals)
@@ -623,8 +626,8 @@ def _simulation_times(vehicle, repeats: int) -> tuple[Timing, Timing, Timing, Ti
 
     ours(False)                                # the graph and the integrator into the cache
     with _compiling("auto"):
-        # its one-off compilation into the emptied scratch cache, best of two
-        compile_t = _best(lambda: _compiled_from_nothing(lambda: ours(True)), 2)
+        # its one-off compilation into the emptied scratch cache, best of three
+        compile_t = _best(lambda: _compiled_from_nothing(lambda: ours(True)), COMPILATIONS)
         forget_compiled()                      # the default call finds it in the cache
         t = _interleaved({"interpreted": lambda: ours(False), "default": ours,
                           "scipy": scipy_run}, repeats)

@@ -418,10 +418,33 @@ def _tier(rhs: ca.Function, post: ca.Function, chunks: tuple, opts_key: tuple) -
 
 
 @functools.lru_cache(maxsize=16)
-def _post_map(post: ca.Function, count: int) -> ca.Function:
-    """``post`` mapped over ``count`` samples (kept: building the map of 6000 samples took
-    43 ms a run)."""
-    return post.map(count)
+def _post_map(post: ca.Function, count: int, theta_per_sample: bool) -> ca.Function:
+    """``post`` mapped over ``count`` samples, theta one per sample or the same for all
+    (kept: building the map of 6000 samples took 43 ms a run)."""
+    if theta_per_sample:
+        return post.map(count)
+    return post.map(f"{post.name()}_map", "serial", count, [2], [])
+
+
+def _evaluated(f: ca.Function, inputs: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """{name: array of its (rows, columns)} of every output of ``f`` at ``inputs`` ({name:
+    array in the input's shape}; an input not given is zero), evaluated straight from and
+    into numpy arrays (CasADi's FunctionBuffer): a 5 s cornering run spent 3 of its 17 ms
+    turning DM into numpy and back.  The same evaluation as a call, so the same numbers;
+    a Function with a sparse output is called as usual."""
+    if not all(f.sparsity_out(i).is_dense() for i in range(f.n_out())):
+        return {k: np.asarray(v) for k, v in f(**inputs).items()}
+    buffer, _ = f.buffer()
+    # column-major, as CasADi stores a matrix: the C order of its transpose
+    held = {name: np.ascontiguousarray(np.asarray(value, dtype=float).T)
+            for name, value in inputs.items()}
+    for name, value in held.items():
+        buffer.set_arg(f.index_in(name), memoryview(value))
+    out = {f.name_out(i): np.empty((f.size2_out(i), f.size1_out(i))) for i in range(f.n_out())}
+    for name, value in out.items():
+        buffer.set_res(f.index_out(name), memoryview(value))
+    buffer._eval()                     # raises RuntimeError as a call does
+    return {name: value.T for name, value in out.items()}
 
 
 def forget_compiled() -> None:
@@ -536,7 +559,9 @@ def assembled(vehicle, manoeuvre, model, loop: _Loop, run: tuple, post: ca.Funct
     idx = {name: i for i, name in enumerate(model.state_names)}
     # One expanded (SX) function mapped over the samples, 3x faster than the MX graph
     count = grid.size
-    W, target, *O = (np.asarray(v) for v in _post_map(post, count)(traj, grid[None, :], theta))
+    mapped = _post_map(post, count, theta.ndim > 1)
+    W, target, *O = _evaluated(mapped, dict(zip(mapped.name_in(), (traj, grid[None, :],
+                                                                  theta)))).values()
     target = target.ravel()
     outputs = {k: (v.T if v.shape[0] > 1 else v[0]) for k, v in zip(loop.output_names, O)}
     first, stop, detail = _first_event(traj, idx, outputs, vehicle, *events)
@@ -563,29 +588,31 @@ def _integrate(rhs, theta, grid, x0, opts, limits, integrators: dict | None = No
     """
     step, N = float(grid[1] - grid[0]), grid.size - 1
     per = max(1, int(round(CHUNK_S / step)))
-    states, k = [np.asarray(x0, dtype=float)], 0
+    blocks, k = [np.asarray(x0, dtype=float)[:, None]], 0      # (states, samples) each
     while k < N:
         m = min(per, N - k)
         times = tuple(step * np.arange(1, m + 1))
         chunk = (integrators or {}).get(times) or _integrator(rhs, times, opts)
         try:
-            xs = np.asarray(chunk(x0=states[-1], p=np.concatenate([[grid[k]], theta]))["xf"])
-        except RuntimeError as exc:
+            xs = _evaluated(chunk, {"x0": blocks[-1][:, -1],
+                                    "p": np.concatenate([[grid[k]], theta])})["xf"]
+        except RuntimeError:
             one, xs = _integrator(rhs, (step,), opts), []
             for j in range(k, k + m):
                 try:
                     p = np.concatenate([[grid[j]], theta])
-                    xs.append(np.asarray(one(x0=(xs or states)[-1], p=p)["xf"]).ravel())
-                except RuntimeError:
-                    return (np.column_stack(states + xs), grid[:j + 1],
-                            f"integrator failed at t = {grid[j]:.3f} s "
+                    x = xs[-1] if xs else blocks[-1][:, -1]
+                    xs.append(np.asarray(one(x0=x, p=p)["xf"]).ravel())
+                except RuntimeError as exc:
+                    return (np.hstack(blocks + [np.column_stack(xs)] if xs else blocks),
+                            grid[:j + 1], f"integrator failed at t = {grid[j]:.3f} s "
                             f"({str(exc).splitlines()[0]})")
             xs = np.column_stack(xs)
-        states.extend(xs.T)
+        blocks.append(xs)
         k += m
         if any(np.abs(xs[i]).max() > bound for i, bound in limits):
             break
-    return np.column_stack(states), grid[:k + 1], ""
+    return np.hstack(blocks), grid[:k + 1], ""
 
 
 def _first_event(traj, idx, outputs, vehicle, fall_limit, swing_stop, saturation):
