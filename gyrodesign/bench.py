@@ -489,6 +489,9 @@ def _monte_carlo_row(vehicle) -> BenchRow:
     def run(workers):
         return run_monte_carlo(active, schedule, box, manoeuvre, rider,
                                samples=MONTE_CARLO_SAMPLES, engine=Engine(workers))
+    # the engine's first import (dask.distributed, a second or more) is once a process: here,
+    # not in whichever side runs first (the first row to start a cluster)
+    import dask.distributed  # noqa: F401
     two = _best(lambda: run(2), 1)
     one = _best(lambda: run(1), 1)
     return BenchRow(f"Monte Carlo: {MONTE_CARLO_SAMPLES} vehicles of the box through the 40 deg "

@@ -29,12 +29,13 @@ import os
 import signal
 import time
 import uuid
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 from .errors import ParameterError
 from .processes import one_thread_each
 
-__all__ = ["SCHEDULER_VARIABLE", "Engine", "Sweep", "TaskFailure", "run_sweep"]
+__all__ = ["SCHEDULER_VARIABLE", "Engine", "Sweep", "TaskFailure", "Tasks", "run_sweep"]
 
 SCHEDULER_VARIABLE = "GYRODESIGN_SCHEDULER"
 MAX_WORKERS = 64
@@ -159,6 +160,26 @@ def _kill_workers(cluster) -> None:
             os.kill(nanny.process.process.pid, signal.SIGKILL)
 
 
+class Tasks(Sequence):
+    """``count`` tasks, the i-th built by ``build(i)`` when asked for, as a sweep comes to it:
+    on workers the first tasks run while the next are built.  A design map's 1600 vehicles
+    took 1.3 s to build in the command's process before any worker had begun, a tenth of the
+    whole map on one worker."""
+
+    def __init__(self, count: int, build):
+        self._count, self._build = count, build
+
+    def __len__(self) -> int:
+        return self._count
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(self._count))]
+        if not -self._count <= i < self._count:
+            raise IndexError(f"task {i} of {self._count}")
+        return self._build(i % self._count)
+
+
 def _progress_text(name: str, done: int, total: int, start: float, dashboard: str) -> str:
     elapsed = time.perf_counter() - start
     rate = done / elapsed if elapsed > 0 else 0.0
@@ -174,7 +195,7 @@ def run_sweep(fn, tasks, *, engine: Engine | None = None, describe=None, name: s
     ``describe(index)`` names a task in its failure (default: its number), ``progress(text)``
     after each one done, ``on_result(index, value)`` with each result as it comes.  With
     ``fail_fast`` the first task that raises stops the sweep and its exception propagates."""
-    tasks = list(tasks)
+    tasks = tasks if isinstance(tasks, Sequence) else list(tasks)   # a Tasks stays lazy
     engine = Engine.of() if engine is None else engine
     describe = describe or (lambda i: f"{name} {i + 1}")
     values, failures, start = [None] * len(tasks), [], time.perf_counter()

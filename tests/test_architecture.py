@@ -108,6 +108,20 @@ def test_the_command_lines_help_imports_no_numerics():
     assert loaded == [], loaded
 
 
+def test_a_sweep_workers_task_modules_leave_the_heavy_libraries_alone():
+    """A sweep's worker imports the module of its task function (a design map's
+    analysis.design_map, a Monte Carlo's simulation.batch) before its first task: neither
+    brings the studies, matplotlib, cvxpy, python-control or scipy.optimize, which cost every
+    worker's start (2.3 s with the studies, 0.4 s without) and every worker pays at once."""
+    code = ("import sys, gyrodesign.analysis.design_map, gyrodesign.simulation.batch; "
+            "print(' '.join(sorted(m for m in sys.modules if m.split('.')[0] in "
+            "('matplotlib', 'cvxpy', 'control') or m.startswith(('scipy.optimize', "
+            "'scipy.stats', 'gyrodesign.studies', 'gyrodesign.robust', 'gyrodesign.optimal')))))")
+    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                            timeout=60, check=True).stdout.split()
+    assert loaded == [], loaded
+
+
 def test_every_progress_callback_takes_one_text():
     """One protocol for long work (issue 18): a library function's ``progress`` is called
     with one string; its default must accept exactly that (a two-argument default such as

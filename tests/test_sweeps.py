@@ -6,7 +6,7 @@ error while the others complete; a worker killed with SIGKILL mid-sweep loses no
 real ``dask scheduler`` and two ``dask worker`` processes); an interrupted command leaves no
 worker process behind and no data file; a design map whose row fails is a study not met;
 local workers start without Dask's MALLOC_TRIM_THRESHOLD_; what Dask logs while the local
-cluster closes stays quiet."""
+cluster closes stays quiet; lazy tasks are built once each, in order."""
 
 import os
 import signal
@@ -25,7 +25,7 @@ from gyrodesign.analysis.design_map import design_map
 from gyrodesign.errors import ParameterError
 from gyrodesign.studies import load_study, run_study
 from gyrodesign.studies.outputs import netcdf_bytes
-from gyrodesign.sweeps import Engine, run_sweep
+from gyrodesign.sweeps import Engine, Tasks, run_sweep
 from gyrodesign.vehicle.overrides import with_overrides
 from tests.sweep_tasks import environment_variable, slow_square
 
@@ -177,7 +177,7 @@ def test_local_workers_start_without_dasks_malloc_trim_setting():
 _LOG_AFTER_CLOSE = """
 import logging
 from distributed.deploy.spec import SpecCluster
-from gyrodesign.sweeps import Engine, run_sweep
+from gyrodesign.sweeps import Engine, Tasks, run_sweep
 from tests.sweep_tasks import slow_square
 
 close = SpecCluster._close
@@ -206,3 +206,14 @@ def test_what_dask_logs_while_the_local_cluster_closes_stays_quiet(tmp_path):
                          text=True, timeout=120, env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert run.returncode == 0 and run.stdout.strip() == "(9,)", run.stdout + run.stderr
     assert "Batched Comm Closed" not in run.stderr and "Traceback" not in run.stderr, run.stderr
+
+
+def test_lazy_tasks_are_built_once_each_as_the_sweep_comes_to_them():
+    built = []
+    tasks = Tasks(3, lambda i: built.append(i) or i + 1)
+    assert built == [] and len(tasks) == 3
+    assert run_sweep(slow_square, tasks, engine=Engine(0)).values == (1, 4, 9)
+    assert built == [0, 1, 2]
+    assert tasks[-1] == 3 and tasks[1:] == [2, 3]
+    with pytest.raises(IndexError):
+        tasks[3]

@@ -23,7 +23,7 @@ import numpy as np
 
 from ..files import csv_text
 from ..model import linearise, vehicle_model
-from ..sweeps import Engine, TaskFailure, run_sweep
+from ..sweeps import Engine, TaskFailure, Tasks, run_sweep
 from ..vehicle.io import field_unit
 from ..vehicle.parameters import Vehicle
 from .eig import stacked_eigvals
@@ -132,14 +132,17 @@ def design_map(make_vehicle, x_field: str, x, y_field: str, y, speeds,
     speeds = np.asarray(speeds, float)
     layers = [None] if z_field is None else list(np.asarray(z, float))
     rows = [(zv, yv) for zv in layers for yv in y]
-    tasks = [([make_vehicle(xv, yv) if zv is None else make_vehicle(xv, yv, zv) for xv in x],
-              speeds, oscillatory_only) for zv, yv in rows]
+
+    def task(j):             # a row, built when the sweep comes to it (sweeps.Tasks)
+        zv, yv = rows[j]
+        return ([make_vehicle(xv, yv) if zv is None else make_vehicle(xv, yv, zv) for xv in x],
+                speeds, oscillatory_only)
 
     def describe(j):
         zv, yv = rows[j]
         return f"the row {y_field} = {yv:g}" + ("" if zv is None else f", {z_field} = {zv:g}")
-    sweep = run_sweep(_row, tasks, engine=Engine(0) if engine is None else engine, name="row",
-                      describe=describe, progress=progress)
+    sweep = run_sweep(_row, Tasks(len(rows), task), engine=Engine(0) if engine is None else engine,
+                      name="row", describe=describe, progress=progress)
     zeta, real = np.full((len(rows), x.size), np.nan), np.full((len(rows), x.size), np.nan)
     for j, row in enumerate(sweep.values):
         if row is not None:

@@ -52,7 +52,6 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
-from scipy.optimize import brentq, linear_sum_assignment
 
 from ..files import csv_text
 from ..model import linearise, vehicle_model
@@ -369,6 +368,10 @@ def _assigned(tallies: dict[int, dict]) -> dict[int, tuple[str, int]]:
         least = max(1, UNIQUE_MIN_SHARE * sum(int(c) for c in tallies[j].values()))
         if tallies[j].get("weave", 0) and family >= least:
             cost[r, w] = -family
+    # lazy on purpose: scipy.optimize is half a second of every import of gyrodesign.analysis,
+    # which a design map's worker pays for eigenvalues alone
+    from scipy.optimize import linear_sum_assignment
+
     rows, cols = linear_sum_assignment(cost)
     return {tracks[r]: ((UNIQUE[c], int(tallies[tracks[r]].get(UNIQUE[c], 0)))
                         if c < len(UNIQUE) else generic[r]) for r, c in zip(rows, cols)}
@@ -424,6 +427,8 @@ def _critical_speeds(linear_at, speeds, track, coords, wheelbase, refine) -> tup
         if np.sign(fa) == np.sign(fb):  # the matched root disagrees with the grid: keep the grid's
             out.append(float(a - re[i] * (b - a) / (re[i + 1] - re[i])))
             continue
+        from scipy.optimize import brentq   # lazy on purpose: as in the labelling above
+
         out.append(float(brentq(real_part, a, b, xtol=CRITICAL_SPEED_TOLERANCE / 10)))
     return tuple(out)
 

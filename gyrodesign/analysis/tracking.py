@@ -19,7 +19,6 @@ eigenvalues meet and become a complex pair.
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 __all__ = ["track_modes", "modal_assurance"]
 
@@ -65,6 +64,9 @@ def track_modes(eigenvalues: np.ndarray, eigenvectors: np.ndarray,
     for i in range(1, n):
         match = greedy[i - 1]
         if np.unique(match).size != k:
+            # lazy on purpose: scipy.optimize is half a second of a sweep worker's start
+            from scipy.optimize import linear_sum_assignment
+
             rows, cols = linear_sum_assignment(cost[i - 1])
             match = cols[np.argsort(rows)]
         index[i] = match[index[i - 1]]

@@ -28,9 +28,10 @@ from ..errors import ParameterError
 from .. import plots
 from ..files import csv_text
 from ..robust.uncertainty import Uncertainty, parse_uncertain
-from ..simulation import RiderGains, braking, cornering, simulate, standstill_recovery, tune_rider
+from ..simulation import RiderGains, braking, cornering, standstill_recovery, tune_rider
+from ..simulation.batch import run_samples
 from ..simulation.integrate import Stop
-from ..sweeps import Engine, TaskFailure, run_sweep
+from ..sweeps import Engine, TaskFailure, Tasks, run_sweep
 from ..vehicle.io import field_unit
 from .outputs import KindResult, netcdf_bytes, slug
 
@@ -112,23 +113,6 @@ class MonteCarlo:
                                                       for q in quantiles}}
 
 
-def _one(vehicle, manoeuvre, rider, schedule, rate: int) -> dict:
-    run = simulate(vehicle, manoeuvre, rider, schedule, samples_per_second=rate)
-    return {"stop": run.stop.value, "stopped_by": run.stopped_by,
-            "peak_roll_deg": float(np.degrees(run.peak("roll"))),
-            "peak_swing_deg": float(np.degrees(run.peak("swing"))) if "swing" in run.states
-            else float("nan"),
-            "peak_swing_torque_N_m": run.peak("swing_torque"),
-            "end_time_s": float(run.time[-1])}
-
-
-def _chunk(task) -> list[dict]:
-    """A worker's task: the samples ``(index, values, vehicle)`` of one chunk, run in turn."""
-    samples, manoeuvre, rider, schedule, rate = task
-    return [{"sample": index, **values, **_one(vehicle, manoeuvre, rider, schedule, rate)}
-            for index, values, vehicle in samples]
-
-
 def run_monte_carlo(vehicle, schedule, uncertainty: Uncertainty, manoeuvre, rider, *,
                     samples: int = 256, sampler: str = "sobol", seed: int = 0,
                     engine: Engine | None = None, samples_per_second: int = 100,
@@ -140,12 +124,13 @@ def run_monte_carlo(vehicle, schedule, uncertainty: Uncertainty, manoeuvre, ride
     if not 1 <= samples <= 4096:
         raise ParameterError(f"samples = {samples}: need 1-4096 samples")
     points = box_samples(len(uncertainty), samples, sampler, seed)
-    tasks = []
-    for start in range(0, samples, _CHUNK):
+
+    def task(k):             # a chunk, built when the sweep comes to it (sweeps.Tasks)
         chunk = [(i, uncertainty.values_at(points[i]), uncertainty.vehicle_at(vehicle, points[i]))
-                 for i in range(start, min(start + _CHUNK, samples))]
-        tasks.append((chunk, manoeuvre, rider, schedule, samples_per_second))
-    sweep = run_sweep(_chunk, tasks, engine=Engine(0) if engine is None else engine,
+                 for i in range(k * _CHUNK, min((k + 1) * _CHUNK, samples))]
+        return chunk, manoeuvre, rider, schedule, samples_per_second
+    tasks = Tasks(-(-samples // _CHUNK), task)
+    sweep = run_sweep(run_samples, tasks, engine=Engine(0) if engine is None else engine,
                       name="chunk", progress=progress,
                       describe=lambda k: f"samples {k * _CHUNK}-"
                                          f"{min((k + 1) * _CHUNK, samples) - 1}")
