@@ -97,14 +97,20 @@ def test_function_local_imports_are_lazy_on_purpose():
     assert not unexplained, unexplained
 
 
+def _loaded_after(statement: str, prefixes: tuple[str, ...]) -> list[str]:
+    """The modules of the packages ``prefixes`` (and their submodules) that a fresh
+    interpreter has loaded after ``statement``."""
+    code = (f"import sys; {statement}; print(' '.join(sorted(m for m in sys.modules if any("
+            f"m == p or m.startswith(p + '.') for p in {prefixes!r}))))")
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60, check=True).stdout.split()
+
+
 def test_the_command_lines_help_imports_no_numerics():
-    code = ("import sys; from gyrodesign.cli import app; "
-            "print(' '.join(sorted(m for m in sys.modules if m.split('.')[0] in "
-            "('casadi', 'cvxpy', 'control', 'scipy', 'matplotlib') or m.startswith("
-            "('gyrodesign.model', 'gyrodesign.analysis', 'gyrodesign.robust', "
-            "'gyrodesign.optimal', 'gyrodesign.simulation', 'gyrodesign.studies')))))")
-    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            timeout=60, check=True).stdout.split()
+    loaded = _loaded_after("from gyrodesign.cli import app", (
+        "casadi", "cvxpy", "control", "scipy", "matplotlib", "gyrodesign.model",
+        "gyrodesign.analysis", "gyrodesign.robust", "gyrodesign.optimal",
+        "gyrodesign.simulation", "gyrodesign.studies"))
     assert loaded == [], loaded
 
 
@@ -113,12 +119,10 @@ def test_a_sweep_workers_task_modules_leave_the_heavy_libraries_alone():
     analysis.design_map, a Monte Carlo's simulation.batch) before its first task: neither
     brings the studies, matplotlib, cvxpy, python-control or scipy.optimize, which cost every
     worker's start (2.3 s with the studies, 0.4 s without) and every worker pays at once."""
-    code = ("import sys, gyrodesign.analysis.design_map, gyrodesign.simulation.batch; "
-            "print(' '.join(sorted(m for m in sys.modules if m.split('.')[0] in "
-            "('matplotlib', 'cvxpy', 'control') or m.startswith(('scipy.optimize', "
-            "'scipy.stats', 'gyrodesign.studies', 'gyrodesign.robust', 'gyrodesign.optimal')))))")
-    loaded = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                            timeout=60, check=True).stdout.split()
+    loaded = _loaded_after(
+        "import gyrodesign.analysis.design_map, gyrodesign.simulation.batch",
+        ("matplotlib", "cvxpy", "control", "scipy.optimize", "scipy.stats",
+         "gyrodesign.studies", "gyrodesign.robust", "gyrodesign.optimal"))
     assert loaded == [], loaded
 
 
