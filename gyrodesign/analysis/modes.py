@@ -401,6 +401,8 @@ def _unique_labels(best: dict[int, tuple[str, int]]) -> dict[int, str]:
 
 
 def _critical_speeds(linear_at, speeds, track, coords, wheelbase, refine) -> tuple[float, ...]:
+    from scipy.optimize import brentq   # lazy on purpose: as in _assigned
+
     re = track.real
     if np.all(np.abs(track) < 1e-9):
         return ()
@@ -427,8 +429,6 @@ def _critical_speeds(linear_at, speeds, track, coords, wheelbase, refine) -> tup
         if np.sign(fa) == np.sign(fb):  # the matched root disagrees with the grid: keep the grid's
             out.append(float(a - re[i] * (b - a) / (re[i + 1] - re[i])))
             continue
-        from scipy.optimize import brentq   # lazy on purpose: as in the labelling above
-
         out.append(float(brentq(real_part, a, b, xtol=CRITICAL_SPEED_TOLERANCE / 10)))
     return tuple(out)
 
