@@ -4,7 +4,9 @@ A sweep is a list of independent tasks (a design map's rows, a Monte-Carlo study
 samples) and one function applied to each.  Where it runs is the ``Engine``'s business:
 
 - by default a ``LocalCluster`` of worker processes, one per core, each with one BLAS thread
-  (``processes.one_thread_each``), started and stopped by the command;
+  (``processes.one_thread_each``), started and stopped by the command, with Dask's dashboard
+  only when asked (``dashboard``, ``GYRODESIGN_DASHBOARD=1``, ``study run --dashboard``): its
+  web server took 0.7-0.9 s of each cluster's start, 5 % of a 15 s design map;
 - ``scheduler = "tcp://HOST:PORT"`` (or the environment variable ``GYRODESIGN_SCHEDULER``): an
   existing cluster, e.g. one started by ``dask-jobqueue`` on Slurm;
 - ``workers = 0``, or inside a daemonic process (a report worker, which may not have
@@ -35,19 +37,22 @@ from dataclasses import dataclass
 from .errors import ParameterError
 from .processes import one_thread_each
 
-__all__ = ["SCHEDULER_VARIABLE", "Engine", "Sweep", "TaskFailure", "Tasks", "run_sweep"]
+__all__ = ["DASHBOARD_VARIABLE", "SCHEDULER_VARIABLE", "Engine", "Sweep", "TaskFailure", "Tasks", "run_sweep"]
 
 SCHEDULER_VARIABLE = "GYRODESIGN_SCHEDULER"
+DASHBOARD_VARIABLE = "GYRODESIGN_DASHBOARD"     # "1": local clusters start Dask's dashboard
 MAX_WORKERS = 64
 
 
 @dataclass(frozen=True)
 class Engine:
     """Where a sweep runs (module doc): ``workers`` local processes (None: one per core; 0:
-    in this process), or the cluster at ``scheduler``."""
+    in this process), or the cluster at ``scheduler``; ``dashboard``: a local cluster starts
+    Dask's dashboard (its address in the progress text)."""
 
     workers: int | None = None
     scheduler: str | None = None
+    dashboard: bool = False
 
     def __post_init__(self):
         if self.workers is not None and (isinstance(self.workers, bool) or
@@ -63,8 +68,9 @@ class Engine:
     @classmethod
     def of(cls, workers: int | None = None, scheduler: str | None = None) -> "Engine":
         """The engine a command asks for: ``scheduler`` or ``$GYRODESIGN_SCHEDULER``, else
-        ``workers`` local processes."""
-        return cls(workers, scheduler or os.environ.get(SCHEDULER_VARIABLE) or None)
+        ``workers`` local processes, with a dashboard if ``$GYRODESIGN_DASHBOARD`` is 1."""
+        return cls(workers, scheduler or os.environ.get(SCHEDULER_VARIABLE) or None,
+                   os.environ.get(DASHBOARD_VARIABLE, "").strip() == "1")
 
     @property
     def in_process(self) -> bool:
@@ -143,7 +149,8 @@ def _client(engine: Engine):
     with one_thread_each(), dask.config.set({**_QUIET_WORKERS, spawn: environ}), \
             silence_logging_cmgr(logging.ERROR), \
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                         dashboard_address=":0", silence_logs=logging.ERROR) as cluster, \
+                         dashboard_address=":0" if engine.dashboard else None,
+                         silence_logs=logging.ERROR) as cluster, \
             Client(cluster) as client:
         try:
             yield client
@@ -221,7 +228,7 @@ def run_sweep(fn, tasks, *, engine: Engine | None = None, describe=None, name: s
 
     token = uuid.uuid4().hex[:12]
     with _client(engine) as client:
-        dashboard = client.dashboard_link if engine.scheduler is None else ""
+        dashboard = client.dashboard_link if engine.dashboard and not engine.scheduler else ""
         # one submission each, so that the earlier tasks have the higher priority
         futures = [client.submit(fn, task, key=f"{name}-{token}-{i}", pure=False,
                                  priority=len(tasks) - i) for i, task in enumerate(tasks)]

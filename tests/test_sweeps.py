@@ -6,7 +6,8 @@ error while the others complete; a worker killed with SIGKILL mid-sweep loses no
 real ``dask scheduler`` and two ``dask worker`` processes); an interrupted command leaves no
 worker process behind and no data file; a design map whose row fails is a study not met;
 local workers start without Dask's MALLOC_TRIM_THRESHOLD_; what Dask logs while the local
-cluster closes stays quiet; lazy tasks are built once each, in order."""
+cluster closes stays quiet; lazy tasks are built once each, in order; a local cluster starts
+Dask's dashboard only when asked."""
 
 import os
 import signal
@@ -79,6 +80,21 @@ def test_bad_engine_settings_are_refused():
         Engine(-1)
     with pytest.raises(ParameterError, match="scheduler = 'localhost'"):
         Engine(scheduler="localhost")
+
+
+def test_a_local_cluster_has_a_dashboard_only_when_asked(monkeypatch):
+    from gyrodesign.sweeps import DASHBOARD_VARIABLE
+
+    texts = {}
+    for asked in (False, True):
+        said = []
+        run_sweep(slow_square, range(2), engine=Engine(1, dashboard=asked), progress=said.append)
+        texts[asked] = " ".join(said)
+    assert "dashboard http://" in texts[True] and "dashboard" not in texts[False]
+    monkeypatch.setenv(DASHBOARD_VARIABLE, "1")
+    assert Engine.of(2).dashboard
+    monkeypatch.setenv(DASHBOARD_VARIABLE, "0")
+    assert not Engine.of(2).dashboard
 
 
 def _scheduler_address(path: Path, timeout: float = 60.0) -> str:

@@ -44,6 +44,10 @@ def study_run(
                                 "study's settings.workers, 'auto': one per core)."),
     scheduler: str = typer.Option(None, help="A Dask scheduler address (tcp://HOST:PORT) to "
                                   "run a sweep's tasks on; default $GYRODESIGN_SCHEDULER."),
+    dashboard: bool = typer.Option(False, help="Start Dask's dashboard with a sweep's local "
+                                   "cluster, its address in the progress line (as "
+                                   "GYRODESIGN_DASHBOARD=1; off by default: it slows the "
+                                   "cluster's start by about 0.8 s)."),
 ) -> None:
     """Run a study: data (CSV/JSON, NetCDF for sweeps), figures (PNG) and summary.md with
     each claim met or not.
@@ -57,6 +61,11 @@ def study_run(
     from ..studies.kinds import progress_steps
     from ..studies.spec import parse_setting
 
+    if dashboard:        # read by every engine of this command (sweeps.Engine.of)
+        import os
+
+        from ..sweeps import DASHBOARD_VARIABLE
+        os.environ[DASHBOARD_VARIABLE] = "1"
     out_dir = output_folder(out) if out else None   # the default needs the study's name
     spec = load_study(shipped_file(file, "studies"), dict(parse_setting(text) for text in set_ or []), vehicle)
     out_dir = out_dir or output_folder(Path("results") / spec.name)
