@@ -271,12 +271,16 @@ def certify_box(cells: list[BoxCell], *, form: str, p_over_box: str = "multiline
 
     threads = min(len(groups), free_threads() if solver.upper() in SIDE_BY_SIDE else 1)
     progress(f"{len(groups)} LMI problems, {threads} at a time")
+    first = _least_stable_first(cells, groups) if threads > 1 else range(len(groups))
     # cvxpy's notes on its canonicalisation silenced here, in the calling thread: the
     # warning filters are global, and catch_warnings in threads side by side restores them
     # out of order
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)
-        outcomes = _side_by_side(solve, groups, threads, progress)
+        ordered = _side_by_side(solve, [groups[g] for g in first], threads, progress)
+    outcomes = [None] * len(groups)
+    for g, outcome in zip(first, ordered):
+        outcomes[g] = outcome
     cert = replace(cert, solve_time_s=time.perf_counter() - start)
     corners, statuses = [None] * len(cells), []
     for members, (found, status, sizes) in zip(groups, outcomes):
@@ -292,6 +296,25 @@ def certify_box(cells: list[BoxCell], *, form: str, p_over_box: str = "multiline
         return cert
     cert = replace(cert, P=np.array(corners))
     return replace(cert, check=verify_box(cert))
+
+
+def _least_stable_first(cells, groups) -> list[int]:
+    """The groups in the order to start them side by side: the least stable first, by the
+    largest real part of the closed loop at any corner of its cells (a corner's Bernstein
+    coefficients are the loop there).  The least stable group is the one likely infeasible,
+    and an infeasible problem takes Clarabel about 3x the iterations of a feasible one (36
+    against 12-13 on the bench's box): started last, it would run on alone at the end."""
+    def worst(cell):
+        dims = 2 + len(cell.box)
+
+        def at(M, pick):       # M at the corner pick (0: the low end, 1: the high end per axis)
+            return M[tuple(k * (size - 1) for k, size in zip(pick, M.shape[:dims]))]
+        try:
+            return max(np.linalg.eigvals(np.linalg.solve(at(cell.E, pick), at(cell.A, pick)))
+                       .real.max() for pick in np.ndindex((2,) * dims))
+        except np.linalg.LinAlgError:      # E singular at a corner: surely not proved
+            return np.inf
+    return sorted(range(len(groups)), key=lambda g: -max(worst(cells[i]) for i in groups[g]))
 
 
 def _side_by_side(solve, groups, threads: int, progress) -> list:

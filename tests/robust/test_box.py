@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 
 from gyrodesign.errors import ParameterError
 from gyrodesign.model import linearise, vehicle_model
-from gyrodesign.robust import bernstein
+from gyrodesign.robust import bernstein, box_lyapunov
 from gyrodesign.robust.box import BoxCell, box_form
 from gyrodesign.robust.box_certificate import (BoxScheduleCertificate, certify_over_box,
                                                verify_file)
@@ -145,11 +145,14 @@ def test_stable_for_every_frozen_parameter_but_not_quadratically_stable():
 def test_lmi_problems_side_by_side_give_the_answers_of_one_after_another(monkeypatch):
     """The groups of cells (one LMI problem each) solved on two threads and on one: the same
     P to the last bit, the same statuses and the same failing cells, in the groups' order;
-    the progress counts every problem."""
+    the progress counts every problem.  On two threads the least stable group starts first
+    (the saddle's; the others, all with eigenvalues of real part -c/2, in their order)."""
     stable = _oscillators(1.0, 9.0, 0.2, pieces=3)
     unstable = _oscillators(-2.0, -1.0, 0.2, pieces=1)[0]     # k < 0: a saddle, no P exists
     unstable = replace(unstable, box=((1.0, 2.0),))            # a sub-box of its own
     cells = stable[:2] + [unstable] + stable[2:]
+    groups = [[0], [1], [2], [3]]
+    assert box_lyapunov._least_stable_first(cells, groups) == [2, 0, 1, 3]
     answers = []
     for threads in ("1", "2"):
         monkeypatch.setenv("GYRODESIGN_THREADS", threads)
