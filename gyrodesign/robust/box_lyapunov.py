@@ -347,15 +347,20 @@ def _solve_group(cells, keys, cert: BoxCertificate, options: dict):
     shapes = [_corner_shape(c, cert.form, cert.p_over_box) for c in cells]
     unknowns = Unknowns([(n, n, True)] * len(order))
 
-    def all_blocks(*Ps):
-        P_of = dict(zip(order, Ps))
-        return [b for cell, corner, shape in zip(cells, keys, shapes)
-                for b in box_blocks(cell, _cell_corners(P_of, cell, corner, scales, shape,
-                                                        cert.p_over_box),
-                                    cert.decay, cert.jerk, cert.form != "frozen-speed",
-                                    cert.p_over_box == "dual")]
+    index = {key: v for v, key in enumerate(order)}
 
-    blocks = unknowns.affine(all_blocks, stacked=True)
+    def part(cell, corner, shape):        # a cell's blocks, of its corners' P alone
+        used = list(dict.fromkeys(corner.values()))
+
+        def blocks(*Ps):
+            P_of = dict(zip(used, Ps))
+            return box_blocks(cell, _cell_corners(P_of, cell, corner, scales, shape,
+                                                  cert.p_over_box),
+                              cert.decay, cert.jerk, cert.form != "frozen-speed",
+                              cert.p_over_box == "dual")
+        return blocks, [index[key] for key in used]
+
+    blocks = unknowns.affine_parts([part(*c) for c in zip(cells, keys, shapes)], stacked=True)
     eye = np.eye(n)
     problem = cp.Problem(cp.Minimize(0), [blocks << -cert.margin * eye]
                          + [p >> eye for p in unknowns.matrices])

@@ -58,33 +58,47 @@ class Unknowns:
         returns (``stacked``: one expression, the matrices along a leading axis, for a list
         of equal shapes); ``fn`` must be affine in its arguments and accept arrays batched
         over a leading axis (numpy broadcasting)."""
+        return self.affine_parts([(fn, range(len(self.shapes)))], stacked)
+
+    def affine_parts(self, parts, stacked: bool = False) -> list:
+        """``affine`` of a list of matrices made in parts: ``parts`` = [(fn, used), ...],
+        ``fn`` called with the unknowns of the indices ``used`` only, its matrices next in
+        the list.  Where each part reads a few unknowns (a cell's blocks its corners' P), the
+        map is found from those alone: on the jerk-bounded braking envelope (26 cells, 28
+        unknowns) a tenth of the evaluations of one function of every unknown."""
         import cvxpy as cp
 
-        zeros = [np.zeros((1, r, c)) for r, c, _ in self.shapes]
-        constant = [np.asarray(b, dtype=float) for b in fn(*zeros)]
-        c0 = np.concatenate([c.reshape(-1) for c in constant])   # every block's entries
-        rows, cols, values = [], [], []
-        for v, (basis, offset) in enumerate(zip(self.bases, self.offsets)):
-            args = list(zeros)
-            args[v] = basis
-            k = basis.shape[0]
-            # the entries of every block at each basis matrix of unknown v, less the
-            # constant: column offset + j of the map (one sparse pattern per unknown)
-            D = np.concatenate([np.broadcast_to(np.asarray(out, dtype=float) - c,
-                                                (k,) + c.shape[-2:]).reshape(k, -1)
-                                for out, c in zip(fn(*args), constant)], axis=1)
-            j, i = np.nonzero(D)
-            rows.append(i)
-            cols.append(j + offset)
-            values.append(D[j, i])
+        rows, cols, values, c0, constants, start = [], [], [], [], [], 0
+        for fn, used in parts:
+            used = list(used)
+            zeros = [np.zeros((1,) + self.shapes[u][:2]) for u in used]
+            constant = [np.asarray(b, dtype=float) for b in fn(*zeros)]
+            here = np.concatenate([c.reshape(-1) for c in constant])   # every block's entries
+            for position, v in enumerate(used):
+                args = list(zeros)
+                args[position] = basis = self.bases[v]
+                k = basis.shape[0]
+                # the entries of every block at each basis matrix of unknown v, less the
+                # constant: column offset + j of the map (one sparse pattern per unknown)
+                D = np.concatenate([np.broadcast_to(np.asarray(out, dtype=float) - c,
+                                                    (k,) + c.shape[-2:]).reshape(k, -1)
+                                    for out, c in zip(fn(*args), constant)], axis=1)
+                j, i = np.nonzero(D)
+                rows.append(i + start)
+                cols.append(j + self.offsets[v])
+                values.append(D[j, i])
+            c0.append(here)
+            constants += constant
+            start += here.size
+        c0 = np.concatenate(c0)
         L = sp.csr_matrix((np.concatenate(values), (np.concatenate(rows), np.concatenate(cols))),
                           shape=(c0.size, self.size))
         if stacked:
-            shape = (len(constant),) + constant[0].shape[-2:]
+            shape = (len(constants),) + constants[0].shape[-2:]
             return cp.reshape(L @ self.z + c0, shape, order="C")
-        ends = np.cumsum([0] + [c.size for c in constant])
+        ends = np.cumsum([0] + [c.size for c in constants])
         return [cp.reshape(L[a:b] @ self.z + c0[a:b], c.shape[-2:], order="C")
-                for a, b, c in zip(ends[:-1], ends[1:], constant)]
+                for a, b, c in zip(ends[:-1], ends[1:], constants)]
 
     def values(self) -> list[np.ndarray]:
         """The unknown matrices at the solution (symmetric ones exactly symmetric)."""
