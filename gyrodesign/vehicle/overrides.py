@@ -9,7 +9,6 @@ rotor; the scaled rotor of a sizing sweep is ``vehicle.rotor.with_scaled_rotor``
 
 from __future__ import annotations
 
-import copy
 import dataclasses
 import math
 from typing import Any
@@ -53,7 +52,9 @@ def with_overrides(vehicle: Vehicle, overrides: dict[str, Any]) -> Vehicle:
     if not isinstance(overrides, dict):
         raise ParameterError(f"overrides = {shown(overrides)}: must be a table of dotted vehicle "
                              "fields, e.g. { \"gyroscope.layout\" = \"twin\" }")
-    data = copy.deepcopy(vehicle_to_dict(vehicle))
+    # no copy needed: vehicle_to_dict builds new dicts and lists (a deepcopy of them was a
+    # fifth of this function's time, and a design map builds 1600 vehicles)
+    data = vehicle_to_dict(vehicle)
     for dotted, value in overrides.items():
         if dotted in DERIVED_FIELDS:
             DERIVED_FIELDS[dotted](data, value)

@@ -275,3 +275,22 @@ def test_cli_check_and_show(tmp_path):
     written = run_cli("vehicle", "show", "reference", "--out", str(tmp_path / "b.toml"))
     assert written.returncode == 0, written.stderr
     assert load_vehicle(tmp_path / "b.toml") == load_vehicle("reference")
+
+
+def test_the_file_dict_of_a_vehicle_shares_nothing_with_it():
+    """``with_overrides`` edits ``vehicle_to_dict``'s dict in place (no copy): every dict and
+    list in it must be new, so that editing it leaves the vehicle and the next dict alone."""
+    from gyrodesign.vehicle.overrides import with_overrides
+
+    bike = load_vehicle("reference")
+    first, second = vehicle_to_dict(bike), vehicle_to_dict(bike)
+
+    def containers(node):
+        if isinstance(node, (dict, list)):
+            yield node
+            for child in (node.values() if isinstance(node, dict) else node):
+                yield from containers(child)
+    assert not {id(c) for c in containers(first)} & {id(c) for c in containers(second)}
+    stiffer = with_overrides(bike, {"steering.damping": 9.0, "rear_frame.inertia":
+                                    [[40.0, 0.0, 0.0], [0.0, 50.0, 0.0], [0.0, 0.0, 30.0]]})
+    assert stiffer.steering.damping == 9.0 and vehicle_to_dict(bike) == second
