@@ -143,6 +143,12 @@ def _client(engine: Engine):
     spawn = "distributed.nanny.pre-spawn-environ"
     environ = {k: v for k, v in dask.config.get(spawn, {}).items()
                if k != "MALLOC_TRIM_THRESHOLD_"}
+    # A worker logs at INFO whatever silence_logs says (it reaches the nanny's logger only):
+    # every task that raised printed "distributed.worker - ERROR - Compute Failed" and its
+    # traceback, and a heartbeat cut by the cluster's close its own (seen in a bench run),
+    # beside the sweep's own report of the failure (TaskFailure).  Dask reads its logging
+    # level from the environment when the worker imports it.
+    environ["DASK_LOGGING__DISTRIBUTED"] = "critical"
     # LocalCluster's own silence_logs ends inside its close, before its event loop stops: a
     # connection to a killed worker that closes after that logs its traceback at INFO (seen
     # on a report stopped by SIGTERM).  This silence outlasts the loop.

@@ -16,3 +16,9 @@ def environment_variable(name: str):
     """The worker's value of the environment variable ``name`` (None if unset)."""
     import os
     return os.environ.get(name)
+
+
+def distributed_log_level(_=None) -> int:
+    """The level of the worker's ``distributed`` logger (what Dask's logs need to show)."""
+    import logging
+    return logging.getLogger("distributed").getEffectiveLevel()

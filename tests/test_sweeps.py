@@ -5,9 +5,9 @@ workers (0, 1, 2, 3: byte-identical NetCDF and CSV); a task that raises is named
 error while the others complete; a worker killed with SIGKILL mid-sweep loses nothing (a
 real ``dask scheduler`` and two ``dask worker`` processes); an interrupted command leaves no
 worker process behind and no data file; a design map whose row fails is a study not met;
-local workers start without Dask's MALLOC_TRIM_THRESHOLD_; what Dask logs while the local
-cluster closes stays quiet; lazy tasks are built once each, in order; a local cluster starts
-Dask's dashboard only when asked."""
+local workers start without Dask's MALLOC_TRIM_THRESHOLD_ and keep Dask's logs to
+themselves; what Dask logs while the local cluster closes stays quiet; lazy tasks are built
+once each, in order; a local cluster starts Dask's dashboard only when asked."""
 
 import os
 import signal
@@ -28,7 +28,7 @@ from gyrodesign.studies import load_study, run_study
 from gyrodesign.studies.outputs import netcdf_bytes
 from gyrodesign.sweeps import Engine, Tasks, run_sweep
 from gyrodesign.vehicle.overrides import with_overrides
-from tests.sweep_tasks import environment_variable, slow_square
+from tests.sweep_tasks import distributed_log_level, environment_variable, slow_square
 
 ROOT = Path(__file__).resolve().parents[1]
 X, Y = "gyroscope.angular_momentum", "gyroscope.swing_stiffness"
@@ -57,6 +57,17 @@ def test_a_failing_task_is_named_and_the_others_complete(workers):
     assert "ValueError: thirteen is refused" in sweep.failures[0].error
     assert [v for i, v in enumerate(sweep.values) if i != 13] == \
         [i * i for i in range(16) if i != 13] and sweep.values[13] is None
+
+
+def test_a_local_worker_keeps_dasks_logs_to_itself(capfd):
+    """A task that raises is reported by the sweep (above); its worker prints nothing of its
+    own (Dask's "Compute Failed" and traceback), nor does a heartbeat cut by the close."""
+    import logging
+
+    sweep = run_sweep(slow_square, range(12, 15), engine=Engine(1))
+    assert [f.task for f in sweep.failures] == ["task 2"]
+    assert "Compute Failed" not in capfd.readouterr().err
+    assert run_sweep(distributed_log_level, [0], engine=Engine(1)).values == (logging.CRITICAL,)
 
 
 def test_a_failed_row_of_a_design_map_is_a_study_not_met(monkeypatch, tmp_path):
