@@ -37,7 +37,8 @@ from dataclasses import dataclass
 from .errors import ParameterError
 from .processes import one_thread_each
 
-__all__ = ["DASHBOARD_VARIABLE", "SCHEDULER_VARIABLE", "Engine", "Sweep", "TaskFailure", "Tasks", "run_sweep"]
+__all__ = ["DASHBOARD_VARIABLE", "SCHEDULER_VARIABLE", "Engine", "Sweep", "TaskFailure", "Tasks",
+           "run_sweep"]
 
 SCHEDULER_VARIABLE = "GYRODESIGN_SCHEDULER"
 DASHBOARD_VARIABLE = "GYRODESIGN_DASHBOARD"     # "1": local clusters start Dask's dashboard

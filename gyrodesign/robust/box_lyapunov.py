@@ -8,8 +8,9 @@ is a Lyapunov function when
     A^T P E + E^T P A + E^T (a_x dP/du + a_x' dP/da + 2 alpha P) E <= -eps I
 
 on the whole cell (V' = z^T (...) z since E' = 0: rho does not move).  E is nonsingular on
-the cell where det E > 0, which is proved by its Bernstein coefficients (``box.nonsingular``).  With no
-uncertain parameter E = I and this is the inequality of ``lyapunov.py``.
+the cell where det E > 0, which is proved by its Bernstein coefficients
+(``box.nonsingular``).  With no uncertain parameter E = I and this is the inequality of
+``lyapunov.py``.
 
 P on a cell is given by its values at the cell's corners: affine in u (between the speed
 nodes, continuous along speed: u moves), bilinear in (u, a_x) with a jerk bound (continuous
@@ -249,7 +250,8 @@ def certify_box(cells: list[BoxCell], *, form: str, p_over_box: str = "multiline
     ``solver_options`` go to the solver on top of ours; a ``time_limit_secs`` among them is
     one budget of wall-clock time for all the groups (a group it stops is "unknown").  The
     groups are solved side by side on ``processes.free_threads()`` threads with a solver of
-    ``SIDE_BY_SIDE``, else one after another."""
+    ``SIDE_BY_SIDE``, else one after another; the least stable group starts first
+    (``_least_stable_first``)."""
     if form not in BOX_FORMS or p_over_box not in P_OVER_BOX:
         raise ParameterError(f"form = {form!r}, p_over_box = {p_over_box!r}: must be one of "
                              f"{', '.join(BOX_FORMS)} and of {', '.join(P_OVER_BOX)}")
@@ -271,7 +273,7 @@ def certify_box(cells: list[BoxCell], *, form: str, p_over_box: str = "multiline
 
     threads = min(len(groups), free_threads() if solver.upper() in SIDE_BY_SIDE else 1)
     progress(f"{len(groups)} LMI problems, {threads} at a time")
-    first = _least_stable_first(cells, groups) if threads > 1 else range(len(groups))
+    first = _least_stable_first(cells, groups)
     # cvxpy's notes on its canonicalisation silenced here, in the calling thread: the
     # warning filters are global, and catch_warnings in threads side by side restores them
     # out of order
@@ -299,11 +301,11 @@ def certify_box(cells: list[BoxCell], *, form: str, p_over_box: str = "multiline
 
 
 def _least_stable_first(cells, groups) -> list[int]:
-    """The groups in the order to start them side by side: the least stable first, by the
-    largest real part of the closed loop at any corner of its cells (a corner's Bernstein
-    coefficients are the loop there).  The least stable group is the one likely infeasible,
-    and an infeasible problem takes Clarabel about 3x the iterations of a feasible one (36
-    against 12-13 on the bench's box): started last, it would run on alone at the end."""
+    """The groups in the order to start them: the least stable first, by the largest real
+    part of the closed loop at any corner of its cells (a corner's Bernstein coefficients
+    are the loop there).  The least stable group is the one likely infeasible, and an
+    infeasible problem takes Clarabel about 3x the iterations of a feasible one (36 against
+    12-13 on the bench's box): started last, it would run on alone at the end."""
     def worst(cell):
         dims = 2 + len(cell.box)
 
