@@ -343,7 +343,7 @@ def _design_map_rows(vehicle) -> list[BenchRow]:
     # best of two rounds: one run of each side took 9.8 then 14.1 s in two bench runs
     t = _interleaved({"two": lambda: run(2), "one": lambda: run(1), "here": loop}, 2)
     two, one, here = (t[k][0] for k in ("two", "one", "here"))
-    task = ([make(xv, y[0]) for xv in x], speeds, True)     # a row: every task is this size
+    task = (make, x, y[0], None, speeds, True)     # a row (its vehicles built on the worker)
     size = len(cloudpickle.dumps(task)) / 1024
     per_point = 1e3 * here.wall_s / MAP_POINTS ** 2
     name = (f"design map {MAP_POINTS} x {MAP_POINTS} x {MAP_SPEEDS} speeds ({per_point:.1f} ms "

@@ -116,9 +116,12 @@ def worst_damping(vehicle: Vehicle, speeds, oscillatory_only: bool = True,
 
 
 def _row(task) -> list[tuple[float, float]]:
-    """A sweep's task: ``worst_damping`` of each vehicle of one row of the grid."""
-    vehicles, speeds, oscillatory_only = task
-    return [worst_damping(v, speeds, oscillatory_only) for v in vehicles]
+    """A sweep's task: ``worst_damping`` of each vehicle of one row of the grid, the vehicles
+    built here, on the worker: built in the command's process they took 0.8 s of its CPU from
+    two workers on two cores (the 40 x 40 map), and 40 vehicles to pickle per task."""
+    make_vehicle, x, yv, zv, speeds, oscillatory_only = task
+    return [worst_damping(make_vehicle(xv, yv) if zv is None else make_vehicle(xv, yv, zv),
+                          speeds, oscillatory_only) for xv in x]
 
 
 def design_map(make_vehicle, x_field: str, x, y_field: str, y, speeds,
@@ -127,16 +130,16 @@ def design_map(make_vehicle, x_field: str, x, y_field: str, y, speeds,
                z=None) -> DesignMap:
     """Evaluate ``make_vehicle(xv, yv)`` on the grid (with ``z_field``, ``make_vehicle(xv,
     yv, zv)`` on the (z, y, x) grid), a row per task on ``engine`` (default: in this
-    process); ``progress(text)`` after each row."""
+    process), where the task runs (a closure travels: Dask pickles it with cloudpickle);
+    ``progress(text)`` after each row."""
     x, y = np.asarray(x, float), np.asarray(y, float)
     speeds = np.asarray(speeds, float)
     layers = [None] if z_field is None else list(np.asarray(z, float))
     rows = [(zv, yv) for zv in layers for yv in y]
 
-    def task(j):             # a row, built when the sweep comes to it (sweeps.Tasks)
+    def task(j):             # a row: how to build its vehicles, and the values
         zv, yv = rows[j]
-        return ([make_vehicle(xv, yv) if zv is None else make_vehicle(xv, yv, zv) for xv in x],
-                speeds, oscillatory_only)
+        return make_vehicle, x, yv, zv, speeds, oscillatory_only
 
     def describe(j):
         zv, yv = rows[j]
