@@ -41,7 +41,6 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-import scipy.optimize
 
 from ..errors import ParameterError
 from ..model.parameters import flatten
@@ -433,6 +432,8 @@ def calibrate(vehicle, fields, targets, *, starts: int = 3, seed: int = 0,
     rng = np.random.default_rng(seed)
     guesses = [np.clip(problem.z(start), low, high)]
     guesses += [rng.uniform(low, high) for _ in range(max(starts, 1) - 1)]
+    import scipy.optimize   # lazy on purpose: 0.5 s of every study's start, for this fit
+
     best, message = None, ""
     # exact: the residuals with their Jacobian in one evaluation (the critical speeds'
     # Newton steps compute the eigenvector sensitivities either way), kept for the jac call

@@ -25,7 +25,6 @@ over 0.5-80 m/s, Fig. 5a); gyrodesign's reference has its capsize unstable up to
 from __future__ import annotations
 
 import numpy as np
-import scipy.optimize
 
 from ..model import linearise, vehicle_model
 from ..stabilisers.passive import with_stabiliser
@@ -46,6 +45,8 @@ def steady_turn_speeds(vehicle, speeds, acceleration: float = 0.0, xtol: float =
         A = linearise(model, np.atleast_1d(u), acceleration).A
         sign, logdet = np.linalg.slogdet(A)
         return sign * np.exp(logdet / A.shape[-1])
+
+    import scipy.optimize   # lazy on purpose: 0.5 s of every study's start, for this root
 
     values = stiffness(grid)
     crossings = np.nonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)[0]

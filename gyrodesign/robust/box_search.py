@@ -22,7 +22,6 @@ import itertools
 
 import numpy as np
 import scipy.linalg
-from scipy.optimize import minimize
 
 from ..stabilisers.active import CONTROLLED_STATES
 from .box import BoxForm, monomials
@@ -95,6 +94,8 @@ def find_box_counterexample(vehicle, schedule, region: Region, form: BoxForm, sp
     low, high = region.acceleration_range
     if not low <= 0.0 <= high:
         return None
+    from scipy.optimize import minimize   # lazy on purpose: 0.5 s of every study's start
+
     k = len(form.uncertainty)
     spans = list(spans) or [(*region.speed_range, ((0.0, 1.0),) * k)]
     best = None

@@ -24,7 +24,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from ..model import linearise, vehicle_model
 from ..stabilisers.active import GainSchedule, active_vehicle, closed_loop
@@ -117,6 +116,8 @@ def find_counterexample(vehicle, schedule: GainSchedule, region: Region, cells=(
     low, high = region.acceleration_range
     if not low <= 0.0 <= high:
         return None
+    from scipy.optimize import minimize_scalar   # lazy on purpose: 0.5 s of a study's start
+
     model = _loop(vehicle)
     spans = sorted({(float(c[0]), float(c[1])) for c in cells}) or [region.speed_range]
     best = None

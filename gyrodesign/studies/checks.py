@@ -15,7 +15,6 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 import numpy as np
-from scipy.optimize import linear_sum_assignment
 
 from ..analysis import vehicle_modes
 from ..analysis.design_map import worst_damping
@@ -243,6 +242,8 @@ def frequency_at(ctx, claim, *, variant: str, mode: str, speed: float, paper_hz:
 
 def same_eigenvalues(ctx, claim, *, variant: str, other: str, tolerance: float = 0.01):
     """Every eigenvalue of ``variant`` matches one of ``other`` at every speed (relative)."""
+    from scipy.optimize import linear_sum_assignment   # lazy on purpose: 0.5 s of every study's start
+
     a, b = ctx.sweep(variant).all_eigenvalues, ctx.sweep(other).all_eigenvalues
     worst = 0.0
     for ea, eb in zip(a, b):

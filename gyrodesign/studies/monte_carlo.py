@@ -22,7 +22,6 @@ import json
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.stats import qmc
 
 from ..errors import ParameterError
 from .. import plots
@@ -47,6 +46,8 @@ def box_samples(k: int, count: int, sampler: str, seed: int) -> np.ndarray:
     """``count`` points of [0, 1]^k (rows), reproducible from ``seed``."""
     if sampler not in SAMPLERS:
         raise ParameterError(f"sampler = {sampler!r}: must be one of {', '.join(SAMPLERS)}")
+    from scipy.stats import qmc   # lazy on purpose: scipy.stats was 0.5 s of every study's start
+
     if sampler == "sobol":       # a power of 2 keeps the sequence balanced: its first count
         power = max(0, (count - 1).bit_length())
         return qmc.Sobol(d=k, scramble=True, seed=seed).random_base2(power)[:count]
