@@ -117,8 +117,9 @@ def worst_damping(vehicle: Vehicle, speeds, oscillatory_only: bool = True,
 
 def _row(task) -> list[tuple[float, float]]:
     """A sweep's task: ``worst_damping`` of each vehicle of one row of the grid, the vehicles
-    built here, on the worker: built in the command's process they took 0.8 s of its CPU from
-    two workers on two cores (the 40 x 40 map), and 40 vehicles to pickle per task."""
+    built here, on the worker.  Built in the command's process, they took most of its 2.0-2.6 s
+    of CPU beside two workers on two cores in the 40 x 40 map (0.5 s now), and 46 kB a task to
+    pickle (5 kB now)."""
     make_vehicle, x, yv, zv, speeds, oscillatory_only = task
     return [worst_damping(make_vehicle(xv, yv) if zv is None else make_vehicle(xv, yv, zv),
                           speeds, oscillatory_only) for xv in x]
