@@ -86,6 +86,17 @@ def test_a_failed_row_of_a_design_map_is_a_study_not_met(monkeypatch, tmp_path):
     assert (tmp_path / "design_map.nc").is_file()        # the other rows are written
 
 
+def test_a_value_the_vehicle_refuses_stops_a_design_map_before_any_task(reference, monkeypatch):
+    """The rows' vehicles are built on the workers; the grid's corners are built first, in
+    the caller's process, so a refused value is one error and no row is computed."""
+    computed = []
+    monkeypatch.setattr(design_map_module, "worst_damping", lambda *a, **k: computed.append(a))
+    with pytest.raises(ParameterError, match="swing_stiffness"):
+        design_map(lambda x, y: with_overrides(reference, {X: x, Y: y}), X, [40.0, 100.0],
+                   Y, [0.0, 150.0, -300.0], np.linspace(10.0, 80.0, 4), engine=Engine(0))
+    assert computed == []
+
+
 def test_bad_engine_settings_are_refused():
     with pytest.raises(ParameterError, match="workers = -1"):
         Engine(-1)

@@ -17,6 +17,7 @@ with the two fields as coordinates and units as attributes), written as NetCDF.
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass
 
 import numpy as np
@@ -137,6 +138,11 @@ def design_map(make_vehicle, x_field: str, x, y_field: str, y, speeds,
     speeds = np.asarray(speeds, float)
     layers = [None] if z_field is None else list(np.asarray(z, float))
     rows = [(zv, yv) for zv in layers for yv in y]
+    ends = [{v[0], v[-1]} if len(v) else set() for v in (layers, y, x)]
+    for zv, yv, xv in itertools.product(*ends):
+        # the grid's corners built here: a field or a value the vehicle refuses is one
+        # ParameterError before any task runs, not every row failing on the workers
+        make_vehicle(xv, yv) if zv is None else make_vehicle(xv, yv, zv)
 
     def task(j):             # a row: how to build its vehicles, and the values
         zv, yv = rows[j]
