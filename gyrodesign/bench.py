@@ -319,11 +319,25 @@ def _rows(vehicle_name: str, speeds: int, repeats: int) -> list[BenchRow]:
 MAP_POINTS, MAP_SPEEDS = 40, 200      # issue 21's design map: 40 x 40 points x 200 speeds
 
 
+def _peak_mib(fn) -> float:
+    """The peak of the memory Python and numpy allocate while ``fn`` runs, MiB (tracemalloc:
+    CasADi's own C++ allocations are not traced)."""
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        fn()
+        return tracemalloc.get_traced_memory()[1] / 2 ** 20
+    finally:
+        tracemalloc.stop()
+
+
 def _design_map_rows(vehicle) -> list[BenchRow]:
     """The 40 x 40 design map at 200 speeds (I_g Omega x k_s, the passive unit) on the sweep
     engine with two local Dask workers against one, and one worker against the plain loop in
     this process on one core, as a worker has it (the engine's overhead); the time per design
-    point and the largest task's pickled size in the task's name."""
+    point, the largest task's pickled size and its peak memory in the task's name (every
+    task is a row of the same size)."""
     import cloudpickle
 
     passive = with_stabiliser(vehicle, "passive")
@@ -345,9 +359,11 @@ def _design_map_rows(vehicle) -> list[BenchRow]:
     two, one, here = (t[k][0] for k in ("two", "one", "here"))
     task = (make, x, y[0], None, speeds, True)     # a row (its vehicles built on the worker)
     size = len(cloudpickle.dumps(task)) / 1024
+    peak = _peak_mib(lambda: design_map(make, fields[0], x, fields[1], y[:1], speeds))
     per_point = 1e3 * here.wall_s / MAP_POINTS ** 2
     name = (f"design map {MAP_POINTS} x {MAP_POINTS} x {MAP_SPEEDS} speeds ({per_point:.1f} ms "
-            f"a point on one core; a task, one row, {size:.0f} kB pickled)")
+            f"a point on one core; a task, one row, {size:.0f} kB pickled, {peak:.1f} MiB "
+            "at its peak)")
     return [BenchRow(name, "the sweep engine, two local Dask workers", two,
                      "one local Dask worker", one),
             BenchRow(name, "the sweep engine, one local Dask worker", one,
