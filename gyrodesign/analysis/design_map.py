@@ -122,8 +122,13 @@ def _row(task) -> list[tuple[float, float]]:
     of CPU beside two workers on two cores in the 40 x 40 map (0.5 s now), and 46 kB a task to
     pickle (5 kB now)."""
     make_vehicle, x, yv, zv, speeds, oscillatory_only = task
-    return [worst_damping(make_vehicle(xv, yv) if zv is None else make_vehicle(xv, yv, zv),
-                          speeds, oscillatory_only) for xv in x]
+    return [worst_damping(_vehicle(make_vehicle, xv, yv, zv), speeds, oscillatory_only)
+            for xv in x]
+
+
+def _vehicle(make_vehicle, xv, yv, zv):
+    """The vehicle at a grid point: ``make_vehicle(xv, yv)``, or with a third field's zv."""
+    return make_vehicle(xv, yv) if zv is None else make_vehicle(xv, yv, zv)
 
 
 def design_map(make_vehicle, x_field: str, x, y_field: str, y, speeds,
@@ -142,7 +147,7 @@ def design_map(make_vehicle, x_field: str, x, y_field: str, y, speeds,
     for zv, yv, xv in itertools.product(*ends):
         # the grid's corners built here: a field or a value the vehicle refuses is one
         # ParameterError before any task runs, not every row failing on the workers
-        make_vehicle(xv, yv) if zv is None else make_vehicle(xv, yv, zv)
+        _vehicle(make_vehicle, xv, yv, zv)
 
     def task(j):             # a row: how to build its vehicles, and the values
         zv, yv = rows[j]

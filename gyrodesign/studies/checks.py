@@ -242,7 +242,7 @@ def frequency_at(ctx, claim, *, variant: str, mode: str, speed: float, paper_hz:
 
 def same_eigenvalues(ctx, claim, *, variant: str, other: str, tolerance: float = 0.01):
     """Every eigenvalue of ``variant`` matches one of ``other`` at every speed (relative)."""
-    from scipy.optimize import linear_sum_assignment   # lazy on purpose: 0.5 s of every study's start
+    from scipy.optimize import linear_sum_assignment   # lazy on purpose: 0.5 s of a study's start
 
     a, b = ctx.sweep(variant).all_eigenvalues, ctx.sweep(other).all_eigenvalues
     worst = 0.0
