@@ -14,6 +14,7 @@ from __future__ import annotations
 import dataclasses
 import gc
 import math
+import multiprocessing
 import os
 import platform
 import shutil
@@ -26,7 +27,7 @@ import numpy as np
 
 from .analysis import vehicle_modes
 from .analysis.calibration import calibrate
-from .analysis.design_map import design_map
+from .analysis.design_map import damping_row, design_map
 from .analysis.eig import stacked_eigvals
 from .export import write_controller_library
 from .export.c_library import operation_count
@@ -39,7 +40,7 @@ from .model.parameters import flatten
 from .optimal import Collocation, solve, standstill_recovery
 from .optimal.guess import initial_guess
 from .optimal.transcription import forget_transcriptions
-from .processes import THREADS_VARIABLE, environment
+from .processes import THREADS_VARIABLE, call_pickled, environment, one_thread_each
 from .problems.calibration import load_calibration
 from .robust.lpv import closed_loop_cells, lpv_form
 from .robust.box_certificate import certify_over_box
@@ -51,7 +52,8 @@ from .simulation.integrate import closed_loop_expressions, forget_compiled
 from .stabilisers import with_stabiliser
 from .stabilisers.active import active_vehicle, named_schedule, table2_schedule
 from .stabilisers.discrete import discrete_controller
-from .studies.monte_carlo import run_monte_carlo
+from .simulation.batch import run_samples
+from .studies.monte_carlo import box_samples, run_monte_carlo, sample_chunks
 from .sweeps import Engine
 from .vehicle import load_vehicle
 from .vehicle.overrides import with_overrides, with_rider_lean
@@ -310,7 +312,7 @@ def _rows(vehicle_name: str, speeds: int, repeats: int) -> list[BenchRow]:
         *cert_rows,
         *ocp_rows,
         *_calibration_rows(slow),
-        _monte_carlo_row(vehicle),
+        *_monte_carlo_rows(vehicle),
         *_design_map_rows(vehicle),
         *_controller_rows(vehicle, repeats),
     ]
@@ -334,10 +336,11 @@ def _peak_mib(fn) -> float:
 
 def _design_map_rows(vehicle) -> list[BenchRow]:
     """The 40 x 40 design map at 200 speeds (I_g Omega x k_s, the passive unit) on the sweep
-    engine with two local Dask workers against one, and one worker against the plain loop in
-    this process on one core, as a worker has it (the engine's overhead); the time per design
-    point, the largest task's pickled size and its peak memory in the task's name (every
-    task is a row of the same size)."""
+    engine with two local Dask workers against one and against a standard-library pool
+    (``_engine_rows``), and one worker against the plain loop in this process on one core,
+    as a worker has it (the engine's overhead); the time per design point, the largest
+    task's pickled size and its peak memory in the task's name (every task is a row of the
+    same size)."""
     import cloudpickle
 
     passive = with_stabiliser(vehicle, "passive")
@@ -354,20 +357,48 @@ def _design_map_rows(vehicle) -> list[BenchRow]:
     def loop():
         with environment({THREADS_VARIABLE: "1"}):   # on one core, as one worker has
             return run(0)
+    rows = [(make, x, yv, None, speeds, True) for yv in y]   # design_map's tasks
     # best of two rounds: one run of each side took 9.8 then 14.1 s in two bench runs
-    t = _interleaved({"two": lambda: run(2), "one": lambda: run(1), "here": loop}, 2)
-    two, one, here = (t[k][0] for k in ("two", "one", "here"))
-    task = (make, x, y[0], None, speeds, True)     # a row (its vehicles built on the worker)
-    size = len(cloudpickle.dumps(task)) / 1024
+    t = _interleaved({"two": lambda: run(2), "one": lambda: run(1), "here": loop,
+                      "pool two": lambda: _process_pool(damping_row, rows, 2),
+                      "pool one": lambda: _process_pool(damping_row, rows, 1)}, 2)
+    t = {side: timing for side, (timing, _) in t.items()}
+    size = len(cloudpickle.dumps(rows[0])) / 1024       # a row (its vehicles built remotely)
     peak = _peak_mib(lambda: design_map(make, fields[0], x, fields[1], y[:1], speeds))
-    per_point = 1e3 * here.wall_s / MAP_POINTS ** 2
+    per_point = 1e3 * t["here"].wall_s / MAP_POINTS ** 2
     name = (f"design map {MAP_POINTS} x {MAP_POINTS} x {MAP_SPEEDS} speeds ({per_point:.1f} ms "
             f"a point on one core; a task, one row, {size:.0f} kB pickled, {peak:.1f} MiB "
             "at its peak)")
-    return [BenchRow(name, "the sweep engine, two local Dask workers", two,
-                     "one local Dask worker", one),
-            BenchRow(name, "the sweep engine, one local Dask worker", one,
-                     "the plain loop in this process, on one core (no engine)", here)]
+    return [*_engine_rows(name, t),
+            BenchRow(name, "the sweep engine, one local Dask worker", t["one"],
+                     "the plain loop in this process, on one core (no engine)", t["here"])]
+
+
+def _process_pool(fn, tasks, workers: int) -> list:
+    """``fn`` of every task, in order, on a standard-library pool of ``workers`` spawned
+    processes with one thread each, started and stopped here as the engine's local cluster
+    is: the obvious alternative to the sweep engine on one machine."""
+    import cloudpickle
+    from concurrent.futures import ProcessPoolExecutor
+
+    with one_thread_each(), ProcessPoolExecutor(
+            workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        return list(pool.map(call_pickled, [cloudpickle.dumps((fn, task)) for task in tasks]))
+
+
+def _engine_rows(task: str, t: dict) -> list[BenchRow]:
+    """A sweep's rows from the times ``t`` of its sides "two" and "one" (Dask workers) and
+    "pool two" and "pool one" (``_process_pool``): two workers against one; the engine
+    against the standard library's pool, two processes each; and what a second process gains
+    on this machine without Dask (the ceiling of the first row)."""
+    engine, pool = "the sweep engine, {} local Dask worker{}", "a standard-library pool of {}"
+    return [BenchRow(task, engine.format("two", "s"), t["two"], engine.format("one", ""),
+                     t["one"]),
+            BenchRow(task, engine.format("two", "s"), t["two"],
+                     pool.format("two processes (concurrent.futures)"), t["pool two"]),
+            BenchRow(task, pool.format("two processes"), t["pool two"],
+                     pool.format("one process (what a second core gives without Dask)"),
+                     t["pool one"])]
 
 
 def _controller_rows(vehicle, repeats: int, calls: int = 200000) -> list[BenchRow]:
@@ -493,14 +524,17 @@ def _box_certificate_row(active, schedule) -> BenchRow:
 MONTE_CARLO_SAMPLES = 256     # the shipped study's
 
 
-def _monte_carlo_row(vehicle) -> BenchRow:
+def _monte_carlo_rows(vehicle) -> list[BenchRow]:
     """The Monte-Carlo study's samples (the 40 deg corner, Table 2, the box of BENCH_BOX) on
-    two local worker processes against one; the same rows either way (tested)."""
+    two local worker processes against one, and against a standard-library pool
+    (``_engine_rows``); the same rows either way (tested)."""
     active = _paper_like(vehicle)
     schedule = table2_schedule(active)
     box = Uncertainty(tuple(parse_uncertain(spec, active) for spec in BENCH_BOX))
     manoeuvre = cornering(15.0, 40.0, 5.0)
     rider = tune_rider(active, 15.0, schedule)
+    tasks = sample_chunks(active, schedule, box, manoeuvre, rider,
+                          box_samples(len(box), MONTE_CARLO_SAMPLES, "sobol", 0), 100)
 
     def run(workers):
         return run_monte_carlo(active, schedule, box, manoeuvre, rider,
@@ -508,11 +542,12 @@ def _monte_carlo_row(vehicle) -> BenchRow:
     # the engine's first import (dask.distributed, a second or more) is once a process: here,
     # not in whichever side runs first (the first row to start a cluster)
     import dask.distributed  # noqa: F401
-    two = _best(lambda: run(2), 1)
-    one = _best(lambda: run(1), 1)
-    return BenchRow(f"Monte Carlo: {MONTE_CARLO_SAMPLES} vehicles of the box through the 40 deg "
-                    "corner", "the sweep engine, two local Dask workers (each builds its "
-                    "simulator)", two, "one local Dask worker", one)
+    t = _interleaved({"two": lambda: run(2), "one": lambda: run(1),
+                      "pool two": lambda: _process_pool(run_samples, tasks, 2),
+                      "pool one": lambda: _process_pool(run_samples, tasks, 1)}, 1)
+    return _engine_rows(f"Monte Carlo: {MONTE_CARLO_SAMPLES} vehicles of the box through the "
+                        "40 deg corner (each worker builds its simulator)",
+                        {side: timing for side, (timing, _) in t.items()})
 
 
 def _ocp_rows(intervals: int = 200, repeats: int = 1) -> list[BenchRow]:

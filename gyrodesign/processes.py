@@ -10,10 +10,11 @@ from __future__ import annotations
 
 import contextlib
 import os
+import pickle
 
 from .errors import ParameterError
 
-__all__ = ["THREADS_VARIABLE", "THREAD_LIMITS", "environment", "free_threads",
+__all__ = ["THREADS_VARIABLE", "THREAD_LIMITS", "call_pickled", "environment", "free_threads",
            "one_thread_each"]
 
 THREADS_VARIABLE = "GYRODESIGN_THREADS"
@@ -61,3 +62,11 @@ def free_threads(most: int = 2) -> int:
     cores = os.cpu_count() or 1
     others = max(0.0, os.getloadavg()[0] - 1.0) if hasattr(os, "getloadavg") else 0.0
     return max(1, min(most, cores, round(cores - others)))
+
+
+def call_pickled(payload: bytes):
+    """``fn(arg)`` of a cloudpickled ``(fn, arg)``: how a process pool of the standard library,
+    which pickles a function by its name, runs a closure (the bench's plain-process side of
+    the sweep engine; cloudpickle's output is read by ``pickle`` itself)."""
+    fn, arg = pickle.loads(payload)
+    return fn(arg)

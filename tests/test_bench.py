@@ -1,5 +1,6 @@
 """The bench's timing (gyrodesign/bench.py): the sides of a row run in turn, a short side is
-timed over a loop of calls, and a side stopped at its budget is not run again.  Nothing
+timed over a loop of calls, and a side stopped at its budget is not run again; the
+standard-library pool it sets against the sweep engine computes what it is given.  Nothing
 here asserts a time: the functions count their calls."""
 
 import math
@@ -90,3 +91,19 @@ def test_the_bench_empties_only_its_own_scratch_cache(monkeypatch, tmp_path):
     monkeypatch.setenv(bench.native.CACHE_VARIABLE, str(scratch))
     assert bench._compiled_from_nothing(lambda: "ran") == "ran"
     assert not scratch.exists()
+
+
+def test_the_standard_library_pool_runs_a_closure_on_its_processes_in_task_order():
+    """The engine's plain-process alternative (bench._process_pool) gives each task's value in
+    task order, computed in other processes with one BLAS thread each: a closure travels as
+    it does to a Dask worker."""
+    import os
+
+    scale = 3.0
+
+    def work(task):
+        return task, scale * task, os.getpid(), os.environ.get("OPENBLAS_NUM_THREADS")
+    out = bench._process_pool(work, list(range(7)), 2)
+    assert [(t, s) for t, s, _, _ in out] == [(t, scale * t) for t in range(7)]
+    assert os.getpid() not in {pid for _, _, pid, _ in out}
+    assert {threads for *_, threads in out} == {os.environ.get("OPENBLAS_NUM_THREADS", "1")}

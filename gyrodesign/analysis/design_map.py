@@ -29,7 +29,7 @@ from ..vehicle.io import field_unit
 from ..vehicle.parameters import Vehicle
 from .eig import stacked_eigvals
 
-__all__ = ["DesignMap", "design_map", "oscillatory", "spectrum", "worst_damping"]
+__all__ = ["DesignMap", "damping_row", "design_map", "oscillatory", "spectrum", "worst_damping"]
 
 _NEUTRAL = 1e-6
 _OSCILLATORY_HZ = 0.05
@@ -116,7 +116,7 @@ def worst_damping(vehicle: Vehicle, speeds, oscillatory_only: bool = True,
     return float(zeta.min()), float(ev.real.max())
 
 
-def _row(task) -> list[tuple[float, float]]:
+def damping_row(task) -> list[tuple[float, float]]:
     """A sweep's task: ``worst_damping`` of each vehicle of one row of the grid, the vehicles
     built here, on the worker.  Built in the command's process, they took most of its 2.0-2.6 s
     of CPU beside two workers on two cores in the 40 x 40 map (0.5 s now), and 46 kB a task to
@@ -156,7 +156,8 @@ def design_map(make_vehicle, x_field: str, x, y_field: str, y, speeds,
     def describe(j):
         zv, yv = rows[j]
         return f"the row {y_field} = {yv:g}" + ("" if zv is None else f", {z_field} = {zv:g}")
-    sweep = run_sweep(_row, Tasks(len(rows), task), engine=Engine(0) if engine is None else engine,
+    sweep = run_sweep(damping_row, Tasks(len(rows), task),
+                      engine=Engine(0) if engine is None else engine,
                       name="row", describe=describe, progress=progress)
     zeta, real = np.full((len(rows), x.size), np.nan), np.full((len(rows), x.size), np.nan)
     for j, row in enumerate(sweep.values):

@@ -35,8 +35,7 @@ from ..vehicle.io import field_unit
 from .outputs import KindResult, netcdf_bytes, slug
 
 __all__ = ["SAMPLERS", "MonteCarlo", "box_samples", "manoeuvre_of", "monte_carlo_steps",
-           "run_monte_carlo",
-           "run_monte_carlo_study"]
+           "run_monte_carlo", "run_monte_carlo_study", "sample_chunks"]
 
 SAMPLERS = ("sobol", "latin_hypercube")
 _CHUNK = 4          # samples per task: large enough that process overhead stays small
@@ -114,6 +113,19 @@ class MonteCarlo:
                                                       for q in quantiles}}
 
 
+def sample_chunks(vehicle, schedule, uncertainty: Uncertainty, manoeuvre, rider, points,
+                  samples_per_second: int) -> Tasks:
+    """The tasks of a Monte-Carlo sweep (``simulation.batch.run_samples``): chunks of
+    ``_CHUNK`` of the ``points`` of the unit box, each sample its index, its values and its
+    vehicle, with the manoeuvre, rider, schedule and output rate; a chunk is built when the
+    sweep comes to it (``sweeps.Tasks``)."""
+    def chunk(k):
+        samples = [(i, uncertainty.values_at(points[i]), uncertainty.vehicle_at(vehicle, points[i]))
+                   for i in range(k * _CHUNK, min((k + 1) * _CHUNK, len(points)))]
+        return samples, manoeuvre, rider, schedule, samples_per_second
+    return Tasks(-(-len(points) // _CHUNK), chunk)
+
+
 def run_monte_carlo(vehicle, schedule, uncertainty: Uncertainty, manoeuvre, rider, *,
                     samples: int = 256, sampler: str = "sobol", seed: int = 0,
                     engine: Engine | None = None, samples_per_second: int = 100,
@@ -125,12 +137,8 @@ def run_monte_carlo(vehicle, schedule, uncertainty: Uncertainty, manoeuvre, ride
     if not 1 <= samples <= 4096:
         raise ParameterError(f"samples = {samples}: need 1-4096 samples")
     points = box_samples(len(uncertainty), samples, sampler, seed)
-
-    def task(k):             # a chunk, built when the sweep comes to it (sweeps.Tasks)
-        chunk = [(i, uncertainty.values_at(points[i]), uncertainty.vehicle_at(vehicle, points[i]))
-                 for i in range(k * _CHUNK, min((k + 1) * _CHUNK, samples))]
-        return chunk, manoeuvre, rider, schedule, samples_per_second
-    tasks = Tasks(-(-samples // _CHUNK), task)
+    tasks = sample_chunks(vehicle, schedule, uncertainty, manoeuvre, rider, points,
+                          samples_per_second)
     sweep = run_sweep(run_samples, tasks, engine=Engine(0) if engine is None else engine,
                       name="chunk", progress=progress,
                       describe=lambda k: f"samples {k * _CHUNK}-"
