@@ -36,6 +36,7 @@ from dataclasses import dataclass
 
 from .errors import ParameterError
 from .processes import one_thread_each
+from .validate import shown
 
 __all__ = ["DASHBOARD_VARIABLE", "SCHEDULER_VARIABLE", "Engine", "Sweep", "TaskFailure", "Tasks",
            "run_sweep"]
@@ -43,6 +44,41 @@ __all__ = ["DASHBOARD_VARIABLE", "SCHEDULER_VARIABLE", "Engine", "Sweep", "TaskF
 SCHEDULER_VARIABLE = "GYRODESIGN_SCHEDULER"
 DASHBOARD_VARIABLE = "GYRODESIGN_DASHBOARD"     # "1": local clusters start Dask's dashboard
 MAX_WORKERS = 64
+
+
+# Dask's address schemes; a host and a port (1-65535) after those that need one
+_SCHEMES = ("tcp", "tls", "ws", "wss", "ucx", "inproc")
+
+
+def _check_address(address) -> None:
+    """A Dask scheduler address, e.g. tcp://HOST:8786, or one line why not (a malformed one
+    failed inside Dask, as an internal error)."""
+    from urllib.parse import urlsplit
+
+    usage = "must be a Dask scheduler address such as tcp://HOST:8786"
+    if not isinstance(address, str) or "://" not in address:
+        raise ParameterError(f"scheduler = {shown(address)}: {usage}")
+    parts = urlsplit(address.strip())
+    if parts.scheme not in _SCHEMES:
+        raise ParameterError(f"scheduler = {shown(address)}: unknown scheme "
+                             f"{shown(parts.scheme)} (allowed: {', '.join(_SCHEMES)}); {usage}")
+    if parts.scheme == "inproc":
+        return
+    try:
+        port = parts.port
+    except ValueError:
+        port = -1
+    if not parts.hostname or port is None or not 1 <= port <= 65535:
+        raise ParameterError(f"scheduler = {shown(address)}: needs a host and a port from 1 "
+                             f"to 65535; {usage}")
+
+
+def _dashboard() -> bool:
+    value = os.environ.get(DASHBOARD_VARIABLE, "").strip()
+    if value not in ("", "0", "1"):
+        raise ParameterError(f"${DASHBOARD_VARIABLE} = {shown(value)}: must be 1 (a local "
+                             "cluster starts Dask's dashboard) or 0")
+    return value == "1"
 
 
 @dataclass(frozen=True)
@@ -61,17 +97,30 @@ class Engine:
                                          not 0 <= self.workers <= MAX_WORKERS):
             raise ParameterError(f"workers = {self.workers!r}: must be a whole number from 0 "
                                  f"(in this process) to {MAX_WORKERS} (local processes)")
-        if self.scheduler is not None and (not isinstance(self.scheduler, str) or
-                                           "://" not in self.scheduler):
-            raise ParameterError(f"scheduler = {self.scheduler!r}: must be a Dask scheduler "
-                                 "address such as tcp://HOST:8786")
+        if self.scheduler is not None:
+            _check_address(self.scheduler)
 
     @classmethod
-    def of(cls, workers: int | None = None, scheduler: str | None = None) -> "Engine":
-        """The engine a command asks for: ``scheduler`` or ``$GYRODESIGN_SCHEDULER``, else
-        ``workers`` local processes, with a dashboard if ``$GYRODESIGN_DASHBOARD`` is 1."""
-        return cls(workers, scheduler or os.environ.get(SCHEDULER_VARIABLE) or None,
-                   os.environ.get(DASHBOARD_VARIABLE, "").strip() == "1")
+    def of(cls, workers: int | None = None, scheduler: str | None = None, *,
+           default_workers: int | None = None) -> "Engine":
+        """The engine a command asks for: the cluster at ``scheduler``, else ``workers``
+        local processes (the two together are refused: a cluster's workers are its own),
+        else the cluster at ``$GYRODESIGN_SCHEDULER``, else ``default_workers`` (a study's
+        ``settings.workers``); a local cluster with a dashboard if ``$GYRODESIGN_DASHBOARD``
+        is 1."""
+        if workers is not None and scheduler:
+            raise ParameterError(f"workers = {workers} with scheduler = {shown(scheduler)}: "
+                                 "a cluster's workers are its own; give one or the other")
+        dashboard = _dashboard()
+        if scheduler or workers is not None:
+            return cls(workers, scheduler or None, dashboard)
+        variable = os.environ.get(SCHEDULER_VARIABLE, "").strip()
+        if not variable:
+            return cls(default_workers, None, dashboard)
+        try:
+            return cls(None, variable, dashboard)
+        except ParameterError as exc:
+            raise ParameterError(f"${SCHEDULER_VARIABLE}: {exc}") from None
 
     @property
     def in_process(self) -> bool:
@@ -133,7 +182,7 @@ def _client(engine: Engine):
     from distributed.utils import silence_logging_cmgr
 
     if engine.scheduler:
-        with Client(engine.scheduler, timeout="20s") as client:
+        with _connected(engine.scheduler) as client:
             yield client
         return
     n = engine.workers or os.cpu_count() or 1
@@ -164,6 +213,45 @@ def _client(engine: Engine):
         except BaseException:
             _kill_workers(cluster)    # stopped: no waiting for busy workers to finish
             raise
+
+
+CONNECT_S = 20.0     # s a scheduler has to answer
+
+
+def _connected(address: str):
+    """A Client of the scheduler at ``address``, or one line why not within CONNECT_S.
+    Dask's own connect waits without end for the handshake of whatever listens at the port
+    (seen: a port that accepts and never answers), so it runs on a thread of its own, and
+    a port where nothing listens is refused at once."""
+    import socket
+    import threading
+    from urllib.parse import urlsplit
+
+    from dask.distributed import Client
+
+    where = f"scheduler {address} (--scheduler or ${SCHEDULER_VARIABLE})"
+    parts = urlsplit(address)
+    if parts.scheme == "tcp":
+        try:
+            socket.create_connection((parts.hostname, parts.port), timeout=CONNECT_S).close()
+        except OSError as exc:
+            raise ParameterError(f"{where}: no Dask scheduler answers there "
+                                 f"({exc.strerror or exc})") from None
+    outcome = {}
+
+    def connect():
+        try:
+            outcome["client"] = Client(address, timeout=f"{CONNECT_S:g}s")
+        except Exception as exc:          # reported below, in one line
+            outcome["error"] = exc
+    thread = threading.Thread(target=connect, name="gyrodesign-connect", daemon=True)
+    thread.start()
+    thread.join(CONNECT_S + 5.0)
+    if "client" in outcome:
+        return outcome["client"]
+    why = (_one_line(outcome["error"]) if "error" in outcome
+           else f"no answer within {CONNECT_S:g} s")
+    raise ParameterError(f"{where}: no Dask scheduler answers there ({why})")
 
 
 def _kill_workers(cluster) -> None:

@@ -7,7 +7,8 @@ real ``dask scheduler`` and two ``dask worker`` processes); an interrupted comma
 worker process behind and no data file; a design map whose row fails is a study not met;
 local workers start without Dask's MALLOC_TRIM_THRESHOLD_ and keep Dask's logs to
 themselves; what Dask logs while the local cluster closes stays quiet; lazy tasks are built
-once each, in order; a local cluster starts Dask's dashboard only when asked."""
+once each, in order; a local cluster starts Dask's dashboard only when asked; a malformed or
+silent scheduler is one line, not an internal error or a hang."""
 
 import os
 import signal
@@ -97,11 +98,57 @@ def test_a_value_the_vehicle_refuses_stops_a_design_map_before_any_task(referenc
     assert computed == []
 
 
-def test_bad_engine_settings_are_refused():
+def test_bad_engine_settings_are_refused(monkeypatch):
+    from gyrodesign.sweeps import DASHBOARD_VARIABLE, SCHEDULER_VARIABLE
+
     with pytest.raises(ParameterError, match="workers = -1"):
         Engine(-1)
     with pytest.raises(ParameterError, match="scheduler = 'localhost'"):
         Engine(scheduler="localhost")
+    # malformed addresses failed inside Dask, as internal errors
+    port = "needs a host and a port"
+    for address, why in (("tcp://", port), ("tcp://host", port), ("tcp://host:99999", port),
+                         ("tcp://host:port", port), ("xyz://host:1", "unknown scheme 'xyz'")):
+        with pytest.raises(ParameterError, match=f"scheduler = '{address}': {why}"):
+            Engine(scheduler=address)
+    assert Engine(scheduler="tcp://10.0.0.5:8786").scheduler == "tcp://10.0.0.5:8786"
+    with pytest.raises(ParameterError, match="a cluster's workers are its own"):
+        Engine.of(2, "tcp://host:8786")
+    monkeypatch.setenv(SCHEDULER_VARIABLE, "garbage")
+    with pytest.raises(ParameterError, match=rf"^\${SCHEDULER_VARIABLE}: scheduler = 'garbage'"):
+        Engine.of()
+    assert Engine.of(0) == Engine(0)          # an explicit --workers is not the variable's
+    monkeypatch.setenv(SCHEDULER_VARIABLE, "tcp://host:8786")
+    assert Engine.of(default_workers=2).scheduler == "tcp://host:8786"   # beats the study's
+    monkeypatch.delenv(SCHEDULER_VARIABLE)
+    assert Engine.of(default_workers=2) == Engine(2)
+    monkeypatch.setenv(DASHBOARD_VARIABLE, "banana")
+    with pytest.raises(ParameterError, match=rf"\${DASHBOARD_VARIABLE} = 'banana'"):
+        Engine.of()
+
+
+def test_a_scheduler_that_does_not_answer_is_one_line_not_a_hang(monkeypatch):
+    """A port where nothing listens is refused at once; one that accepts and never answers
+    (Dask's connect waited for its handshake without end) within CONNECT_S."""
+    import socket
+
+    from gyrodesign import sweeps
+
+    monkeypatch.setattr(sweeps, "CONNECT_S", 1.0)
+    with socket.socket() as silent:
+        silent.bind(("127.0.0.1", 0))
+        silent.listen()
+        port = silent.getsockname()[1]
+        start = time.perf_counter()
+        with pytest.raises(ParameterError, match=f"scheduler tcp://127.0.0.1:{port} "
+                                                 r"\(--scheduler or \$GYRODESIGN_SCHEDULER\): "
+                                                 "no Dask scheduler answers there"):
+            run_sweep(slow_square, range(2), engine=Engine(scheduler=f"tcp://127.0.0.1:{port}"))
+        assert time.perf_counter() - start < 15.0
+    start = time.perf_counter()          # the port closed now: nothing listens
+    with pytest.raises(ParameterError, match="no Dask scheduler answers there"):
+        run_sweep(slow_square, range(2), engine=Engine(scheduler=f"tcp://127.0.0.1:{port}"))
+    assert time.perf_counter() - start < 5.0
 
 
 def test_a_local_cluster_has_a_dashboard_only_when_asked(monkeypatch):

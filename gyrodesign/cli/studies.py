@@ -41,7 +41,7 @@ def study_run(
     json_out: bool = typer.Option(False, "--json", help="Print the claims as JSON."),
     workers: int = typer.Option(None, min=0, max=64, help="A sweep's local worker processes "
                                 "(design maps, Monte Carlo; 0: in this process; default the "
-                                "study's settings.workers, 'auto': one per core)."),
+                                "study's settings.workers, whose 'auto' is one per core)."),
     scheduler: str = typer.Option(None, help="A Dask scheduler address (tcp://HOST:PORT) to "
                                   "run a sweep's tasks on; default $GYRODESIGN_SCHEDULER."),
     dashboard: bool = typer.Option(False, help="Start Dask's dashboard with a sweep's local "

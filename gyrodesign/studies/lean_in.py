@@ -28,8 +28,8 @@ def run_lean_in(spec, quick: bool, progress, engine: Engine | None = None) -> Ki
     tolerance = 0.05 if quick else 0.01
     tasks = [((base / s["problem"]).resolve(), s["intervals"], variant.vehicle, tolerance)
              for variant in spec.variants]
-    solved = run_sweep(_lean_in, tasks, engine=engine or Engine.of(s["workers"]),
-                       name="lean-in", fail_fast=True)
+    engine = engine or Engine.of(default_workers=s["workers"])
+    solved = run_sweep(_lean_in, tasks, engine=engine, name="lean-in", fail_fast=True)
     measurements = {}
     for variant, m in zip(spec.variants, solved.values):
         measurements[variant.name] = m

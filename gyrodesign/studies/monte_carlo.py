@@ -181,7 +181,8 @@ def run_monte_carlo_study(spec, quick: bool, progress, engine: Engine | None = N
                  if s["rider"] == "tuned" else RiderGains(0.0, 0.0, float("nan")))
         runs[variant.name] = run_monte_carlo(
             variant.vehicle, variant.schedule, box, man, rider, samples=count,
-            sampler=s["sampler"], seed=s["seed"], engine=engine or Engine.of(s["workers"]),
+            sampler=s["sampler"], seed=s["seed"],
+            engine=engine or Engine.of(default_workers=s["workers"]),
             samples_per_second=rate,
             progress=lambda text, name=variant.name: progress(f"{name} ({text})"))
     result = KindResult(runs, failures=tuple(f"{name}: {f.text()}" for name, mc in runs.items()

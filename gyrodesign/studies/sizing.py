@@ -70,8 +70,9 @@ def run_sizing(spec, quick: bool, progress, engine: Engine | None = None) -> Kin
         lmi = [("lmi", base / s["lmi_problem"], value, quick) for value in values]
     tasks = lmi + [("ocp", where, path, s, variant.vehicle, value)
                    for variant in spec.variants for value in values]
-    solved = iter(run_sweep(_solve_task, tasks, engine=engine or Engine.of(s["workers"]),
-                            name="optimisation", fail_fast=True).values)
+    engine = engine or Engine.of(default_workers=s["workers"])
+    solved = iter(run_sweep(_solve_task, tasks, engine=engine, name="optimisation",
+                            fail_fast=True).values)
     lmi_rows = [next(solved) for _ in lmi]
     measurements = {}
     for variant in spec.variants:
