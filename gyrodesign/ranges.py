@@ -13,9 +13,11 @@ MAX_POINTS = 100_000
 
 
 def parse_range(text: str, field: str = "speeds", unit: str = "m/s", minimum: float = 0.0,
-                maximum: float = 200.0) -> np.ndarray:
-    """``"0.5:80:200"`` -> 200 evenly spaced values from 0.5 to 80, validated."""
-    usage = f"must be START:STOP:N ({unit}, {unit}, count), e.g. 0.5:80:200"
+                maximum: float = 200.0, most: int = MAX_POINTS) -> np.ndarray:
+    """``"0.5:80:200"`` -> 200 evenly spaced values from 0.5 to 80, validated (2 to ``most``
+    values)."""
+    ends = f"{unit}, {unit}, count" if unit else "two numbers and a count"
+    usage = f"must be START:STOP:N ({ends}), e.g. 0.5:80:200"
     parts = str(text).split(":")
     if len(parts) != 3:
         raise ParameterError(f"{field} = {shown(text)}: {usage}")
@@ -25,13 +27,14 @@ def parse_range(text: str, field: str = "speeds", unit: str = "m/s", minimum: fl
     except ValueError:
         raise ParameterError(f"{field} = {shown(text)}: {usage}") from None
     if not (np.isfinite(start) and np.isfinite(stop)):
-        raise ParameterError(f"{field} = {shown(text)}: START and STOP must be finite ({unit})")
+        raise ParameterError(f"{field} = {shown(text)}: START and STOP must be finite"
+                             + (f" ({unit})" if unit else ""))
     if not minimum <= start < stop <= maximum:
         raise ParameterError(f"{field} = {shown(text)}: need {minimum:g} <= START < STOP <= "
-                             f"{maximum:g} {unit}")
-    if not 2 <= count <= MAX_POINTS:
+                             f"{maximum:g}" + (f" {unit}" if unit else ""))
+    if not 2 <= count <= most:
         raise ParameterError(f"{field} = {shown(text)}: N = {shown(count)} must be between 2 "
-                             f"and {MAX_POINTS}")
+                             f"and {most}")
     return np.linspace(start, stop, count)
 
 

@@ -163,7 +163,7 @@ def _uncertain(data, vehicle, kind: str, where: str) -> tuple[str, ...]:
     try:
         box = Uncertainty(tuple(parse_uncertain(x, vehicle) for x in specs))
     except ParameterError as exc:
-        raise ParameterError(f"{where}uncertain: {exc}") from None
+        raise ParameterError(f"{where}{exc}") from None     # exc names the field
     if len(box) > MAX_UNCERTAIN:
         raise ParameterError(f"{where}uncertain: {len(box)} fields; a synthesis over a box "
                              f"takes at most {MAX_UNCERTAIN}")

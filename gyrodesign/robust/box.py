@@ -184,11 +184,17 @@ def box_form(vehicle, uncertainty: Uncertainty, acceleration: float | None = Non
     rng = np.random.default_rng(0)
     pieces, degrees, errors = {}, {}, []
     for side, accels in sides.items():
-        terms, found, error = _piece(numeric, (u, a, rho), exprs, side, accels, left, rng)
+        terms, found, error = _piece(numeric, (u, a, rho), exprs, side, accels, left, rng,
+                                     uncertainty.names)
         pieces[side] = terms
         errors.append(error)
         for label, d in found.items():
             degrees[label] = tuple(np.maximum(degrees.get(label, d), d))
+    where = "" if acceleration is None else f" at a_x = {acceleration:g} m/s^2"
+    for j, field in enumerate(uncertainty.names):   # a box with no effect proves nothing more
+        if not any(d[2 + j] for d in degrees.values()):
+            raise ParameterError(f"uncertain {field}: the linear model{where} does not depend "
+                                 "on it (nothing to be uncertain about)")
     force_terms = _force_terms(numeric, (u, a, rho), exprs[4], rng)
     residual = float(max(errors))
     if residual > RESIDUAL_LIMIT:
@@ -217,9 +223,10 @@ def _grid(nodes) -> np.ndarray:
     return np.stack(np.meshgrid(*nodes, indexing="ij"), axis=-1).reshape(-1, len(nodes))
 
 
-def _piece(numeric, symbols, exprs, side: str, accels, left, rng):
-    """One polynomial piece: (E, A, T terms), the degrees read off, and the largest relative
-    residual against direct evaluation at random points of its side and the box."""
+def _piece(numeric, symbols, exprs, side: str, accels, left, rng, fields):
+    """One polynomial piece: (E, A, T terms), the degrees read off (in u, a_x and each of the
+    uncertain ``fields``), and the largest relative residual against direct evaluation at
+    random points of its side and the box."""
     u, a, rho = symbols
     k = rho.numel()
     E, A, B, T, X = exprs
@@ -228,9 +235,11 @@ def _piece(numeric, symbols, exprs, side: str, accels, left, rng):
     if signs != {1 if side == "driving" else -1}:
         raise ParameterError(f"LPV form over the box: the longitudinal force does not keep "
                              f"its sign at a_x in {accels} m/s^2 ({side})")
+    variables = [(u, "u"), (a, "a_x")] + [(rho[j], f"the uncertain {field}")
+                                          for j, field in enumerate(fields)]
     degrees = {label: tuple(_degree(ca.vec(M), var, [u, a, rho], probes,
-                                    f"{label}(u, a_x, rho)")
-                            for var in [u, a, *[rho[j] for j in range(k)]])
+                                    f"{label}(u, a_x, rho)", name=name)
+                            for var, name in variables)
                for label, M in (("E", E), ("A", A), ("B", B), ("T", T))}
     if degrees["E"][:2] != (0, 0) or degrees["B"][:2] != (0, 0):
         raise ParameterError("LPV form over the box: E and B must not depend on speed or "

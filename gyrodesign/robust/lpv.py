@@ -114,9 +114,11 @@ class LPVModel:
                    float(d["residual"]))
 
 
-def _degree(expr: ca.SX, var: ca.SX, others, probes, what: str, limit: int = 8) -> int:
-    """Polynomial degree of ``expr`` in ``var``: the first derivative that vanishes at the
-    probe points (relative to the expression's size)."""
+def _degree(expr: ca.SX, var: ca.SX, others, probes, what: str, limit: int = 8,
+            name: str | None = None) -> int:
+    """Polynomial degree of ``expr`` in ``var`` (``name`` in a refusal: default the symbol's):
+    the first derivative that vanishes at the probe points (relative to the expression's
+    size)."""
     f0 = ca.Function("f0", others, [expr])
     size = max(np.abs(np.array(f0(*q))).max() for q in probes) or 1.0
     d = expr
@@ -125,8 +127,8 @@ def _degree(expr: ca.SX, var: ca.SX, others, probes, what: str, limit: int = 8) 
         if max(np.abs(np.array(fk(*q))).max() for q in probes) <= 1e-11 * size:
             return max(k - 1, 0)
         d = ca.jacobian(d, var)
-    raise ParameterError(f"{what}: not a polynomial of degree <= {limit} in {var.name()} "
-                         "(the LPV form needs a polynomial model)")
+    raise ParameterError(f"{what}: not a polynomial of degree <= {limit} in "
+                         f"{name or var.name()} (the LPV form needs a polynomial model)")
 
 
 def _fit(function, du: int, da: int, accels) -> np.ndarray:

@@ -18,6 +18,7 @@ inertia scaled in proportion (the same build, heavier or lighter: radii of gyrat
 
 from __future__ import annotations
 
+import difflib
 import math
 from dataclasses import dataclass
 
@@ -164,13 +165,15 @@ class Uncertainty:
     def from_dict(cls, items) -> "Uncertainty":
         if not isinstance(items, list):
             raise ParameterError("uncertain: must be a list of {field, low, high, unit}")
-        try:
-            return cls(tuple(UncertainParameter(str(d["field"]), float(d["low"]),
-                                                float(d["high"]), str(d.get("unit", "")))
-                             for d in items))
-        except (KeyError, TypeError, ValueError):
-            raise ParameterError("uncertain: every entry needs field (text), low and high "
-                                 "(numbers)") from None
+        for d in items:
+            if not (isinstance(d, dict) and isinstance(d.get("field"), str)
+                    and all(isinstance(d.get(end), (int, float))
+                            and not isinstance(d.get(end), bool) for end in ("low", "high"))
+                    and isinstance(d.get("unit", ""), str)):
+                raise ParameterError(f"uncertain: {shown(d)}: every entry needs field (text), "
+                                     "low and high (numbers) and unit (text)")
+        return cls(tuple(UncertainParameter(d["field"], float(d["low"]), float(d["high"]),
+                                            d.get("unit", "")) for d in items))
 
 
 def _nominal(vehicle, field: str) -> float:
@@ -182,7 +185,8 @@ def _nominal(vehicle, field: str) -> float:
         return float(value)
     fields = file_fields(vehicle_to_dict(vehicle))
     if field not in fields:
-        close = sorted(k for k in fields if k.split(".")[-1] == field.split(".")[-1])[:3]
+        close = (difflib.get_close_matches(field, list(fields), n=3, cutoff=0.8) or
+                 sorted(k for k in fields if k.split(".")[-1] == field.split(".")[-1])[:3])
         hint = f" (did you mean {', '.join(close)}?)" if close else ""
         raise ParameterError(f"uncertain {field}: no such field of vehicle "
                              f"'{vehicle.name}'{hint}")
@@ -194,10 +198,12 @@ def _nominal(vehicle, field: str) -> float:
 
 
 def _end(text: str, nominal: float, spec: str) -> float:
+    """One end of an interval: a value, or a percentage of the nominal's size added to it (so
+    -20%:+20% is the lower end first whatever the nominal's sign)."""
     text = text.strip()
     try:
         if text.endswith("%"):
-            return nominal * (1.0 + float(text[:-1]) / 100.0)
+            return nominal + abs(nominal) * float(text[:-1]) / 100.0
         return float(text)
     except ValueError:
         raise ParameterError(f"uncertain {shown(spec)}: {_USAGE}") from None
@@ -226,9 +232,16 @@ def parse_uncertain(spec: str, vehicle) -> UncertainParameter:
     parts = interval.split(":")
     if len(parts) != 2:
         raise ParameterError(f"uncertain {shown(spec)}: {_USAGE}")
-    low, high = (_end(x, nominal, spec) for x in parts)
     unit = DERIVED[field][0] if field in DERIVED else field_unit(field)
     units = f" {unit}" if unit else ""
+    percent = [x.strip().endswith("%") for x in parts]
+    if percent[0] != percent[1]:       # "-20%:+20" is a forgotten %, not an interval
+        raise ParameterError(f"uncertain {shown(spec)}: both ends percentages of the "
+                             "vehicle's value or both values in the field's unit")
+    if percent[0] and nominal == 0.0:
+        raise ParameterError(f"uncertain {field}: the vehicle's value is 0{units}, so a "
+                             f"percentage of it is 0: give LOW:HIGH{units}")
+    low, high = (_end(x, nominal, spec) for x in parts)
     if not (math.isfinite(low) and math.isfinite(high)):
         raise ParameterError(f"uncertain {field} = {interval}: LOW and HIGH must be finite"
                              f"{units}")

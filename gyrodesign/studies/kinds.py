@@ -95,13 +95,18 @@ def _speeds_list(value, key, where):
     return _number_list(value, key, where, 0.0, 200.0, "m/s", "speeds")
 
 
+# A design map's axes: a row (one task) of 1000 points at 200 speeds is about 6 s on one core,
+# and the grid at most a million points (about 100 min on one core, the scale of a cluster)
+MAP_AXIS_POINTS, MAP_POINTS = 1000, 1_000_000
+
+
 def _axis(value, key, where):
     if not (isinstance(value, dict) and set(value) == {"field", "range"}
             and isinstance(value["field"], str)):
         raise ParameterError(f"{where}: settings.{key} = {shown(value)}: must be "
                              "{ field = \"<dotted vehicle field>\", range = \"START:STOP:N\" }")
     grid = parse_range(value["range"], field=f"{where}: settings.{key}.range", unit="",
-                       minimum=-1e9, maximum=1e9)
+                       minimum=-1e9, maximum=1e9, most=MAP_AXIS_POINTS)
     return value["field"], grid
 
 
@@ -181,7 +186,7 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
         "solver": (_CERTIFY["solver"],
                    lambda v, k, w: _choice(str(v).upper(), k, w, ("CLARABEL", "SCS"))),
         # uncertain vehicle fields, "FIELD=LOW:HIGH" or "FIELD=-20%:+20%" (each checked
-        # against each variant's vehicle before anything is computed)
+        # against every variant's vehicle before anything is computed: spec.py)
         "uncertain": ([], _uncertain_list),
         "p_over_box": ("multilinear", lambda v, k, w: _choice(v, k, w, P_OVER_BOX)),
         "box_pieces": (1, lambda v, k, w: _whole(v, k, w, 1, 4, "cells")),
@@ -533,7 +538,8 @@ def _run_design_map(spec, quick: bool, progress, engine: Engine | None = None) -
                                      **({} if zv is None else {z_field: zv})})
     result_map = design_map(vehicle, x_field, x, y_field, y, speeds,
                             oscillatory_only=s["modes"] == "oscillatory", progress=progress,
-                            engine=engine or Engine.of(s["workers"]), z_field=z_field, z=z)
+                            engine=engine or Engine.of(default_workers=s["workers"]),
+                            z_field=z_field, z=z)
     result = KindResult({spec.variants[0].name: result_map},
                         failures=tuple(f.text() for f in result_map.failures))
     result.data["design_map.csv"] = result_map.to_csv()
@@ -558,24 +564,42 @@ def _field_number(vehicle, name: str) -> float:
 
 
 def validate_on_vehicle(kind: str, settings: dict, vehicle, where: str) -> None:
-    """The settings that name vehicle fields checked on the study's (first) vehicle when the
-    study is read: a design map's axes must be fields and both ends of each range valid
-    values (an invalid end failed halfway through the map)."""
+    """The settings that name vehicle fields checked on a variant's vehicle when the study is
+    read (every variant's, ``spec.py``): the box of a certificate or a Monte Carlo, a design
+    map's axes (``_validate_map_axes``)."""
     if kind in ("certificate", "monte_carlo"):
         try:
             box = Uncertainty(tuple(parse_uncertain(x, vehicle) for x in settings["uncertain"]))
         except ParameterError as exc:
-            raise ParameterError(f"{where}: settings.uncertain: {exc}") from None
+            raise ParameterError(f"{where}: settings.{exc}") from None  # "uncertain FIELD…"
         if kind == "monte_carlo" and not len(box):
             raise ParameterError(f"{where}: settings.uncertain: a Monte-Carlo study needs at "
                                  "least one uncertain field")
         if kind == "certificate" and len(box) > MAX_UNCERTAIN:
             raise ParameterError(f"{where}: settings.uncertain: {len(box)} fields; a "
                                  f"certificate takes at most {MAX_UNCERTAIN}")
-    if kind != "design_map":
-        return
-    for key in ("x", "y"):
-        field_name, grid = settings[key]
+    if kind == "design_map":
+        _validate_map_axes(settings, vehicle, where)
+
+
+def _validate_map_axes(settings: dict, vehicle, where: str) -> None:
+    """Three distinct fields (x, y and z if given), the grid within MAP_POINTS, and both
+    ends of each axis valid values on ``vehicle`` (an invalid end failed halfway through the
+    map; the same field twice gave a map with one axis)."""
+    axes = {key: settings[key] for key in ("x", "y", "z") if settings.get(key) is not None}
+    seen = {}
+    for key, (field_name, _) in axes.items():
+        if field_name in seen:
+            raise ParameterError(f"{where}: settings.{key}.field = {shown(field_name)}: the "
+                                 f"same field as settings.{seen[field_name]}; a map needs a "
+                                 "different field on each axis")
+        seen[field_name] = key
+    points = int(np.prod([grid.size for _, grid in axes.values()]))
+    if points > MAP_POINTS:
+        raise ParameterError(f"{where}: settings: {points} design points "
+                             f"({' x '.join(str(g.size) for _, g in axes.values())}); "
+                             f"a design map takes at most {MAP_POINTS}")
+    for key, (field_name, grid) in axes.items():
         for value in (grid[0], grid[-1]):
             try:
                 with_overrides(vehicle, {field_name: float(value)})

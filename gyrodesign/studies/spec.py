@@ -199,7 +199,12 @@ def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
                      for i, v in enumerate(raw_variants))
     names = [v.name for v in variants]
     _unique_slugs(names, where)
-    validate_on_vehicle(kind, settings, variants[0].vehicle, where)
+    if kind == "design_map" and len(variants) > 1:
+        raise ParameterError(f"{where}: variants: {len(variants)} variants ({', '.join(names)});"
+                             " a design map maps one vehicle (one study per variant)")
+    for variant in variants:         # every variant's box and axes before anything computes
+        validate_on_vehicle(kind, settings, variant.vehicle, where if len(variants) == 1
+                            else f"{where}: variant {shown(variant.name)}")
     checks = []
     for i, c in enumerate(data.get("checks", [])):
         checks.append(validate_check(c, f"{where}: checks[{i}]", names, kind,

@@ -273,11 +273,51 @@ def test_a_tampered_box_certificate_is_refused(proved_file, tmp_path, what, chan
     ("rider.mass=1:x", "FIELD=LOW:HIGH"),
     ("rider.mass", "FIELD=LOW:HIGH"),
     ("rider.mass=nan:40", "finite"),
+    ("rear_tyre.cornering_stiffness=-20%:+20", "both ends percentages"),   # a forgotten %
+    ("rear_wheel.mass=-20%:+20%", "the vehicle's value is 0 kg, so a percentage of it is 0"),
 ])
 def test_bad_uncertain_parameters_are_one_line(reference, spec, message):
     with pytest.raises(ParameterError, match=message) as info:
         parse_uncertain(spec, reference)
     assert "\n" not in str(info.value)
+
+
+def test_percentages_are_of_the_values_size_so_a_negative_value_has_its_lower_end_first(
+        reference):
+    tilted = with_overrides(reference, {"gyroscope.swing_axis_angle_deg": -30.0})
+    one = parse_uncertain("gyroscope.swing_axis_angle_deg=-20%:+20%", tilted)
+    assert (one.low, one.high) == pytest.approx((-36.0, -24.0))
+    two = parse_uncertain("rear_tyre.cornering_stiffness=-20%:+10%", reference)
+    c = reference.rear_tyre.cornering_stiffness
+    assert (two.low, two.high) == pytest.approx((0.8 * c, 1.1 * c))
+
+
+def test_a_field_the_linear_model_does_not_use_in_the_region_is_refused(reference):
+    """The front/rear split of a braking force: no force to split at constant speed, so a
+    box over it would read as a proof over vehicles it never varied."""
+    box = _box(reference, "braking.front_fraction=0.4:0.6")
+    with pytest.raises(ParameterError, match="uncertain braking.front_fraction: the linear "
+                                             "model at a_x = 0 m/s.2 does not depend on it"):
+        box_form(reference, box, 0.0)
+
+
+def test_a_field_the_model_is_not_polynomial_in_is_named(reference):
+    with pytest.raises(ParameterError, match="not a polynomial of degree <= 8 in the "
+                                             "uncertain gyroscope.swing_axis_angle_deg"):
+        box_form(reference, _box(reference, "gyroscope.swing_axis_angle_deg=0:10"), 0.0)
+
+
+@pytest.mark.parametrize("entry, message", [
+    ({"field": "rider.mass", "low": 30.0, "high": "40"}, "low and high \\(numbers\\)"),
+    ({"field": "rider.mass", "low": True, "high": 40.0}, "low and high \\(numbers\\)"),
+    ({"field": 3, "low": 30.0, "high": 40.0}, "field \\(text\\)"),
+])
+def test_a_certificates_box_entries_are_numbers_and_a_field_twice_says_so(entry, message):
+    with pytest.raises(ParameterError, match=message):
+        Uncertainty.from_dict([entry])
+    good = {"field": "rider.mass", "low": 30.0, "high": 40.0, "unit": "kg"}
+    with pytest.raises(ParameterError, match="declared twice"):
+        Uncertainty.from_dict([good, good])
 
 
 def test_a_box_declared_twice_or_too_large_is_refused(reference):

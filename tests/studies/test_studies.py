@@ -167,6 +167,47 @@ def test_design_map_axes_checked_when_read(axis, message):
     assert message in str(info.value)
 
 
+_OMEGA = {"field": "gyroscope.angular_momentum", "range": "0:200:3"}
+
+
+@pytest.mark.parametrize("settings, variants, message", [
+    ({"y": _OMEGA}, None, "settings.y.field = 'gyroscope.angular_momentum': the same field as "
+                          "settings.x"),       # a map with one axis, exit 0, before
+    ({"z": _OMEGA}, None, "settings.z.field = 'gyroscope.angular_momentum': the same field as "
+                          "settings.x"),       # an internal error after the whole map, before
+    ({"z": {"field": "gyroscope.swing_axis_angle_deg", "range": "0:400:4"}}, None,
+     "settings.z: gyroscope.swing_axis_angle_deg = 400.0 deg: must be <= 90 deg"),
+    ({"x": {"field": "gyroscope.angular_momentum", "range": "0:200:1001"}}, None,
+     "settings.x.range = '0:200:1001': N = 1001 must be between 2 and 1000"),
+    ({"x": {"field": "gyroscope.angular_momentum", "range": "0:200:1000"},
+      "y": {"field": "gyroscope.swing_stiffness", "range": "0:1000:1000"},
+      "z": {"field": "gyroscope.swing_axis_angle_deg", "range": "0:90:2"}}, None,
+     "settings: 2000000 design points (1000 x 1000 x 2); a design map takes at most 1000000"),
+    ({}, [{"name": "a", "stabiliser": "passive"}, {"name": "b", "stabiliser": "passive"}],
+     "variants: 2 variants (a, b); a design map maps one vehicle"),   # b was ignored
+])
+def test_a_design_maps_axes_and_variants_are_checked_when_read(settings, variants, message):
+    data = minimal(kind="design_map", vehicle="reference", settings=settings,
+                   **({"variants": variants} if variants else {}))
+    with pytest.raises(ParameterError) as info:
+        parse_study(data, name="s")
+    assert message in str(info.value) and "np.float64" not in str(info.value)
+
+
+def test_every_variants_box_is_checked_before_anything_is_computed():
+    """The second variant's box was checked only when its turn came, after the first's runs."""
+    box = ["gyroscope.swing_damping=2:4"]
+    data = minimal(kind="monte_carlo", vehicle="reference", settings={"uncertain": box},
+                   variants=[{"name": "a", "stabiliser": "passive"},
+                             {"name": "b", "stabiliser": "passive",
+                              "overrides": {"gyroscope.swing_damping": 0.0}}])
+    parse_study(dict(data, variants=data["variants"][:1]), name="s")
+    data["settings"]["uncertain"] = ["gyroscope.swing_damping=-20%:+20%"]
+    with pytest.raises(ParameterError, match="variant 'b': settings.uncertain "
+                                             "gyroscope.swing_damping: the vehicle's value is 0"):
+        parse_study(data, name="s")
+
+
 def test_every_shipped_study_still_loads():
     """The checks' types and the vehicle bounds accept every shipped study as it is."""
     for path in SHIPPED:
