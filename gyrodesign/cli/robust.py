@@ -70,6 +70,9 @@ def certify(
     base, region = _vehicle_and_region(vehicle, gyro, speeds, accel, jerk)
     if solver is not None and solver.upper() not in ("CLARABEL", "SCS"):
         raise ParameterError(f"solver = {solver!r}: must be CLARABEL or SCS")
+    if p_over_box == "common" and not uncertain:   # was ignored without a word
+        raise ParameterError("--p-over-box common: only with --uncertain (one P for every "
+                             "vehicle of a box)")
     # over a box, or in the dual form (which only the box machinery has; an empty box then)
     box = _box(base, uncertain or [], p_over_box,
                dict(form=form == "quadratic", refine=refine, polish=polish)) \
