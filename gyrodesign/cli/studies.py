@@ -69,9 +69,12 @@ def study_run(
     out_dir = output_folder(out) if out else None   # the default needs the study's name
     spec = load_study(shipped_file(file, "studies"), dict(parse_setting(text) for text in set_ or []), vehicle)
     out_dir = out_dir or output_folder(Path("results") / spec.name)
+    engine = _engine(workers, scheduler)        # a bad one: one line before anything runs
+    if (workers is not None or scheduler) and "workers" not in spec.settings:
+        errors.print(f"note: --workers and --scheduler have no effect on a {spec.kind!r} "
+                     "study: it runs no sweep", markup=False)
     with progress_bar(progress_steps(spec, quick), quiet, spec.name) as tick:
-        result = run_study(spec, out_dir, quick=quick, progress=tick,
-                           engine=_engine(workers, scheduler))
+        result = run_study(spec, out_dir, quick=quick, progress=tick, engine=engine)
     if json_out:
         print_json({"study": spec.name, "out": str(out_dir), "all_met": result.all_met,
                     "checks": [c.__dict__ for c in result.checks]})

@@ -365,6 +365,18 @@ def test_study_cli_json_vehicle_and_set(tmp_path):
     assert bad.returncode == 2 and "settings.speeds" in bad.stderr
 
 
+def test_sweep_options_on_a_study_without_a_sweep_say_they_do_nothing(tmp_path):
+    """--workers on a modes study was ignored without a word."""
+    study = tmp_path / "modes.toml"
+    study.write_text('title = "t"\nkind = "modes"\nvehicle = "benchmark_bicycle"\n'
+                     '[settings]\nspeeds = "1:10:5"\n')
+    result = subprocess.run([sys.executable, "-m", "gyrodesign", "study", "run", str(study),
+                             "--workers", "2", "--quiet", "--out", str(tmp_path / "o")],
+                            capture_output=True, text=True, timeout=300)
+    assert result.returncode in (0, 1), result.stderr
+    assert "note: --workers and --scheduler have no effect on a 'modes' study" in result.stderr
+
+
 def test_study_cli_bad_input_exit_2(tmp_path):
     bad = tmp_path / "bad.toml"
     bad.write_text('title = "t"\nkind = "eigenstuff"\nvehicle = "reference"\n')
