@@ -27,7 +27,7 @@ import numpy as np
 
 from .analysis import vehicle_modes
 from .analysis.calibration import calibrate
-from .analysis.design_map import damping_row, design_map
+from .analysis.design_map import damping_row, design_map, row_tasks
 from .analysis.eig import stacked_eigvals
 from .export import write_controller_library
 from .export.c_library import operation_count
@@ -357,7 +357,7 @@ def _design_map_rows(vehicle) -> list[BenchRow]:
     def loop():
         with environment({THREADS_VARIABLE: "1"}):   # on one core, as one worker has
             return run(0)
-    rows = [(make, x, yv, None, speeds, True) for yv in y]   # design_map's tasks
+    rows = row_tasks(make, x, [(None, yv) for yv in y], speeds, True)   # design_map's own
     # best of two rounds: one run of each side took 9.8 then 14.1 s in two bench runs
     t = _interleaved({"two": lambda: run(2), "one": lambda: run(1), "here": loop,
                       "pool two": lambda: _process_pool(damping_row, rows, 2),

@@ -29,7 +29,8 @@ from ..vehicle.io import field_unit
 from ..vehicle.parameters import Vehicle
 from .eig import stacked_eigvals
 
-__all__ = ["DesignMap", "damping_row", "design_map", "oscillatory", "spectrum", "worst_damping"]
+__all__ = ["DesignMap", "damping_row", "design_map", "oscillatory", "row_tasks", "spectrum",
+           "worst_damping"]
 
 _NEUTRAL = 1e-6
 _OSCILLATORY_HZ = 0.05
@@ -131,6 +132,15 @@ def _vehicle(make_vehicle, xv, yv, zv):
     return make_vehicle(xv, yv) if zv is None else make_vehicle(xv, yv, zv)
 
 
+def row_tasks(make_vehicle, x, rows, speeds, oscillatory_only: bool) -> Tasks:
+    """The tasks of a design map's sweep (``damping_row``), one for each ``(zv, yv)`` of
+    ``rows``: how to build its vehicles and the values, built when the sweep comes to it."""
+    def task(j):
+        zv, yv = rows[j]
+        return make_vehicle, x, yv, zv, speeds, oscillatory_only
+    return Tasks(len(rows), task)
+
+
 def design_map(make_vehicle, x_field: str, x, y_field: str, y, speeds,
                oscillatory_only: bool = True, progress=lambda text: None,
                engine: Engine | None = None, z_field: str | None = None,
@@ -149,14 +159,10 @@ def design_map(make_vehicle, x_field: str, x, y_field: str, y, speeds,
         # ParameterError before any task runs, not every row failing on the workers
         _vehicle(make_vehicle, xv, yv, zv)
 
-    def task(j):             # a row: how to build its vehicles, and the values
-        zv, yv = rows[j]
-        return make_vehicle, x, yv, zv, speeds, oscillatory_only
-
     def describe(j):
         zv, yv = rows[j]
         return f"the row {y_field} = {yv:g}" + ("" if zv is None else f", {z_field} = {zv:g}")
-    sweep = run_sweep(damping_row, Tasks(len(rows), task),
+    sweep = run_sweep(damping_row, row_tasks(make_vehicle, x, rows, speeds, oscillatory_only),
                       engine=Engine(0) if engine is None else engine,
                       name="row", describe=describe, progress=progress)
     zeta, real = np.full((len(rows), x.size), np.nan), np.full((len(rows), x.size), np.nan)

@@ -70,6 +70,7 @@ def study_run(
     spec = load_study(shipped_file(file, "studies"), dict(parse_setting(text) for text in set_ or []), vehicle)
     out_dir = out_dir or output_folder(Path("results") / spec.name)
     engine = _engine(workers, scheduler)        # a bad one: one line before anything runs
+    # a kind that runs a sweep has settings.workers (studies/kinds.py)
     if (workers is not None or scheduler) and "workers" not in spec.settings:
         errors.print(f"note: --workers and --scheduler have no effect on a {spec.kind!r} "
                      "study: it runs no sweep", markup=False)
