@@ -14,8 +14,8 @@ import pickle
 
 from .errors import ParameterError
 
-__all__ = ["THREADS_VARIABLE", "THREAD_LIMITS", "call_pickled", "environment", "free_threads",
-           "one_thread_each"]
+__all__ = ["THREADS_VARIABLE", "THREAD_LIMITS", "call_pickled", "environment",
+           "environment_restored", "free_threads", "one_thread_each"]
 
 THREADS_VARIABLE = "GYRODESIGN_THREADS"
 
@@ -37,6 +37,22 @@ def environment(values: dict[str, str]):
                 os.environ.pop(k, None)
             else:
                 os.environ[k] = v
+
+
+@contextlib.contextmanager
+def environment_restored():
+    """Whatever is set, changed or removed in this process's environment inside is undone
+    after.  Dask's nannies write their workers' variables into the environment of the process
+    that starts them (PYTHONHASHSEED, DASK_LOGGING__DISTRIBUTED, __DASK_PARENT_PID): without
+    this a command, or a notebook, kept them after its sweep, and its later children (a
+    cluster of the user's own, whose logs were then silenced) inherited them."""
+    saved = dict(os.environ)
+    try:
+        yield
+    finally:
+        for k in set(os.environ) - set(saved):
+            del os.environ[k]
+        os.environ.update({k: v for k, v in saved.items() if os.environ.get(k) != v})
 
 
 def one_thread_each():

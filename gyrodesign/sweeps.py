@@ -35,7 +35,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from .errors import ParameterError
-from .processes import one_thread_each
+from .processes import environment_restored, one_thread_each
 from .validate import shown
 
 __all__ = ["DASHBOARD_VARIABLE", "SCHEDULER_VARIABLE", "Engine", "Sweep", "TaskFailure", "Tasks",
@@ -202,7 +202,8 @@ def _client(engine: Engine):
     # LocalCluster's own silence_logs ends inside its close, before its event loop stops: a
     # connection to a killed worker that closes after that logs its traceback at INFO (seen
     # on a report stopped by SIGTERM).  This silence outlasts the loop.
-    with one_thread_each(), dask.config.set({**_QUIET_WORKERS, spawn: environ}), \
+    with environment_restored(), one_thread_each(), \
+            dask.config.set({**_QUIET_WORKERS, spawn: environ}), \
             silence_logging_cmgr(logging.ERROR), \
             LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                          dashboard_address=":0" if engine.dashboard else None,

@@ -259,6 +259,17 @@ def test_local_workers_start_without_dasks_malloc_trim_setting():
     assert sweep.values == (None, os.environ.get("OPENBLAS_NUM_THREADS", "1"))
 
 
+
+def test_a_local_cluster_leaves_the_commands_environment_as_it_found_it(monkeypatch):
+    # Dask's nannies write their workers' variables into the starting process's environment
+    # (PYTHONHASHSEED, DASK_LOGGING__DISTRIBUTED, ...): a later child would inherit them
+    monkeypatch.setenv("GYRODESIGN_TEST_MARK", "kept")
+    before = dict(os.environ)
+    sweep = run_sweep(environment_variable, ["DASK_LOGGING__DISTRIBUTED", "PYTHONHASHSEED"],
+                      engine=Engine(1))
+    assert sweep.values[0] == "critical" and sweep.values[1] is not None   # set for the worker
+    assert dict(os.environ) == before
+
 _LOG_AFTER_CLOSE = """
 import logging
 from distributed.deploy.spec import SpecCluster
