@@ -527,7 +527,7 @@ MONTE_CARLO_SAMPLES = 256     # the shipped study's
 def _monte_carlo_rows(vehicle) -> list[BenchRow]:
     """The Monte-Carlo study's samples (the 40 deg corner, Table 2, the box of BENCH_BOX) on
     two local worker processes against one, and against a standard-library pool
-    (``_engine_rows``); the same rows either way (tested)."""
+    (``_engine_rows``), best of two rounds; the same rows either way (tested)."""
     active = _paper_like(vehicle)
     schedule = table2_schedule(active)
     box = Uncertainty(tuple(parse_uncertain(spec, active) for spec in BENCH_BOX))
@@ -542,9 +542,11 @@ def _monte_carlo_rows(vehicle) -> list[BenchRow]:
     # the engine's first import (dask.distributed, a second or more) is once a process: here,
     # not in whichever side runs first (the first row to start a cluster)
     import dask.distributed  # noqa: F401
+    # best of two interleaved rounds, as the design map: one run of each side was its own
+    # verdict, and the same code's two against one measured 1.61-1.87x in sessions 18-22
     t = _interleaved({"two": lambda: run(2), "one": lambda: run(1),
                       "pool two": lambda: _process_pool(run_samples, tasks, 2),
-                      "pool one": lambda: _process_pool(run_samples, tasks, 1)}, 1)
+                      "pool one": lambda: _process_pool(run_samples, tasks, 1)}, 2)
     return _engine_rows(f"Monte Carlo: {MONTE_CARLO_SAMPLES} vehicles of the box through the "
                         "40 deg corner (each worker builds its simulator)",
                         {side: timing for side, (timing, _) in t.items()})
