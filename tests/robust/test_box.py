@@ -207,12 +207,15 @@ def test_the_eigenvalue_sensitivity_is_exact(corner):
     vehicle, schedule, box, cert = corner
     q = np.array([47.0, 0.37])
     value, grad = abscissa(cert.form, schedule, q[0], q[1:])
-    for i, h in enumerate((1e-5, 1e-7)):
+    # a central difference errs by h^2 f'''/6 and by the eigenvalues' rounding over h: at
+    # h = 1e-7 the latter was 1.2e-5 of the box coordinate's derivative on one machine (and
+    # within 1e-5 on another); at h = 1e-3, 1e-4 and 1e-5 both agree within 2.5e-8
+    for i in range(2):
         e = np.zeros(2)
-        e[i] = h
+        e[i] = 1e-4
         up = abscissa(cert.form, schedule, (q + e)[0], (q + e)[1:])[0]
         down = abscissa(cert.form, schedule, (q - e)[0], (q - e)[1:])[0]
-        assert grad[i] == pytest.approx((up - down) / (2 * h), rel=1e-5, abs=1e-9)
+        assert grad[i] == pytest.approx((up - down) / 2e-4, rel=1e-7)
 
 
 # -- the certificate file ---------------------------------------------------------------------------
