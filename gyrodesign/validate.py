@@ -10,6 +10,7 @@ and finite as a float (a 400-digit integer is not), so that ``speed = true`` or 
 from __future__ import annotations
 
 import math
+import re
 import sys
 
 from .errors import ParameterError
@@ -22,15 +23,26 @@ _ARRAY_DEPTH = 4    # the deepest number array any input has (gains: acceleratio
 
 
 def shown(value) -> str:
-    """``value`` as an error message shows it: its repr, at most 60 characters, a huge
-    integer by its digit count (its repr would fill the screen)."""
+    """``value`` as an error message shows it: its repr (a boolean ``true`` or ``false``), at
+    most 60 characters, a huge integer by its digit count (its repr would fill the screen)."""
     if isinstance(value, int) and not isinstance(value, bool) and abs(value) > 10 ** 18:
         return f"<a {len(str(abs(value)))}-digit integer>"
     try:
-        text = repr(value)
+        text = _spelt(value)
     except RecursionError:   # lists nested hundreds deep (JSON and TOML allow it)
         return f"<{type(value).__name__} nested too deeply>"
     return text if len(text) <= _SHOWN_CHARS else text[:_SHOWN_CHARS - 3] + "..."
+
+
+def _spelt(value) -> str:
+    """``repr``, but a boolean as the files and the command line spell it (``true``: TOML and
+    JSON), also in a list of numbers: ``speed = True`` named a word the user never wrote."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    text = repr(value)
+    if isinstance(value, (list, tuple)) and not any(q in text for q in "'\""):  # no strings
+        text = re.sub(r"\b(True|False)\b", lambda m: m.group().lower(), text)
+    return text
 
 
 def is_number(value) -> bool:

@@ -12,7 +12,7 @@ from gyrodesign.ranges import parse_interval, parse_range
     ("1e400:2:3", "START and STOP must be finite (m/s)"),
     ("0:5:" + "9" * 4000, "N = <a 4000-digit integer> must be between 2 and 100000"),
     ("0:5:1", "N = 1 must be between 2 and 100000"),
-    (True, "speeds = True: must be START:STOP:N"),
+    (True, "speeds = true: must be START:STOP:N"),
 ])
 def test_bad_ranges(text, message):
     with pytest.raises(ParameterError) as info:
@@ -25,7 +25,7 @@ def test_bad_ranges(text, message):
     ("nan:1", "LOW and HIGH must be finite (m/s)"),
     ("-inf:0", "LOW and HIGH must be finite (m/s)"),
     ("1:" + "9" * 400, "LOW and HIGH must be finite (m/s)"),
-    (True, "region.speeds = True: must be LOW:HIGH"),
+    (True, "region.speeds = true: must be LOW:HIGH"),
     ("1:2:3", "must be LOW:HIGH"),
 ])
 def test_bad_intervals(text, message):

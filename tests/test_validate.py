@@ -19,6 +19,13 @@ def test_is_number(value, ok):
     assert is_number(value) is ok
 
 
+def test_shown_spells_a_boolean_as_the_files_do_and_leaves_text_alone():
+    # TOML and JSON write true; "True" was a word the user never wrote
+    assert (shown(True), shown(False)) == ("true", "false")
+    assert shown([[1.0, True], [False, 2]]) == "[[1.0, true], [false, 2]]"
+    assert shown("True") == "'True'" and shown(["True", True]) == "['True', True]"
+
+
 def test_shown_keeps_a_message_short():
     assert shown(10 ** 400) == "<a 401-digit integer>"
     assert shown(1e300) == "1e+300"
@@ -26,7 +33,7 @@ def test_shown_keeps_a_message_short():
 
 
 def test_real_names_field_value_unit_and_range():
-    with pytest.raises(ParameterError, match=r"^a\.b = True kg: must be a number from 0 to 2 kg$"):
+    with pytest.raises(ParameterError, match=r"^a\.b = true kg: must be a number from 0 to 2 kg$"):
         real(True, "a.b", "kg", 0, 2)
     assert real(1, "a", "kg", 0, 2) == 1.0
 

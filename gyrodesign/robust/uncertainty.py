@@ -242,16 +242,17 @@ def parse_uncertain(spec: str, vehicle) -> UncertainParameter:
         raise ParameterError(f"uncertain {field}: the vehicle's value is 0{units}, so a "
                              f"percentage of it is 0: give LOW:HIGH{units}")
     low, high = (_end(x, nominal, spec) for x in parts)
+    # the field's own range, as a file would be checked: a NaN end is refused with the range
+    for value in (low, high):
+        try:
+            vehicle_with(vehicle, {field: value})
+        except ParameterError as exc:
+            raise ParameterError(f"uncertain {field} = [{low:.6g}, {high:.6g}]{units}: "
+                                 f"{exc}") from None
     if not (math.isfinite(low) and math.isfinite(high)):
         raise ParameterError(f"uncertain {field} = {interval}: LOW and HIGH must be finite"
                              f"{units}")
     if not low < high:
         raise ParameterError(f"uncertain {field} = [{low:.6g}, {high:.6g}]{units}: an empty "
                              "interval (need LOW < HIGH; a fixed value is an override)")
-    for value in (low, high):          # the field's own range, as a file would be checked
-        try:
-            vehicle_with(vehicle, {field: value})
-        except ParameterError as exc:
-            raise ParameterError(f"uncertain {field} = [{low:.6g}, {high:.6g}]{units}: "
-                                 f"{exc}") from None
     return UncertainParameter(field, low, high, unit)

@@ -35,7 +35,8 @@ from ..simulation import (RiderGains, simulate, tune_rider)
 from ..sweeps import MAX_WORKERS, Engine
 from ..stabilisers.active import closed_loop
 from ..stabilisers.observer import design_observer, observer_closed_loop
-from ..validate import number_array, real, shown, whole
+from ..validate import is_number, number_array, real, shown, whole
+from ..vehicle.io import file_fields, vehicle_to_dict
 from ..vehicle.overrides import with_overrides
 from .calibration import run_calibration_study
 from .lean_in import run_lean_in
@@ -229,19 +230,22 @@ _SCHEMAS: dict[str, dict[str, tuple[Any, Callable]]] = {
 KINDS = tuple(_SCHEMAS)
 
 
-def validate_settings(kind: str, raw: Any, where: str) -> dict[str, Any]:
-    """Settings of ``kind`` with defaults filled in; one clear line on the first error."""
+def validate_settings(kind: str, raw: Any, where: str,
+                      overridden: frozenset[str] = frozenset()) -> dict[str, Any]:
+    """Settings of ``kind`` with defaults filled in; one clear line on the first error, which
+    names ``--set`` for a key in ``overridden`` (given on the command line, not the file)."""
     if not isinstance(raw, dict):
         raise ParameterError(f"{where}: settings: must be a table")
+
+    def source(key):
+        return "--set" if key in overridden else where
     schema = _SCHEMAS[kind]
     unknown = sorted(set(raw) - set(schema))
     if unknown:
-        raise ParameterError(f"{where}: settings.{unknown[0]}: unknown setting for kind "
-                             f"'{kind}' (allowed: {', '.join(schema)})")
-    out = {}
-    for key, (default, check) in schema.items():
-        out[key] = check(raw.get(key, default), key, where)
-    return out
+        raise ParameterError(f"{source(unknown[0])}: settings.{unknown[0]}: unknown setting for "
+                             f"kind '{kind}' (allowed: {', '.join(schema)})")
+    return {key: check(raw.get(key, default), key, source(key))
+            for key, (default, check) in schema.items()}
 
 
 def _grid(setting, quick: bool) -> np.ndarray:
@@ -599,7 +603,12 @@ def _validate_map_axes(settings: dict, vehicle, where: str) -> None:
         raise ParameterError(f"{where}: settings: {points} design points "
                              f"({' x '.join(str(g.size) for _, g in axes.values())}); "
                              f"a design map takes at most {MAP_POINTS}")
+    fields = file_fields(vehicle_to_dict(vehicle))
     for key, (field_name, grid) in axes.items():
+        if field_name in fields and not is_number(fields[field_name]):   # text, a table, ...
+            raise ParameterError(f"{where}: settings.{key}.field = {shown(field_name)}: not a "
+                                 f"number of the vehicle (it is {shown(fields[field_name])}); "
+                                 "an axis varies a number")
         for value in (grid[0], grid[-1]):
             try:
                 with_overrides(vehicle, {field_name: float(value)})

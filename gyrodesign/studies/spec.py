@@ -152,7 +152,7 @@ def load_study(path: str | Path, settings: dict[str, Any] | None = None,
     if vehicle:
         data["vehicle"] = vehicle_source(vehicle)
     return parse_study(data, name=path.stem, base_dir=path.parent, path=str(path),
-                       design=design)
+                       design=design, overridden=frozenset(settings or ()))
 
 
 def parse_setting(text: str) -> tuple[str, Any]:
@@ -168,8 +168,10 @@ def parse_setting(text: str) -> tuple[str, Any]:
 
 
 def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
-                path: str | None = None, design: bool = True) -> StudySpec:
-    """Validate a study given as a dict (as read from TOML); ``design``: as ``load_study``."""
+                path: str | None = None, design: bool = True,
+                overridden: frozenset[str] = frozenset()) -> StudySpec:
+    """Validate a study given as a dict (as read from TOML); ``design``: as ``load_study``;
+    ``overridden``: the settings given with ``--set``, which an error names."""
 
     where = path or name
     if not SAFE_NAME.fullmatch(name):
@@ -191,7 +193,7 @@ def parse_study(data: dict[str, Any], name: str, base_dir: Path | None = None,
     if kind not in KINDS:
         raise ParameterError(f"{where}: kind = {shown(kind)}: unknown analysis (allowed: "
                              f"{', '.join(KINDS)})")
-    settings = validate_settings(kind, data.get("settings", {}), where)
+    settings = validate_settings(kind, data.get("settings", {}), where, overridden)
     base = _base_vehicle(data["vehicle"], base_dir, where)
     raw_variants = data.get("variants") or [{"name": base.name, "stabiliser": "passive"
                                              if base.gyroscope else "none"}]

@@ -159,7 +159,7 @@ def test_malformed_problem_fails_before_solving_with_one_line(tmp_path, text, me
     ('kind = "standstill_recovery"\noverrides = { "gyroscope.spin_speed_rpm" = 1e300 }\n',
      "gyroscope.spin_speed_rpm = 1e+300 rpm: must be <= 100000 rpm"),
     ('kind = "standstill_recovery"\n[scenario]\nspeed = true\n',
-     "scenario.speed = True m/s: must be a number from 0 to 80 m/s"),
+     "scenario.speed = true m/s: must be a number from 0 to 80 m/s"),
     ('kind = "standstill_recovery"\n[scenario]\nduration = nan\n',
      "scenario.duration = nan s: must be a number from 0.1 to 30 s"),
     ('kind = "standstill_recovery"\n[limits]\nswing_torque = ' + "9" * 400 + "\n",
@@ -172,7 +172,7 @@ def test_malformed_problem_fails_before_solving_with_one_line(tmp_path, text, me
     ('kind = "optimal_lean_in"\noverrides = "x"\n', "overrides = 'x': must be a table"),
     ('kind = "optimal_lean_in"\nvehicle = 5\n', "vehicle = 5: must be a string"),
     ('kind = "optimal_lean_in"\n[scenario]\ntarget_roll_deg = true\n',
-     "scenario.target_roll_deg = True deg: must be a number from 1 to 55 deg"),
+     "scenario.target_roll_deg = true deg: must be a number from 1 to 55 deg"),
     ('kind = "optimal_lean_in"\n[transcription]\nintervals = 0\n',
      "transcription.intervals = 0 intervals: must be a whole number from 2 to 5000"),
 ])

@@ -275,7 +275,8 @@ def test_a_tampered_box_certificate_is_refused(proved_file, tmp_path, what, chan
     ("rider.inertia=1:2", "not a number"),
     ("rider.mass=1:x", "FIELD=LOW:HIGH"),
     ("rider.mass", "FIELD=LOW:HIGH"),
-    ("rider.mass=nan:40", "finite"),
+    ("rider.mass=nan:40", r"\[nan, 40\] kg: .*must be a finite number \(allowed range"),
+    ("rider.mass=30:inf", r"must be a finite number \(allowed range"),
     ("rear_tyre.cornering_stiffness=-20%:+20", "both ends percentages"),   # a forgotten %
     ("rear_wheel.mass=-20%:+20%", "the vehicle's value is 0 kg, so a percentage of it is 0"),
 ])

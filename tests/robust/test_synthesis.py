@@ -113,13 +113,13 @@ def test_bad_disturbance_fails_with_one_line(paper_like, disturbance, gamma, mes
      "vehicle = 5: must be a string"),
     ('kind = "synthesis"\ntitle = 5\n[region]\nspeeds = "5:60"\n', "title = 5: must be a string"),
     ('kind = "synthesis"\n[region]\nspeeds = "nan:60"\n', "region.speeds = 'nan:60': LOW and HIGH must be finite (m/s)"),
-    ('kind = "synthesis"\n[region]\nspeeds = true\n', "region.speeds = True: must be"),
+    ('kind = "synthesis"\n[region]\nspeeds = true\n', "region.speeds = true: must be"),
     ('kind = "synthesis"\n[region]\nspeeds = "5:60"\n[design]\nnodes = 2.5\n',
      "design.nodes = 2.5 nodes: must be a whole number from 2 to 65 nodes"),
     ('kind = "synthesis"\n[region]\nspeeds = "5:60"\n[design]\ndecay = true\n',
-     "design.decay = True 1/s: must be a number from 0 to 100 1/s"),
+     "design.decay = true 1/s: must be a number from 0 to 100 1/s"),
     ('kind = "lmi_sizing"\n[region]\nspeeds = "5:60"\n[sizing]\nangular_momentum = [true, 9]\n',
-     "sizing.angular_momentum = [True, 9] N m s: must be [LOW, HIGH]"),
+     "sizing.angular_momentum = [true, 9] N m s: must be [LOW, HIGH]"),
 ])
 def test_bad_problem_files(tmp_path, text, message):
     path = tmp_path / "p.toml"

@@ -133,7 +133,7 @@ GOOD = {"speeds": [1, 2], "gains": [[0] * 10, [0] * 10]}
     (json.dumps({**GOOD, "speeds": 42}), "schedule.speeds = 42 m/s: must be a list of finite"),
     (json.dumps({**GOOD, "speeds": [[1, 2]]}), "schedule.speeds = [[1.0, 2.0]] m/s: must be a "
                                                "list of at least one finite number"),
-    (json.dumps({**GOOD, "speeds": [1, True]}), "schedule.speeds = [1, True] m/s: must be a list"),
+    (json.dumps({**GOOD, "speeds": [1, True]}), "schedule.speeds = [1, true] m/s: must be a list"),
     (json.dumps({**GOOD, "gains": [[0] * 10, [0] * 9]}), "schedule.gains = [[0, 0, 0, 0, 0"),
     (json.dumps({**GOOD, "gains": [[0] * 10, ["x"] * 10]}), "must be a list of finite numbers"),
     ('{"speeds": [1, NaN], "gains": ' + json.dumps(GOOD["gains"]) + "}",

@@ -64,7 +64,7 @@ def _critical(**params):
     (_stable(speeds=[5.0, 1.0]), "speeds = [5.0, 1.0] m/s: must be [LOW, HIGH]"),
     (_stable(speeds=[1.0, 2.0, 3.0]), "speeds = [1.0, 2.0, 3.0] m/s: must be [LOW, HIGH]"),
     (_stable(margin="big"), "checks[0]: margin = 'big' 1/s: must be a number"),
-    (_stable(margin=True), "checks[0]: margin = True 1/s: must be a number"),
+    (_stable(margin=True), "checks[0]: margin = true 1/s: must be a number"),
     (_stable(margin=float("nan")), "checks[0]: margin = nan 1/s: must be a number"),
     (_stable(modes="weave"), "checks[0]: modes = 'weave': must be a list of names"),
     (_critical(paper="53"), "checks[0]: paper = '53': must be a number"),
@@ -112,10 +112,10 @@ def test_a_file_named_dots_toml_is_refused(tmp_path):
     (minimal(variants=[{"name": "a", "overrides": "x"}]),
      "variants[0] 'a': overrides: must be a table of dotted vehicle fields"),
     (minimal(variants=[{"name": "a", "overrides": {"rear_frame.mass": True}}]),
-     "rear_frame.mass = True kg: must be a finite number"),
+     "rear_frame.mass = true kg: must be a finite number"),
     (minimal(vehicle="reference", variants=[
         {"name": "a", "overrides": {"gyroscope.angular_momentum": True}}]),
-     "gyroscope.angular_momentum = True N m s: must be a number from 0 to 333.009 N m s"),
+     "gyroscope.angular_momentum = true N m s: must be a number from 0 to 333.009 N m s"),
     (minimal(vehicle="reference", variants=[
         {"name": "a", "overrides": {"gyroscope.angular_momentum": 1e6}}]),
      "gyroscope.angular_momentum = 1000000.0 N m s: must be a number from 0 to 333.009 N m s"),
@@ -185,6 +185,8 @@ _OMEGA = {"field": "gyroscope.angular_momentum", "range": "0:200:3"}
      "settings: 2000000 design points (1000 x 1000 x 2); a design map takes at most 1000000"),
     ({}, [{"name": "a", "stabiliser": "passive"}, {"name": "b", "stabiliser": "passive"}],
      "variants: 2 variants (a, b); a design map maps one vehicle"),   # b was ignored
+    ({"y": {"field": "gyroscope.layout", "range": "0:1:3"}}, None,    # was "must be a string"
+     "settings.y.field = 'gyroscope.layout': not a number of the vehicle (it is 'single')"),
 ])
 def test_a_design_maps_axes_and_variants_are_checked_when_read(settings, variants, message):
     data = minimal(kind="design_map", vehicle="reference", settings=settings,
@@ -226,7 +228,7 @@ def _active(schedule):
     ({"setpoints": [[10.0, 1.0]]}, "setpoints: must be a list of [speed m/s, q, r] triples"),
     ({"synthesis": "no_such_problem.toml"}, "no_such_problem.toml"),
     ({"synthesis": 5}, "synthesis = 5: must be the path of a synthesis problem file"),
-    ({"setpoints": [[10.0, True, 1.0]]}, "setpoints = [[10.0, True, 1.0]]: must be a list of finite"),
+    ({"setpoints": [[10.0, True, 1.0]]}, "setpoints = [[10.0, true, 1.0]]: must be a list of finite"),
     ({"setpoints": [[10.0, float("nan"), 1.0]]}, "setpoints = [[10.0, nan, 1.0]]: must be a list"),
     ({"setpoints": [[10.0, 1.0, 1.0]], "design_acceleration": "x"},
      "design_acceleration = ['x'] m/s^2: must be a list of finite numbers"),
@@ -362,7 +364,21 @@ def test_study_cli_json_vehicle_and_set(tmp_path):
     bad = run(study, "--vehicle", "benchmark_bicycle")
     assert bad.returncode == 2 and "has no [gyroscope] table" in bad.stderr
     bad = run(study, "--set", "speeds=fast")
-    assert bad.returncode == 2 and "settings.speeds" in bad.stderr
+    assert bad.returncode == 2 and "--set: settings.speeds = 'fast'" in bad.stderr
+
+
+def test_a_bad_setting_is_named_where_it_was_given(tmp_path):
+    """A --set value's error was attributed to the study file, which held no such value."""
+    study = tmp_path / "modes.toml"
+    study.write_text('title = "t"\nkind = "modes"\nvehicle = "benchmark_bicycle"\n'
+                     '[settings]\nspeeds = "fast"\n')
+    with pytest.raises(ParameterError, match=rf"^{re.escape(str(study))}: settings\.speeds = "
+                                             "'fast'"):
+        load_study(study)
+    with pytest.raises(ParameterError, match=r"^--set: settings\.speeds = 'slow'"):
+        load_study(study, {"speeds": "slow"})
+    with pytest.raises(ParameterError, match=r"^--set: settings\.bogus: unknown setting"):
+        load_study(study, {"speeds": "1:10:5", "bogus": 1})
 
 
 def test_sweep_options_on_a_study_without_a_sweep_say_they_do_nothing(tmp_path):

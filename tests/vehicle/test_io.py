@@ -178,7 +178,7 @@ def test_physical_upper_bounds(table, key, value, message):
 
 
 @pytest.mark.parametrize("value, shown", [
-    (True, "True"), (float("nan"), "nan"), (float("inf"), "inf"),
+    (True, "true"), (float("nan"), "nan"), (float("inf"), "inf"),
     (10 ** 400, "<a 401-digit integer>")])
 def test_booleans_non_finite_and_huge_integers_are_not_numbers(value, shown):
     d = reference_dict()
@@ -190,7 +190,7 @@ def test_booleans_non_finite_and_huge_integers_are_not_numbers(value, shown):
 def test_boolean_in_a_position_or_tensor():
     d = reference_dict()
     d["rear_frame"]["position"] = [True, 0.5]
-    fails_with(d, r"rear_frame\.position = \[True, 0\.5\] m: must be \[b, h\], two numbers")
+    fails_with(d, r"rear_frame\.position = \[true, 0\.5\] m: must be \[b, h\], two numbers")
     d = reference_dict()
     d["rider"]["inertia"][0][0] = True
     fails_with(d, r"rider\.inertia = .*: must be a 3x3 matrix of numbers")
