@@ -25,6 +25,7 @@ local cluster (the ``with`` blocks) and cancels what is left.
 from __future__ import annotations
 
 import contextlib
+import contextvars
 import logging
 import multiprocessing
 import os
@@ -39,7 +40,7 @@ from .processes import environment_restored, one_thread_each
 from .validate import shown
 
 __all__ = ["DASHBOARD_VARIABLE", "SCHEDULER_VARIABLE", "Engine", "Sweep", "TaskFailure", "Tasks",
-           "run_sweep"]
+           "recorded", "run_sweep"]
 
 SCHEDULER_VARIABLE = "GYRODESIGN_SCHEDULER"
 DASHBOARD_VARIABLE = "GYRODESIGN_DASHBOARD"     # "1": local clusters start Dask's dashboard
@@ -150,16 +151,49 @@ class TaskFailure:
 
 @dataclass(frozen=True)
 class Sweep:
-    """The results in task order (None where a task failed), the failures, where it ran."""
+    """The results in task order (None where a task failed), the failures, where it ran, how
+    long it took, and what its tasks were called."""
 
     values: tuple
     failures: tuple[TaskFailure, ...]
     engine: str
     seconds: float
+    name: str = "task"
 
     @property
     def ok(self) -> bool:
         return not self.failures
+
+    def text(self) -> str:
+        """How it was computed, for a result's account: "64 chunks on 2 local worker
+        processes in 4.1 s"."""
+        n = len(self.values)
+        failed = f" ({len(self.failures)} failed)" if self.failures else ""
+        return (f"{n} {self.name}{'' if n == 1 else 's'}{failed} on {self.engine} in "
+                f"{self.seconds:.1f} s")
+
+
+_RECORDED: contextvars.ContextVar[list | None] = contextvars.ContextVar("gyrodesign_sweeps",
+                                                                       default=None)
+
+
+@contextlib.contextmanager
+def recorded():
+    """The list of every ``Sweep`` that ``run_sweep`` completes inside, in order: a study's
+    summary says where and how long its sweeps ran (the data files do not: they are the same
+    whatever the engine)."""
+    token = _RECORDED.set([])
+    try:
+        yield _RECORDED.get()
+    finally:
+        _RECORDED.reset(token)
+
+
+def _completed(sweep: Sweep) -> Sweep:
+    listed = _RECORDED.get()
+    if listed is not None:
+        listed.append(sweep)
+    return sweep
 
 
 def _one_line(exc: BaseException) -> str:
@@ -319,7 +353,8 @@ def run_sweep(fn, tasks, *, engine: Engine | None = None, describe=None, name: s
             except Exception as exc:          # the sweep goes on; the failure is reported
                 value, error = None, exc
             finished(i, value, error, i + 1, start)
-        return Sweep(tuple(values), tuple(failures), engine.text(), time.perf_counter() - start)
+        return _completed(Sweep(tuple(values), tuple(failures), engine.text(),
+                                time.perf_counter() - start, name))
     from dask.distributed import as_completed
 
     token = uuid.uuid4().hex[:12]
@@ -337,4 +372,5 @@ def run_sweep(fn, tasks, *, engine: Engine | None = None, describe=None, name: s
         finally:
             client.cancel(futures)
     failures.sort(key=lambda f: f.index)
-    return Sweep(tuple(values), tuple(failures), engine.text(), time.perf_counter() - start)
+    return _completed(Sweep(tuple(values), tuple(failures), engine.text(),
+                            time.perf_counter() - start, name))

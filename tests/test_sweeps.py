@@ -11,6 +11,7 @@ once each, in order; a local cluster starts Dask's dashboard only when asked; a 
 silent scheduler is one line, not an internal error or a hang."""
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -27,7 +28,7 @@ from gyrodesign.analysis.design_map import design_map
 from gyrodesign.errors import ParameterError
 from gyrodesign.studies import load_study, run_study
 from gyrodesign.studies.outputs import netcdf_bytes
-from gyrodesign.sweeps import Engine, Tasks, run_sweep
+from gyrodesign.sweeps import Engine, Tasks, recorded, run_sweep
 from gyrodesign.vehicle.overrides import with_overrides
 from tests.sweep_tasks import distributed_log_level, environment_variable, slow_square
 
@@ -313,3 +314,13 @@ def test_lazy_tasks_are_built_once_each_as_the_sweep_comes_to_them():
     assert tasks[-1] == 3 and tasks[1:] == [2, 3]
     with pytest.raises(IndexError):
         tasks[3]
+
+
+def test_the_sweeps_of_a_computation_are_recorded_with_where_and_how_long_they_ran():
+    with recorded() as done:
+        run_sweep(abs, [-1, -2], engine=Engine(0), name="row")
+        run_sweep(slow_square, [1, 13], engine=Engine(0), name="point")
+    assert [re.sub(r"\d+\.\d s$", "T", s.text()) for s in done] == [
+        "2 rows on this process in T", "2 points (1 failed) on this process in T"]
+    assert run_sweep(abs, [-3], engine=Engine(0)).text().startswith("1 task on this process")
+

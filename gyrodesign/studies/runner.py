@@ -20,7 +20,7 @@ from .. import __version__
 from ..files import atomic_write_bytes, atomic_write_text, finish_output, start_output
 from ..mdtext import md_cell, md_code, md_text
 from ..plots import save_figure
-from ..sweeps import Engine
+from ..sweeps import Engine, recorded
 from .checks import CheckResult, evaluate
 from .kinds import run_kind
 from .spec import StudySpec
@@ -80,7 +80,8 @@ def run_study(spec: StudySpec, out_dir: str | Path, quick: bool = False,
     True
     """
     out = Path(out_dir)
-    result = run_kind(spec, quick=quick, progress=progress, engine=engine)
+    with recorded() as sweeps:
+        result = run_kind(spec, quick=quick, progress=progress, engine=engine)
     checks = tuple(evaluate(spec, result.measurements))
     if result.failures:    # the sweep completed the other tasks; the study is not met
         checks += (CheckResult("every task of the sweep completed", "", f"{len(result.failures)} "
@@ -97,14 +98,17 @@ def run_study(spec: StudySpec, out_dir: str | Path, quick: bool = False,
     atomic_write_text(out / "checks.json", json.dumps(
         [c.__dict__ for c in checks], indent=1) + "\n")
     written.append("checks.json")
-    atomic_write_text(out / "summary.md", summary_markdown(spec, checks, written, quick))
+    atomic_write_text(out / "summary.md", summary_markdown(spec, checks, written, quick,
+                                                          [s.text() for s in sweeps]))
     written.append("summary.md")
     finish_output(out)
     return StudyResult(spec, checks, tuple(written), result.measurements)
 
 
-def summary_markdown(spec: StudySpec, checks, files, quick: bool) -> str:
-    """The human-readable account: what was run, how, and each claim with our number."""
+def summary_markdown(spec: StudySpec, checks, files, quick: bool,
+                     sweeps: list[str] | tuple[str, ...] = ()) -> str:
+    """The human-readable account: what was run, how (``sweeps``: where and how long each
+    sweep ran, ``Sweep.text``), and each claim with our number."""
     met = sum(c.met for c in checks)
     lines = [f"# {md_cell(spec.title)}", ""]
     if spec.description:
@@ -116,6 +120,7 @@ def summary_markdown(spec: StudySpec, checks, files, quick: bool) -> str:
         + ", ".join(f"{md_text(k)} = {setting_text(v, md_code)}"
                     for k, v in spec.settings.items()),
         f"- resolution: {'quick (reduced, for CI)' if quick else 'full'}",
+        *([f"- computed: {md_text('; '.join(sweeps))}"] if sweeps else []),
         f"- vehicle: {md_code(spec.vehicle_source)}; gyrodesign {__version__}",
         "",
         "| variant | stabiliser | overrides |",

@@ -11,6 +11,7 @@ import pytest
 from gyrodesign.errors import ParameterError
 from gyrodesign.mdtext import md_cell
 from gyrodesign.studies import load_study, parse_study, run_study
+from gyrodesign.sweeps import Engine
 
 ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = sorted((ROOT / "studies").glob("*.toml"))
@@ -270,6 +271,18 @@ def test_checks_judge_against_the_published_benchmark(tmp_path):
     summary = (tmp_path / "summary.md").read_text()
     assert "4 of 5 met" in summary and "wrong weave speed" in summary
     assert json.loads((tmp_path / "checks.json").read_text())[1]["met"] is False
+
+
+def test_a_studys_summary_says_where_and_how_long_its_sweep_ran(tmp_path):
+    """The data files are the same on any engine; the summary is the run's account."""
+    data = minimal(kind="design_map", vehicle="reference", settings={
+        "x": {"field": "gyroscope.angular_momentum", "range": "40:200:3"},
+        "y": {"field": "gyroscope.swing_stiffness", "range": "0:1000:2"}, "speeds": "10:80:5"})
+    run_study(parse_study(data, name="map"), tmp_path, engine=Engine(0))
+    assert re.search(r"^- computed: 2 rows on this process in \d+\.\d s$",
+                     (tmp_path / "summary.md").read_text(), re.M)
+    run_study(parse_study(minimal(), name="modes"), tmp_path / "modes")
+    assert "- computed:" not in (tmp_path / "modes" / "summary.md").read_text()   # no sweep
 
 
 @pytest.fixture(scope="module")
