@@ -527,7 +527,8 @@ MONTE_CARLO_SAMPLES = 256     # the shipped study's
 def _monte_carlo_rows(vehicle) -> list[BenchRow]:
     """The Monte-Carlo study's samples (the 40 deg corner, Table 2, the box of BENCH_BOX) on
     two local worker processes against one, and against a standard-library pool
-    (``_engine_rows``), best of two rounds; the same rows either way (tested)."""
+    (``_engine_rows``), best of two rounds; the same rows either way (tested).  Interpreted,
+    as the bench runs, and again on compiled code, as a study runs where a C compiler is."""
     active = _paper_like(vehicle)
     schedule = table2_schedule(active)
     box = Uncertainty(tuple(parse_uncertain(spec, active) for spec in BENCH_BOX))
@@ -539,17 +540,27 @@ def _monte_carlo_rows(vehicle) -> list[BenchRow]:
     def run(workers):
         return run_monte_carlo(active, schedule, box, manoeuvre, rider,
                                samples=MONTE_CARLO_SAMPLES, engine=Engine(workers))
+
+    def sides():
+        # best of two interleaved rounds, as the design map: one run of each side was its
+        # own verdict, and the same code's two against one measured 1.61-1.87x in sessions
+        # 18-22
+        t = _interleaved({"two": lambda: run(2), "one": lambda: run(1),
+                          "pool two": lambda: _process_pool(run_samples, tasks, 2),
+                          "pool one": lambda: _process_pool(run_samples, tasks, 1)}, 2)
+        return {side: timing for side, (timing, _) in t.items()}
     # the engine's first import (dask.distributed, a second or more) is once a process: here,
     # not in whichever side runs first (the first row to start a cluster)
     import dask.distributed  # noqa: F401
-    # best of two interleaved rounds, as the design map: one run of each side was its own
-    # verdict, and the same code's two against one measured 1.61-1.87x in sessions 18-22
-    t = _interleaved({"two": lambda: run(2), "one": lambda: run(1),
-                      "pool two": lambda: _process_pool(run_samples, tasks, 2),
-                      "pool one": lambda: _process_pool(run_samples, tasks, 1)}, 2)
-    return _engine_rows(f"Monte Carlo: {MONTE_CARLO_SAMPLES} vehicles of the box through the "
-                        "40 deg corner (each worker builds its simulator)",
-                        {side: timing for side, (timing, _) in t.items()})
+    task = (f"Monte Carlo: {MONTE_CARLO_SAMPLES} vehicles of the box through the 40 deg "
+            "corner (each worker builds its simulator)")
+    rows = _engine_rows(task, sides())
+    if compiler() is None:
+        return rows
+    with _compiling("always"):
+        run_samples(tasks[0])    # the simulator compiled into the scratch cache, once
+    with _compiling("auto"):     # the workers (spawned inside) find it there
+        return rows + _engine_rows(task.replace("(each", "on compiled code (each"), sides())
 
 
 def _ocp_rows(intervals: int = 200, repeats: int = 1) -> list[BenchRow]:
