@@ -125,7 +125,7 @@ def test_integration_reports_where_the_solver_failed():
     ("duration", 0.0, "manoeuvre.duration = 0.0 s: must be a number from 0.001 to 600 s"),
     ("duration", 1e5, "manoeuvre.duration = 100000.0 s: must be a number from 0.001 to 600 s"),
     ("speed", -1.0, "manoeuvre.speed = -1.0 m/s: must be a number from 0 to 100 m/s"),
-    ("speed", True, "manoeuvre.speed = True m/s: must be a number from 0 to 100 m/s"),
+    ("speed", True, "manoeuvre.speed = true m/s: must be a number from 0 to 100 m/s"),
     ("speed", math.nan, "manoeuvre.speed = nan m/s: must be a number from 0 to 100 m/s"),
     ("hold", "2", "manoeuvre.hold = '2' s: must be a number from 0 to 600 s"),
 ])
@@ -183,9 +183,9 @@ def test_manoeuvre_files(tmp_path):
 
 
 @pytest.mark.parametrize("line, message", [
-    ("speed = true", r"^manoeuvre\.speed = True m/s: must be a number from 0 to 100 m/s$"),
+    ("speed = true", r"^manoeuvre\.speed = true m/s: must be a number from 0 to 100 m/s$"),
     ("speed = nan", r"^manoeuvre\.speed = nan m/s: must be a number"),
-    ("roll_deg = true", r"^manoeuvre\.roll_deg = True deg: must be a number from -68\.75 to "
+    ("roll_deg = true", r"^manoeuvre\.roll_deg = true deg: must be a number from -68\.75 to "
                         r"68\.75 deg$"),
     ("initial_roll_deg = 'x'", r"^manoeuvre\.initial_roll_deg = 'x' deg: must be a number"),
     ("roll_deg = " + "9" * 400, r"^manoeuvre\.roll_deg = <a 400-digit integer> deg"),
